@@ -1,0 +1,190 @@
+"""The simulated plant, the MuJoCo scene of both arms: the only teleop_core module importing MuJoCo.
+
+``Plant`` loads a scene (by default ``assets/scene.xml``: the master at its operator
+station, the slave at its remote site) and exposes each arm as an ``Arm``, a view
+that reads what the paper's equations need at the current state of ``data``:
+joint axes and anchors (for eq 18), the tool pose, the slave's elbow point (eq 15),
+the mass matrix (eq 22) and the gravity torque (eqs 13-14). Call ``Plant.forward()``
+(or step) before reading, as with any MuJoCo data.
+
+Every Cartesian quantity an ``Arm`` returns is in that arm's own base frame
+(DESIGN.md section 1); ``Arm.base_position`` and ``Arm.base_rotation`` place that
+frame in the world.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from teleop_core import assets
+
+__all__ = ["Arm", "Plant"]
+
+
+class Arm:
+    """One serial arm of a loaded scene, found by the name prefix of its joints and sites.
+
+    The arm's joints, in model order, must form one chain of hinge joints whose
+    bodies follow each other; ``<prefix>base`` is the fixed body it stands on.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        prefix: str,
+        tool_site: str = "tool",
+        elbow_site: str | None = None,
+    ):
+        self.model, self.data, self.prefix = model, data, prefix
+        names = [model.joint(j).name for j in range(model.njnt)]
+        self.joint_ids = np.array([j for j, n in enumerate(names) if n.startswith(prefix)])
+        if self.joint_ids.size == 0:
+            raise ValueError(f"the model has no joint named {prefix}*; joints: {names}")
+        if np.any(model.jnt_type[self.joint_ids] != mujoco.mjtJoint.mjJNT_HINGE):
+            raise ValueError(f"arm {prefix!r}: every joint must be a hinge")
+        self.joint_names = tuple(names[j][len(prefix) :] for j in self.joint_ids)
+        self.qpos_adr = model.jnt_qposadr[self.joint_ids].copy()
+        self.dof_adr = model.jnt_dofadr[self.joint_ids].copy()
+        self.body_ids = model.jnt_bodyid[self.joint_ids].copy()
+        self.base_id = model.body(f"{prefix}base").id
+        self.tool_site_id = model.site(f"{prefix}{tool_site}").id
+        self.elbow_site_id = model.site(f"{prefix}{elbow_site}").id if elbow_site else None
+        self.elbow_joints = self._joints_moving_site(self.elbow_site_id) if elbow_site else 0
+        acts = {
+            int(model.actuator_trnid[a, 0]): a
+            for a in range(model.nu)
+            if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
+        }
+        self.actuator_ids = np.array([acts.get(int(j), -1) for j in self.joint_ids])
+        self.actuated = self.actuator_ids >= 0
+        self.torque_limit = np.array(
+            [
+                model.actuator_ctrlrange[a, 1] * abs(model.actuator_gear[a, 0]) if a >= 0 else 0.0
+                for a in self.actuator_ids
+            ]
+        )
+        self._gravity_weight = model.body_mass[self.body_ids] * (
+            1.0 - model.body_gravcomp[self.body_ids]
+        )
+        self._M = np.zeros((model.nv, model.nv))
+
+    def _joints_moving_site(self, site_id: int) -> int:
+        """How many of the arm's joints, counted from the base, move a site.
+
+        Those of the bodies before the site's body, and the joint of its own body
+        unless the site lies on that joint's axis (as the elbow lies on joint 4's).
+        """
+        m = self.model
+        body = m.site_bodyid[site_id]
+        n = int(np.searchsorted(self.body_ids, body, "left"))
+        if n < self.n and self.body_ids[n] == body:
+            j = self.joint_ids[n]
+            r = m.site_pos[site_id] - m.jnt_pos[j]
+            if np.linalg.norm(np.cross(m.jnt_axis[j], r)) > 1e-12:
+                n += 1
+        return n
+
+    @property
+    def n(self) -> int:
+        return self.joint_ids.size
+
+    @property
+    def base_position(self) -> np.ndarray:
+        return self.data.xpos[self.base_id].copy()
+
+    @property
+    def base_rotation(self) -> np.ndarray:
+        return self.data.xmat[self.base_id].reshape(3, 3).copy()
+
+    def _to_base(self, p_world: np.ndarray) -> np.ndarray:
+        R = self.data.xmat[self.base_id].reshape(3, 3)
+        return (np.asarray(p_world) - self.data.xpos[self.base_id]) @ R
+
+    @property
+    def q(self) -> np.ndarray:
+        """Joint angles (rad), (n,)."""
+        return self.data.qpos[self.qpos_adr].copy()
+
+    @property
+    def qd(self) -> np.ndarray:
+        """Joint rates (rad/s), (n,)."""
+        return self.data.qvel[self.dof_adr].copy()
+
+    def joint_axes(self) -> np.ndarray:
+        """Unit joint axes ``z_{i-1}`` in the base frame, (n, 3)."""
+        R = self.data.xmat[self.base_id].reshape(3, 3)
+        return self.data.xaxis[self.joint_ids] @ R
+
+    def joint_anchors(self) -> np.ndarray:
+        """A point on each joint axis (the DH frame origin) in the base frame, m, (n, 3)."""
+        return self._to_base(self.data.xanchor[self.joint_ids])
+
+    def tool_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Tool point (m, (3,)) and canonical orientation (wxyz, (4,)) in the base frame."""
+        R_base = self.data.xmat[self.base_id].reshape(3, 3)
+        R = R_base.T @ self.data.site_xmat[self.tool_site_id].reshape(3, 3)
+        wxyz = np.empty(4)
+        mujoco.mju_mat2Quat(wxyz, R.ravel())
+        if wxyz[0] < 0.0:
+            wxyz = -wxyz
+        return self._to_base(self.data.site_xpos[self.tool_site_id]), wxyz
+
+    def elbow_position(self) -> np.ndarray:
+        """The elbow point (origin of joint 4's frame) in the base frame, m, (3,)."""
+        if self.elbow_site_id is None:
+            raise ValueError(f"arm {self.prefix!r} has no elbow site")
+        return self._to_base(self.data.site_xpos[self.elbow_site_id])
+
+    def mass_matrix(self) -> np.ndarray:
+        """Joint-space mass matrix including rotor armature, kg m^2, (n, n)."""
+        mujoco.mj_fullM(self.model, self.data, self._M)
+        return self._M[np.ix_(self.dof_adr, self.dof_adr)]
+
+    def gravity_torque(self) -> np.ndarray:
+        """Joint torque (N m) that holds the arm still against gravity, (n,).
+
+        What the actuators must supply: the part a counterbalance carries (MuJoCo
+        ``gravcomp``) is left out, so it is zero for the counterbalanced master.
+        For joint j, ``tau_j = -z_j . sum_{k >= j} (c_k - p_j) x m_k g``.
+        """
+        w = self._gravity_weight
+        c = self.data.xipos[self.body_ids]
+        mass_after = np.cumsum(w[::-1])[::-1]
+        moment_after = np.cumsum((w[:, None] * c)[::-1], axis=0)[::-1]
+        lever = moment_after - mass_after[:, None] * self.data.xanchor[self.joint_ids]
+        torque = np.einsum(
+            "ij,ij->i", self.data.xaxis[self.joint_ids], np.cross(lever, self.model.opt.gravity)
+        )
+        return -torque
+
+
+class Plant:
+    """The MuJoCo model and data of a scene holding a master and a slave arm."""
+
+    def __init__(
+        self,
+        scene: str | Path | None = None,
+        master_prefix: str = "master_",
+        slave_prefix: str = "slave_",
+    ):
+        path = Path(scene) if scene is not None else assets.SCENE
+        self.model = mujoco.MjModel.from_xml_path(str(path))
+        self.data = mujoco.MjData(self.model)
+        self.master = Arm(self.model, self.data, master_prefix)
+        self.slave = Arm(self.model, self.data, slave_prefix, elbow_site="elbow")
+        self.reset()
+
+    def reset(self, keyframe: str = "home") -> None:
+        """Reset the state to a keyframe (``home`` by default) and recompute positions."""
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key(keyframe).id)
+        self.forward()
+
+    def forward(self) -> None:
+        mujoco.mj_forward(self.model, self.data)
+
+    def step(self, n: int = 1) -> None:
+        mujoco.mj_step(self.model, self.data, n)

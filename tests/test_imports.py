@@ -1,0 +1,24 @@
+"""The math modules import numpy only: no MuJoCo, no viser (DESIGN.md section 3)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+MATH_MODULES = [
+    "teleop_core",
+    "teleop_core.euler_parameters",
+    "teleop_core.jacobians",
+    "teleop_core.dh",
+]
+
+
+def test_math_modules_load_neither_mujoco_nor_viser():
+    code = (
+        "import sys\n"
+        + "".join(f"import {m}\n" for m in MATH_MODULES)
+        + "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('mujoco', 'viser'))\n"
+        + "print(','.join(bad))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "", f"math modules pulled in: {out.stdout.strip()}"

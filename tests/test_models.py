@@ -1,0 +1,140 @@
+"""The arm models in assets/ against the DH tables of shared/ROBOTS.md (kept in assets/*.json)."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from conftest import load_spec, random_q
+from teleop_core import assets
+from teleop_core.assets import build
+from teleop_core.euler_parameters import to_matrix
+
+ARMS = {"kraft": "master_", "cesarm": "slave_"}
+
+
+def load(name: str):
+    m = mujoco.MjModel.from_xml_path(str(assets.path(name)))
+    return m, mujoco.MjData(m)
+
+
+def test_committed_mjcf_is_what_the_tables_build():
+    for arm in build.ARMS:
+        assert assets.path(f"{arm}.xml").read_text() == build.build_mjcf(load_spec(arm)), (
+            f"{arm}.xml is stale: run python -m teleop_core.assets.build"
+        )
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_forward_kinematics_equals_the_dh_table(arm, rng, request):
+    dh = request.getfixturevalue(f"{arm}_dh")
+    m, d = load(f"{arm}.xml")
+    joints = [m.joint(name).id for name in dh.joints]
+    tool = m.site("tool").id
+    for _ in range(100):
+        q = random_q(rng, arm)
+        d.qpos[m.jnt_qposadr[joints]] = q
+        mujoco.mj_kinematics(m, d)
+        T = dh.frames(q)
+        np.testing.assert_allclose(d.xanchor[joints], T[:-1, :3, 3], atol=1e-9)
+        np.testing.assert_allclose(d.xaxis[joints], T[:-1, :3, 2], atol=1e-9)
+        np.testing.assert_allclose(d.site_xpos[tool], T[-1, :3, 3], atol=1e-9)
+        np.testing.assert_allclose(d.site_xmat[tool].reshape(3, 3), T[-1, :3, :3], atol=1e-9)
+        if arm == "cesarm":
+            np.testing.assert_allclose(d.site("elbow").xpos, T[3, :3, 3], atol=1e-9)
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_mass_properties_equal_the_table(arm, request):
+    dh = request.getfixturevalue(f"{arm}_dh")
+    m, d = load(f"{arm}.xml")
+    q = np.zeros(dh.n)
+    mujoco.mj_kinematics(m, d)
+    T = dh.frames(q)
+    for j, name in enumerate(dh.joints):
+        body = m.jnt_bodyid[m.joint(name).id]
+        assert m.body_mass[body] == pytest.approx(dh.mass[j], rel=1e-12)
+        np.testing.assert_allclose(
+            d.xipos[body], T[j + 1, :3, :3] @ dh.com[j] + T[j + 1, :3, 3], atol=1e-9
+        )
+        R_mj = d.ximat[body].reshape(3, 3)
+        I_mj = R_mj @ np.diag(m.body_inertia[body]) @ R_mj.T
+        R_dh = T[j + 1, :3, :3]
+        I_dh = R_dh @ np.diag(dh.inertia[j]) @ R_dh.T
+        np.testing.assert_allclose(I_mj, I_dh, atol=1e-9)
+        assert np.all(np.linalg.eigvalsh(I_mj) > 0)
+    assert m.body_subtreemass[m.body("base").id] == pytest.approx(dh.mass.sum())
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_limits_actuators_and_home(arm):
+    table = load_spec(arm)["dh"]
+    m, d = load(f"{arm}.xml")
+    for name, lim in zip(table["joints"], table["qlim"]):
+        assert m.jnt_limited[m.joint(name).id]
+        np.testing.assert_allclose(m.jnt_range[m.joint(name).id], lim)
+        assert m.dof_armature[m.jnt_dofadr[m.joint(name).id]] > 0
+        assert m.dof_damping[m.jnt_dofadr[m.joint(name).id]] > 0
+    actuated = table.get("actuated", [True] * len(table["joints"]))
+    limits = table.get("tau_peak", table.get("tau_max"))
+    driven = [m.actuator(a).trnid[0] for a in range(m.nu)]
+    for name, is_driven, tau in zip(table["joints"], actuated, limits):
+        assert (m.joint(name).id in driven) == is_driven
+        if is_driven:
+            np.testing.assert_allclose(m.actuator(name).ctrlrange, [-tau, tau])
+    home = m.key("home")
+    np.testing.assert_allclose(home.qpos, table.get("q_neutral", table.get("q_home")))
+
+
+def test_master_is_counterbalanced_and_wrist_roll_is_passive():
+    m, _ = load("kraft.xml")
+    arm_bodies = [m.jnt_bodyid[j] for j in range(m.njnt)]
+    np.testing.assert_array_equal(m.body_gravcomp[arm_bodies], 1.0)
+    assert all(m.actuator(a).trnid[0] != m.joint("wrist_roll").id for a in range(m.nu))
+
+
+def test_home_poses_are_those_of_robots_md():
+    m, d = load("scene.xml")
+    mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+    mujoco.mj_kinematics(m, d)
+    master = d.site("master_tool").xpos - d.body("master_base").xpos
+    slave = d.site("slave_tool").xpos - d.body("slave_base").xpos
+    np.testing.assert_allclose(master, [0.558, 0, 0.348], atol=1e-3)
+    np.testing.assert_allclose(slave, [0.849, 0, 0.200], atol=1e-3)
+    np.testing.assert_allclose(d.site("slave_tool").xmat.reshape(3, 3)[:, 2], [0, 0, -1], atol=1e-4)
+    # the operator station and the remote site are a few metres apart
+    gap = np.linalg.norm(d.body("master_base").xpos - d.body("slave_base").xpos)
+    assert 2.0 < gap < 6.0
+
+
+def test_scene_joint_names_carry_a_prefix_per_arm():
+    m, _ = load("scene.xml")
+    names = {m.joint(j).name for j in range(m.njnt)}
+    for arm, prefix in ARMS.items():
+        for joint in load_spec(arm)["dh"]["joints"]:
+            assert prefix + joint in names
+    sites = {m.site(s).name for s in range(m.nsite)}
+    assert {"master_tool", "slave_tool", "slave_elbow"} <= sites
+
+
+@pytest.mark.parametrize("scene", ["kraft.xml", "cesarm.xml", "scene.xml"])
+def test_every_scene_steps_one_second_under_random_torques(scene, rng):
+    m, d = load(scene)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+    lo, hi = m.actuator_ctrlrange.T
+    for _ in range(int(round(1.0 / m.opt.timestep))):
+        d.ctrl[:] = rng.uniform(lo, hi)
+        mujoco.mj_step(m, d)
+    assert np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
+    assert [int(w.number) for w in d.warning] == [0] * len(d.warning)
+
+
+def test_orientation_helpers_agree_with_mujoco():
+    """The project's eq 5 against MuJoCo's own quaternion-to-matrix conversion."""
+    rng = np.random.default_rng(5)
+    for q in rng.normal(size=(50, 4)):
+        q /= np.linalg.norm(q)
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, q)
+        np.testing.assert_allclose(R.reshape(3, 3), to_matrix(q), atol=1e-12)
