@@ -20,10 +20,29 @@ def load(name: str):
 
 
 def test_committed_mjcf_is_what_the_tables_build():
-    for arm in build.ARMS:
-        assert assets.path(f"{arm}.xml").read_text() == build.build_mjcf(load_spec(arm)), (
-            f"{arm}.xml is stale: run python -m teleop_core.assets.build"
+    specs = {arm: load_spec(arm) for arm in build.ARMS}
+    expected = {f"{arm}.xml": build.build_mjcf(specs[arm]) for arm in build.ARMS}
+    expected["scene.xml"] = build.build_scene(specs)
+    for name, text in expected.items():
+        assert assets.path(name).read_text() == text, (
+            f"{name} is stale: run python -m teleop_core.assets.build"
         )
+
+
+def test_scene_home_swivels_the_elbow_and_keeps_the_flange(cesarm_dh):
+    """The scene's home: the slave's flange where q_home puts it, its elbow 40 deg off the top."""
+    spec = load_spec("cesarm")
+    m, d = load("scene.xml")
+    q = m.key("home").qpos[6:]
+    T_home, T_ref = cesarm_dh.frames(q), cesarm_dh.frames(np.asarray(spec["dh"]["q_home"]))
+    np.testing.assert_allclose(T_home[-1], T_ref[-1], atol=1e-9)
+    shoulder, wrist = T_ref[1, :3, 3], T_ref[5, :3, 3]
+    axis = (wrist - shoulder) / np.linalg.norm(wrist - shoulder)
+    a, b = T_ref[3, :3, 3] - shoulder, T_home[3, :3, 3] - shoulder
+    a, b = a - (a @ axis) * axis, b - (b @ axis) * axis
+    angle = np.degrees(np.arccos(a @ b / np.linalg.norm(a) / np.linalg.norm(b)))
+    assert angle == pytest.approx(spec["model"]["scene_home_swivel_deg"], abs=1e-6)
+    assert T_home[3, 2, 3] < T_ref[3, 2, 3] - 0.05  # the elbow is below the top of its circle
 
 
 @pytest.mark.parametrize("arm", ARMS)
