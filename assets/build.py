@@ -69,16 +69,22 @@ def _link_geoms(dh: DHTable, j: int, r: float, is_last: bool, indent: str) -> li
             f'{indent}<geom class="tool" size="{_fmt(r_tool)}" fromto="{_fmt([*start, *tip])}"/>'
         )
         lines.append(
-            f'{indent}<geom class="tool_collision" size="{_fmt(r_tool)}" '
+            f'{indent}<geom name="tool_collision" class="tool_collision" size="{_fmt(r_tool)}" '
             f'fromto="{_fmt([*start, *tip])}"/>'
         )
         return lines
-    for start, end in segments:
+    for k, (start, end) in enumerate(segments):
         fromto = _fmt([*start, *end])
+        name = f"link{j + 1}_collision" + (f"{k + 1}" if len(segments) > 1 else "")
         lines.append(f'{indent}<geom class="link" size="{_fmt(r)}" fromto="{fromto}"/>')
-        lines.append(f'{indent}<geom class="collision" size="{_fmt(r)}" fromto="{fromto}"/>')
+        lines.append(
+            f'{indent}<geom name="{name}" class="collision" size="{_fmt(r)}" fromto="{fromto}"/>'
+        )
     if not segments:
-        lines.append(f'{indent}<geom class="collision" type="sphere" size="{_fmt(1.2 * r)}"/>')
+        lines.append(
+            f'{indent}<geom name="link{j + 1}_collision" class="collision" type="sphere" '
+            f'size="{_fmt(1.2 * r)}"/>'
+        )
     return lines
 
 

@@ -29,41 +29,41 @@
         <joint name="shoulder_yaw" range="-2.967 2.967" armature="1" damping="2"/>
         <geom class="housing" size="0.091 0.077"/>
         <geom class="link" size="0.07" fromto="0 0 0 0 0 0.35"/>
-        <geom class="collision" size="0.07" fromto="0 0 0 0 0 0.35"/>
+        <geom name="link1_collision" class="collision" size="0.07" fromto="0 0 0 0 0 0.35"/>
         <body name="link2" pos="0 0 0.35" quat="0.707105482511 -0.707108079859 0 0">
           <inertial pos="0 0 0" quat="0.707105482511 0.707108079859 0 0" mass="12" diaginertia="0.042 0.042 0.038"/>
           <joint name="shoulder_pitch" range="-2.094 2.094" armature="1" damping="2"/>
           <geom class="housing" size="0.091 0.077"/>
-          <geom class="collision" type="sphere" size="0.084"/>
+          <geom name="link2_collision" class="collision" type="sphere" size="0.084"/>
           <body name="link3" quat="0.707105482511 0.707108079859 0 0">
             <inertial pos="0 -1.101961531e-06 0.300000000002" quat="0.707105482511 -0.707108079859 0 0" mass="16" diaginertia="0.5 0.039 0.5"/>
             <joint name="upper_arm_roll" range="-2.967 2.967" armature="0.5" damping="1"/>
             <geom class="housing" size="0.091 0.077"/>
             <geom class="link" size="0.07" fromto="0 0 0 0 0 0.6"/>
-            <geom class="collision" size="0.07" fromto="0 0 0 0 0 0.6"/>
+            <geom name="link3_collision" class="collision" size="0.07" fromto="0 0 0 0 0 0.6"/>
             <body name="link4" pos="0 0 0.6" quat="0.707105482511 -0.707108079859 0 0">
               <inertial pos="0 0 0" quat="0.707105482511 0.707108079859 0 0" mass="8" diaginertia="0.017 0.017 0.014"/>
               <joint name="elbow_pitch" range="-2.356 2.356" armature="0.5" damping="1"/>
               <site name="elbow" size="0.056" rgba="0.1 0.6 0.9 0.6"/>
               <geom class="housing" size="0.091 0.077"/>
-              <geom class="collision" type="sphere" size="0.084"/>
+              <geom name="link4_collision" class="collision" type="sphere" size="0.084"/>
               <body name="link5" quat="0.707105482511 0.707108079859 0 0">
                 <inertial pos="0 -1.101961531e-06 0.300000000002" quat="0.707105482511 -0.707108079859 0 0" mass="10" diaginertia="0.308 0.015 0.308"/>
                 <joint name="wrist_roll1" range="-2.967 2.967" armature="0.1" damping="0.5"/>
                 <geom class="housing" size="0.091 0.077"/>
                 <geom class="link" size="0.07" fromto="0 0 0 0 0 0.6"/>
-                <geom class="collision" size="0.07" fromto="0 0 0 0 0 0.6"/>
+                <geom name="link5_collision" class="collision" size="0.07" fromto="0 0 0 0 0 0.6"/>
                 <body name="link6" pos="0 0 0.6" quat="0.707105482511 -0.707108079859 0 0">
                   <inertial pos="0 0 0" quat="0.707105482511 0.707108079859 0 0" mass="5" diaginertia="0.0067 0.0067 0.0051"/>
                   <joint name="wrist_pitch" range="-2.094 2.094" armature="0.1" damping="0.5"/>
                   <geom class="housing" size="0.091 0.077"/>
-                  <geom class="collision" type="sphere" size="0.084"/>
+                  <geom name="link6_collision" class="collision" type="sphere" size="0.084"/>
                   <body name="link7" quat="0.707105482511 0.707108079859 0 0">
                     <inertial pos="0 0 0.075" quat="1 0 0 0" mass="4" diaginertia="0.0091 0.0091 0.0032"/>
                     <joint name="wrist_roll2" range="-6.109 6.109" armature="0.05" damping="0.2"/>
                     <geom class="housing" size="0.091 0.077"/>
                     <geom class="tool" size="0.0315" fromto="0 0 0 0 0 0.1185"/>
-                    <geom class="tool_collision" size="0.0315" fromto="0 0 0 0 0 0.1185"/>
+                    <geom name="tool_collision" class="tool_collision" size="0.0315" fromto="0 0 0 0 0 0.1185"/>
                     <site name="tool" pos="0 0 0.15" size="0.021" rgba="1 0.2 0.2 1"/>
                   </body>
                 </body>

@@ -29,35 +29,35 @@
         <joint name="shoulder_azimuth" range="-1.5708 1.5708" armature="0.02" damping="0.05"/>
         <geom class="housing" size="0.0286 0.0242"/>
         <geom class="link" size="0.022" fromto="0 0 0 0 0 0.15"/>
-        <geom class="collision" size="0.022" fromto="0 0 0 0 0 0.15"/>
+        <geom name="link1_collision" class="collision" size="0.022" fromto="0 0 0 0 0 0.15"/>
         <body name="link2" pos="0 0 0.15" quat="0.707105482511 0.707108079859 0 0" gravcomp="1">
           <inertial pos="0.14 0 0" quat="1 0 0 0" mass="1.5" diaginertia="0.00047 0.01 0.01"/>
           <joint name="shoulder_elevation" range="-0.5236 1.7453" armature="0.02" damping="0.05"/>
           <geom class="housing" size="0.0286 0.0242"/>
           <geom class="link" size="0.022" fromto="0 0 0 0.28 0 0"/>
-          <geom class="collision" size="0.022" fromto="0 0 0 0.28 0 0"/>
+          <geom name="link2_collision" class="collision" size="0.022" fromto="0 0 0 0.28 0 0"/>
           <body name="link3" pos="0.28 0 0" gravcomp="1">
             <inertial pos="0.13 0 0" quat="1 0 0 0" mass="1" diaginertia="0.0002 0.0057 0.0057"/>
             <joint name="elbow" range="-2.618 0.1745" armature="0.02" damping="0.05"/>
             <geom class="housing" size="0.0286 0.0242"/>
             <geom class="link" size="0.022" fromto="0 0 0 0.26 0 0"/>
-            <geom class="collision" size="0.022" fromto="0 0 0 0.26 0 0"/>
+            <geom name="link3_collision" class="collision" size="0.022" fromto="0 0 0 0.26 0 0"/>
             <body name="link4" pos="0.26 0 0" gravcomp="1">
               <inertial pos="0 0 0" quat="0.707105482511 0.707108079859 0 0" mass="0.3" diaginertia="0.00012 0.00012 6e-05"/>
               <joint name="wrist_pitch" range="-1.5708 1.5708" armature="0.02" damping="0.02"/>
               <geom class="housing" size="0.0286 0.0242"/>
-              <geom class="collision" type="sphere" size="0.0264"/>
+              <geom name="link4_collision" class="collision" type="sphere" size="0.0264"/>
               <body name="link5" quat="0.707105482511 0.707108079859 0 0" gravcomp="1">
                 <inertial pos="0 0 0" quat="0.499998163397 0.499999999997 0.500001836603 0.499999999997" mass="0.3" diaginertia="0.00012 0.00012 6e-05"/>
                 <joint name="wrist_yaw" range="-1.5708 1.5708" armature="0.02" damping="0.02"/>
                 <geom class="housing" size="0.0286 0.0242"/>
-                <geom class="collision" type="sphere" size="0.0264"/>
+                <geom name="link5_collision" class="collision" type="sphere" size="0.0264"/>
                 <body name="link6" quat="0.499998163397 0.499999999997 0.500001836603 0.499999999997" gravcomp="1">
                   <inertial pos="0 0 0.05" quat="1 0 0 0" mass="0.2" diaginertia="0.00018 0.00018 2.3e-05"/>
                   <joint name="wrist_roll" range="-2.88 2.88" armature="0.02" damping="0.02"/>
                   <geom class="housing" size="0.0286 0.0242"/>
                   <geom class="tool" size="0.0099" fromto="0 0 0 0 0 0.0901"/>
-                  <geom class="tool_collision" size="0.0099" fromto="0 0 0 0 0 0.0901"/>
+                  <geom name="tool_collision" class="tool_collision" size="0.0099" fromto="0 0 0 0 0 0.0901"/>
                   <site name="tool" pos="0 0 0.1" size="0.0066" rgba="1 0.2 0.2 1"/>
                 </body>
               </body>

@@ -23,6 +23,9 @@ from teleop_core import assets
 
 __all__ = ["Arm", "Plant"]
 
+COLLISION_GROUP = 3  # the geom group of the arms' collision shapes (assets/README.md)
+WALL_GROUP = 5  # wall boxes: geometry for distance queries only, never drawn or collided
+
 
 class Arm:
     """One serial arm of a loaded scene, found by the name prefix of its joints and sites.
@@ -71,6 +74,12 @@ class Arm:
             1.0 - model.body_gravcomp[self.body_ids]
         )
         self._M = np.zeros((model.nv, model.nv))
+        self._jacp = np.zeros((3, model.nv))
+        self._jacr = np.zeros((3, model.nv))
+        self.collision_geoms = np.array([
+            g for g in range(model.ngeom)
+            if model.geom_group[g] == COLLISION_GROUP and model.geom_bodyid[g] in set(self.body_ids)
+        ])  # fmt: skip
 
     def _joints_moving_site(self, site_id: int) -> int:
         """How many of the arm's joints, counted from the base, move a site.
@@ -139,6 +148,53 @@ class Arm:
             raise ValueError(f"arm {self.prefix!r} has no elbow site")
         return self._to_base(self.data.site_xpos[self.elbow_site_id])
 
+    def tool_jacobian(self) -> np.ndarray:
+        """The force-reflecting Jacobian of eq 18 at the tool, base frame, (6, n).
+
+        MuJoCo's ``mj_jacSite`` computes this very quantity; the tests check it
+        against ``jacobians.force_reflecting_jacobian`` (the paper's formula).
+        """
+        return self._site_jacobian(self.tool_site_id)
+
+    def elbow_jacobian(self) -> np.ndarray:
+        """Position Jacobian of the elbow point, base frame, (3, n): ``J_red`` of eq 15."""
+        J = self._site_jacobian(self.elbow_site_id)[:3]
+        J[:, self.elbow_joints :] = 0.0
+        return J
+
+    def point_jacobian(self, point_world, body_id: int) -> np.ndarray:
+        """Position Jacobian (base frame, (3, n)) of a point (world, m) fixed to a body."""
+        mujoco.mj_jac(
+            self.model, self.data, self._jacp, None, np.asarray(point_world, float), body_id
+        )
+        R = self.data.xmat[self.base_id].reshape(3, 3)
+        return R.T @ self._jacp[:, self.dof_adr]
+
+    def _site_jacobian(self, site_id: int) -> np.ndarray:
+        mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, site_id)
+        R = self.data.xmat[self.base_id].reshape(3, 3)
+        return np.vstack((R.T @ self._jacp[:, self.dof_adr], R.T @ self._jacr[:, self.dof_adr]))
+
+    def apply_torque(self, tau, drive_unactuated: bool = False) -> None:
+        """Command joint torques (N m, (n,)), held until the next call.
+
+        Actuated joints go through their MuJoCo motors (``ctrl``, clamped to
+        ``ctrlrange``); unactuated ones receive their torque only when
+        ``drive_unactuated`` (an idealised actuator, as the stability proof assumes).
+        """
+        tau = np.asarray(tau, dtype=float)
+        self.data.ctrl[self.actuator_ids[self.actuated]] = tau[self.actuated]
+        passive = self.dof_adr[~self.actuated]
+        self.data.qfrc_applied[passive] = tau[~self.actuated] if drive_unactuated else 0.0
+
+    def apply_external(self, tau) -> None:
+        """Add joint torques (N m, (n,)) from forces the world exerts on the arm (hand, walls).
+
+        They go in ``qfrc_applied`` next to any idealised-actuator torque and are not
+        clamped. Call ``Plant.clear_external()`` first each tick.
+        """
+        self.data.qfrc_applied[self.dof_adr] += tau
+
     def mass_matrix(self) -> np.ndarray:
         """Joint-space mass matrix including rotor armature, kg m^2, (n, n)."""
         mujoco.mj_fullM(self.model, self.data, self._M)
@@ -163,24 +219,48 @@ class Arm:
 
 
 class Plant:
-    """The MuJoCo model and data of a scene holding a master and a slave arm."""
+    """The MuJoCo model and data of a scene holding a master and a slave arm.
 
-    def __init__(
-        self,
-        scene: str | Path | None = None,
-        master_prefix: str = "master_",
-        slave_prefix: str = "slave_",
-    ):
+    ``max_walls`` box geoms (mocap bodies, no collisions) are added to the scene so
+    that walls can be placed, resized and removed without recompiling; the contact
+    forces are computed by the caller from ``wall_distance`` (eq 28), never by
+    MuJoCo's contact solver.
+    """
+
+    def __init__(self, scene: str | Path | None = None, master_prefix: str = "master_",
+                 slave_prefix: str = "slave_", max_walls: int = 16):  # fmt: skip
         path = Path(scene) if scene is not None else assets.SCENE
-        self.model = mujoco.MjModel.from_xml_path(str(path))
+        spec = mujoco.MjSpec.from_file(str(path))
+        for i in range(max_walls):
+            body = spec.worldbody.add_body(name=f"wall{i}", mocap=True, pos=PARKED)
+            body.add_geom(
+                name=f"wall{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.1, 0.1, 0.1],
+                contype=0, conaffinity=0, group=WALL_GROUP, rgba=[0, 0, 0, 0],
+            )  # fmt: skip
+        self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self.master = Arm(self.model, self.data, master_prefix)
         self.slave = Arm(self.model, self.data, slave_prefix, elbow_site="elbow")
+        self.wall_geoms = np.array([self.model.geom(f"wall{i}").id for i in range(max_walls)])
+        self.wall_mocap = np.array(
+            [self.model.body_mocapid[self.model.body(f"wall{i}").id] for i in range(max_walls)]
+        )
+        self._fromto = np.zeros(6)
         self.reset()
 
+    @property
+    def max_walls(self) -> int:
+        return self.wall_geoms.size
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
     def reset(self, keyframe: str = "home") -> None:
-        """Reset the state to a keyframe (``home`` by default) and recompute positions."""
+        """Reset the arms to a keyframe (``home`` by default), keeping the walls where they are."""
+        mocap_pos, mocap_quat = self.data.mocap_pos.copy(), self.data.mocap_quat.copy()
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key(keyframe).id)
+        self.data.mocap_pos[:], self.data.mocap_quat[:] = mocap_pos, mocap_quat
         self.forward()
 
     def forward(self) -> None:
@@ -188,3 +268,60 @@ class Plant:
 
     def step(self, n: int = 1) -> None:
         mujoco.mj_step(self.model, self.data, n)
+
+    def sense(self) -> None:
+        """Compute everything that depends on the current positions and velocities.
+
+        ``mj_step1``: kinematics, Jacobians, mass matrix, bias forces. Call it before
+        reading the arms and setting torques, then ``advance``; after a bare ``step``
+        MuJoCo's kinematic quantities lag the integrated ``qpos`` by one step.
+        """
+        mujoco.mj_step1(self.model, self.data)
+
+    def advance(self, n: int = 1) -> None:
+        """Integrate n physics steps with the torques held, after ``sense``."""
+        mujoco.mj_step2(self.model, self.data)
+        if n > 1:
+            mujoco.mj_step(self.model, self.data, n - 1)
+
+    def clear_external(self) -> None:
+        self.data.qfrc_applied[:] = 0.0
+
+    def set_wall(self, slot: int, center, wxyz, size) -> None:
+        """Place wall box ``slot`` (world center m, wxyz, full edge lengths m)."""
+        g, k = self.wall_geoms[slot], self.wall_mocap[slot]
+        half = 0.5 * np.asarray(size, dtype=float)
+        self.model.geom_size[g] = half
+        self.model.geom_rbound[g] = np.linalg.norm(half)
+        self.model.geom_aabb[g] = np.concatenate((np.zeros(3), half))
+        self.data.mocap_pos[k] = center
+        self.data.mocap_quat[k] = wxyz
+        mujoco.mj_kinematics(self.model, self.data)
+
+    def park_wall(self, slot: int) -> None:
+        self.data.mocap_pos[self.wall_mocap[slot]] = PARKED
+        mujoco.mj_kinematics(self.model, self.data)
+
+    def wall_distance(self, slot: int, geom: int, distmax: float):
+        """Signed distance (m, negative when penetrating) between an arm geom and a wall.
+
+        Returns ``(distance, point_a, point_b)``: the nearest points of the two
+        surfaces (world, m), in no promised order. Distances beyond ``distmax`` are
+        reported as ``distmax``.
+        """
+        dist = mujoco.mj_geomDistance(self.model, self.data, geom, self.wall_geoms[slot], distmax,
+                                      self._fromto)  # fmt: skip
+        return dist, self._fromto[:3].copy(), self._fromto[3:].copy()
+
+    def geom_name(self, geom: int) -> str:
+        return self.model.geom(geom).name or f"geom{geom}"
+
+    def geom_body(self, geom: int) -> int:
+        return int(self.model.geom_bodyid[geom])
+
+    def geom_bound(self, geom: int) -> tuple[np.ndarray, float]:
+        """World centre and bounding-sphere radius (m) of a geom."""
+        return self.data.geom_xpos[geom], float(self.model.geom_rbound[geom])
+
+
+PARKED = [0.0, 0.0, -100.0]  # where unused wall boxes wait, far below the floor

@@ -10,6 +10,12 @@ MATH_MODULES = [
     "teleop_core.euler_parameters",
     "teleop_core.jacobians",
     "teleop_core.dh",
+    "teleop_core.controller",
+    "teleop_core.gains",
+    "teleop_core.mapping",
+    "teleop_core.walls",
+    "teleop_core.lyapunov",
+    "teleop_core.state",
 ]
 
 

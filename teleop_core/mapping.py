@@ -1,0 +1,93 @@
+"""The workspace mapping from the master's base frame into the slave's (DESIGN.md section 2).
+
+The desk-sized master (0.64 m reach) drives a larger slave (1.35 m), so its tool pose
+is mapped before the error is taken:
+
+    x_m' = o + s R_o x_m        R_m' = R_o R_m R_t
+
+with an offset ``o`` (m), a rotation ``R_o`` between the two base frames, a position
+scale ``s`` and a fixed tool-frame rotation ``R_t`` that makes the two home
+orientations coincide (the master's handle is horizontal, the slave's tool points
+down). ``R_t`` acts on the master's tool frame, so angular velocities map through
+``R_o`` alone. The master's Jacobian then carries ``s R_o`` on its position rows and
+``R_o`` on its orientation rows, and ``e_dot = J_s qd_s - J_m qd_m`` still holds
+exactly, so the master torque stays the gradient of the coupling potential.
+
+The default scale is 2: the ratio of the reaches (1.35 / 0.64 = 2.1), rounded down so
+the slave's whole workspace is reached near the master's comfortable middle.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from teleop_core import euler_parameters as ep
+
+__all__ = ["DEFAULT_SCALE", "WorkspaceMapping"]
+
+DEFAULT_SCALE = 2.0
+SCALE_RANGE = (0.1, 10.0)
+
+
+@dataclass(frozen=True)
+class WorkspaceMapping:
+    """``x_m' = offset + scale R(rotation) x_m``, ``R_m' = R(rotation) R_m R(tool_rotation)``."""
+
+    offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    scale: float = DEFAULT_SCALE
+    rotation: np.ndarray = field(default_factory=lambda: np.array([1.0, 0, 0, 0]))
+    tool_rotation: np.ndarray = field(default_factory=lambda: np.array([1.0, 0, 0, 0]))
+
+    def __post_init__(self):
+        offset = np.asarray(self.offset, dtype=float)
+        if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+            raise ValueError(f"mapping offset must be 3 finite numbers (m), got {self.offset!r}")
+        if not isinstance(self.scale, (int, float)) or not math.isfinite(self.scale):
+            raise ValueError(f"position scale s must be a finite number, got {self.scale!r}")
+        if not SCALE_RANGE[0] <= self.scale <= SCALE_RANGE[1]:
+            raise ValueError(f"position scale s must be in {list(SCALE_RANGE)}, got {self.scale}")
+        object.__setattr__(self, "offset", offset)
+        object.__setattr__(self, "scale", float(self.scale))
+        object.__setattr__(self, "rotation", ep.canonical(self.rotation))
+        object.__setattr__(self, "tool_rotation", ep.canonical(self.tool_rotation))
+        object.__setattr__(self, "_R", ep.to_matrix(self.rotation))
+        object.__setattr__(self, "_R_tool", ep.to_matrix(self.tool_rotation))
+
+    @classmethod
+    def aligning(cls, x_m, q_m, x_s, q_s, scale: float = DEFAULT_SCALE, rotation=(1.0, 0, 0, 0)):
+        """The mapping that takes the master pose (x_m, q_m) onto the slave pose (x_s, q_s)."""
+        R_o = ep.to_matrix(rotation)
+        tool = ep.from_matrix(ep.to_matrix(q_m).T @ R_o.T @ ep.to_matrix(q_s))
+        offset = np.asarray(x_s, dtype=float) - scale * R_o @ np.asarray(x_m, dtype=float)
+        return cls(
+            offset=offset, scale=scale, rotation=np.asarray(rotation, float), tool_rotation=tool
+        )
+
+    def position(self, x_m) -> np.ndarray:
+        """Master tool point (m, master base frame) in the slave's base frame."""
+        return self.offset + self.scale * (self._R @ x_m)
+
+    def inverse_position(self, x) -> np.ndarray:
+        """A point of the slave's base frame back in the master's (the inverse of ``position``)."""
+        return self._R.T @ (np.asarray(x, dtype=float) - self.offset) / self.scale
+
+    def orientation_matrix(self, R_m: np.ndarray) -> np.ndarray:
+        return self._R @ R_m @ self._R_tool
+
+    def inverse_orientation_matrix(self, R: np.ndarray) -> np.ndarray:
+        return self._R.T @ R @ self._R_tool.T
+
+    def jacobian(self, J_mfr: np.ndarray) -> np.ndarray:
+        """The master's force-reflecting Jacobian (6, n) expressed in the mapped coordinates."""
+        return np.vstack((self.scale * (self._R @ J_mfr[:3]), self._R @ J_mfr[3:]))
+
+    def wrench_to_master(self, wrench) -> np.ndarray:
+        """A wrench on the mapped tool, as the equivalent wrench on the master's own tool.
+
+        Power is kept: ``F' . v' = F . v`` with ``v' = s R_o v``, so ``F = s R_o^T F'``;
+        moments map by ``R_o^T`` alone.
+        """
+        return np.concatenate((self.scale * (self._R.T @ wrench[:3]), self._R.T @ wrench[3:]))

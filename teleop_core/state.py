@@ -1,0 +1,58 @@
+"""The immutable snapshot of the loop that ``Teleoperator.state`` returns.
+
+Positions are in the world frame (m), orientations wxyz, wrenches ``[force (N);
+moment (N m)]`` in world axes. The error ``e`` is in the slave's base frame, where
+the paper takes it (after the workspace mapping). Arrays are read-only copies: a
+snapshot is safe to keep while the simulation runs on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from teleop_core.lyapunov import LyapunovTerms
+from teleop_core.walls import Contact
+
+__all__ = ["ArmState", "State", "frozen"]
+
+
+def frozen(a) -> np.ndarray:
+    out = np.array(a, dtype=float)
+    out.flags.writeable = False
+    return out
+
+
+@dataclass(frozen=True)
+class ArmState:
+    q: np.ndarray  # (n,) rad
+    qd: np.ndarray  # (n,) rad/s
+    tool_position: np.ndarray  # (3,) m, world
+    tool_wxyz: np.ndarray  # (4,)
+    torque: np.ndarray  # (n,) N m, the controller's command (before the motors' clamp)
+    elbow_position: np.ndarray | None = None  # (3,) m, world; slave only
+
+
+@dataclass(frozen=True)
+class State:
+    time: float  # s, simulated
+    master: ArmState
+    slave: ArmState
+    error: np.ndarray  # (6,) e = [x_s - x_m' (m); de], slave base frame
+    error_rate: np.ndarray  # (6,) e_dot
+    mapped_master_position: np.ndarray  # (3,) m, world: the master's tool mapped to the slave site
+    mapped_master_wxyz: np.ndarray  # (4,)
+    hand_target_position: np.ndarray  # (3,) m, world: x_des
+    hand_target_wxyz: np.ndarray  # (4,)
+    hand_wrench: np.ndarray  # (6,) what the hand applies to the master, at its tool
+    reflected_wrench: np.ndarray  # (6,) what the master applies to the operator's hand
+    contacts: tuple[Contact, ...]  # every slave-wall contact: (wall_id, point, force)
+    contact_depths: tuple[float, ...]  # m, the penetration of each contact
+    contact_geoms: tuple[str, ...]  # the slave geom of each contact
+    contact_force: np.ndarray  # (3,) N, the sum of the contact forces on the slave
+    elbow_error: np.ndarray  # (3,) m, x_elb_des - x_elb
+    lyapunov: float  # J, eq 22 + 28
+    lyapunov_terms: LyapunovTerms
+    power_in: float  # W, put in by moving the hand target over the last tick
+    energy_in: float  # J, put in since the start (or the last reset)

@@ -1,0 +1,116 @@
+"""Walls: oriented boxes in the slave's workspace, and the environment's contact law (eq 28).
+
+An environment wall is a spring/damper on the penetration depth ``d >= 0`` along the
+outward surface normal ``n`` (Jansen et al. 1990, eq 28):
+
+    F = max(0, K_env d - B_env v_n) n,    v_n = n . v = -d(d)/dt
+
+with ``v`` the velocity of the slave's contact point: the damper resists going in and
+eases coming out, so it dissipates ``B_env v_n^2``. It only pushes. It acts on the
+slave at the contact point through that point's Jacobian (eq 25), and adds
+``alpha/2 K_env d^2`` to the Lyapunov function.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from teleop_core import euler_parameters as ep
+
+__all__ = ["Contact", "Wall", "contact_force", "point_in_box"]
+
+KINDS = ("environment",)
+SIZE_RANGE = (0.001, 20.0)  # m, each full edge length
+STIFFNESS_RANGE = (1.0, 1e6)  # N/m
+DAMPING_RANGE = (0.0, 1e5)  # N s/m
+
+
+def _number(value, name: str, low: float, high: float, unit: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ValueError(f"wall {name} must be a number, got {value!r}")
+    if not math.isfinite(value) or not low <= value <= high:
+        raise ValueError(f"wall {name} must be in [{low:g}, {high:g}] {unit}, got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class Wall:
+    """A box: ``center`` (m, world), full edge lengths ``size`` (m), orientation ``wxyz``."""
+
+    center: np.ndarray
+    size: np.ndarray
+    wxyz: np.ndarray = (1.0, 0.0, 0.0, 0.0)
+    stiffness: float = 5000.0  # N/m
+    damping: float = 200.0  # N s/m
+    kind: str = "environment"
+
+    def __post_init__(self):
+        center = np.asarray(self.center, dtype=float)
+        if center.shape != (3,) or not np.all(np.isfinite(center)):
+            raise ValueError(f"wall center must be 3 finite numbers (m), got {self.center!r}")
+        size = np.asarray(self.size, dtype=float)
+        if size.shape != (3,) or not np.all(np.isfinite(size)):
+            raise ValueError(f"wall size must be 3 finite edge lengths (m), got {self.size!r}")
+        if np.any(size < SIZE_RANGE[0]) or np.any(size > SIZE_RANGE[1]):
+            raise ValueError(
+                f"wall size: each edge must be in {list(SIZE_RANGE)} m, got {size.tolist()}"
+            )
+        try:
+            wxyz = ep.canonical(self.wxyz)
+        except ValueError as err:
+            raise ValueError(f"wall wxyz: {err}") from None
+        if self.kind not in KINDS:
+            raise ValueError(f"wall kind must be one of {list(KINDS)}, got {self.kind!r}")
+        object.__setattr__(self, "center", center)
+        object.__setattr__(self, "size", size)
+        object.__setattr__(self, "wxyz", wxyz)
+        object.__setattr__(
+            self, "stiffness", _number(self.stiffness, "stiffness", *STIFFNESS_RANGE, "N/m")
+        )
+        object.__setattr__(
+            self, "damping", _number(self.damping, "damping", *DAMPING_RANGE, "N s/m")
+        )
+        for a in ("center", "size", "wxyz"):
+            getattr(self, a).flags.writeable = False
+
+    @property
+    def rotation(self) -> np.ndarray:
+        return ep.to_matrix(self.wxyz)
+
+
+class Contact(NamedTuple):
+    """One contact between the slave and a wall: which wall, where, and the force on the slave."""
+
+    wall_id: int
+    point: np.ndarray  # (3,) m, world, on the slave's surface
+    force: np.ndarray  # (3,) N, world, acting on the slave
+
+
+def contact_force(depth: float, normal_velocity: float, normal, stiffness: float, damping: float):
+    """Eq 28: ``max(0, K d - B v_n) n`` (N) on the slave, pushing out along the unit normal only.
+
+    ``depth`` d (m), ``normal_velocity`` v_n = n . v (m/s, positive moving out of the
+    wall), ``stiffness`` K (N/m), ``damping`` B (N s/m).
+    """
+    magnitude = stiffness * depth - damping * normal_velocity
+    return max(magnitude, 0.0) * np.asarray(normal)
+
+
+def point_in_box(point, center, rotation, half) -> tuple[float, np.ndarray]:
+    """Signed distance of a point to a box's surface (negative inside) and the outward face normal.
+
+    For a point inside, the normal is that of the nearest face: the direction in which
+    the point leaves the box soonest.
+    """
+    local = rotation.T @ (np.asarray(point) - center)
+    margin = half - np.abs(local)
+    k = int(np.argmin(margin))
+    normal = rotation[:, k] * (1.0 if local[k] >= 0 else -1.0)
+    if np.all(margin >= 0):
+        return -float(margin[k]), normal
+    outside = np.maximum(np.abs(local) - half, 0.0)
+    return float(np.linalg.norm(outside)), normal

@@ -1,0 +1,27 @@
+"""The README's headless example runs and says what it claims."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import re
+from pathlib import Path
+
+import numpy as np
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def test_headless_example_runs_and_reflects_the_contact_force():
+    text = README.read_text()
+    code = re.search(r"## Headless: script an experiment\n\n```python\n(.*?)```", text, re.S).group(
+        1
+    )
+    namespace: dict = {}
+    with contextlib.redirect_stdout(io.StringIO()):
+        exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102 - our own docs
+    s, tele = namespace["s"], namespace["tele"]
+    contact, reflected = np.linalg.norm(s.contact_force), np.linalg.norm(s.reflected_wrench[:3])
+    assert contact > 1.0
+    assert abs(reflected / (tele.force_ratio * contact) - 1.0) < 0.05
+    assert s.lyapunov <= s.energy_in
