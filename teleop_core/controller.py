@@ -21,9 +21,17 @@ from typing import NamedTuple
 
 import numpy as np
 
+from teleop_core import euler_angles as ea
 from teleop_core import euler_parameters as ep
 
-__all__ = ["Coupling", "coupling", "hand_wrench", "redundancy_torque"]
+__all__ = [
+    "Coupling",
+    "coupling",
+    "coupling_euler_angles",
+    "hand_wrench",
+    "null_space_torque",
+    "redundancy_torque",
+]
 
 
 class Coupling(NamedTuple):
@@ -33,6 +41,7 @@ class Coupling(NamedTuple):
     tau_master: np.ndarray  # (n_m,) N m, eq 16
     tau_slave: np.ndarray  # (n_s,) N m, eq 17 without gravity and redundancy terms
     W: np.ndarray  # (3, 3) eq 21
+    master_wrench: np.ndarray  # (6,) the wrench tau_master exerts at the master's tool point
 
 
 def error_and_W(q_m, q_s) -> tuple[np.ndarray, np.ndarray]:
@@ -46,20 +55,49 @@ def error_and_W(q_m, q_s) -> tuple[np.ndarray, np.ndarray]:
     return de, W
 
 
-def coupling(x_m, q_m, J_mfr, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v, alpha: float) -> Coupling:
+def coupling(x_m, q_m, J_mfr, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v, alpha: float,
+             G=None) -> Coupling:  # fmt: skip
     """Master and slave stiffness-control torques (eqs 16-17, 20-21).
 
     ``x_m`` (3,) m, ``q_m`` (4,) wxyz, ``J_mfr`` (6, n_m): the master's mapped tool pose
     and force-reflecting Jacobian; likewise the slave's. ``K_p``, ``K_v``: (6,) slave
-    gains (N/m, N m; N s/m, N m s); the master's are ``alpha`` times these.
+    gains (N/m, N m; N s/m, N m s); the master's are ``alpha`` times these. ``G``
+    (3, 3): when the commanded point ``x_m`` has been moved out of artificial walls
+    (``fixtures.project``), the Jacobian of that move; the master's position rows
+    become ``G J_mfr[:3]`` so the torque stays the gradient of the potential.
     """
     de, W = error_and_W(q_m, q_s)
     e = np.concatenate((x_s - x_m, de[1:]))
-    J_m = np.vstack((J_mfr[:3], W @ J_mfr[3:]))
+    J_pos = J_mfr[:3] if G is None else G @ J_mfr[:3]
+    J_m = np.vstack((J_pos, W @ J_mfr[3:]))
     J_s = np.vstack((J_sfr[:3], W @ J_sfr[3:]))
     e_dot = J_s @ qd_s - J_m @ qd_m
     F = K_p * e + K_v * e_dot
-    return Coupling(e, e_dot, F, alpha * (J_m.T @ F), -(J_s.T @ F), W)
+    F_pos = F[:3] if G is None else G.T @ F[:3]
+    master_wrench = alpha * np.concatenate((F_pos, W.T @ F[3:]))
+    return Coupling(e, e_dot, F, alpha * (J_m.T @ F), -(J_s.T @ F), W, master_wrench)
+
+
+def coupling_euler_angles(x_m, R_m, J_mfr, qd_m, x_s, R_s, J_sfr, qd_s, K_p, K_v, alpha: float,
+                          G=None) -> Coupling:  # fmt: skip
+    """The same stiffness controllers with a ZYX Euler-angle orientation error, for comparison.
+
+    ``e = [x_s - x_m; phi_s - phi_m]`` and each arm's orientation rows are its own
+    analytic Jacobian ``E(phi)^-1 J_omega``, singular at pitch +-90 deg (see
+    ``euler_angles``). ``R_m``, ``R_s``: (3, 3) rotations; otherwise as ``coupling``.
+    The ``W`` field holds the master's ``E^-1``.
+    """
+    phi_m, phi_s = ea.from_matrix(R_m), ea.from_matrix(R_s)
+    Ei_m, Ei_s = ea.rate_matrix_inverse(phi_m), ea.rate_matrix_inverse(phi_s)
+    e = np.concatenate((x_s - x_m, ea.angle_error(phi_m, phi_s)))
+    J_pos = J_mfr[:3] if G is None else G @ J_mfr[:3]
+    J_m = np.vstack((J_pos, Ei_m @ J_mfr[3:]))
+    J_s = np.vstack((J_sfr[:3], Ei_s @ J_sfr[3:]))
+    e_dot = J_s @ qd_s - J_m @ qd_m
+    F = K_p * e + K_v * e_dot
+    F_pos = F[:3] if G is None else G.T @ F[:3]
+    master_wrench = alpha * np.concatenate((F_pos, Ei_m.T @ F[3:]))
+    return Coupling(e, e_dot, F, alpha * (J_m.T @ F), -(J_s.T @ F), Ei_m, master_wrench)
 
 
 def redundancy_torque(J_elb, x_elb_des, x_elb, K_pselb, k_damp: float, qd_s) -> np.ndarray:
@@ -70,6 +108,18 @@ def redundancy_torque(J_elb, x_elb_des, x_elb, K_pselb, k_damp: float, qd_s) -> 
     semi-definite stiffness, ``k_damp`` N m s/rad. Returns (n,) N m.
     """
     return J_elb.T @ (np.asarray(K_pselb) * (x_elb_des - x_elb)) - k_damp * qd_s
+
+
+def null_space_torque(tau0, J, M) -> np.ndarray:
+    """The dynamically consistent null-space projection of a joint torque (Khatib 1987).
+
+    ``N^T tau0`` with ``N^T = I - J^T Jbar^T``, ``Jbar = M^-1 J^T (J M^-1 J^T)^-1``: the
+    part of ``tau0`` that makes no acceleration at the task ``J`` (6, n). The paper
+    avoids this construction (a pseudoinverse); it is here for comparison.
+    """
+    Minv_JT = np.linalg.solve(M, J.T)
+    J_bar = Minv_JT @ np.linalg.inv(J @ Minv_JT)
+    return tau0 - J.T @ (J_bar.T @ tau0)
 
 
 def hand_wrench(x_des, q_des, x_m, q_m, twist_m, K, B) -> tuple[np.ndarray, np.ndarray]:

@@ -6,6 +6,7 @@ With ``K_pm = alpha K_ps``, ``K_vm = alpha K_vs``, ``K_elb = alpha K_pselb`` and
     L = 1/2 qd_m^T M_m qd_m + alpha/2 qd_s^T M_s qd_s
       + 1/2 e^T K_pm e + 1/2 e_h^T K_phand e_h
       + alpha/2 e_elb^T K_pselb e_elb + alpha/2 sum K_env d^2
+      + alpha/2 sum K_i d_i^2                  (artificial walls, ``fixtures``)
 
 in joules. With the hand target still, ``dL/dt <= 0``; when the operator moves it,
 ``L(t) - L(0) <= energy put in``.
@@ -27,6 +28,7 @@ class LyapunovTerms(NamedTuple):
     hand: float  # J
     elbow: float  # J, weighted by alpha
     contact: float  # J, weighted by alpha
+    artificial: float = 0.0  # J, the artificial walls' springs, weighted by alpha
 
     @property
     def total(self) -> float:
@@ -34,9 +36,23 @@ class LyapunovTerms(NamedTuple):
 
 
 def lyapunov(
-    qd_m, M_m, qd_s, M_s, e, K_pm, e_h, K_phand, e_elb, K_pselb, depths, K_env, alpha: float
+    qd_m,
+    M_m,
+    qd_s,
+    M_s,
+    e,
+    K_pm,
+    e_h,
+    K_phand,
+    e_elb,
+    K_pselb,
+    depths,
+    K_env,
+    alpha: float,
+    artificial: float = 0.0,
 ) -> LyapunovTerms:
-    """Eq 22 with eq 28's contact terms. Gains as (6,) or (3,) diagonals; depths, K_env (k,)."""
+    """Eq 22 with eq 28's contact terms. Gains as (6,) or (3,) diagonals; depths, K_env (k,);
+    ``artificial`` the artificial walls' energy (J, already weighted)."""
     depths = np.asarray(depths, dtype=float)
     return LyapunovTerms(
         0.5 * float(qd_m @ M_m @ qd_m),
@@ -45,4 +61,5 @@ def lyapunov(
         0.5 * float(e_h @ (K_phand * e_h)),
         0.5 * alpha * float(e_elb @ (np.asarray(K_pselb) * e_elb)),
         0.5 * alpha * float(np.sum(np.asarray(K_env) * depths**2)),
+        float(artificial),
     )

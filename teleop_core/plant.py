@@ -195,6 +195,12 @@ class Arm:
         """
         self.data.qfrc_applied[self.dof_adr] += tau
 
+    def lightest_cartesian_mass(self) -> float:
+        """The smallest eigenvalue (kg) of the tool's translational inertia ``(J M^-1 J^T)^-1``."""
+        J = self.tool_jacobian()[:3]
+        inverse = J @ np.linalg.solve(self.mass_matrix(), J.T)
+        return float(1.0 / np.linalg.eigvalsh(inverse).max())
+
     def mass_matrix(self) -> np.ndarray:
         """Joint-space mass matrix including rotor armature, kg m^2, (n, n)."""
         mujoco.mj_fullM(self.model, self.data, self._M)

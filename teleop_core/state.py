@@ -43,16 +43,24 @@ class State:
     error_rate: np.ndarray  # (6,) e_dot
     mapped_master_position: np.ndarray  # (3,) m, world: the master's tool mapped to the slave site
     mapped_master_wxyz: np.ndarray  # (4,)
+    commanded_position: np.ndarray  # (3,) m, world: the mapped master moved out of artificial walls
     hand_target_position: np.ndarray  # (3,) m, world: x_des
     hand_target_wxyz: np.ndarray  # (4,)
     hand_wrench: np.ndarray  # (6,) what the hand applies to the master, at its tool
     reflected_wrench: np.ndarray  # (6,) what the master applies to the operator's hand
-    contacts: tuple[Contact, ...]  # every slave-wall contact: (wall_id, point, force)
+    artificial_wrench: np.ndarray  # (6,) the artificial walls' part of reflected_wrench
+    contacts: tuple[Contact, ...]  # every slave-wall contact: (wall_id, point, force); an
+    # artificial wall's contacts are its guard on the slave
     contact_depths: tuple[float, ...]  # m, the penetration of each contact
     contact_geoms: tuple[str, ...]  # the slave geom of each contact
-    contact_force: np.ndarray  # (3,) N, the sum of the contact forces on the slave
+    contact_force: np.ndarray  # (3,) N, the sum of the environment walls' forces on the slave
+    artificial_contacts: tuple[Contact, ...]  # (wall_id, surface point, wall force N) per
+    # artificial wall the command presses on; the operator feels force_ratio times it
     elbow_error: np.ndarray  # (3,) m, x_elb_des - x_elb
     lyapunov: float  # J, eq 22 + 28
     lyapunov_terms: LyapunovTerms
     power_in: float  # W, put in by moving the hand target over the last tick
     energy_in: float  # J, put in since the start (or the last reset)
+    clutched: bool = False
+    orientation: str = "euler_parameters"
+    redundancy: str = "elbow"

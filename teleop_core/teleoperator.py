@@ -1,10 +1,10 @@
 """``Teleoperator``: the paper's complete bilateral stiffness-control loop, headless.
 
 Each control tick (period T, default 1 ms) reads the plant, runs both stiffness
-controllers (eqs 16-17), the redundancy torque (eq 15), the operator's hand (eq 24)
-and the environment walls (eq 28), holds the torques for ``substeps`` physics steps,
-and accumulates the energy the hand puts in. ``state`` returns an immutable snapshot
-with the Lyapunov function (eq 22) at the current instant.
+controllers (eqs 16-17), the redundancy torque (eq 15), the operator's hand (eq 24),
+the environment walls (eq 28) and the artificial walls (``fixtures``), holds the
+torques for ``substeps`` physics steps, and counts the energy put in. ``state``
+returns an immutable snapshot with the Lyapunov function (eq 22) at that instant.
 
     from teleop_core import Teleoperator
     tele = Teleoperator()
@@ -14,7 +14,9 @@ with the Lyapunov function (eq 22) at the current instant.
     print(tele.state.error, tele.state.lyapunov)
 
 Commands may come from another thread while one thread steps; they take effect at
-the next tick boundary. Bad input raises ``ValueError`` and changes nothing.
+the next tick boundary. Bad input raises ``ValueError`` and changes nothing. Every
+command that changes L at once (a new target, gains, a wall, a mode, the mapping)
+adds that change to ``energy_in``, so ``L - L(0) <= energy_in`` is the passivity test.
 """
 
 from __future__ import annotations
@@ -29,7 +31,14 @@ from typing import NamedTuple
 import numpy as np
 
 from teleop_core import euler_parameters as ep
-from teleop_core.controller import coupling, hand_wrench, redundancy_torque
+from teleop_core.controller import (
+    coupling,
+    coupling_euler_angles,
+    hand_wrench,
+    null_space_torque,
+    redundancy_torque,
+)
+from teleop_core.fixtures import Fixture, project
 from teleop_core.gains import Gains
 from teleop_core.lyapunov import LyapunovTerms, lyapunov
 from teleop_core.mapping import DEFAULT_SCALE, WorkspaceMapping
@@ -37,11 +46,15 @@ from teleop_core.plant import Plant
 from teleop_core.state import ArmState, State, frozen
 from teleop_core.walls import Contact, Wall, contact_force, point_in_box
 
-__all__ = ["Teleoperator"]
+__all__ = ["ORIENTATIONS", "REDUNDANCIES", "Teleoperator"]
 
 CONTROL_PERIOD_RANGE = (0.2e-3, 20e-3)  # s
 MAX_PHYSICS_STEP = 0.5e-3  # s; the plant integrates at least this finely by default
 MAX_SUBSTEPS = 200
+ORIENTATIONS = ("euler_parameters", "euler_angles")
+REDUNDANCIES = ("elbow", "null_space", "off")
+OFFSET_RATE = 0.1  # m/s: how fast a new mapping offset is ramped in, so nothing jumps
+GUARD_DAMPING = 1.0  # the slave-side guard of artificial walls damps at m_slave / T (N s/m)
 
 
 class _Evaluation(NamedTuple):
@@ -56,12 +69,18 @@ class _Evaluation(NamedTuple):
     hand_wrench: np.ndarray  # master base frame
     hand_error: np.ndarray
     reflected_wrench: np.ndarray  # master base frame
+    artificial_wrench: np.ndarray  # master base frame: the artificial walls' part of it
     contacts: tuple[Contact, ...]
     contact_depths: tuple[float, ...]  # m, one per contact
+    contact_stiffness: tuple[float, ...]  # N/m, one per contact
     contact_geoms: tuple[str, ...]  # the slave geom of each contact
+    fixtures: tuple  # (wall_id, depth, normal, surface point) per artificial wall engaged
+    fixture_energy: float
+    faces: dict
     elbow_error: np.ndarray
     mapped_position: np.ndarray  # slave base frame
     mapped_wxyz: np.ndarray
+    commanded_position: np.ndarray  # slave base frame: after the artificial walls
     qd_master: np.ndarray
     qd_slave: np.ndarray
 
@@ -75,6 +94,12 @@ def _finite_vector(value, name: str, size: int) -> np.ndarray:
     return a
 
 
+def _choice(value, name: str, options: tuple[str, ...]) -> str:
+    if value not in options:
+        raise ValueError(f"{name} must be one of {list(options)}, got {value!r}")
+    return value
+
+
 class Teleoperator:
     """The bilateral loop: Kraft-style master, CESARm-style slave, hand, walls, monitors.
 
@@ -82,12 +107,16 @@ class Teleoperator:
     (``Gains``), ``control_period`` (s, in [0.2, 20] ms), ``substeps`` (physics steps
     per tick, default the fewest that keep the physics step <= 0.5 ms), ``scale``
     (position scale s of the workspace mapping), ``actuate_wrist_roll`` (drive the
-    Kraft's passive wrist roll too, as the stability proof assumes), ``max_walls``.
+    Kraft's passive wrist roll too, as the stability proof assumes), ``orientation``
+    (``"euler_parameters"``, the paper's, or ``"euler_angles"`` for the comparison),
+    ``redundancy`` (``"elbow"``: eq 15; ``"null_space"``: its dynamically consistent
+    projection, Khatib 1987; ``"off"``), ``max_walls``.
     """
 
     def __init__(self, scene: str | Path | None = None, gains: Gains | None = None,
                  control_period: float = 1e-3, substeps: int | None = None,
                  scale: float = DEFAULT_SCALE, actuate_wrist_roll: bool = False,
+                 orientation: str = "euler_parameters", redundancy: str = "elbow",
                  max_walls: int = 16):  # fmt: skip
         if gains is not None and not isinstance(gains, Gains):
             raise ValueError(f"gains must be a teleop_core.Gains, got {type(gains).__name__}")
@@ -95,18 +124,21 @@ class Teleoperator:
             raise ValueError(
                 f"actuate_wrist_roll must be True or False, got {actuate_wrist_roll!r}"
             )
+        self._orientation = _choice(orientation, "orientation", ORIENTATIONS)
+        self._redundancy = _choice(redundancy, "redundancy", REDUNDANCIES)
         self._lock = threading.RLock()
         self._plant = Plant(scene, max_walls=max_walls)
         self._gains = gains or Gains()
         self._actuate_wrist_roll = actuate_wrist_roll
         self._walls: dict[int, Wall] = {}
         self._wall_slot: dict[int, int] = {}
+        self._fixtures: tuple[Fixture, ...] = ()
         self._next_wall_id = 0
         self._control_period = 1e-3
         self._substeps = 2
         self._set_timing(control_period, substeps)
         self._mapping = self._home_mapping(scale)
-        self._elbow_target = self._plant.slave.elbow_position()
+        self._slave_mass = self._plant.slave.lightest_cartesian_mass()
         self._reset_operator()
 
     # ----------------------------------------------------------------- properties
@@ -126,6 +158,18 @@ class Teleoperator:
     @property
     def mapping(self) -> WorkspaceMapping:
         return self._mapping
+
+    @property
+    def orientation(self) -> str:
+        return self._orientation
+
+    @property
+    def redundancy(self) -> str:
+        return self._redundancy
+
+    @property
+    def clutched(self) -> bool:
+        return self._hold is not None
 
     @property
     def force_ratio(self) -> float:
@@ -148,6 +192,12 @@ class Teleoperator:
     @property
     def time(self) -> float:
         return self._plant.time
+
+    @property
+    def elbow_target(self) -> np.ndarray:
+        """The desired elbow position ``x_elb_des`` of eq 15 (m, world)."""
+        slave = self._plant.slave
+        return frozen(slave.base_position + slave.base_rotation @ self._elbow_target)
 
     # ------------------------------------------------------------------- commands
     def set_hand_target(self, position, wxyz) -> None:
@@ -181,21 +231,98 @@ class Teleoperator:
         with self._lock:
             self._set_timing(control_period, substeps)
 
-    def add_wall(self, center, size, wxyz=(1.0, 0.0, 0.0, 0.0), stiffness: float = 5000.0,
-                 damping: float = 200.0) -> int:  # fmt: skip
-        """Add an environment wall: a box (world center m, full edge lengths m, wxyz),
-        stiffness N/m, damping N s/m. Returns its id."""
-        wall = Wall(center, size, wxyz, stiffness, damping)
+    def set_mode(self, orientation: str | None = None, redundancy: str | None = None) -> None:
+        """Switch the orientation error or the redundancy resolution at run time."""
+        if orientation is not None:
+            _choice(orientation, "orientation", ORIENTATIONS)
+        if redundancy is not None:
+            _choice(redundancy, "redundancy", REDUNDANCIES)
+        with self._lock, self._accounting():
+            self._orientation = orientation or self._orientation
+            self._redundancy = redundancy or self._redundancy
+
+    def set_mapping(self, scale: float | None = None, offset=None) -> None:
+        """Change the position scale s or the offset o of the workspace mapping, without a jump.
+
+        A new ``scale`` re-indexes the offset so that the mapped master stays where it is;
+        a new ``offset`` (m, in the slave's base frame) is ramped in at 0.1 m/s.
+        """
         with self._lock:
-            free = sorted(set(range(self._plant.max_walls)) - set(self._wall_slot.values()))
-            if not free:
-                raise ValueError(f"at most {self._plant.max_walls} walls; remove one first")
-            wall_id = self._next_wall_id
-            self._next_wall_id += 1
+            mapping = self._mapping
+            if scale is not None:
+                x_m, _ = self._plant.master.tool_pose()
+                here = mapping.position(x_m)
+                trial = dataclasses.replace(mapping, scale=scale)  # validates scale
+                R = ep.to_matrix(trial.rotation)
+                mapping = dataclasses.replace(trial, offset=here - trial.scale * R @ x_m)
+            if offset is not None:
+                goal = _finite_vector(offset, "offset", 3)
+                if np.linalg.norm(goal - mapping.offset) > 10.0:
+                    raise ValueError(
+                        f"offset must move by at most 10 m at once, got {goal.tolist()}"
+                    )
             with self._accounting():
-                self._walls[wall_id], self._wall_slot[wall_id] = wall, free[0]
-                self._plant.set_wall(free[0], wall.center, wall.wxyz, wall.size)
-            return wall_id
+                self._mapping = mapping
+            if offset is not None:
+                self._offset_goal = goal
+            elif scale is not None:
+                self._offset_goal = mapping.offset
+
+    def set_elbow_target(self, position) -> None:
+        """Set the desired elbow position ``x_elb_des`` of eq 15 (m, world).
+
+        Only the components that ``K_pselb`` weights matter (by default the height).
+        """
+        p = _finite_vector(position, "position", 3)
+        slave = self._plant.slave
+        with self._lock, self._accounting():
+            self._elbow_target = slave.base_rotation.T @ (p - slave.base_position)
+
+    def clutch(self, engaged: bool) -> None:
+        """Index the master (Jansen et al.'s position-position systems call it a clutch).
+
+        Engaged: the slave holds its commanded pose and the master moves freely, feeling
+        nothing. Released: the mapping is re-indexed so that the master's new pose maps
+        onto the pose the slave holds, and nothing jumps.
+        """
+        if not isinstance(engaged, bool):
+            raise ValueError(f"engaged must be True or False, got {engaged!r}")
+        with self._lock:
+            if engaged == self.clutched:
+                return
+            ev = self._current()
+            if engaged:
+                with self._accounting():
+                    self._hold = (ev.commanded_position.copy(), ev.mapped_wxyz.copy())
+                return
+            x_hold, q_hold = self._hold
+            x_m, q_m = self._plant.master.tool_pose()
+            R_o = ep.to_matrix(self._mapping.rotation)
+            tool = ep.from_matrix(ep.to_matrix(q_m).T @ R_o.T @ ep.to_matrix(q_hold))
+            offset = x_hold - self._mapping.scale * R_o @ x_m
+            with self._accounting():
+                self._mapping = dataclasses.replace(
+                    self._mapping, offset=offset, tool_rotation=tool
+                )
+                self._offset_goal = offset
+                self._hold = None
+                self._faces = {}
+
+    def add_wall(self, center, size, wxyz=(1.0, 0.0, 0.0, 0.0), stiffness: float = 5000.0,
+                 damping: float = 200.0, kind: str = "environment",
+                 covers: str = "tool") -> int:  # fmt: skip
+        """Add a box wall (world center m, full edge lengths m, wxyz), stiffness N/m, damping
+        N s/m; ``kind`` ``"environment"`` (the slave touches it, eq 28) or ``"artificial"``
+        (the commanded motion may not enter it; ``covers="arm"`` keeps the slave's links
+        out too). Returns its id."""
+        return self._add(Wall(center, size, wxyz, stiffness, damping, kind, covers))
+
+    def add_plane(self, point, normal, stiffness: float = 5000.0, damping: float = 200.0,
+                  kind: str = "environment", covers: str = "tool") -> int:  # fmt: skip
+        """Add a half-space wall: everything behind the plane through ``point`` (m, world)
+        with outward ``normal``. Otherwise as ``add_wall``. Returns its id."""
+        return self._add(Wall.plane(point, normal, stiffness=stiffness, damping=damping,
+                                    kind=kind, covers=covers))  # fmt: skip
 
     def remove_wall(self, wall_id: int) -> None:
         with self._lock:
@@ -204,14 +331,17 @@ class Teleoperator:
             with self._accounting():
                 self._plant.park_wall(self._wall_slot.pop(wall_id))
                 del self._walls[wall_id]
+                self._faces.pop(wall_id, None)
+                self._rebuild_fixtures()
 
     def reset(self) -> None:
         """Return both arms to home at rest, the target to the master's home pose, time to 0.
 
-        Walls, gains, mapping and modes are kept.
+        Walls, gains, modes and the scale are kept; the offset and clutch are re-indexed.
         """
         with self._lock:
             self._plant.reset()
+            self._mapping = self._home_mapping(self._mapping.scale)
             self._reset_operator()
 
     def step(self, n: int = 1) -> None:
@@ -227,8 +357,7 @@ class Teleoperator:
     def state(self) -> State:
         """An immutable snapshot at the current instant (see ``teleop_core.state``)."""
         with self._lock:
-            ev = self._current()
-            return self._snapshot(ev)
+            return self._snapshot(self._current())
 
     # ------------------------------------------------------------------- internals
     def _set_timing(self, control_period, substeps) -> None:
@@ -264,11 +393,50 @@ class Teleoperator:
         R_b = master.base_rotation
         self._target_position = master.base_position + R_b @ x_m
         self._target_wxyz = ep.from_matrix(R_b @ ep.to_matrix(q_m))
+        self._elbow_target = self._plant.slave.elbow_position()
+        self._offset_goal = self._mapping.offset
+        self._hold = None
+        self._faces: dict = {}
         self._energy_in = 0.0
         self._energy_since_tick = 0.0
         self._power_in = 0.0
         self._cache: _Evaluation | None = None
         self._sensed = False
+
+    def _add(self, wall: Wall) -> int:
+        with self._lock:
+            free = sorted(set(range(self._plant.max_walls)) - set(self._wall_slot.values()))
+            if not free:
+                raise ValueError(f"at most {self._plant.max_walls} walls; remove one first")
+            wall_id = self._next_wall_id
+            self._next_wall_id += 1
+            with self._accounting():
+                self._walls[wall_id], self._wall_slot[wall_id] = wall, free[0]
+                self._plant.set_wall(free[0], *self._wall_pose(wall))
+                self._rebuild_fixtures()
+            return wall_id
+
+    @staticmethod
+    def _wall_pose(wall: Wall):
+        center, size = wall.box()
+        return center, wall.wxyz, size
+
+    def _rebuild_fixtures(self) -> None:
+        """The artificial walls in the slave's base frame, where the command lives."""
+        slave = self._plant.slave
+        R_b, p_b = slave.base_rotation, slave.base_position
+        self._fixtures = tuple(
+            Fixture(
+                wall_id,
+                R_b.T @ (w.center - p_b),
+                R_b.T @ w.rotation,
+                None if w.is_plane else 0.5 * w.size,
+                w.stiffness,
+                w.damping,
+            )  # fmt: skip
+            for wall_id, w in self._walls.items()
+            if w.kind == "artificial"
+        )
 
     def _invalidate(self) -> None:
         self._cache = None
@@ -308,7 +476,22 @@ class Teleoperator:
         _, e_h = hand_wrench(x_des, q_des, x_m, q_m, np.zeros(6), K, np.zeros(6))
         return 0.5 * float(e_h @ (K * e_h))
 
+    def _ramp_offset(self) -> None:
+        gap = self._offset_goal - self._mapping.offset
+        distance = float(np.linalg.norm(gap))
+        if distance == 0.0:
+            return
+        stride = OFFSET_RATE * self._control_period
+        offset = (
+            self._offset_goal
+            if distance <= stride
+            else self._mapping.offset + gap * (stride / distance)
+        )
+        with self._accounting():
+            self._mapping = dataclasses.replace(self._mapping, offset=offset)
+
     def _tick(self) -> None:
+        self._ramp_offset()
         ev = self._current()
         plant = self._plant
         plant.clear_external()
@@ -317,6 +500,7 @@ class Teleoperator:
         plant.master.apply_external(ev.tau_hand)
         plant.slave.apply_external(ev.tau_env)
         plant.advance(self._substeps)
+        self._faces = ev.faces
         self._cache = None
         self._sensed = False
         self._power_in = self._energy_since_tick / self._control_period
@@ -330,20 +514,46 @@ class Teleoperator:
         x_s, q_s = slave.tool_pose()
         J_mfr, J_sfr = master.tool_jacobian(), slave.tool_jacobian()
 
-        # Bilateral coupling in the slave's workspace (eqs 16-17, 20-21).
-        x_m_mapped = mapping.position(x_m)
-        q_m_mapped = ep.from_matrix(mapping.orientation_matrix(ep.to_matrix(q_m)))
-        c = coupling(x_m_mapped, q_m_mapped, mapping.jacobian(J_mfr), qd_m, x_s, q_s, J_sfr, qd_s,
-                     g.stiffness_slave(), g.damping_slave(), g.alpha)  # fmt: skip
-        on_master_mapped = g.alpha * np.concatenate((c.wrench[:3], c.W.T @ c.wrench[3:]))
-        reflected = mapping.wrench_to_master(on_master_mapped)
+        # The master's tool in the slave's workspace, then out of the artificial walls.
+        x_mapped = mapping.position(x_m)
+        R_mapped = mapping.orientation_matrix(ep.to_matrix(q_m))
+        q_mapped = ep.from_matrix(R_mapped)
+        J_mapped = mapping.jacobian(J_mfr)
+        if self._hold is not None:  # clutch: the slave holds, the master is let go
+            x_cmd, q_cmd = self._hold
+            J_cmd, G = np.zeros_like(J_mapped), None
+            fix = project(x_cmd, np.zeros(3), (), g.alpha)
+        else:
+            fix = project(x_mapped, J_mapped[:3] @ qd_m, self._fixtures, g.alpha, self._faces)
+            x_cmd, q_cmd, J_cmd, G = fix.point, q_mapped, J_mapped, fix.G
+
+        # Bilateral coupling (eqs 16-17, 20-21), with the chosen orientation error.
+        K_p, K_v = g.stiffness_slave(), g.damping_slave()
+        if self._orientation == "euler_parameters":
+            c = coupling(x_cmd, q_cmd, J_cmd, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v, g.alpha, G)
+        else:  # rad of angle error: a quarter of the per-de gain matches for small angles
+            K_p, K_v = K_p.copy(), K_v.copy()
+            K_p[3:] *= 0.25
+            K_v[3:] *= 0.25
+            R_cmd, R_s = ep.to_matrix(q_cmd), ep.to_matrix(q_s)
+            c = coupling_euler_angles(x_cmd, R_cmd, J_cmd, qd_m, x_s, R_s, J_sfr, qd_s,
+                                      K_p, K_v, g.alpha, G)  # fmt: skip
+        on_master = c.master_wrench + np.concatenate((fix.force, np.zeros(3)))
+        if self._hold is not None:
+            on_master = np.zeros(6)
+        reflected = mapping.wrench_to_master(on_master)
+        artificial = mapping.wrench_to_master(np.concatenate((fix.force, np.zeros(3))))
+        tau_master = J_mfr.T @ reflected + master.gravity_torque()
 
         # Redundancy (eq 15) and the slave's gravity feedforward.
         x_elb = slave.elbow_position()
-        tau_red = redundancy_torque(slave.elbow_jacobian(), self._elbow_target, x_elb, g.K_pselb,
+        elbow = np.asarray(g.K_pselb) if self._redundancy != "off" else np.zeros(3)
+        tau_red = redundancy_torque(slave.elbow_jacobian(), self._elbow_target, x_elb, elbow,
                                     g.k_damp, qd_s)  # fmt: skip
+        if self._redundancy == "null_space":
+            spring = tau_red + g.k_damp * qd_s
+            tau_red = null_space_torque(spring, J_sfr, slave.mass_matrix()) - g.k_damp * qd_s
         tau_slave = c.tau_slave + slave.gravity_torque() + tau_red
-        tau_master = c.tau_master + master.gravity_torque()
 
         # The operator's hand (eq 24), acting through J_mfr^T (eq 23).
         x_des, q_des = self._target_in_master_base()
@@ -351,64 +561,85 @@ class Teleoperator:
                                   g.damping_hand())  # fmt: skip
         tau_hand = J_mfr.T @ F_hand
 
-        contacts, depths, geoms, tau_env = self._environment(qd_s)
-        mapped_wxyz = ep.from_matrix(mapping.orientation_matrix(ep.to_matrix(q_m)))
+        contacts, depths, stiffness, geoms, tau_env = self._environment(qd_s)
         return _Evaluation(
             tau_master, tau_slave, tau_hand, tau_env, c.error, c.error_rate, F_hand, e_h,
-            reflected, contacts, depths, geoms, self._elbow_target - x_elb, x_m_mapped, mapped_wxyz,
-            qd_m, qd_s,
+            reflected, artificial, contacts, depths, stiffness, geoms, fix.active, fix.energy,
+            fix.faces, self._elbow_target - x_elb, x_mapped, q_mapped, x_cmd, qd_m, qd_s,
         )  # fmt: skip
 
     def _environment(self, qd_s):
-        """Eq 28 at every slave geom inside any wall; their joint torques through J^T (eq 25)."""
+        """Eq 28 at every slave geom inside a wall; their joint torques through J^T (eq 25).
+
+        Environment walls act on every collision shape. Artificial walls guard the
+        slave's tool (every shape with ``covers="arm"``) with the same law, their
+        stiffness, and a damping of ``GUARD_DAMPING m / T``, with m the slave's lightest
+        Cartesian mass: the command stops at the surface, and this guard stops the
+        heavy slave there too instead of letting its momentum carry it in. The
+        sampled damping ratio ``B T / m`` of 1 (below 2) keeps the guard stable at every T.
+        """
         plant, slave = self._plant, self._plant.slave
         tau = np.zeros(slave.n)
-        contacts, depths, geoms = [], [], []
+        contacts, depths, stiffness, geoms = [], [], [], []
         R_b = slave.base_rotation
+        guard = GUARD_DAMPING * self._slave_mass / self._control_period
         for wall_id, wall in self._walls.items():
             slot = self._wall_slot[wall_id]
-            R_w, half = wall.rotation, 0.5 * wall.size
+            center, size = wall.box()
+            R_w, half = wall.rotation, 0.5 * size
             wall_radius = float(np.linalg.norm(half))
-            for geom in slave.collision_geoms:
+            artificial = wall.kind == "artificial"
+            shapes = slave.collision_geoms
+            if artificial and wall.covers == "tool":
+                shapes = shapes[-1:]
+            for geom in shapes:
                 centre, radius = plant.geom_bound(geom)
-                if np.linalg.norm(centre - wall.center) > radius + wall_radius:
+                if np.linalg.norm(centre - center) > radius + wall_radius:
                     continue
                 dist, a, b = plant.wall_distance(slot, geom, 0.0)
                 if dist >= 0.0:
                     continue
-                sdf_a, face_a = point_in_box(a, wall.center, R_w, half)
-                sdf_b, face_b = point_in_box(b, wall.center, R_w, half)
+                sdf_a, face_a = point_in_box(a, center, R_w, half)
+                sdf_b, face_b = point_in_box(b, center, R_w, half)
                 deep, surface, face = (a, b, face_a) if sdf_a <= sdf_b else (b, a, face_b)
                 gap = surface - deep
                 normal = gap / np.linalg.norm(gap) if np.linalg.norm(gap) > 1e-9 else face
                 J_c = slave.point_jacobian(deep, plant.geom_body(geom))
                 velocity = R_b @ (J_c @ qd_s)
                 depth = -dist
-                force = contact_force(depth, normal @ velocity, normal, wall.stiffness,
-                                      wall.damping)  # fmt: skip
+                damping = guard if artificial else wall.damping
+                force = contact_force(depth, normal @ velocity, normal, wall.stiffness, damping)
                 tau += J_c.T @ (R_b.T @ force)
                 contacts.append(Contact(wall_id, frozen(deep), frozen(force)))
                 depths.append(depth)
+                stiffness.append(wall.stiffness)
                 geoms.append(plant.geom_name(geom))
-        return tuple(contacts), tuple(depths), tuple(geoms), tau
+        return tuple(contacts), tuple(depths), tuple(stiffness), tuple(geoms), tau
 
     def _lyapunov(self, ev: _Evaluation) -> LyapunovTerms:
         g, master, slave = self._gains, self._plant.master, self._plant.slave
-        depths = ev.contact_depths
-        K_env = [self._walls[c.wall_id].stiffness for c in ev.contacts]
+        K_pm = g.alpha * g.stiffness_slave()
+        if self._orientation == "euler_angles":
+            K_pm[3:] *= 0.25
+        elbow = np.asarray(g.K_pselb) if self._redundancy != "off" else np.zeros(3)
         return lyapunov(ev.qd_master, master.mass_matrix(), ev.qd_slave, slave.mass_matrix(),
-                        ev.error, g.alpha * g.stiffness_slave(), ev.hand_error, g.stiffness_hand(),
-                        ev.elbow_error, g.K_pselb, depths, K_env, g.alpha)  # fmt: skip
+                        ev.error, K_pm, ev.hand_error, g.stiffness_hand(), ev.elbow_error,
+                        elbow, ev.contact_depths, ev.contact_stiffness, g.alpha,
+                        ev.fixture_energy)  # fmt: skip
 
     def _snapshot(self, ev: _Evaluation) -> State:
         plant = self._plant
         master, slave = plant.master, plant.slave
 
+        def world_point(arm, x):
+            return frozen(arm.base_position + arm.base_rotation @ x)
+
         def world_pose(arm, x, q):
             R_b = arm.base_rotation
-            return frozen(arm.base_position + R_b @ x), frozen(
-                ep.from_matrix(R_b @ ep.to_matrix(q))
-            )
+            return world_point(arm, x), frozen(ep.from_matrix(R_b @ ep.to_matrix(q)))
+
+        def world_vector(arm, v):
+            return frozen(arm.base_rotation @ v)
 
         def world_wrench(arm, w):
             R_b = arm.base_rotation
@@ -418,29 +649,39 @@ class Teleoperator:
             p, q = world_pose(arm, *arm.tool_pose())
             return ArmState(frozen(arm.q), frozen(arm.qd), p, q, frozen(tau), elbow)
 
-        elbow_world = frozen(slave.base_position + slave.base_rotation @ slave.elbow_position())
         mapped_p, mapped_q = world_pose(slave, ev.mapped_position, ev.mapped_wxyz)
         terms = self._lyapunov(ev)
-        total = np.sum([c.force for c in ev.contacts], axis=0) if ev.contacts else np.zeros(3)
+        environment = [c.force for c in ev.contacts if self._walls[c.wall_id].kind == "environment"]
+        total = np.sum(environment, axis=0) if environment else np.zeros(3)
+        fixtures = tuple(
+            Contact(wall_id, world_point(slave, surface), world_vector(slave, force))
+            for wall_id, _, _, surface, force in ev.fixtures
+        )
         return State(
             time=plant.time,
             master=arm_state(master, ev.tau_master),
-            slave=arm_state(slave, ev.tau_slave, elbow_world),
+            slave=arm_state(slave, ev.tau_slave, world_point(slave, slave.elbow_position())),
             error=frozen(ev.error),
             error_rate=frozen(ev.error_rate),
             mapped_master_position=mapped_p,
             mapped_master_wxyz=mapped_q,
+            commanded_position=world_point(slave, ev.commanded_position),
             hand_target_position=frozen(self._target_position),
             hand_target_wxyz=frozen(self._target_wxyz),
             hand_wrench=world_wrench(master, ev.hand_wrench),
             reflected_wrench=world_wrench(master, ev.reflected_wrench),
+            artificial_wrench=world_wrench(master, ev.artificial_wrench),
             contacts=ev.contacts,
             contact_depths=ev.contact_depths,
             contact_geoms=ev.contact_geoms,
             contact_force=frozen(total),
-            elbow_error=frozen(slave.base_rotation @ ev.elbow_error),
+            artificial_contacts=fixtures,
+            elbow_error=world_vector(slave, ev.elbow_error),
             lyapunov=terms.total,
             lyapunov_terms=terms,
             power_in=self._power_in,
             energy_in=self._energy_in,
+            clutched=self.clutched,
+            orientation=self._orientation,
+            redundancy=self._redundancy,
         )

@@ -1,4 +1,10 @@
-"""Walls: oriented boxes in the slave's workspace, and the environment's contact law (eq 28).
+"""Walls: boxes and half-spaces in the slave's workspace, and the environment's contact law (eq 28).
+
+A wall is of one of two kinds. An ``"environment"`` wall is a physical object the
+slave touches: its force acts on the slave's geometry (this module). An
+``"artificial"`` wall is a virtual fixture on the commanded motion (``fixtures``); with
+``covers="arm"`` it also keeps the slave's elbow and links out, with the same law as
+an environment wall.
 
 An environment wall is a spring/damper on the penetration depth ``d >= 0`` along the
 outward surface normal ``n`` (Jansen et al. 1990, eq 28):
@@ -23,8 +29,10 @@ from teleop_core import euler_parameters as ep
 
 __all__ = ["Contact", "Wall", "contact_force", "point_in_box"]
 
-KINDS = ("environment",)
+KINDS = ("environment", "artificial")
+COVERS = ("tool", "arm")
 SIZE_RANGE = (0.001, 20.0)  # m, each full edge length
+PLANE_BOX = np.array([200.0, 200.0, 100.0])  # m: a half-space is drawn and queried as this box
 STIFFNESS_RANGE = (1.0, 1e6)  # N/m
 DAMPING_RANGE = (0.0, 1e5)  # N s/m
 
@@ -39,43 +47,79 @@ def _number(value, name: str, low: float, high: float, unit: str) -> float:
 
 @dataclass(frozen=True)
 class Wall:
-    """A box: ``center`` (m, world), full edge lengths ``size`` (m), orientation ``wxyz``."""
+    """A box, ``center`` (m, world), full edge lengths ``size`` (m) and orientation ``wxyz``;
+    or, with ``size=None``, the half-space below the plane through ``center`` whose outward
+    normal is the z axis of ``wxyz`` (see ``Wall.plane``).
+    """
 
     center: np.ndarray
-    size: np.ndarray
+    size: np.ndarray | None
     wxyz: np.ndarray = (1.0, 0.0, 0.0, 0.0)
     stiffness: float = 5000.0  # N/m
     damping: float = 200.0  # N s/m
     kind: str = "environment"
+    covers: str = "tool"  # artificial walls: "tool" (the commanded tool point) or "arm"
 
     def __post_init__(self):
         center = np.asarray(self.center, dtype=float)
         if center.shape != (3,) or not np.all(np.isfinite(center)):
             raise ValueError(f"wall center must be 3 finite numbers (m), got {self.center!r}")
-        size = np.asarray(self.size, dtype=float)
-        if size.shape != (3,) or not np.all(np.isfinite(size)):
-            raise ValueError(f"wall size must be 3 finite edge lengths (m), got {self.size!r}")
-        if np.any(size < SIZE_RANGE[0]) or np.any(size > SIZE_RANGE[1]):
-            raise ValueError(
-                f"wall size: each edge must be in {list(SIZE_RANGE)} m, got {size.tolist()}"
-            )
+        if self.size is not None:
+            size = np.asarray(self.size, dtype=float)
+            if size.shape != (3,) or not np.all(np.isfinite(size)):
+                raise ValueError(f"wall size must be 3 finite edge lengths (m), got {self.size!r}")
+            if np.any(size < SIZE_RANGE[0]) or np.any(size > SIZE_RANGE[1]):
+                raise ValueError(
+                    f"wall size: each edge must be in {list(SIZE_RANGE)} m, got {size.tolist()}"
+                )
+            size.flags.writeable = False
+            object.__setattr__(self, "size", size)
         try:
             wxyz = ep.canonical(self.wxyz)
         except ValueError as err:
             raise ValueError(f"wall wxyz: {err}") from None
         if self.kind not in KINDS:
             raise ValueError(f"wall kind must be one of {list(KINDS)}, got {self.kind!r}")
+        if self.covers not in COVERS:
+            raise ValueError(f"wall covers must be one of {list(COVERS)}, got {self.covers!r}")
+        stiffness = _number(self.stiffness, "stiffness", *STIFFNESS_RANGE, "N/m")
+        damping = _number(self.damping, "damping", *DAMPING_RANGE, "N s/m")
+        center.flags.writeable = False
+        wxyz.flags.writeable = False
         object.__setattr__(self, "center", center)
-        object.__setattr__(self, "size", size)
         object.__setattr__(self, "wxyz", wxyz)
-        object.__setattr__(
-            self, "stiffness", _number(self.stiffness, "stiffness", *STIFFNESS_RANGE, "N/m")
-        )
-        object.__setattr__(
-            self, "damping", _number(self.damping, "damping", *DAMPING_RANGE, "N s/m")
-        )
-        for a in ("center", "size", "wxyz"):
-            getattr(self, a).flags.writeable = False
+        object.__setattr__(self, "stiffness", stiffness)
+        object.__setattr__(self, "damping", damping)
+
+    @classmethod
+    def plane(cls, point, normal, **kwargs) -> Wall:
+        """The half-space behind the plane through ``point`` (m) with outward ``normal``."""
+        n = np.asarray(normal, dtype=float) if not isinstance(normal, str) else np.zeros(0)
+        if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
+            raise ValueError(f"plane normal must be 3 finite numbers, not all zero, got {normal!r}")
+        n = n / np.linalg.norm(n)
+        z = np.array([0.0, 0.0, 1.0])
+        c = float(z @ n)
+        if c < -1 + 1e-12:  # straight down: half a turn about x
+            wxyz = np.array([0.0, 1.0, 0.0, 0.0])
+        else:  # the shortest rotation taking z onto n
+            wxyz = np.concatenate(([1.0 + c], np.cross(z, n)))
+        return cls(point, None, wxyz, **kwargs)
+
+    @property
+    def is_plane(self) -> bool:
+        return self.size is None
+
+    @property
+    def normal(self) -> np.ndarray:
+        """The outward normal of a half-space (the z axis of ``wxyz``)."""
+        return self.rotation[:, 2]
+
+    def box(self) -> tuple[np.ndarray, np.ndarray]:
+        """Centre and full size (m) of the box that stands for this wall in distance queries."""
+        if not self.is_plane:
+            return self.center, self.size
+        return self.center - 0.5 * PLANE_BOX[2] * self.normal, PLANE_BOX
 
     @property
     def rotation(self) -> np.ndarray:
