@@ -45,14 +45,35 @@ class Coupling(NamedTuple):
 
 
 def error_and_W(q_m, q_s) -> tuple[np.ndarray, np.ndarray]:
-    """The orientation error ``(de4, de)`` (eqs 11-12, short way round) and its W (eq 21)."""
-    de = ep.relative(q_m, q_s)
-    W = ep.w_matrix(q_m, q_s)
-    # relative() flips to de4 >= 0; flip W with it so d(de)/dt = W (w_s - w_m) still holds.
-    eM4, eS4 = q_m[0], q_s[0]
-    if eM4 * eS4 + np.dot(q_m[1:], q_s[1:]) < 0.0:
-        W = -W
-    return de, W
+    """The orientation error ``(de4, de)`` (eqs 11-12, short way round) and its W (eq 21).
+
+    ``relative`` flips to ``de4 >= 0``; W flips with it, so ``d(de)/dt = W (w_s - w_m)``
+    still holds. Unit quaternions are trusted (this is the control loop's hot path).
+    """
+    de, sign = ep.relative_unchecked(q_m, q_s)
+    W = ep.w_matrix_unchecked(q_m, q_s)
+    return de, (W if sign > 0 else -W)
+
+
+def _task_jacobian(J_fr: np.ndarray, W: np.ndarray, G=None) -> np.ndarray:
+    """Eq 20, ``blockdiag(I3, W) J_fr``, with the position rows optionally through G."""
+    J = np.empty_like(J_fr)
+    if G is None:
+        J[:3] = J_fr[:3]
+    else:
+        np.matmul(G, J_fr[:3], out=J[:3])
+    np.matmul(W, J_fr[3:], out=J[3:])
+    return J
+
+
+def _couple(e, J_m, qd_m, J_s, qd_s, K_p, K_v, alpha, W, G) -> Coupling:
+    e_dot = J_s @ qd_s - J_m @ qd_m
+    F = K_p * e + K_v * e_dot
+    master_wrench = np.empty(6)
+    master_wrench[:3] = F[:3] if G is None else G.T @ F[:3]
+    master_wrench[3:] = W.T @ F[3:]
+    master_wrench *= alpha
+    return Coupling(e, e_dot, F, alpha * (J_m.T @ F), -(J_s.T @ F), W, master_wrench)
 
 
 def coupling(x_m, q_m, J_mfr, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v, alpha: float,
@@ -67,15 +88,11 @@ def coupling(x_m, q_m, J_mfr, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v, alpha: floa
     become ``G J_mfr[:3]`` so the torque stays the gradient of the potential.
     """
     de, W = error_and_W(q_m, q_s)
-    e = np.concatenate((x_s - x_m, de[1:]))
-    J_pos = J_mfr[:3] if G is None else G @ J_mfr[:3]
-    J_m = np.vstack((J_pos, W @ J_mfr[3:]))
-    J_s = np.vstack((J_sfr[:3], W @ J_sfr[3:]))
-    e_dot = J_s @ qd_s - J_m @ qd_m
-    F = K_p * e + K_v * e_dot
-    F_pos = F[:3] if G is None else G.T @ F[:3]
-    master_wrench = alpha * np.concatenate((F_pos, W.T @ F[3:]))
-    return Coupling(e, e_dot, F, alpha * (J_m.T @ F), -(J_s.T @ F), W, master_wrench)
+    e = np.empty(6)
+    e[:3] = x_s - x_m
+    e[3:] = de[1:]
+    return _couple(e, _task_jacobian(J_mfr, W, G), qd_m, _task_jacobian(J_sfr, W), qd_s,
+                   K_p, K_v, alpha, W, G)  # fmt: skip
 
 
 def coupling_euler_angles(x_m, R_m, J_mfr, qd_m, x_s, R_s, J_sfr, qd_s, K_p, K_v, alpha: float,
@@ -90,14 +107,8 @@ def coupling_euler_angles(x_m, R_m, J_mfr, qd_m, x_s, R_s, J_sfr, qd_s, K_p, K_v
     phi_m, phi_s = ea.from_matrix(R_m), ea.from_matrix(R_s)
     Ei_m, Ei_s = ea.rate_matrix_inverse(phi_m), ea.rate_matrix_inverse(phi_s)
     e = np.concatenate((x_s - x_m, ea.angle_error(phi_m, phi_s)))
-    J_pos = J_mfr[:3] if G is None else G @ J_mfr[:3]
-    J_m = np.vstack((J_pos, Ei_m @ J_mfr[3:]))
-    J_s = np.vstack((J_sfr[:3], Ei_s @ J_sfr[3:]))
-    e_dot = J_s @ qd_s - J_m @ qd_m
-    F = K_p * e + K_v * e_dot
-    F_pos = F[:3] if G is None else G.T @ F[:3]
-    master_wrench = alpha * np.concatenate((F_pos, Ei_m.T @ F[3:]))
-    return Coupling(e, e_dot, F, alpha * (J_m.T @ F), -(J_s.T @ F), Ei_m, master_wrench)
+    return _couple(e, _task_jacobian(J_mfr, Ei_m, G), qd_m, _task_jacobian(J_sfr, Ei_s), qd_s,
+                   K_p, K_v, alpha, Ei_m, G)  # fmt: skip
 
 
 def redundancy_torque(J_elb, x_elb_des, x_elb, K_pselb, k_damp: float, qd_s) -> np.ndarray:
@@ -107,7 +118,7 @@ def redundancy_torque(J_elb, x_elb_des, x_elb, K_pselb, k_damp: float, qd_s) -> 
     without its zero rows), ``K_pselb`` (3,) N/m the diagonal of a positive
     semi-definite stiffness, ``k_damp`` N m s/rad. Returns (n,) N m.
     """
-    return J_elb.T @ (np.asarray(K_pselb) * (x_elb_des - x_elb)) - k_damp * qd_s
+    return J_elb.T @ (K_pselb * (x_elb_des - x_elb)) - k_damp * qd_s
 
 
 def null_space_torque(tau0, J, M) -> np.ndarray:
@@ -133,7 +144,12 @@ def hand_wrench(x_des, q_des, x_m, q_m, twist_m, K, B) -> tuple[np.ndarray, np.n
     The master feels it through ``J_mfr^T`` (eq 23).
     """
     de, W = error_and_W(q_m, q_des)
-    e_h = np.concatenate((x_des - x_m, de[1:]))
+    e_h = np.empty(6)
+    e_h[:3] = x_des - x_m
+    e_h[3:] = de[1:]
     spring = K * e_h
-    wrench = np.concatenate((spring[:3], W.T @ spring[3:])) - B * twist_m
+    wrench = np.empty(6)
+    wrench[:3] = spring[:3]
+    wrench[3:] = W.T @ spring[3:]
+    wrench -= B * twist_m
     return wrench, e_h

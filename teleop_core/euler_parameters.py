@@ -21,6 +21,8 @@ nonzero quaternion that is not of unit norm is normalized.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = [
@@ -33,7 +35,7 @@ __all__ = [
     "skew",
     "to_matrix",
     "w_matrix",
-]
+]  # and, for the control loop, *_unchecked variants of the same equations
 
 _EYE3 = np.eye(3)
 
@@ -89,9 +91,7 @@ def to_matrix(q) -> np.ndarray:
 
     ``R = (e4^2 - e.e) I + 2 e e^T + 2 e4 skew(e)``. ``q``: (4,) wxyz -> R: (3, 3).
     """
-    q = _quaternion(q, "q")
-    e4, e = q[0], q[1:]
-    return (e4 * e4 - e @ e) * _EYE3 + 2.0 * np.outer(e, e) + 2.0 * e4 * skew(e)
+    return matrix_unchecked(_quaternion(q, "q"))
 
 
 def from_matrix(R) -> np.ndarray:
@@ -108,24 +108,7 @@ def from_matrix(R) -> np.ndarray:
         raise ValueError("R must be finite")
     if not np.allclose(R.T @ R, _EYE3, atol=1e-6) or np.linalg.det(R) < 0.0:
         raise ValueError("R must be a rotation matrix (orthonormal, det +1)")
-    trace = R[0, 0] + R[1, 1] + R[2, 2]
-    pivots = np.array([trace, R[0, 0], R[1, 1], R[2, 2]])
-    k = int(np.argmax(pivots))
-    if k == 0:
-        w = 0.5 * np.sqrt(max(1.0 + trace, 0.0))
-        q = np.array([w, R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-        q[1:] /= 4.0 * w
-    else:
-        i = k - 1
-        j, m = (i + 1) % 3, (i + 2) % 3
-        v = 0.5 * np.sqrt(max(1.0 + 2.0 * R[i, i] - trace, 0.0))
-        q = np.empty(4)
-        q[0] = (R[m, j] - R[j, m]) / (4.0 * v)
-        q[1 + i] = v
-        q[1 + j] = (R[j, i] + R[i, j]) / (4.0 * v)
-        q[1 + m] = (R[m, i] + R[i, m]) / (4.0 * v)
-    q /= np.sqrt(q @ q)
-    return -q if q[0] < 0.0 else q
+    return from_matrix_unchecked(R)
 
 
 def rates(q, omega) -> np.ndarray:
@@ -148,14 +131,7 @@ def relative(q_m, q_s) -> np.ndarray:
     negated when ``de4 < 0`` so the error takes the short way round.
     ``q_m``, ``q_s``: (4,) wxyz -> (4,) wxyz ``[de4, de]``, ``de`` in the master frame {M}.
     """
-    q_m = _quaternion(q_m, "q_m")
-    q_s = _quaternion(q_s, "q_s")
-    eM4, eM = q_m[0], q_m[1:]
-    eS4, eS = q_s[0], q_s[1:]
-    de = eM4 * eS - eS4 * eM - np.cross(eM, eS)
-    de4 = eM4 * eS4 + eM @ eS
-    out = np.concatenate(([de4], de))
-    return -out if de4 < 0.0 else out
+    return relative_unchecked(_quaternion(q_m, "q_m"), _quaternion(q_s, "q_s"))[0]
 
 
 def w_matrix(q_m, q_s) -> np.ndarray:
@@ -168,8 +144,71 @@ def w_matrix(q_m, q_s) -> np.ndarray:
     of eq 11 as written (no short-way flip); ``-q`` for either arm flips both.
     ``q_m``, ``q_s``: (4,) wxyz -> (3, 3), per radian.
     """
-    q_m = _quaternion(q_m, "q_m")
-    q_s = _quaternion(q_s, "q_s")
-    eM4, eM = q_m[0], q_m[1:]
-    eS4, eS = q_s[0], q_s[1:]
-    return 0.5 * (np.outer(eS, eM) + (eS4 * _EYE3 - skew(eS)) @ (eM4 * _EYE3 - skew(eM)))
+    return w_matrix_unchecked(_quaternion(q_m, "q_m"), _quaternion(q_s, "q_s"))
+
+
+# The same equations without input checks, for the control loop's hot path: unit
+# quaternions (any indexable of 4 floats) and rotation matrices are trusted.
+
+
+def matrix_unchecked(q) -> np.ndarray:
+    """Eq 5 written out entry by entry (as printed in the paper); q must be unit."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return np.array(
+        [
+            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
+            [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
+            [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
+        ]
+    )
+
+
+def from_matrix_unchecked(R) -> np.ndarray:
+    """Shepperd's method on a trusted rotation matrix; canonical (w >= 0)."""
+    r00, r01, r02 = float(R[0, 0]), float(R[0, 1]), float(R[0, 2])
+    r10, r11, r12 = float(R[1, 0]), float(R[1, 1]), float(R[1, 2])
+    r20, r21, r22 = float(R[2, 0]), float(R[2, 1]), float(R[2, 2])
+    trace = r00 + r11 + r22
+    if trace >= r00 and trace >= r11 and trace >= r22:
+        w = 0.5 * math.sqrt(max(1.0 + trace, 0.0))
+        f = 0.25 / w
+        q = (w, (r21 - r12) * f, (r02 - r20) * f, (r10 - r01) * f)
+    elif r00 >= r11 and r00 >= r22:
+        x = 0.5 * math.sqrt(max(1.0 + 2.0 * r00 - trace, 0.0))
+        f = 0.25 / x
+        q = ((r21 - r12) * f, x, (r10 + r01) * f, (r20 + r02) * f)
+    elif r11 >= r22:
+        y = 0.5 * math.sqrt(max(1.0 + 2.0 * r11 - trace, 0.0))
+        f = 0.25 / y
+        q = ((r02 - r20) * f, (r10 + r01) * f, y, (r21 + r12) * f)
+    else:
+        z = 0.5 * math.sqrt(max(1.0 + 2.0 * r22 - trace, 0.0))
+        f = 0.25 / z
+        q = ((r10 - r01) * f, (r20 + r02) * f, (r21 + r12) * f, z)
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    if q[0] < 0.0:
+        n = -n
+    return np.array([q[0] / n, q[1] / n, q[2] / n, q[3] / n])
+
+
+def relative_unchecked(q_m, q_s) -> tuple[np.ndarray, float]:
+    """Eqs 11-12 on trusted unit quaternions: ``([de4, de], sign)``, with ``sign = -1``
+    when the short way round flipped eq 11's result (so W must flip with it)."""
+    m4, m1, m2, m3 = q_m[0], q_m[1], q_m[2], q_m[3]
+    s4, s1, s2, s3 = q_s[0], q_s[1], q_s[2], q_s[3]
+    de4 = m4 * s4 + m1 * s1 + m2 * s2 + m3 * s3
+    d1 = m4 * s1 - s4 * m1 - (m2 * s3 - m3 * s2)
+    d2 = m4 * s2 - s4 * m2 - (m3 * s1 - m1 * s3)
+    d3 = m4 * s3 - s4 * m3 - (m1 * s2 - m2 * s1)
+    if de4 < 0.0:
+        return np.array([-de4, -d1, -d2, -d3]), -1.0
+    return np.array([de4, d1, d2, d3]), 1.0
+
+
+def w_matrix_unchecked(q_m, q_s) -> np.ndarray:
+    """Eq 21 (corrected) on trusted unit quaternions, without the short-way flip."""
+    m4, m1, m2, m3 = q_m[0], q_m[1], q_m[2], q_m[3]
+    s4, s1, s2, s3 = q_s[0], q_s[1], q_s[2], q_s[3]
+    A = np.array([[s4, s3, -s2], [-s3, s4, s1], [s2, -s1, s4]])  # eS4 I - skew(eS)
+    B = np.array([[m4, m3, -m2], [-m3, m4, m1], [m2, -m1, m4]])  # eM4 I - skew(eM)
+    return 0.5 * (np.outer((s1, s2, s3), (m1, m2, m3)) + A @ B)

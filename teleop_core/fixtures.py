@@ -52,7 +52,7 @@ class Fixture(NamedTuple):
 
 class Projection(NamedTuple):
     point: np.ndarray  # (3,) x_c, the command moved out of every wall (m)
-    G: np.ndarray  # (3, 3) d x_c / d x
+    G: np.ndarray | None  # (3, 3) d x_c / d x; None when no wall moved it (the identity)
     force: np.ndarray  # (3,) N, the walls' force on the commanded point (acts on the master)
     energy: float  # J, sum alpha/2 K_i d_i^2
     faces: dict  # wall id -> (axis, sign) of the face each engaged box is held on
@@ -92,6 +92,8 @@ def project(x, velocity, fixtures, alpha: float, faces: dict | None = None) -> P
     ``velocity`` (m/s, (3,)) is the command's, for the walls' damping; ``faces`` the
     faces held since the last tick (``Projection.faces`` of the previous call).
     """
+    if not fixtures:
+        return Projection(x, None, np.zeros(3), 0.0, {}, ())
     faces = faces or {}
     point, G = np.array(x, dtype=float), np.eye(3)
     force, energy = np.zeros(3), 0.0
@@ -110,4 +112,4 @@ def project(x, velocity, fixtures, alpha: float, faces: dict | None = None) -> P
         if face is not None:
             held[f.wall_id] = face
         active.append((f.wall_id, depth, n, point.copy(), push * n))
-    return Projection(point, G, force, energy, held, tuple(active))
+    return Projection(point, G if active else None, force, energy, held, tuple(active))

@@ -55,6 +55,7 @@ class WorkspaceMapping:
         object.__setattr__(self, "tool_rotation", ep.canonical(self.tool_rotation))
         object.__setattr__(self, "_R", ep.to_matrix(self.rotation))
         object.__setattr__(self, "_R_tool", ep.to_matrix(self.tool_rotation))
+        object.__setattr__(self, "_sR", self.scale * self._R)
 
     @classmethod
     def aligning(cls, x_m, q_m, x_s, q_s, scale: float = DEFAULT_SCALE, rotation=(1.0, 0, 0, 0)):
@@ -68,7 +69,7 @@ class WorkspaceMapping:
 
     def position(self, x_m) -> np.ndarray:
         """Master tool point (m, master base frame) in the slave's base frame."""
-        return self.offset + self.scale * (self._R @ x_m)
+        return self.offset + self._sR @ x_m
 
     def inverse_position(self, x) -> np.ndarray:
         """A point of the slave's base frame back in the master's (the inverse of ``position``)."""
@@ -82,7 +83,10 @@ class WorkspaceMapping:
 
     def jacobian(self, J_mfr: np.ndarray) -> np.ndarray:
         """The master's force-reflecting Jacobian (6, n) expressed in the mapped coordinates."""
-        return np.vstack((self.scale * (self._R @ J_mfr[:3]), self._R @ J_mfr[3:]))
+        J = np.empty_like(J_mfr)
+        np.matmul(self._sR, J_mfr[:3], out=J[:3])
+        np.matmul(self._R, J_mfr[3:], out=J[3:])
+        return J
 
     def wrench_to_master(self, wrench) -> np.ndarray:
         """A wrench on the mapped tool, as the equivalent wrench on the master's own tool.
@@ -90,4 +94,7 @@ class WorkspaceMapping:
         Power is kept: ``F' . v' = F . v`` with ``v' = s R_o v``, so ``F = s R_o^T F'``;
         moments map by ``R_o^T`` alone.
         """
-        return np.concatenate((self.scale * (self._R.T @ wrench[:3]), self._R.T @ wrench[3:]))
+        out = np.empty(6)
+        out[:3] = self._sR.T @ wrench[:3]
+        out[3:] = self._R.T @ wrench[3:]
+        return out

@@ -20,11 +20,19 @@ import mujoco
 import numpy as np
 
 from teleop_core import assets
+from teleop_core.euler_parameters import from_matrix_unchecked
 
 __all__ = ["Arm", "Plant"]
 
 COLLISION_GROUP = 3  # the geom group of the arms' collision shapes (assets/README.md)
 WALL_GROUP = 5  # wall boxes: geometry for distance queries only, never drawn or collided
+
+
+def _as_slice(indices: np.ndarray):
+    """A slice for consecutive indices (a view when indexing), else the indices themselves."""
+    if indices.size and np.all(np.diff(indices) == 1):
+        return slice(int(indices[0]), int(indices[-1]) + 1)
+    return indices
 
 
 class Arm:
@@ -73,6 +81,21 @@ class Arm:
         self._gravity_weight = model.body_mass[self.body_ids] * (
             1.0 - model.body_gravcomp[self.body_ids]
         )
+        gravcomp = model.body_gravcomp[self.body_ids]
+        self._gravity = (
+            "none" if np.all(gravcomp == 1.0) else "plain" if np.all(gravcomp == 0.0) else "mixed"
+        )
+        # The arm's bodies form one chain, so body j's subtree is the arm from joint j on.
+        self._subtree_mass = model.body_subtreemass[self.body_ids].copy()
+        # Arms have contiguous joints: slices give views instead of copies.
+        self._q = _as_slice(self.qpos_adr)
+        self._dofs = _as_slice(self.dof_adr)
+        # The base is fixed in the world (the Plant runs kinematics before making arms).
+        self._p_base = data.xpos[self.base_id].copy()
+        self._R_base = data.xmat[self.base_id].reshape(3, 3).copy()
+        self._aligned = bool(np.allclose(self._R_base, np.eye(3), atol=1e-12))
+        self._ctrl = _as_slice(self.actuator_ids[self.actuated])
+        self._passive = self.dof_adr[~self.actuated]
         self._M = np.zeros((model.nv, model.nv))
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
@@ -103,30 +126,32 @@ class Arm:
 
     @property
     def base_position(self) -> np.ndarray:
-        return self.data.xpos[self.base_id].copy()
+        return self._p_base.copy()
 
     @property
     def base_rotation(self) -> np.ndarray:
-        return self.data.xmat[self.base_id].reshape(3, 3).copy()
+        return self._R_base.copy()
 
     def _to_base(self, p_world: np.ndarray) -> np.ndarray:
-        R = self.data.xmat[self.base_id].reshape(3, 3)
-        return (np.asarray(p_world) - self.data.xpos[self.base_id]) @ R
+        d = np.asarray(p_world) - self._p_base
+        return d if self._aligned else d @ self._R_base
+
+    def _rotate_to_base(self, R_world: np.ndarray) -> np.ndarray:
+        return R_world if self._aligned else self._R_base.T @ R_world
 
     @property
     def q(self) -> np.ndarray:
         """Joint angles (rad), (n,)."""
-        return self.data.qpos[self.qpos_adr].copy()
+        return self.data.qpos[self._q].copy()
 
     @property
     def qd(self) -> np.ndarray:
         """Joint rates (rad/s), (n,)."""
-        return self.data.qvel[self.dof_adr].copy()
+        return self.data.qvel[self._dofs].copy()
 
     def joint_axes(self) -> np.ndarray:
         """Unit joint axes ``z_{i-1}`` in the base frame, (n, 3)."""
-        R = self.data.xmat[self.base_id].reshape(3, 3)
-        return self.data.xaxis[self.joint_ids] @ R
+        return self.data.xaxis[self.joint_ids] @ self._R_base
 
     def joint_anchors(self) -> np.ndarray:
         """A point on each joint axis (the DH frame origin) in the base frame, m, (n, 3)."""
@@ -134,13 +159,13 @@ class Arm:
 
     def tool_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Tool point (m, (3,)) and canonical orientation (wxyz, (4,)) in the base frame."""
-        R_base = self.data.xmat[self.base_id].reshape(3, 3)
-        R = R_base.T @ self.data.site_xmat[self.tool_site_id].reshape(3, 3)
-        wxyz = np.empty(4)
-        mujoco.mju_mat2Quat(wxyz, R.ravel())
-        if wxyz[0] < 0.0:
-            wxyz = -wxyz
-        return self._to_base(self.data.site_xpos[self.tool_site_id]), wxyz
+        p, R = self.tool_frame()
+        return p, from_matrix_unchecked(R)
+
+    def tool_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        """Tool point (m, (3,)) and rotation matrix (3, 3) in the base frame."""
+        R = self._rotate_to_base(self.data.site_xmat[self.tool_site_id].reshape(3, 3))
+        return self._to_base(self.data.site_xpos[self.tool_site_id]), R
 
     def elbow_position(self) -> np.ndarray:
         """The elbow point (origin of joint 4's frame) in the base frame, m, (3,)."""
@@ -164,16 +189,19 @@ class Arm:
 
     def point_jacobian(self, point_world, body_id: int) -> np.ndarray:
         """Position Jacobian (base frame, (3, n)) of a point (world, m) fixed to a body."""
-        mujoco.mj_jac(
-            self.model, self.data, self._jacp, None, np.asarray(point_world, float), body_id
-        )
-        R = self.data.xmat[self.base_id].reshape(3, 3)
-        return R.T @ self._jacp[:, self.dof_adr]
+        mujoco.mj_jac(self.model, self.data, self._jacp, None, point_world, body_id)
+        J = self._jacp[:, self._dofs]
+        return J.copy() if self._aligned else self._R_base.T @ J
 
     def _site_jacobian(self, site_id: int) -> np.ndarray:
         mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, site_id)
-        R = self.data.xmat[self.base_id].reshape(3, 3)
-        return np.vstack((R.T @ self._jacp[:, self.dof_adr], R.T @ self._jacr[:, self.dof_adr]))
+        J = np.empty((6, self.n))
+        if self._aligned:
+            J[:3], J[3:] = self._jacp[:, self._dofs], self._jacr[:, self._dofs]
+        else:
+            J[:3] = self._R_base.T @ self._jacp[:, self._dofs]
+            J[3:] = self._R_base.T @ self._jacr[:, self._dofs]
+        return J
 
     def apply_torque(self, tau, drive_unactuated: bool = False) -> None:
         """Command joint torques (N m, (n,)), held until the next call.
@@ -182,10 +210,9 @@ class Arm:
         ``ctrlrange``); unactuated ones receive their torque only when
         ``drive_unactuated`` (an idealised actuator, as the stability proof assumes).
         """
-        tau = np.asarray(tau, dtype=float)
-        self.data.ctrl[self.actuator_ids[self.actuated]] = tau[self.actuated]
-        passive = self.dof_adr[~self.actuated]
-        self.data.qfrc_applied[passive] = tau[~self.actuated] if drive_unactuated else 0.0
+        self.data.ctrl[self._ctrl] = tau[self.actuated]
+        if self._passive.size:
+            self.data.qfrc_applied[self._passive] = tau[~self.actuated] if drive_unactuated else 0.0
 
     def apply_external(self, tau) -> None:
         """Add joint torques (N m, (n,)) from forces the world exerts on the arm (hand, walls).
@@ -193,7 +220,7 @@ class Arm:
         They go in ``qfrc_applied`` next to any idealised-actuator torque and are not
         clamped. Call ``Plant.clear_external()`` first each tick.
         """
-        self.data.qfrc_applied[self.dof_adr] += tau
+        self.data.qfrc_applied[self._dofs] += tau
 
     def lightest_cartesian_mass(self) -> float:
         """The smallest eigenvalue (kg) of the tool's translational inertia ``(J M^-1 J^T)^-1``."""
@@ -204,7 +231,9 @@ class Arm:
     def mass_matrix(self) -> np.ndarray:
         """Joint-space mass matrix including rotor armature, kg m^2, (n, n)."""
         mujoco.mj_fullM(self.model, self.data, self._M)
-        return self._M[np.ix_(self.dof_adr, self.dof_adr)]
+        if isinstance(self._dofs, slice):
+            return self._M[self._dofs, self._dofs].copy()
+        return self._M[np.ix_(self._dofs, self._dofs)]
 
     def gravity_torque(self) -> np.ndarray:
         """Joint torque (N m) that holds the arm still against gravity, (n,).
@@ -213,15 +242,19 @@ class Arm:
         ``gravcomp``) is left out, so it is zero for the counterbalanced master.
         For joint j, ``tau_j = -z_j . sum_{k >= j} (c_k - p_j) x m_k g``.
         """
-        w = self._gravity_weight
-        c = self.data.xipos[self.body_ids]
-        mass_after = np.cumsum(w[::-1])[::-1]
-        moment_after = np.cumsum((w[:, None] * c)[::-1], axis=0)[::-1]
-        lever = moment_after - mass_after[:, None] * self.data.xanchor[self.joint_ids]
-        torque = np.einsum(
-            "ij,ij->i", self.data.xaxis[self.joint_ids], np.cross(lever, self.model.opt.gravity)
-        )
-        return -torque
+        d = self.data
+        if self._gravity == "none":
+            return np.zeros(self.n)
+        anchors = d.xanchor[self.joint_ids]
+        if self._gravity == "plain":  # MuJoCo's subtree centres of mass carry the sums
+            lever = self._subtree_mass[:, None] * (d.subtree_com[self.body_ids] - anchors)
+        else:
+            w = self._gravity_weight
+            mass_after = np.cumsum(w[::-1])[::-1]
+            moment_after = np.cumsum((w[:, None] * d.xipos[self.body_ids])[::-1], axis=0)[::-1]
+            lever = moment_after - mass_after[:, None] * anchors
+        # z . (l x g) = (z x l) . g
+        return -(np.cross(d.xaxis[self.joint_ids], lever) @ self.model.opt.gravity)
 
 
 class Plant:
@@ -245,6 +278,7 @@ class Plant:
             )  # fmt: skip
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
+        mujoco.mj_kinematics(self.model, self.data)  # place the fixed bases
         self.master = Arm(self.model, self.data, master_prefix)
         self.slave = Arm(self.model, self.data, slave_prefix, elbow_site="elbow")
         self.wall_geoms = np.array([self.model.geom(f"wall{i}").id for i in range(max_walls)])

@@ -85,6 +85,17 @@ class _Evaluation(NamedTuple):
     qd_slave: np.ndarray
 
 
+class _WallBoxes(NamedTuple):
+    """Every wall as a box, stacked for the vectorised broad phase (internal)."""
+
+    ids: list  # wall ids, in row order
+    center: np.ndarray  # (k, 3) m, world
+    rotation: np.ndarray  # (k, 3, 3)
+    half: np.ndarray  # (k, 3) m
+    radius: np.ndarray  # (k,) m, bounding sphere
+    covers: np.ndarray  # (k, n_shapes) bool: which slave shapes each wall acts on
+
+
 def _finite_vector(value, name: str, size: int) -> np.ndarray:
     a = np.asarray(value, dtype=float) if not isinstance(value, str) else None
     if a is None or a.shape != (size,):
@@ -129,10 +140,12 @@ class Teleoperator:
         self._lock = threading.RLock()
         self._plant = Plant(scene, max_walls=max_walls)
         self._gains = gains or Gains()
+        self._cache_gains()
         self._actuate_wrist_roll = actuate_wrist_roll
         self._walls: dict[int, Wall] = {}
         self._wall_slot: dict[int, int] = {}
         self._fixtures: tuple[Fixture, ...] = ()
+        self._wall_boxes: _WallBoxes | None = None
         self._next_wall_id = 0
         self._control_period = 1e-3
         self._substeps = 2
@@ -224,6 +237,7 @@ class Teleoperator:
             gains = dataclasses.replace(self._gains, **fields)
             with self._accounting():
                 self._gains = gains
+                self._cache_gains()
             return gains
 
     def set_control_period(self, control_period: float, substeps: int | None = None) -> None:
@@ -393,6 +407,7 @@ class Teleoperator:
         R_b = master.base_rotation
         self._target_position = master.base_position + R_b @ x_m
         self._target_wxyz = ep.from_matrix(R_b @ ep.to_matrix(q_m))
+        self._target_base_key = None
         self._elbow_target = self._plant.slave.elbow_position()
         self._offset_goal = self._mapping.offset
         self._hold = None
@@ -422,7 +437,22 @@ class Teleoperator:
         return center, wall.wxyz, size
 
     def _rebuild_fixtures(self) -> None:
-        """The artificial walls in the slave's base frame, where the command lives."""
+        """The walls in the forms the control law reads: the artificial ones in the slave's
+        base frame, where the command lives, and every box for the contact broad phase."""
+        walls = list(self._walls.items())
+        shapes = self._plant.slave.collision_geoms
+        boxes = [w.box() for _, w in walls]
+        self._wall_boxes = _WallBoxes(
+            ids=[i for i, _ in walls],
+            center=np.array([c for c, _ in boxes]).reshape(-1, 3),
+            rotation=np.array([w.rotation for _, w in walls]).reshape(-1, 3, 3),
+            half=0.5 * np.array([s for _, s in boxes]).reshape(-1, 3),
+            radius=np.array([0.5 * np.linalg.norm(s) for _, s in boxes]),
+            covers=np.array([
+                [w.kind == "environment" or w.covers == "arm" or g == shapes[-1] for g in shapes]
+                for _, w in walls
+            ]).reshape(-1, shapes.size),
+        )  # fmt: skip
         slave = self._plant.slave
         R_b, p_b = slave.base_rotation, slave.base_position
         self._fixtures = tuple(
@@ -440,6 +470,13 @@ class Teleoperator:
 
     def _invalidate(self) -> None:
         self._cache = None
+
+    def _cache_gains(self) -> None:
+        """The gains as the arrays the control law multiplies by, made once per change."""
+        g = self._gains
+        self._K_slave = g.stiffness_slave(), g.damping_slave()
+        self._K_hand = g.stiffness_hand(), g.damping_hand()
+        self._K_elbow = np.asarray(g.K_pselb)
 
     @contextlib.contextmanager
     def _accounting(self):
@@ -462,10 +499,15 @@ class Teleoperator:
         return self._cache
 
     def _target_in_master_base(self) -> tuple[np.ndarray, np.ndarray]:
-        master = self._plant.master
-        R_b = master.base_rotation
-        position = R_b.T @ (self._target_position - master.base_position)
-        return position, ep.from_matrix(R_b.T @ ep.to_matrix(self._target_wxyz))
+        """x_des in the master's base frame, worked out once per target."""
+        key = self._target_base_key
+        if key is None or key[0] is not self._target_position or key[1] is not self._target_wxyz:
+            master = self._plant.master
+            R_b = master.base_rotation
+            position = R_b.T @ (self._target_position - master.base_position)
+            self._target_base = position, ep.from_matrix(R_b.T @ ep.to_matrix(self._target_wxyz))
+            self._target_base_key = (self._target_position, self._target_wxyz)
+        return self._target_base
 
     def _hand_potential(self) -> float:
         """The hand spring's energy ``1/2 e_h^T K_phand e_h`` (J) at the current master pose."""
@@ -510,44 +552,49 @@ class Teleoperator:
         plant, g, mapping = self._plant, self._gains, self._mapping
         master, slave = plant.master, plant.slave
         qd_m, qd_s = master.qd, slave.qd
-        x_m, q_m = master.tool_pose()
-        x_s, q_s = slave.tool_pose()
+        x_m, R_m = master.tool_frame()
+        x_s, R_s = slave.tool_frame()
+        q_m, q_s = ep.from_matrix_unchecked(R_m), ep.from_matrix_unchecked(R_s)
         J_mfr, J_sfr = master.tool_jacobian(), slave.tool_jacobian()
 
         # The master's tool in the slave's workspace, then out of the artificial walls.
         x_mapped = mapping.position(x_m)
-        R_mapped = mapping.orientation_matrix(ep.to_matrix(q_m))
-        q_mapped = ep.from_matrix(R_mapped)
+        R_mapped = mapping.orientation_matrix(R_m)
+        q_mapped = ep.from_matrix_unchecked(R_mapped)
         J_mapped = mapping.jacobian(J_mfr)
         if self._hold is not None:  # clutch: the slave holds, the master is let go
             x_cmd, q_cmd = self._hold
             J_cmd, G = np.zeros_like(J_mapped), None
-            fix = project(x_cmd, np.zeros(3), (), g.alpha)
+            fix = project(x_cmd, None, (), g.alpha)
         else:
-            fix = project(x_mapped, J_mapped[:3] @ qd_m, self._fixtures, g.alpha, self._faces)
+            velocity = J_mapped[:3] @ qd_m if self._fixtures else None
+            fix = project(x_mapped, velocity, self._fixtures, g.alpha, self._faces)
             x_cmd, q_cmd, J_cmd, G = fix.point, q_mapped, J_mapped, fix.G
 
         # Bilateral coupling (eqs 16-17, 20-21), with the chosen orientation error.
-        K_p, K_v = g.stiffness_slave(), g.damping_slave()
+        K_p, K_v = self._K_slave
         if self._orientation == "euler_parameters":
             c = coupling(x_cmd, q_cmd, J_cmd, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v, g.alpha, G)
         else:  # rad of angle error: a quarter of the per-de gain matches for small angles
             K_p, K_v = K_p.copy(), K_v.copy()
             K_p[3:] *= 0.25
             K_v[3:] *= 0.25
-            R_cmd, R_s = ep.to_matrix(q_cmd), ep.to_matrix(q_s)
+            R_cmd = ep.matrix_unchecked(q_cmd)
             c = coupling_euler_angles(x_cmd, R_cmd, J_cmd, qd_m, x_s, R_s, J_sfr, qd_s,
                                       K_p, K_v, g.alpha, G)  # fmt: skip
-        on_master = c.master_wrench + np.concatenate((fix.force, np.zeros(3)))
         if self._hold is not None:
-            on_master = np.zeros(6)
+            on_master, walls_wrench = np.zeros(6), np.zeros(6)
+        else:
+            walls_wrench = np.zeros(6)
+            walls_wrench[:3] = fix.force
+            on_master = c.master_wrench + walls_wrench
         reflected = mapping.wrench_to_master(on_master)
-        artificial = mapping.wrench_to_master(np.concatenate((fix.force, np.zeros(3))))
+        artificial = mapping.wrench_to_master(walls_wrench)
         tau_master = J_mfr.T @ reflected + master.gravity_torque()
 
         # Redundancy (eq 15) and the slave's gravity feedforward.
         x_elb = slave.elbow_position()
-        elbow = np.asarray(g.K_pselb) if self._redundancy != "off" else np.zeros(3)
+        elbow = self._K_elbow if self._redundancy != "off" else np.zeros(3)
         tau_red = redundancy_torque(slave.elbow_jacobian(), self._elbow_target, x_elb, elbow,
                                     g.k_damp, qd_s)  # fmt: skip
         if self._redundancy == "null_space":
@@ -557,8 +604,7 @@ class Teleoperator:
 
         # The operator's hand (eq 24), acting through J_mfr^T (eq 23).
         x_des, q_des = self._target_in_master_base()
-        F_hand, e_h = hand_wrench(x_des, q_des, x_m, q_m, J_mfr @ qd_m, g.stiffness_hand(),
-                                  g.damping_hand())  # fmt: skip
+        F_hand, e_h = hand_wrench(x_des, q_des, x_m, q_m, J_mfr @ qd_m, *self._K_hand)
         tau_hand = J_mfr.T @ F_hand
 
         contacts, depths, stiffness, geoms, tau_env = self._environment(qd_s)
@@ -581,39 +627,39 @@ class Teleoperator:
         plant, slave = self._plant, self._plant.slave
         tau = np.zeros(slave.n)
         contacts, depths, stiffness, geoms = [], [], [], []
+        if not self._walls:
+            return (), (), (), (), tau
         R_b = slave.base_rotation
         guard = GUARD_DAMPING * self._slave_mass / self._control_period
-        for wall_id, wall in self._walls.items():
-            slot = self._wall_slot[wall_id]
-            center, size = wall.box()
-            R_w, half = wall.rotation, 0.5 * size
-            wall_radius = float(np.linalg.norm(half))
-            artificial = wall.kind == "artificial"
-            shapes = slave.collision_geoms
-            if artificial and wall.covers == "tool":
-                shapes = shapes[-1:]
-            for geom in shapes:
-                centre, radius = plant.geom_bound(geom)
-                if np.linalg.norm(centre - center) > radius + wall_radius:
-                    continue
-                dist, a, b = plant.wall_distance(slot, geom, 0.0)
-                if dist >= 0.0:
-                    continue
-                sdf_a, face_a = point_in_box(a, center, R_w, half)
-                sdf_b, face_b = point_in_box(b, center, R_w, half)
-                deep, surface, face = (a, b, face_a) if sdf_a <= sdf_b else (b, a, face_b)
-                gap = surface - deep
-                normal = gap / np.linalg.norm(gap) if np.linalg.norm(gap) > 1e-9 else face
-                J_c = slave.point_jacobian(deep, plant.geom_body(geom))
-                velocity = R_b @ (J_c @ qd_s)
-                depth = -dist
-                damping = guard if artificial else wall.damping
-                force = contact_force(depth, normal @ velocity, normal, wall.stiffness, damping)
-                tau += J_c.T @ (R_b.T @ force)
-                contacts.append(Contact(wall_id, frozen(deep), frozen(force)))
-                depths.append(depth)
-                stiffness.append(wall.stiffness)
-                geoms.append(plant.geom_name(geom))
+        shapes = slave.collision_geoms
+        centres, radii = plant.data.geom_xpos[shapes], plant.model.geom_rbound[shapes]
+        boxes = self._wall_boxes
+        # Broad phase, all walls and shapes at once: bounding spheres that overlap.
+        gaps = np.linalg.norm(centres[None, :, :] - boxes.center[:, None, :], axis=2)
+        near = gaps < radii[None, :] + boxes.radius[:, None]
+        near &= boxes.covers
+        for w, k in zip(*np.nonzero(near)):
+            wall_id, geom = boxes.ids[w], shapes[k]
+            wall = self._walls[wall_id]
+            dist, a, b = plant.wall_distance(self._wall_slot[wall_id], geom, 0.0)
+            if dist >= 0.0:
+                continue
+            center, R_w, half = boxes.center[w], boxes.rotation[w], boxes.half[w]
+            sdf_a, face_a = point_in_box(a, center, R_w, half)
+            sdf_b, face_b = point_in_box(b, center, R_w, half)
+            deep, surface, face = (a, b, face_a) if sdf_a <= sdf_b else (b, a, face_b)
+            gap = surface - deep
+            length = float(np.linalg.norm(gap))
+            normal = gap / length if length > 1e-9 else face
+            J_c = slave.point_jacobian(deep, plant.geom_body(geom))
+            velocity = R_b @ (J_c @ qd_s)
+            damping = guard if wall.kind == "artificial" else wall.damping
+            force = contact_force(-dist, normal @ velocity, normal, wall.stiffness, damping)
+            tau += J_c.T @ (R_b.T @ force)
+            contacts.append(Contact(wall_id, frozen(deep), frozen(force)))
+            depths.append(-dist)
+            stiffness.append(wall.stiffness)
+            geoms.append(plant.geom_name(geom))
         return tuple(contacts), tuple(depths), tuple(stiffness), tuple(geoms), tau
 
     def _lyapunov(self, ev: _Evaluation) -> LyapunovTerms:

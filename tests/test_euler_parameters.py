@@ -52,6 +52,25 @@ def test_to_matrix_matches_the_papers_eq5_entries(rng):
         np.testing.assert_allclose(ep.to_matrix([w, x, y, z]), expected, atol=TOL)
 
 
+def test_to_matrix_equals_the_compact_form_of_eq5(rng):
+    """(e4^2 - e.e) I + 2 e e^T + 2 e4 skew(e), the form DESIGN.md writes."""
+    for q in random_quaternions(rng, 50):
+        e4, e = q[0], q[1:]
+        compact = (e4 * e4 - e @ e) * np.eye(3) + 2 * np.outer(e, e) + 2 * e4 * ep.skew(e)
+        np.testing.assert_allclose(ep.to_matrix(q), compact, atol=TOL)
+
+
+def test_unchecked_forms_match_the_checked_ones(rng):
+    qs = random_quaternions(rng, 200)
+    for q_m, q_s in zip(qs[::2], qs[1::2]):
+        R = ep.to_matrix(q_m)
+        np.testing.assert_allclose(ep.from_matrix_unchecked(R), ep.from_matrix(R), atol=1e-12)
+        de, sign = ep.relative_unchecked(q_m, q_s)
+        np.testing.assert_allclose(de, ep.relative(q_m, q_s), atol=1e-12)
+        raw = ep.multiply(ep.conjugate(q_m), q_s)
+        assert sign == (1.0 if raw[0] >= 0 else -1.0)
+
+
 def test_to_matrix_rotates_about_the_axis_by_the_angle():
     R = ep.to_matrix(axis_angle([0, 0, 1], np.pi / 2))
     np.testing.assert_allclose(R @ [1, 0, 0], [0, 1, 0], atol=TOL)
