@@ -1,4 +1,5 @@
-"""The browser app: a viser view over ``teleop_core`` (no control law lives here).
+"""The browser app: a viser view over ``teleop_core.Teleoperator`` (no control law lives here).
 
-It arrives with the closed loop; until then this package holds nothing.
+``teleop-demo`` (or ``python -m app``) serves it; ``app.cli.build`` makes it without
+starting it, for tests.
 """

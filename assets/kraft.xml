@@ -9,7 +9,7 @@
       <joint axis="0 0 1"/>
       <geom contype="0" conaffinity="0" density="0"/>
       <default class="visual">
-        <geom group="2" rgba="0.55 0.6 0.68 1"/>
+        <geom group="2" rgba="0.3 0.5 0.78 1"/>
         <default class="link"><geom type="capsule"/></default>
         <default class="housing"><geom type="cylinder" rgba="0.2 0.2 0.22 1"/></default>
         <default class="tool"><geom type="capsule" rgba="0.85 0.85 0.88 1"/></default>

@@ -338,6 +338,26 @@ class Teleoperator:
         return self._add(Wall.plane(point, normal, stiffness=stiffness, damping=damping,
                                     kind=kind, covers=covers))  # fmt: skip
 
+    def set_wall(self, wall_id: int, **fields) -> Wall:
+        """Move, resize or retune a wall: any of ``center``, ``size``, ``wxyz``,
+        ``stiffness``, ``damping``, ``covers`` (a half-space keeps ``size=None``)."""
+        allowed = {"center", "size", "wxyz", "stiffness", "damping", "covers"}
+        unknown = sorted(set(fields) - allowed)
+        if unknown:
+            raise ValueError(f"unknown wall field(s) {unknown}; valid: {sorted(allowed)}")
+        with self._lock:
+            if wall_id not in self._walls:
+                raise ValueError(f"no wall with id {wall_id!r}; walls: {sorted(self._walls)}")
+            old = self._walls[wall_id]
+            if old.is_plane and fields.get("size") is not None:
+                raise ValueError("size: a half-space wall has no size")
+            wall = dataclasses.replace(old, **fields)
+            with self._accounting():
+                self._walls[wall_id] = wall
+                self._plant.set_wall(self._wall_slot[wall_id], *self._wall_pose(wall))
+                self._rebuild_fixtures()
+            return wall
+
     def remove_wall(self, wall_id: int) -> None:
         with self._lock:
             if wall_id not in self._walls:
@@ -357,6 +377,14 @@ class Teleoperator:
             self._plant.reset()
             self._mapping = self._home_mapping(self._mapping.scale)
             self._reset_operator()
+
+    def body_poses(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Copies of every body's world position (nbody, 3) and rotation (nbody, 3, 3), and
+        the mocap bodies' positions and wxyz, taken between ticks: for drawing."""
+        with self._lock:
+            d = self._plant.data
+            return (d.xpos.copy(), d.xmat.reshape(-1, 3, 3).copy(), d.mocap_pos.copy(),
+                    d.mocap_quat.copy())  # fmt: skip
 
     def step(self, n: int = 1) -> None:
         """Run n control ticks (n * control_period of simulated time)."""

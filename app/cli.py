@@ -1,0 +1,126 @@
+"""``teleop-demo``: serve the interactive teleoperation demo in the browser.
+
+teleop-demo                      # http://127.0.0.1:8080
+teleop-demo --port 9000 --scene my_scene.json --control-period 0.002
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+from pathlib import Path
+
+LOOPBACK = ("127.0.0.1", "localhost", "::1")
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"port must be a whole number, got {text!r}") from None
+    if not 1 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"port must be in 1..65535, got {port}")
+    return port
+
+
+def _period(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"control period must be seconds, got {text!r}") from None
+    if not 0.2e-3 <= value <= 20e-3:
+        raise argparse.ArgumentTypeError(
+            f"control period must be in [0.0002, 0.02] s (0.2 to 20 ms), got {value}"
+        )
+    return value
+
+
+def _scene(text: str) -> Path:
+    path = Path(text)
+    if not path.is_file():
+        raise argparse.ArgumentTypeError(f"scene file {text!r} does not exist")
+    return path
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="teleop-demo",
+        description="Bilateral stiffness-controlled teleoperation of a Kraft-style master and a "
+        "CESARm-style slave (Jansen et al., ORNL 1990), in the browser.",
+    )
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to listen on (default 127.0.0.1, this machine only; anything "
+                        "else lets others on the network drive the arms)")  # fmt: skip
+    p.add_argument("--port", type=_port, default=8080, help="port to listen on (default 8080)")
+    p.add_argument("--scene", type=_scene, default=None,
+                   help="a scene file (JSON: walls, gains, mapping, modes) to start from")  # fmt: skip
+    p.add_argument("--control-period", type=_period, default=1e-3, metavar="SECONDS",
+                   help="control period T in seconds, 0.0002 to 0.02 (default 0.001, 1 kHz)")  # fmt: skip
+    return p
+
+
+def build(host: str, port: int, scene: Path | None = None, control_period: float = 1e-3):
+    """Make the Teleoperator, its real-time loop, the viser server and the app (not started).
+
+    Raises ValueError for a bad scene file, before any server is started.
+    """
+    import viser
+
+    from app.realtime import RealTimeLoop
+    from app.viewer import TeleopApp
+    from teleop_core import Teleoperator
+    from teleop_core.scene_file import apply_scene, parse_scene
+
+    tele = Teleoperator(control_period=control_period)
+    if scene is not None:
+        apply_scene(tele, parse_scene(scene.read_bytes(), max_walls=tele.plant.max_walls))
+    server = viser.ViserServer(host=host, port=port, label="Teleoperation (Jansen et al. 1990)",
+                               verbose=False)  # fmt: skip
+    server.gui.configure_theme(show_share_button=False, control_width="large")
+    server.request_share_url = _refuse_share  # share links would expose the arms to the internet
+    loop = RealTimeLoop(tele)
+    return tele, server, loop, TeleopApp(tele, server, loop)
+
+
+def _refuse_share(*_args, **_kwargs) -> None:
+    logging.getLogger(__name__).warning("refused a request for a share link")
+    return None
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    if args.host not in LOOPBACK:
+        print(f"WARNING: listening on {args.host}: anyone who can reach this machine on port "
+              f"{args.port} can drive the arms.", file=sys.stderr)  # fmt: skip
+    try:
+        tele, server, loop, app = build(args.host, args.port, args.scene, args.control_period)
+    except ValueError as err:
+        print(f"teleop-demo: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:
+        print(f"teleop-demo: cannot listen on {args.host}:{args.port}: {err}", file=sys.stderr)
+        return 2
+    loop.start()
+    app.start()
+    url_host = "127.0.0.1" if args.host in ("0.0.0.0", "::") else args.host
+    print(
+        f"Teleoperation demo at http://{url_host}:{server.get_port()}  (Ctrl-C to stop)", flush=True
+    )
+    done = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: done.set())
+    while not done.wait(0.2):  # a timed wait lets the signal handlers run
+        pass
+    print("stopping...", flush=True)
+    app.stop()
+    loop.stop()
+    server.stop()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,83 @@
+"""The demo's presets: each a scene (``teleop_core.scene_file``) plus where the hand goes.
+
+Walls are placed relative to the slave's home tool point, so the presets follow the
+models if their numbers change. ``target`` is the hand target's offset from the
+master's home handle (m, world) and ``pitch`` an optional rotation of the handle
+about the world y axis (deg) that the app sweeps in over ``sweep`` seconds.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from teleop_core.gains import Gains
+
+__all__ = ["PRESETS", "Preset", "preset"]
+
+
+class Preset(NamedTuple):
+    scene: dict  # a scene file's contents
+    target: np.ndarray  # (3,) m, hand target offset from the master's home
+    pitch: float = 0.0  # deg about world y, swept in
+    sweep: float = 0.0  # s
+    note: str = ""
+
+
+def _gains(**changes) -> dict:
+    g = Gains()
+    out = {name: getattr(g, name) for name in Gains.field_names()}
+    out["K_pselb"] = list(g.K_pselb)
+    out.update(changes)
+    return out
+
+
+def _base(**changes) -> dict:
+    scene = {
+        "gains": _gains(),
+        "mapping": {"scale": 2.0},
+        "modes": {"orientation": "euler_parameters", "redundancy": "elbow"},
+        "control_period": 0.001,
+        "walls": [],
+    }
+    scene.update(changes)
+    return scene
+
+
+def preset(name: str, slave_tool) -> Preset:
+    """The preset ``name`` with its walls placed about the slave's home tool point (m, world)."""
+    tool = np.asarray(slave_tool, dtype=float)
+    floor = {"kind": "environment", "center": (tool - [0, 0, 0.07]).tolist(),
+             "size": [0.5, 0.5, 0.1], "stiffness": 5000.0, "damping": 200.0}  # fmt: skip
+    if name == "Free motion":
+        return Preset(_base(), np.zeros(3), note="Drag the handle; the slave follows at scale 2.")
+    if name == "Push into a wall":
+        return Preset(_base(walls=[floor]), np.array([0.0, 0.0, -0.03]),
+                      note="The slave presses on a table; the operator feels force_ratio x it.")  # fmt: skip
+    if name == "Artificial wall":
+        plane = {"kind": "artificial", "plane": True, "center": (tool - [0, 0, 0.02]).tolist(),
+                 "normal": [0, 0, 1], "stiffness": 5000.0, "damping": 200.0}  # fmt: skip
+        return Preset(_base(walls=[plane]), np.array([0.0, 0.0, -0.06]),
+                      note="The hand pushes 10 cm past a virtual floor; the slave stops on it.")  # fmt: skip
+    if name.startswith("Singularity"):
+        angles = "euler_angles" if "angles" in name else "euler_parameters"
+        scene = _base(gains=_gains(K_phand_rot=400.0, K_vhand_rot=3.0),
+                      modes={"orientation": angles, "redundancy": "elbow"})  # fmt: skip
+        return Preset(scene, np.zeros(3), pitch=130.0, sweep=4.0,
+                      note="The handle pitches through 90 deg: watch the commanded torques.")  # fmt: skip
+    if name == "Limit cycle at high gain":
+        scene = _base(gains=_gains(K_ps=10000.0, K_ps_rot=800.0), control_period=0.01)
+        return Preset(scene, np.array([0.01, 0.0, 0.0]),
+                      note="Stiff coupling sampled at 10 ms: section XI's limit cycle.")  # fmt: skip
+    raise ValueError(f"unknown preset {name!r}; presets: {list(PRESETS)}")
+
+
+PRESETS = (
+    "Free motion",
+    "Push into a wall",
+    "Artificial wall",
+    "Singularity: Euler parameters",
+    "Singularity: Euler angles",
+    "Limit cycle at high gain",
+)

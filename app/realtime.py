@@ -1,0 +1,128 @@
+"""The simulation thread: keeps simulated time equal to wall time at the control period.
+
+It steps the ``Teleoperator`` in small batches whenever the simulation has fallen
+behind the wall clock, and sleeps otherwise. It measures the real-time factor, the
+control rate achieved and how far behind it is, for the status line. If it ever falls
+more than ``MAX_LAG`` behind (the machine was busy), it lets that time go and says so,
+rather than racing to catch up. An exception in a tick pauses the loop and is kept
+for the UI; the server stays up. No control law lives here.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+import traceback
+from collections import deque
+from typing import NamedTuple
+
+log = logging.getLogger(__name__)
+
+MAX_LAG = 0.2  # s behind wall time before the loop gives up catching up
+MAX_BATCH = 0.005  # s of simulation per batch, so commands are never held up long
+WINDOW = 2.0  # s of wall time over which the rates are measured
+WARNING_SECONDS = 10.0  # how long a warning stays on the status line
+
+
+class LoopStatus(NamedTuple):
+    real_time_factor: float  # simulated seconds per wall second, over the last WINDOW
+    control_rate: float  # ticks per wall second, over the last WINDOW
+    lag: float  # s the simulation is behind wall time now
+    max_lag: float  # s, the largest lag seen since the last reset of the counters
+    paused: bool
+    error: str | None  # why the loop stopped, if it did
+    warning: str | None
+
+
+class RealTimeLoop:
+    """Runs ``tele.step`` on its own thread so that simulated time tracks wall time."""
+
+    def __init__(self, tele, clock=time.perf_counter):
+        self.tele = tele
+        self._clock = clock
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._paused = threading.Event()
+        self._samples: deque = deque()  # (wall time, sim time, ticks)
+        self._ticks = 0
+        self._lag = 0.0
+        self._max_lag = 0.0
+        self._error: str | None = None
+        self._warning: str | None = None
+        self._warning_at = 0.0
+        self._reanchor = True
+
+    def start(self) -> None:
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name="simulation", daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout: float = 2.0) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+
+    def pause(self) -> None:
+        self._paused.set()
+
+    def resume(self) -> None:
+        self._error = None
+        self._reanchor = True
+        self._paused.clear()
+
+    @property
+    def paused(self) -> bool:
+        return self._paused.is_set()
+
+    def reset_counters(self) -> None:
+        self._max_lag = 0.0
+        self._samples.clear()
+
+    def status(self) -> LoopStatus:
+        samples = list(self._samples)
+        rtf = rate = 0.0
+        if len(samples) >= 2:
+            (w0, s0, k0), (w1, s1, k1) = samples[0], samples[-1]
+            if w1 > w0:
+                rtf, rate = (s1 - s0) / (w1 - w0), (k1 - k0) / (w1 - w0)
+        warning = self._warning if self._clock() - self._warning_at < WARNING_SECONDS else None
+        return LoopStatus(rtf, rate, self._lag, self._max_lag, self.paused, self._error, warning)
+
+    def _run(self) -> None:
+        T = self.tele.control_period
+        while not self._stop.is_set():
+            if self._paused.is_set():
+                self._reanchor = True
+                self._samples.clear()
+                time.sleep(0.01)
+                continue
+            if self._reanchor:
+                wall0, sim0 = self._clock(), self.tele.time
+                self._reanchor = False
+            T = self.tele.control_period
+            now = self._clock()
+            lag = (now - wall0) - (self.tele.time - sim0)
+            self._lag = max(lag, 0.0)
+            if lag > MAX_LAG:
+                self._warning = f"fell {lag * 1e3:.0f} ms behind wall time; skipped ahead"
+                self._warning_at = now
+                log.warning(self._warning)
+                wall0, sim0 = now, self.tele.time
+                continue
+            if lag < T:
+                time.sleep(min(T - lag, 0.002))
+                continue
+            self._max_lag = max(self._max_lag, lag)
+            n = max(1, min(int(lag / T), int(MAX_BATCH / T) or 1))
+            try:
+                self.tele.step(n)
+            except Exception as err:  # noqa: BLE001 - the server must stay up
+                self._error = f"{type(err).__name__}: {err}"
+                log.error("simulation paused: %s\n%s", self._error, traceback.format_exc())
+                self._paused.set()
+                continue
+            self._ticks += n
+            self._samples.append((self._clock(), self.tele.time, self._ticks))
+            while self._samples and self._samples[-1][0] - self._samples[0][0] > WINDOW:
+                self._samples.popleft()

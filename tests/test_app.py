@@ -1,0 +1,204 @@
+"""The browser app without a browser: CLI, server, and its callbacks driven server-side."""
+
+from __future__ import annotations
+
+import json
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+
+import numpy as np
+import pytest
+from viser._gui_handles import GuiEvent
+from viser._scene_handles import TransformControlsEvent
+
+from app.cli import build
+from app.presets import PRESETS
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def running():
+    port = free_port()
+    tele, server, loop, app = build("127.0.0.1", port)
+    loop.start()
+    app.start()
+    yield tele, server, loop, app, port
+    app.stop()
+    loop.stop()
+    server.stop()
+
+
+def click(button) -> None:
+    for callback in list(button._impl.update_cb):
+        callback(GuiEvent(client=None, client_id=None, target=button))
+
+
+def drag(gizmo, position, wxyz=None) -> None:
+    """What viser does when a browser drags a gizmo: set its pose, fire its callbacks."""
+    gizmo._impl.position = np.asarray(position, dtype=float)
+    if wxyz is not None:
+        gizmo._impl.wxyz = np.asarray(wxyz, dtype=float)
+    for phase in ("start", "update", "end"):
+        for callback in list(gizmo._impl_aux.update_cb):
+            callback(TransformControlsEvent(client=None, client_id=None, target=gizmo, phase=phase))
+
+
+def test_the_server_serves_the_page_on_loopback(running):
+    _, server, _, _, port = running
+    assert server.get_host() == "127.0.0.1"
+    with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=5) as response:
+        assert response.status == 200
+        assert b"<html" in response.read().lower()
+
+
+def test_the_loop_keeps_real_time(running):
+    tele, _, loop, _, _ = running
+    t0, w0 = tele.time, time.perf_counter()
+    time.sleep(1.5)
+    rtf = (tele.time - t0) / (time.perf_counter() - w0)
+    assert 0.9 < rtf < 1.1
+    assert loop.status().control_rate > 800  # ticks/s at T = 1 ms
+
+
+def test_the_add_wall_button_adds_a_wall_to_the_simulation(running):
+    tele, _, _, app, _ = running
+    before = set(tele.walls)
+    click(app.add_environment_button)
+    click(app.add_artificial_button)
+    added = {i: w for i, w in tele.walls.items() if i not in before}
+    assert sorted(w.kind for w in added.values()) == ["artificial", "environment"]
+    assert set(added) <= set(app._walls)  # each has its box, gizmo and folder
+    for wall_id in added:
+        tele.remove_wall(wall_id)
+    app._sync_walls()
+    assert not set(app._walls) - set(tele.walls)
+
+
+def test_dragging_the_gizmo_moves_the_master_and_the_slave(running):
+    tele, _, _, app, _ = running
+    s0 = tele.state
+    goal = s0.hand_target_position + [0.0, 0.04, 0.0]
+    drag(app.gizmo, goal, s0.hand_target_wxyz)
+    np.testing.assert_allclose(tele.state.hand_target_position, goal)
+    time.sleep(2.5)
+    s = tele.state
+    assert s.master.tool_position[1] - s0.master.tool_position[1] > 0.03
+    assert s.slave.tool_position[1] - s0.slave.tool_position[1] > 0.06  # scale 2
+    app._home_target()
+
+
+def test_the_gizmo_is_clamped_to_the_masters_workspace(running):
+    tele, _, _, app, _ = running
+    far = tele.state.hand_target_position + [3.0, 0.0, 0.0]
+    drag(app.gizmo, far)
+    target = tele.state.hand_target_position
+    assert np.linalg.norm(target - app._shoulder) <= 0.6 + 1e-9
+    np.testing.assert_allclose(app.gizmo.position, target)
+    app._home_target()
+
+
+def test_a_broken_scene_file_is_refused_and_changes_nothing(running):
+    tele, _, _, app, _ = running
+    wall = tele.add_wall(tele.state.slave.tool_position + [1.0, 0, 0], [0.1, 0.1, 0.1])
+    gains, walls = tele.gains, dict(tele.walls)
+    bad = [b"{not json", b'{"walls": [{"center": [0, 0], "size": [1, 1, 1]}]}',
+           b'{"gains": {"K_ps": -5}}', b"[1, 2, 3]", b'{"walls": "many"}',
+           json.dumps({"walls": [{"center": [0, 0, 0], "size": [1, 1, 1]}] * 40}).encode(),
+           b"\xff\xfe"]  # fmt: skip
+    for content in bad:
+        assert app.load_scene_bytes(content) is False
+        assert tele.gains == gains and tele.walls.keys() == walls.keys()
+    good = json.dumps({"gains": {"alpha": 1.0}, "walls": []}).encode()
+    assert app.load_scene_bytes(good) is True
+    assert tele.gains.alpha == 1.0 and wall not in tele.walls
+    tele.set_gains(alpha=0.5)
+
+
+def test_share_links_are_refused(running):
+    _, server, _, _, _ = running
+    assert server.request_share_url() is None
+    assert server._share_tunnel is None
+
+
+def test_a_frame_draws_arrows_for_every_force(running):
+    tele, _, _, app, _ = running
+    app._apply_preset("Push into a wall")
+    time.sleep(3.0)
+    app.render()
+    assert app._arrow_counts["contact"] >= 1
+    assert app._arrow_counts["reflected"] == 1 and app._arrow_counts["hand"] == 1
+    assert "real-time factor" in app.status_line(tele.state)
+    app._apply_preset("Free motion")
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_every_preset_applies_and_runs(running, name):
+    tele, _, loop, app, _ = running
+    app._apply_preset(name)
+    time.sleep(0.3)
+    assert loop.status().error is None
+    assert np.all(np.isfinite(tele.state.slave.q))
+    app._apply_preset("Free motion")
+
+
+def test_help_documents_every_option():
+    out = subprocess.run([sys.executable, "-m", "app", "--help"], capture_output=True, text=True,
+                         check=True).stdout  # fmt: skip
+    for option in ("--host", "--port", "--scene", "--control-period"):
+        assert option in out
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [(["--port", "70000"], "port"), (["--port", "http"], "port"),
+     (["--control-period", "0.5"], "control period"), (["--scene", "/no/such.json"], "scene")],
+)  # fmt: skip
+def test_bad_flags_are_refused(args, message):
+    out = subprocess.run([sys.executable, "-m", "app", *args], capture_output=True, text=True)
+    assert out.returncode == 2 and message in out.stderr
+
+
+def wait_for_url(proc) -> str:
+    """Read the demo's output until it prints its URL (viser prints a banner first)."""
+    for _ in range(50):
+        line = proc.stdout.readline()
+        if "Teleoperation demo at" in line or not line:
+            return line
+    return ""
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_the_demo_prints_its_url_and_stops_cleanly(sig):
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "app", "--port", str(port)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        assert f"http://127.0.0.1:{port}" in wait_for_url(proc)
+        proc.send_signal(sig)
+        start = time.perf_counter()
+        assert proc.wait(timeout=5) == 0
+        assert time.perf_counter() - start < 2.0
+    finally:
+        proc.kill()
+
+
+def test_a_non_loopback_host_is_warned_about():
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "app", "--host", "0.0.0.0", "--port", str(port)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        wait_for_url(proc)
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=5)
+        assert "anyone who can reach this machine" in proc.stderr.read()
+    finally:
+        proc.kill()

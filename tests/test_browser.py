@@ -1,0 +1,165 @@
+"""The demo in a real browser: Debian's Chromium driven by Playwright (software WebGL).
+
+Needs /usr/bin/chromium (``apt-get install chromium``); ``.ci/run`` installs it.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.cli import build
+
+CHROMIUM = "/usr/bin/chromium"
+ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
+        "--disable-component-update", "--disable-sync", "--no-first-run"]  # fmt: skip
+# TELEOP_SCREENSHOT=1 refreshes the README's picture from this test
+SCREENSHOT = Path(__file__).resolve().parents[1] / "docs" / "screenshot.png"
+
+pytestmark = pytest.mark.skipif(
+    shutil.which(CHROMIUM) is None,
+    reason="Debian's chromium is not installed (apt-get install chromium)",
+)
+
+
+def master_pixels(image: np.ndarray) -> np.ndarray:
+    """Row/column of pixels of the master's steel blue, as lit (not the gizmo's vivid blue)."""
+    r, g, b = (image[..., i].astype(int) for i in range(3))
+    return np.argwhere((b - r > 30) & (b - r < 120) & (b > g + 10))
+
+
+def slave_pixels(image: np.ndarray) -> np.ndarray:
+    """Row/column of pixels of the slave's orange, as lit."""
+    r, g, b = (image[..., i].astype(int) for i in range(3))
+    return np.argwhere((r - b > 80) & (r > 150) & (g > 100))
+
+
+def gizmo_green_pixels(image: np.ndarray) -> np.ndarray:
+    """Row/column of pixels of the gizmo's y-axis arrow (vivid green)."""
+    r, g, b = (image[..., i].astype(int) for i in range(3))
+    return np.argwhere((g - r > 60) & (g - b > 30) & (g > 150))
+
+
+def screenshot(page) -> np.ndarray:
+    from io import BytesIO
+
+    from PIL import Image
+
+    return np.asarray(Image.open(BytesIO(page.screenshot())).convert("RGB"))
+
+
+@pytest.fixture(scope="module")
+def demo():
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    tele, server, loop, app = build("127.0.0.1", port)
+    loop.start()
+    app.start()
+    yield tele, app, f"http://127.0.0.1:{port}"
+    app.stop()
+    loop.stop()
+    server.stop()
+
+
+@pytest.fixture(scope="module")
+def page(demo):
+    from playwright.sync_api import sync_playwright
+
+    _, _, url = demo
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+        page = browser.new_page(viewport={"width": 1400, "height": 850})
+        page.goto(url)
+        page.wait_for_selector("canvas", timeout=60_000)
+        deadline = time.time() + 60
+        while time.time() < deadline:  # software WebGL takes a while for the first frame
+            image = screenshot(page)
+            if len(slave_pixels(image)) > 200 and len(master_pixels(image)) > 100:
+                break
+            time.sleep(1.0)
+        yield page
+        browser.close()
+
+
+def test_the_page_shows_both_arms(page, tmp_path):
+    image = screenshot(page)
+    height, width, _ = image.shape
+    scene = image[:, : int(width * 0.7)]  # left of the control panel
+    master, slave = master_pixels(scene), slave_pixels(scene)
+    assert len(master) > 150, f"{len(master)} master-blue pixels"
+    assert len(slave) > 400, f"{len(slave)} slave-orange pixels"
+    # the operator's station is left of the remote site, as the scene places them
+    assert np.median(master[:, 1]) < np.median(slave[:, 1])
+    page.screenshot(
+        path=str(SCREENSHOT if os.environ.get("TELEOP_SCREENSHOT") else tmp_path / "page.png")
+    )
+
+
+def test_add_environment_wall_creates_it_in_the_simulation(page, demo):
+    tele, _, _ = demo
+    before = len(tele.walls)
+    page.get_by_text("Walls", exact=True).click()
+    page.get_by_role("button", name="Add environment wall").click()
+    deadline = time.time() + 10
+    while len(tele.walls) == before and time.time() < deadline:
+        time.sleep(0.1)
+    assert len(tele.walls) == before + 1
+    assert next(reversed(tele.walls.values())).kind == "environment"
+    page.get_by_text("Control", exact=True).click()
+
+
+def project(camera, points, width: int, height: int) -> np.ndarray:
+    """World points (k, 3) to pixel (column, row), with viser's OpenCV camera convention."""
+    from teleop_core.euler_parameters import to_matrix
+
+    R = to_matrix(camera.wxyz)  # camera to world; +z looks forward, +y is down
+    local = (np.asarray(points) - camera.position) @ R
+    focal = 0.5 * height / np.tan(0.5 * camera.fov)
+    return np.stack([width / 2 + focal * local[:, 0] / local[:, 2],
+                     height / 2 + focal * local[:, 1] / local[:, 2]], axis=1)  # fmt: skip
+
+
+def test_dragging_the_gizmo_with_the_mouse_moves_the_master(page, demo):
+    from teleop_core.euler_parameters import to_matrix
+
+    tele, app, _ = demo
+    app._home_target()
+    time.sleep(1.0)
+    start = tele.state
+    image = screenshot(page)
+    height, width, _ = image.shape
+    camera = next(iter(app.server.get_clients().values())).camera
+    # the gizmo's green (y) arrow, from its centre out along the target's local y axis
+    centre = np.asarray(app.gizmo.position)
+    axis = to_matrix(app.gizmo.wxyz)[:, 1]
+    (c0, r0), (c1, r1) = project(camera, [centre, centre + 0.3 * axis], width, height)
+    green = gizmo_green_pixels(image)
+    along = (green[:, 1] - c0) * (c1 - c0) + (green[:, 0] - r0) * (r1 - r0)
+    length = np.hypot(c1 - c0, r1 - r0)
+    t = along / length**2
+    off = np.abs((green[:, 1] - c0) * (r1 - r0) - (green[:, 0] - r0) * (c1 - c0)) / length
+    on_arrow = green[(t > 0.3) & (t < 1.2) & (off < 8)]
+    assert len(on_arrow) > 5, "the gizmo's y arrow is not where the camera says it is"
+    row, col = np.median(on_arrow, axis=0)
+    step = np.array([c1 - c0, r1 - r0]) / length
+    page.mouse.move(col, row)
+    page.mouse.down()
+    for k in range(1, 13):
+        page.mouse.move(col + step[0] * 5 * k, row + step[1] * 5 * k, steps=2)
+        time.sleep(0.05)
+    page.mouse.up()
+    time.sleep(2.0)
+    s = tele.state
+    moved_target = np.linalg.norm(s.hand_target_position - start.hand_target_position)
+    moved_master = np.linalg.norm(s.master.tool_position - start.master.tool_position)
+    moved_slave = np.linalg.norm(s.slave.tool_position - start.slave.tool_position)
+    assert moved_target > 0.01, f"the target moved {moved_target * 1e3:.1f} mm"
+    assert moved_master > 0.005 and moved_slave > 0.01
