@@ -153,3 +153,39 @@ def hand_wrench(x_des, q_des, x_m, q_m, twist_m, K, B) -> tuple[np.ndarray, np.n
     wrench[3:] = W.T @ spring[3:]
     wrench -= B * twist_m
     return wrench, e_h
+
+
+def law_reference(x_c, q_c, J_c, G, hold, fix_force, qd_m, x_s, q_s, J_s, qd_s, K_p, K_v, alpha,
+                  x_m, q_m, J_mfr, x_des, q_des, K_h, B_h, J_elb, x_elb, x_elb_des, K_elb, k_damp,
+                  grav_m, grav_s, sR, R_o, orientation: str = "euler_parameters"):  # fmt: skip
+    """One tick's control law composed from the functions above: the reference that
+    ``kernels.law`` is tested against, and the path for ``orientation="euler_angles"``.
+
+    Arguments and results as ``kernels.law``: the command (mapped, moved out of the
+    artificial walls by G, or held by the clutch), both arms, the hand's target, the
+    elbow and the gravity torques. Returns tau_master, tau_slave, tau_hand, e, e_dot,
+    F_hand, e_h, reflected, artificial (wrenches on the master's tool, its base frame).
+    """
+    J_cmd = np.zeros_like(J_c) if hold else J_c
+    if orientation == "euler_parameters":
+        c = coupling(x_c, q_c, J_cmd, qd_m, x_s, q_s, J_s, qd_s, K_p, K_v, alpha, G)
+    else:  # rad of angle error: a quarter of the per-de gain matches for small angles
+        K_p, K_v = K_p.copy(), K_v.copy()
+        K_p[3:] *= 0.25
+        K_v[3:] *= 0.25
+        c = coupling_euler_angles(x_c, ep.matrix_unchecked(q_c), J_cmd, qd_m, x_s,
+                                  ep.matrix_unchecked(q_s), J_s, qd_s, K_p, K_v, alpha, G)  # fmt: skip
+    on_master = np.zeros(6)
+    if not hold:
+        on_master = c.master_wrench.copy()
+        on_master[:3] += fix_force
+    reflected = np.concatenate((sR.T @ on_master[:3], R_o.T @ on_master[3:]))
+    artificial = np.zeros(6)
+    if not hold:
+        artificial[:3] = sR.T @ fix_force
+    tau_master = J_mfr.T @ reflected + grav_m
+    tau_red = redundancy_torque(J_elb, x_elb_des, x_elb, K_elb, k_damp, qd_s)
+    tau_slave = c.tau_slave + grav_s + tau_red
+    F_hand, e_h = hand_wrench(x_des, q_des, x_m, q_m, J_mfr @ qd_m, K_h, B_h)
+    return (tau_master, tau_slave, J_mfr.T @ F_hand, c.error, c.error_rate, F_hand, e_h,
+            reflected, artificial)  # fmt: skip

@@ -67,6 +67,21 @@ class WorkspaceMapping:
             offset=offset, scale=scale, rotation=np.asarray(rotation, float), tool_rotation=tool
         )
 
+    @property
+    def rotation_matrix(self) -> np.ndarray:
+        """``R_o``, (3, 3)."""
+        return self._R
+
+    @property
+    def scaled_rotation(self) -> np.ndarray:
+        """``s R_o``, (3, 3)."""
+        return self._sR
+
+    @property
+    def tool_rotation_matrix(self) -> np.ndarray:
+        """``R_t``, (3, 3)."""
+        return self._R_tool
+
     def position(self, x_m) -> np.ndarray:
         """Master tool point (m, master base frame) in the slave's base frame."""
         return self.offset + self._sR @ x_m

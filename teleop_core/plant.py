@@ -19,7 +19,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from teleop_core import assets
+from teleop_core import assets, kernels
 from teleop_core.euler_parameters import from_matrix_unchecked
 
 __all__ = ["Arm", "Plant"]
@@ -187,11 +187,12 @@ class Arm:
         J[:, self.elbow_joints :] = 0.0
         return J
 
-    def point_jacobian(self, point_world, body_id: int) -> np.ndarray:
-        """Position Jacobian (base frame, (3, n)) of a point (world, m) fixed to a body."""
+    def point_jacobian(self, point_world, body_id: int, world: bool = False) -> np.ndarray:
+        """Position Jacobian ((3, n), base frame or ``world`` axes) of a point (world, m)
+        fixed to a body."""
         mujoco.mj_jac(self.model, self.data, self._jacp, None, point_world, body_id)
         J = self._jacp[:, self._dofs]
-        return J.copy() if self._aligned else self._R_base.T @ J
+        return J.copy() if self._aligned or world else self._R_base.T @ J
 
     def _site_jacobian(self, site_id: int) -> np.ndarray:
         mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, site_id)
@@ -222,6 +223,18 @@ class Arm:
         """
         self.data.qfrc_applied[self._dofs] += tau
 
+    def collision_shapes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each collision geom as (half length, radius, joints moving it): capsules along
+        their local z, spheres with half length 0. Other shapes are refused."""
+        m, geoms = self.model, self.collision_geoms
+        types = m.geom_type[geoms]
+        capsule, sphere = mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_SPHERE
+        if np.any((types != capsule) & (types != sphere)):
+            raise ValueError(f"arm {self.prefix!r}: collision shapes must be capsules or spheres")
+        half_length = np.where(types == capsule, m.geom_size[geoms, 1], 0.0)
+        moving = np.searchsorted(self.body_ids, m.geom_bodyid[geoms]) + 1
+        return half_length, m.geom_size[geoms, 0].copy(), moving.astype(np.int64)
+
     def lightest_cartesian_mass(self) -> float:
         """The smallest eigenvalue (kg) of the tool's translational inertia ``(J M^-1 J^T)^-1``."""
         J = self.tool_jacobian()[:3]
@@ -247,12 +260,12 @@ class Arm:
             return np.zeros(self.n)
         anchors = d.xanchor[self.joint_ids]
         if self._gravity == "plain":  # MuJoCo's subtree centres of mass carry the sums
-            lever = self._subtree_mass[:, None] * (d.subtree_com[self.body_ids] - anchors)
-        else:
-            w = self._gravity_weight
-            mass_after = np.cumsum(w[::-1])[::-1]
-            moment_after = np.cumsum((w[:, None] * d.xipos[self.body_ids])[::-1], axis=0)[::-1]
-            lever = moment_after - mass_after[:, None] * anchors
+            return kernels.gravity(d.xaxis[self.joint_ids], anchors, d.subtree_com[self.body_ids],
+                                   self._subtree_mass, self.model.opt.gravity)  # fmt: skip
+        w = self._gravity_weight
+        mass_after = np.cumsum(w[::-1])[::-1]
+        moment_after = np.cumsum((w[:, None] * d.xipos[self.body_ids])[::-1], axis=0)[::-1]
+        lever = moment_after - mass_after[:, None] * anchors
         # z . (l x g) = (z x l) . g
         return -(np.cross(d.xaxis[self.joint_ids], lever) @ self.model.opt.gravity)
 

@@ -31,20 +31,15 @@ from typing import NamedTuple
 import numpy as np
 
 from teleop_core import euler_parameters as ep
-from teleop_core.controller import (
-    coupling,
-    coupling_euler_angles,
-    hand_wrench,
-    null_space_torque,
-    redundancy_torque,
-)
+from teleop_core import kernels
+from teleop_core.controller import hand_wrench, law_reference, null_space_torque
 from teleop_core.fixtures import Fixture, project
 from teleop_core.gains import Gains
 from teleop_core.lyapunov import LyapunovTerms, lyapunov
 from teleop_core.mapping import DEFAULT_SCALE, WorkspaceMapping
 from teleop_core.plant import Plant
 from teleop_core.state import ArmState, State, frozen
-from teleop_core.walls import Contact, Wall, contact_force, point_in_box
+from teleop_core.walls import Contact, Wall
 
 __all__ = ["ORIENTATIONS", "REDUNDANCIES", "Teleoperator"]
 
@@ -54,6 +49,7 @@ MAX_SUBSTEPS = 200
 ORIENTATIONS = ("euler_parameters", "euler_angles")
 REDUNDANCIES = ("elbow", "null_space", "off")
 OFFSET_RATE = 0.1  # m/s: how fast a new mapping offset is ramped in, so nothing jumps
+_EYE3, _ZERO3 = np.eye(3), np.zeros(3)
 GUARD_DAMPING = 1.0  # the slave-side guard of artificial walls damps at m_slave / T (N s/m)
 
 
@@ -94,6 +90,17 @@ class _WallBoxes(NamedTuple):
     half: np.ndarray  # (k, 3) m
     radius: np.ndarray  # (k,) m, bounding sphere
     covers: np.ndarray  # (k, n_shapes) bool: which slave shapes each wall acts on
+    stiffness: np.ndarray  # (k,) N/m
+    damping: np.ndarray  # (k, n_shapes) N s/m: the wall's, or an artificial wall's guard
+
+
+class _Shapes(NamedTuple):
+    """The slave's collision shapes as the contact kernel reads them (internal)."""
+
+    geoms: np.ndarray  # (n,) geom ids
+    half_length: np.ndarray  # (n,) m, 0 for a sphere
+    radius: np.ndarray  # (n,) m
+    moving: np.ndarray  # (n,) how many joints, from the base, move each shape
 
 
 def _finite_vector(value, name: str, size: int) -> np.ndarray:
@@ -137,6 +144,7 @@ class Teleoperator:
             )
         self._orientation = _choice(orientation, "orientation", ORIENTATIONS)
         self._redundancy = _choice(redundancy, "redundancy", REDUNDANCIES)
+        kernels.warm_up()
         self._lock = threading.RLock()
         self._plant = Plant(scene, max_walls=max_walls)
         self._gains = gains or Gains()
@@ -152,6 +160,9 @@ class Teleoperator:
         self._set_timing(control_period, substeps)
         self._mapping = self._home_mapping(scale)
         self._slave_mass = self._plant.slave.lightest_cartesian_mass()
+        self._geom_names = [self._plant.geom_name(g) for g in self._plant.slave.collision_geoms]
+        self._shapes = self._slave_shapes()
+        self._rebuild_fixtures()
         self._reset_operator()
 
     # ----------------------------------------------------------------- properties
@@ -244,6 +255,7 @@ class Teleoperator:
         """Set T (s, 0.2 to 20 ms) and optionally the physics substeps per tick."""
         with self._lock:
             self._set_timing(control_period, substeps)
+            self._rebuild_fixtures()  # the artificial walls' guard damping depends on T
 
     def set_mode(self, orientation: str | None = None, redundancy: str | None = None) -> None:
         """Switch the orientation error or the redundancy resolution at run time."""
@@ -280,7 +292,7 @@ class Teleoperator:
             if offset is not None:
                 self._offset_goal = goal
             elif scale is not None:
-                self._offset_goal = mapping.offset
+                self._offset_goal = None
 
     def set_elbow_target(self, position) -> None:
         """Set the desired elbow position ``x_elb_des`` of eq 15 (m, world).
@@ -318,7 +330,7 @@ class Teleoperator:
                 self._mapping = dataclasses.replace(
                     self._mapping, offset=offset, tool_rotation=tool
                 )
-                self._offset_goal = offset
+                self._offset_goal = None
                 self._hold = None
                 self._faces = {}
 
@@ -437,7 +449,7 @@ class Teleoperator:
         self._target_wxyz = ep.from_matrix(R_b @ ep.to_matrix(q_m))
         self._target_base_key = None
         self._elbow_target = self._plant.slave.elbow_position()
-        self._offset_goal = self._mapping.offset
+        self._offset_goal: np.ndarray | None = None  # an offset being ramped in
         self._hold = None
         self._faces: dict = {}
         self._energy_in = 0.0
@@ -464,12 +476,17 @@ class Teleoperator:
         center, size = wall.box()
         return center, wall.wxyz, size
 
+    def _slave_shapes(self) -> _Shapes:
+        slave = self._plant.slave
+        return _Shapes(slave.collision_geoms.astype(np.int64), *slave.collision_shapes())
+
     def _rebuild_fixtures(self) -> None:
         """The walls in the forms the control law reads: the artificial ones in the slave's
         base frame, where the command lives, and every box for the contact broad phase."""
         walls = list(self._walls.items())
         shapes = self._plant.slave.collision_geoms
         boxes = [w.box() for _, w in walls]
+        guard = GUARD_DAMPING * self._slave_mass / self._control_period
         self._wall_boxes = _WallBoxes(
             ids=[i for i, _ in walls],
             center=np.array([c for c, _ in boxes]).reshape(-1, 3),
@@ -480,6 +497,9 @@ class Teleoperator:
                 [w.kind == "environment" or w.covers == "arm" or g == shapes[-1] for g in shapes]
                 for _, w in walls
             ]).reshape(-1, shapes.size),
+            stiffness=np.array([w.stiffness for _, w in walls], dtype=float),
+            damping=np.array([[guard if w.kind == "artificial" else w.damping for _ in shapes]
+                              for _, w in walls], dtype=float).reshape(-1, shapes.size),
         )  # fmt: skip
         slave = self._plant.slave
         R_b, p_b = slave.base_rotation, slave.base_position
@@ -547,18 +567,18 @@ class Teleoperator:
         return 0.5 * float(e_h @ (K * e_h))
 
     def _ramp_offset(self) -> None:
+        """Move the mapping's offset one tick's worth toward a requested one."""
+        if self._offset_goal is None:
+            return
         gap = self._offset_goal - self._mapping.offset
         distance = float(np.linalg.norm(gap))
-        if distance == 0.0:
-            return
         stride = OFFSET_RATE * self._control_period
-        offset = (
-            self._offset_goal
-            if distance <= stride
-            else self._mapping.offset + gap * (stride / distance)
-        )
+        arrived = distance <= stride
+        offset = self._offset_goal if arrived else self._mapping.offset + gap * (stride / distance)
         with self._accounting():
             self._mapping = dataclasses.replace(self._mapping, offset=offset)
+        if arrived:
+            self._offset_goal = None
 
     def _tick(self) -> None:
         self._ramp_offset()
@@ -582,64 +602,44 @@ class Teleoperator:
         qd_m, qd_s = master.qd, slave.qd
         x_m, R_m = master.tool_frame()
         x_s, R_s = slave.tool_frame()
-        q_m, q_s = ep.from_matrix_unchecked(R_m), ep.from_matrix_unchecked(R_s)
+        q_m, q_s = kernels.quat_from_matrix(R_m), kernels.quat_from_matrix(R_s)
         J_mfr, J_sfr = master.tool_jacobian(), slave.tool_jacobian()
 
         # The master's tool in the slave's workspace, then out of the artificial walls.
-        x_mapped = mapping.position(x_m)
-        R_mapped = mapping.orientation_matrix(R_m)
-        q_mapped = ep.from_matrix_unchecked(R_mapped)
-        J_mapped = mapping.jacobian(J_mfr)
-        if self._hold is not None:  # clutch: the slave holds, the master is let go
-            x_cmd, q_cmd = self._hold
-            J_cmd, G = np.zeros_like(J_mapped), None
-            fix = project(x_cmd, None, (), g.alpha)
+        x_mapped, _, q_mapped, J_mapped, v_mapped = kernels.map_master(
+            x_m, R_m, J_mfr, qd_m, mapping.offset, mapping.scaled_rotation, mapping.rotation_matrix,
+            mapping.tool_rotation_matrix,
+        )  # fmt: skip
+        hold = self._hold is not None
+        if hold:  # clutch: the slave holds, the master is let go
+            (x_cmd, q_cmd), fix = self._hold, project(self._hold[0], None, (), g.alpha)
         else:
-            velocity = J_mapped[:3] @ qd_m if self._fixtures else None
-            fix = project(x_mapped, velocity, self._fixtures, g.alpha, self._faces)
-            x_cmd, q_cmd, J_cmd, G = fix.point, q_mapped, J_mapped, fix.G
+            fix = project(x_mapped, v_mapped, self._fixtures, g.alpha, self._faces)
+            x_cmd, q_cmd = fix.point, q_mapped
+        G = _EYE3 if fix.G is None else fix.G
 
-        # Bilateral coupling (eqs 16-17, 20-21), with the chosen orientation error.
-        K_p, K_v = self._K_slave
-        if self._orientation == "euler_parameters":
-            c = coupling(x_cmd, q_cmd, J_cmd, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v, g.alpha, G)
-        else:  # rad of angle error: a quarter of the per-de gain matches for small angles
-            K_p, K_v = K_p.copy(), K_v.copy()
-            K_p[3:] *= 0.25
-            K_v[3:] *= 0.25
-            R_cmd = ep.matrix_unchecked(q_cmd)
-            c = coupling_euler_angles(x_cmd, R_cmd, J_cmd, qd_m, x_s, R_s, J_sfr, qd_s,
-                                      K_p, K_v, g.alpha, G)  # fmt: skip
-        if self._hold is not None:
-            on_master, walls_wrench = np.zeros(6), np.zeros(6)
-        else:
-            walls_wrench = np.zeros(6)
-            walls_wrench[:3] = fix.force
-            on_master = c.master_wrench + walls_wrench
-        reflected = mapping.wrench_to_master(on_master)
-        artificial = mapping.wrench_to_master(walls_wrench)
-        tau_master = J_mfr.T @ reflected + master.gravity_torque()
-
-        # Redundancy (eq 15) and the slave's gravity feedforward.
-        x_elb = slave.elbow_position()
-        elbow = self._K_elbow if self._redundancy != "off" else np.zeros(3)
-        tau_red = redundancy_torque(slave.elbow_jacobian(), self._elbow_target, x_elb, elbow,
-                                    g.k_damp, qd_s)  # fmt: skip
-        if self._redundancy == "null_space":
-            spring = tau_red + g.k_damp * qd_s
-            tau_red = null_space_torque(spring, J_sfr, slave.mass_matrix()) - g.k_damp * qd_s
-        tau_slave = c.tau_slave + slave.gravity_torque() + tau_red
-
-        # The operator's hand (eq 24), acting through J_mfr^T (eq 23).
         x_des, q_des = self._target_in_master_base()
-        F_hand, e_h = hand_wrench(x_des, q_des, x_m, q_m, J_mfr @ qd_m, *self._K_hand)
-        tau_hand = J_mfr.T @ F_hand
+        x_elb, J_elb = slave.elbow_position(), slave.elbow_jacobian()
+        K_elb = self._K_elbow if self._redundancy != "off" else _ZERO3
+        K_p, K_v = self._K_slave
+        args = (x_cmd, q_cmd, J_mapped, G, hold, fix.force, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v,
+                g.alpha, x_m, q_m, J_mfr, x_des, q_des, *self._K_hand, J_elb, x_elb,
+                self._elbow_target, K_elb, g.k_damp, master.gravity_torque(),
+                slave.gravity_torque(), mapping.scaled_rotation, mapping.rotation_matrix)  # fmt: skip
+        if self._orientation == "euler_parameters":
+            law = kernels.law(*args)
+        else:
+            law = law_reference(*args, orientation=self._orientation)
+        tau_master, tau_slave, tau_hand, e, e_dot, F_hand, e_h, reflected, artificial = law
+        if self._redundancy == "null_space":  # project eq 15's spring (not its damping)
+            spring = J_elb.T @ (K_elb * (self._elbow_target - x_elb))
+            tau_slave = tau_slave - spring + null_space_torque(spring, J_sfr, slave.mass_matrix())
 
         contacts, depths, stiffness, geoms, tau_env = self._environment(qd_s)
         return _Evaluation(
-            tau_master, tau_slave, tau_hand, tau_env, c.error, c.error_rate, F_hand, e_h,
-            reflected, artificial, contacts, depths, stiffness, geoms, fix.active, fix.energy,
-            fix.faces, self._elbow_target - x_elb, x_mapped, q_mapped, x_cmd, qd_m, qd_s,
+            tau_master, tau_slave, tau_hand, tau_env, e, e_dot, F_hand, e_h, reflected,
+            artificial, contacts, depths, stiffness, geoms, fix.active, fix.energy, fix.faces,
+            self._elbow_target - x_elb, x_mapped, q_mapped, x_cmd, qd_m, qd_s,
         )  # fmt: skip
 
     def _environment(self, qd_s):
@@ -653,42 +653,21 @@ class Teleoperator:
         sampled damping ratio ``B T / m`` of 1 (below 2) keeps the guard stable at every T.
         """
         plant, slave = self._plant, self._plant.slave
-        tau = np.zeros(slave.n)
-        contacts, depths, stiffness, geoms = [], [], [], []
         if not self._walls:
+            return (), (), (), (), np.zeros(slave.n)
+        d, boxes, shapes = plant.data, self._wall_boxes, self._shapes
+        count, walls, found, points, forces, depths, tau = kernels.environment(
+            d.geom_xpos, d.geom_xmat, shapes.geoms, shapes.half_length, shapes.radius,
+            shapes.moving, d.xaxis[slave.joint_ids], d.xanchor[slave.joint_ids], qd_s,
+            boxes.center, boxes.rotation, boxes.half, boxes.stiffness, boxes.damping, boxes.covers,
+        )  # fmt: skip
+        if not count:  # (points and forces are in world axes; tau is in joint space)
             return (), (), (), (), tau
-        R_b = slave.base_rotation
-        guard = GUARD_DAMPING * self._slave_mass / self._control_period
-        shapes = slave.collision_geoms
-        centres, radii = plant.data.geom_xpos[shapes], plant.model.geom_rbound[shapes]
-        boxes = self._wall_boxes
-        # Broad phase, all walls and shapes at once: bounding spheres that overlap.
-        gaps = np.linalg.norm(centres[None, :, :] - boxes.center[:, None, :], axis=2)
-        near = gaps < radii[None, :] + boxes.radius[:, None]
-        near &= boxes.covers
-        for w, k in zip(*np.nonzero(near)):
-            wall_id, geom = boxes.ids[w], shapes[k]
-            wall = self._walls[wall_id]
-            dist, a, b = plant.wall_distance(self._wall_slot[wall_id], geom, 0.0)
-            if dist >= 0.0:
-                continue
-            center, R_w, half = boxes.center[w], boxes.rotation[w], boxes.half[w]
-            sdf_a, face_a = point_in_box(a, center, R_w, half)
-            sdf_b, face_b = point_in_box(b, center, R_w, half)
-            deep, surface, face = (a, b, face_a) if sdf_a <= sdf_b else (b, a, face_b)
-            gap = surface - deep
-            length = float(np.linalg.norm(gap))
-            normal = gap / length if length > 1e-9 else face
-            J_c = slave.point_jacobian(deep, plant.geom_body(geom))
-            velocity = R_b @ (J_c @ qd_s)
-            damping = guard if wall.kind == "artificial" else wall.damping
-            force = contact_force(-dist, normal @ velocity, normal, wall.stiffness, damping)
-            tau += J_c.T @ (R_b.T @ force)
-            contacts.append(Contact(wall_id, frozen(deep), frozen(force)))
-            depths.append(-dist)
-            stiffness.append(wall.stiffness)
-            geoms.append(plant.geom_name(geom))
-        return tuple(contacts), tuple(depths), tuple(stiffness), tuple(geoms), tau
+        contacts = tuple(Contact(boxes.ids[w], frozen(points[i]), frozen(forces[i]))
+                         for i, w in enumerate(walls[:count]))  # fmt: skip
+        stiffness = tuple(float(boxes.stiffness[w]) for w in walls[:count])
+        geoms = tuple(self._geom_names[k] for k in found[:count])
+        return contacts, tuple(depths[:count].tolist()), stiffness, geoms, tau
 
     def _lyapunov(self, ev: _Evaluation) -> LyapunovTerms:
         g, master, slave = self._gains, self._plant.master, self._plant.slave
