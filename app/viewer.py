@@ -71,6 +71,7 @@ class TeleopApp:
         self._arrows: dict[str, viser.ArrowsHandle] = {}
         self._history = deque(maxlen=int(PLOT_SECONDS * RENDER_HZ))
         self._status_at = 0.0
+        self.frames = 0  # scene updates published, for the real-time measurement
         self.last_notification: tuple[str, str] | None = None
         home = tele.state
         self._home = home
@@ -548,6 +549,7 @@ class TeleopApp:
             self._set_arrows("artificial", arrows([c.point for c in art] or np.zeros((0, 3)),
                                                   [c.force for c in art] or np.zeros((0, 3))))  # fmt: skip
             self._update_plots(s)
+        self.frames += 1
         now = time.perf_counter()
         if now - self._status_at > 0.5:
             self._status_at = now

@@ -111,20 +111,22 @@ def _error_and_W(qm, qs):
     de[0] = m4 * s1 - s4 * m1 - (m2 * s3 - m3 * s2)
     de[1] = m4 * s2 - s4 * m2 - (m3 * s1 - m1 * s3)
     de[2] = m4 * s3 - s4 * m3 - (m1 * s2 - m2 * s1)
-    A = np.array([[s4, s3, -s2], [-s3, s4, s1], [s2, -s1, s4]])
-    B = np.array([[m4, m3, -m2], [-m3, m4, m1], [m2, -m1, m4]])
-    es, em = (s1, s2, s3), (m1, m2, m3)
+    # W = 1/2 [eS eM^T + A B], A = eS4 I - skew(eS), B = eM4 I - skew(eM), written out
+    A00, A01, A02, A10, A11, A12, A20, A21, A22 = s4, s3, -s2, -s3, s4, s1, s2, -s1, s4
+    B00, B01, B02, B10, B11, B12, B20, B21, B22 = m4, m3, -m2, -m3, m4, m1, m2, -m1, m4
+    h = 0.5 if de4 >= 0.0 else -0.5  # the short-way flip of de flips W too
     W = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            W[i, j] = 0.5 * (
-                es[i] * em[j] + A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
-            )
+    W[0, 0] = h * (s1 * m1 + A00 * B00 + A01 * B10 + A02 * B20)
+    W[0, 1] = h * (s1 * m2 + A00 * B01 + A01 * B11 + A02 * B21)
+    W[0, 2] = h * (s1 * m3 + A00 * B02 + A01 * B12 + A02 * B22)
+    W[1, 0] = h * (s2 * m1 + A10 * B00 + A11 * B10 + A12 * B20)
+    W[1, 1] = h * (s2 * m2 + A10 * B01 + A11 * B11 + A12 * B21)
+    W[1, 2] = h * (s2 * m3 + A10 * B02 + A11 * B12 + A12 * B22)
+    W[2, 0] = h * (s3 * m1 + A20 * B00 + A21 * B10 + A22 * B20)
+    W[2, 1] = h * (s3 * m2 + A20 * B01 + A21 * B11 + A22 * B21)
+    W[2, 2] = h * (s3 * m3 + A20 * B02 + A21 * B12 + A22 * B22)
     if de4 < 0.0:
-        for i in range(3):
-            de[i] = -de[i]
-            for j in range(3):
-                W[i, j] = -W[i, j]
+        de[0], de[1], de[2] = -de[0], -de[1], -de[2]
     return de, W
 
 
@@ -276,8 +278,9 @@ def _box_normal(p, center, R, half):
 
 
 @njit(cache=True)
-def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, axes, anchors, qd_s,
-                box_center, box_rotation, box_half, stiffness, damping, covers):  # fmt: skip
+def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis, xanchor, joints, qd_s,
+                box_center, box_rotation, box_half, stiffness, damping, covers, walls, found,
+                points, forces, depths, tau):  # fmt: skip
     """Eq 28 for every slave shape (sphere or capsule) in every wall, and its joint torque.
 
     The deepest point of a capsule's axis in a box minimises the box's signed distance,
@@ -287,14 +290,13 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, axes,
     position rows over the ``moving`` joints before the shape. This is the gradient of
     ``1/2 K d^2`` (the envelope theorem), so the energy argument holds; MuJoCo's
     ``mj_geomDistance`` is the test's oracle for d. World frame throughout.
-    Returns (count, wall index, shape index, point, force on the slave, depth, tau (n,)),
-    the per-contact arrays filled up to ``count``.
+    Fills, for each contact, the wall index, shape index, point, force on the slave and
+    depth (arrays with room for every wall and shape), sets ``tau`` (n,) to the summed
+    joint torque, and returns the number of contacts.
     """
-    n = axes.shape[0]
-    tau = np.zeros(n)
-    room = shapes.shape[0] * box_center.shape[0]
-    walls, found = np.empty(room, np.int64), np.empty(room, np.int64)
-    points, forces, depths = np.empty((room, 3)), np.empty((room, 3)), np.empty(room)
+    n = joints.shape[0]
+    axes, anchors = xaxis[joints], xanchor[joints]
+    tau[:] = 0.0
     count = 0
     golden = 0.5 * (math.sqrt(5.0) - 1.0)
     for k in range(shapes.shape[0]):
@@ -312,7 +314,7 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, axes,
             lo, hi = 0.0, 1.0
             ex, ey, ez = b[0] - a[0], b[1] - a[1], b[2] - a[2]
             if half_length[k] > 0.0:
-                for _ in range(36):  # the bracket shrinks to 3e-8 of the segment
+                for _ in range(26):  # the bracket shrinks to 4e-6 of the segment
                     t1 = hi - golden * (hi - lo)
                     t2 = lo + golden * (hi - lo)
                     f1 = _box_sdf(a[0] + t1 * ex, a[1] + t1 * ey, a[2] + t1 * ez, C, Rw, H)
@@ -347,7 +349,7 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, axes,
             walls[count], found[count], depths[count] = w, k, depth
             points[count], forces[count] = point, force
             count += 1
-    return count, walls, found, points, forces, depths, tau
+    return count
 
 
 _WARM = False
@@ -369,7 +371,137 @@ def warm_up() -> None:
     gravity(np.zeros((7, 3)), np.zeros((7, 3)), np.zeros((7, 3)), f7, f3)
     contact(f3, f3, -0.001, f3, f33, np.ones(3), J3, f7, 1.0, 1.0)
     environment(np.zeros((2, 3)), np.tile(f33.ravel(), (2, 1)), np.zeros(1, np.int64), np.zeros(1),
-                np.ones(1), np.ones(1, np.int64), np.zeros((7, 3)), np.zeros((7, 3)), f7,
+                np.ones(1), np.ones(1, np.int64), np.zeros((7, 3)), np.zeros((7, 3)),
+                np.arange(7, dtype=np.int64), f7,
                 np.zeros((1, 3)), np.zeros((1, 3, 3)), np.ones((1, 3)), np.ones(1), np.ones((1, 1)),
-                np.ones((1, 1), dtype=np.bool_))  # fmt: skip
+                np.ones((1, 1), dtype=np.bool_), np.zeros(1, np.int64), np.zeros(1, np.int64),
+                np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1), np.zeros(7))  # fmt: skip
+    out = np.zeros(O_SIZE)
+    write_law(out, f6, f7, f6, f6, f6, f6, f6, f6, f6)
+    ints = np.zeros(22, np.int64)
+    ints[4], ints[6] = 6, 7
+    evaluate(np.zeros((3, 3)), np.tile(f33.ravel(), (3, 1)), np.zeros(13), np.zeros((15, 13)),
+             np.zeros((13, 3)), np.zeros((13, 3)), np.zeros((20, 3)), ints, np.zeros(P_SIZE), out)  # fmt: skip
     _WARM = True
+
+
+# Where ``evaluate`` writes its results in one float64 array (6-joint master, 7-joint slave).
+O_TAU_M, O_TAU_S, O_TAU_H, O_TAU_ENV = 0, 6, 13, 19
+O_E, O_EDOT, O_FH, O_EH, O_REFL, O_ART = 26, 32, 38, 44, 50, 56
+O_XMAP, O_QMAP, O_EELB, O_QDM, O_QDS, O_XCMD = 62, 65, 69, 72, 78, 85
+O_SIZE = 88
+
+# The packed parameters of ``evaluate``: offsets into one float64 array (see ``pack``).
+P_BASE_M, P_BASE_S, P_OFFSET, P_SR, P_RO, P_RT = 0, 3, 6, 9, 18, 27
+P_KP, P_KV, P_ALPHA, P_KH, P_BH, P_KELB, P_KDAMP = 36, 42, 48, 49, 55, 61, 64
+P_ELB_DES, P_XDES, P_QDES, P_MASS, P_G = 65, 68, 71, 75, 82
+P_SIZE = 85
+
+
+def pack(p_base_m, p_base_s, mapping, K_p, K_v, alpha, K_h, B_h, K_elb, k_damp, x_elb_des,
+         x_des, q_des, subtree_mass, gravity) -> np.ndarray:  # fmt: skip
+    """Every number ``evaluate`` needs besides the plant's state, in one array."""
+    out = np.empty(P_SIZE)
+    out[P_BASE_M : P_BASE_M + 3], out[P_BASE_S : P_BASE_S + 3] = p_base_m, p_base_s
+    out[P_OFFSET : P_OFFSET + 3] = mapping.offset
+    out[P_SR : P_SR + 9] = mapping.scaled_rotation.ravel()
+    out[P_RO : P_RO + 9] = mapping.rotation_matrix.ravel()
+    out[P_RT : P_RT + 9] = mapping.tool_rotation_matrix.ravel()
+    out[P_KP : P_KP + 6], out[P_KV : P_KV + 6], out[P_ALPHA] = K_p, K_v, alpha
+    out[P_KH : P_KH + 6], out[P_BH : P_BH + 6] = K_h, B_h
+    out[P_KELB : P_KELB + 3], out[P_KDAMP] = K_elb, k_damp
+    out[P_ELB_DES : P_ELB_DES + 3], out[P_XDES : P_XDES + 3] = x_elb_des, x_des
+    out[P_QDES : P_QDES + 4], out[P_MASS : P_MASS + 7], out[P_G : P_G + 3] = (
+        q_des,
+        subtree_mass,
+        gravity,
+    )
+    return out
+
+
+@njit(cache=True)
+def evaluate(site_xpos, site_xmat, qvel, jac, xaxis, xanchor, subtree_com, ints, params, out):
+    """The whole default tick from MuJoCo's arrays: ``map_master``, ``law`` and ``gravity``
+    in one call, for the common case (Euler parameters, no artificial wall, no clutch,
+    bases aligned with the world, the master counterbalanced, a 7-joint slave).
+
+    ``jac`` (15, nv): MuJoCo's site Jacobians, rows 0-5 the master's tool, 6-11 the
+    slave's, 12-14 the slave's elbow; ``ints``: tool and elbow site ids, the first dof
+    and dof count of each arm, the elbow's joint count, the slave's joint and body ids;
+    ``params``: see ``pack``. Writes into ``out`` (``O_SIZE``, layout ``O_*``): ``law``'s
+    results, the mapped master's position and Euler parameters, the elbow's error
+    ``x_elb_des - x_elb``, both arms' joint rates and the command (the mapped master).
+    Returning one array rather than fourteen is what makes this call cheap.
+    """
+    site_m, site_s, site_e = ints[0], ints[1], ints[2]
+    m0, nm, s0, ns, n_elb = ints[3], ints[4], ints[5], ints[6], ints[7]
+    joints, bodies = ints[8 : 8 + ns], ints[8 + ns : 8 + 2 * ns]
+    P = params
+    x_m = site_xpos[site_m] - P[P_BASE_M : P_BASE_M + 3]
+    x_s = site_xpos[site_s] - P[P_BASE_S : P_BASE_S + 3]
+    x_elb = site_xpos[site_e] - P[P_BASE_S : P_BASE_S + 3]
+    R_m = site_xmat[site_m].reshape(3, 3)
+    R_s = site_xmat[site_s].reshape(3, 3)
+    q_m, q_s = quat_from_matrix(R_m), quat_from_matrix(R_s)
+    qd_m, qd_s = qvel[m0 : m0 + nm].copy(), qvel[s0 : s0 + ns].copy()
+    J_mfr = jac[0:6, m0 : m0 + nm].copy()
+    J_sfr = jac[6:12, s0 : s0 + ns].copy()
+    J_elb = jac[12:15, s0 : s0 + ns].copy()
+    J_elb[:, n_elb:] = 0.0
+    sR = P[P_SR : P_SR + 9].reshape(3, 3)
+    R_o = P[P_RO : P_RO + 9].reshape(3, 3)
+    x_c, _, q_c, J_c, _ = map_master(x_m, R_m, J_mfr, qd_m, P[P_OFFSET : P_OFFSET + 3], sR, R_o,
+                                     P[P_RT : P_RT + 9].reshape(3, 3))  # fmt: skip
+    grav_s = gravity(xaxis[joints], xanchor[joints], subtree_com[bodies], P[P_MASS : P_MASS + ns],
+                     P[P_G : P_G + 3])  # fmt: skip
+    law_out = law(x_c, q_c, J_c, np.eye(3), False, np.zeros(3), qd_m, x_s, q_s, J_sfr, qd_s,
+              P[P_KP : P_KP + 6], P[P_KV : P_KV + 6], P[P_ALPHA], x_m, q_m, J_mfr,
+              P[P_XDES : P_XDES + 3], P[P_QDES : P_QDES + 4], P[P_KH : P_KH + 6],
+              P[P_BH : P_BH + 6], J_elb, x_elb, P[P_ELB_DES : P_ELB_DES + 3],
+              P[P_KELB : P_KELB + 3], P[P_KDAMP], np.zeros(nm), grav_s, sR, R_o)  # fmt: skip
+    tau_m, tau_s, tau_h, e, e_dot, F_hand, e_h, reflected, artificial = law_out
+    write_law(out, tau_m, tau_s, tau_h, e, e_dot, F_hand, e_h, reflected, artificial)
+    out[O_XMAP : O_XMAP + 3], out[O_QMAP : O_QMAP + 4] = x_c, q_c
+    out[O_EELB : O_EELB + 3] = P[P_ELB_DES : P_ELB_DES + 3] - x_elb
+    out[O_QDM : O_QDM + 6], out[O_QDS : O_QDS + 7], out[O_XCMD : O_XCMD + 3] = qd_m, qd_s, x_c
+
+
+@njit(cache=True)
+def write_law(out, tau_m, tau_s, tau_h, e, e_dot, F_hand, e_h, reflected, artificial):
+    """Put ``law``'s results into ``evaluate``'s output layout."""
+    out[O_TAU_M : O_TAU_M + 6], out[O_TAU_S : O_TAU_S + 7], out[O_TAU_H : O_TAU_H + 6] = (
+        tau_m,
+        tau_s,
+        tau_h,
+    )
+    out[O_E : O_E + 6], out[O_EDOT : O_EDOT + 6], out[O_FH : O_FH + 6] = e, e_dot, F_hand
+    out[O_EH : O_EH + 6], out[O_REFL : O_REFL + 6], out[O_ART : O_ART + 6] = (
+        e_h,
+        reflected,
+        artificial,
+    )
+
+
+@njit(cache=True)
+def actuate(out, ctrl, qfrc_applied, ints, actuated_m, drive_passive):
+    """Hold one tick's torques: the controllers' through the motors (``ctrl``, clamped by
+    MuJoCo to their ranges), the hand's and the walls' as external joint torques
+    (``qfrc_applied``), and the passive wrist roll's only when ``drive_passive``.
+
+    ``ints`` as for ``evaluate``; ``actuated_m`` (6,) bool. The master's motors come
+    first in ``ctrl``, then the slave's seven.
+    """
+    m0, nm, s0, ns = ints[3], ints[4], ints[5], ints[6]
+    qfrc_applied[:] = 0.0
+    a = 0
+    for j in range(nm):
+        tau = out[O_TAU_M + j]
+        if actuated_m[j]:
+            ctrl[a] = tau
+            a += 1
+        elif drive_passive:
+            qfrc_applied[m0 + j] = tau
+        qfrc_applied[m0 + j] += out[O_TAU_H + j]
+    for j in range(ns):
+        ctrl[a + j] = out[O_TAU_S + j]
+        qfrc_applied[s0 + j] += out[O_TAU_ENV + j]

@@ -124,6 +124,24 @@ class Arm:
     def n(self) -> int:
         return self.joint_ids.size
 
+    def frame(self) -> tuple[np.ndarray, np.ndarray, bool]:
+        """The base's world position, rotation and whether its axes are the world's."""
+        return self._p_base, self._R_base, self._aligned
+
+    @property
+    def aligned(self) -> bool:
+        """Whether the base's axes are the world's (then base-frame vectors are world vectors)."""
+        return self._aligned
+
+    @property
+    def gravity_kind(self) -> str:
+        """``"none"`` (counterbalanced), ``"plain"`` (carried by the actuators) or ``"mixed"``."""
+        return self._gravity
+
+    @property
+    def subtree_mass(self) -> np.ndarray:
+        return self._subtree_mass.copy()
+
     @property
     def base_position(self) -> np.ndarray:
         return self._p_base.copy()
@@ -336,6 +354,14 @@ class Plant:
         mujoco.mj_step2(self.model, self.data)
         if n > 1:
             mujoco.mj_step(self.model, self.data, n - 1)
+
+    def site_jacobians(self, out: np.ndarray) -> None:
+        """MuJoCo's Jacobians of the master's tool, the slave's tool and the slave's elbow
+        (world axes) into ``out`` (15, nv): rows 0-5, 6-11 and 12-14."""
+        m, d, jac = self.model, self.data, mujoco.mj_jacSite
+        jac(m, d, out[0:3], out[3:6], self.master.tool_site_id)
+        jac(m, d, out[6:9], out[9:12], self.slave.tool_site_id)
+        jac(m, d, out[12:15], None, self.slave.elbow_site_id)
 
     def clear_external(self) -> None:
         self.data.qfrc_applied[:] = 0.0

@@ -53,32 +53,51 @@ _EYE3, _ZERO3 = np.eye(3), np.zeros(3)
 GUARD_DAMPING = 1.0  # the slave-side guard of artificial walls damps at m_slave / T (N s/m)
 
 
-class _Evaluation(NamedTuple):
-    """Everything one pass of the control law computes at one instant (internal)."""
+def _view(start: int, size: int):
+    return property(lambda self: self.out[start : start + size])
 
-    tau_master: np.ndarray
-    tau_slave: np.ndarray
-    tau_hand: np.ndarray
-    tau_env: np.ndarray
-    error: np.ndarray
-    error_rate: np.ndarray
-    hand_wrench: np.ndarray  # master base frame
-    hand_error: np.ndarray
-    reflected_wrench: np.ndarray  # master base frame
-    artificial_wrench: np.ndarray  # master base frame: the artificial walls' part of it
-    contacts: tuple[Contact, ...]
-    contact_depths: tuple[float, ...]  # m, one per contact
-    contact_stiffness: tuple[float, ...]  # N/m, one per contact
-    contact_geoms: tuple[str, ...]  # the slave geom of each contact
-    fixtures: tuple  # (wall_id, depth, normal, surface point) per artificial wall engaged
-    fixture_energy: float
-    faces: dict
-    elbow_error: np.ndarray
-    mapped_position: np.ndarray  # slave base frame
-    mapped_wxyz: np.ndarray
-    commanded_position: np.ndarray  # slave base frame: after the artificial walls
-    qd_master: np.ndarray
-    qd_slave: np.ndarray
+
+class _Evaluation:
+    """Everything one pass of the control law computes at one instant (internal).
+
+    The vectors live in one array in ``kernels``' ``O_*`` layout (the compiled path
+    writes them in one go); the contacts are the environment kernel's buffers, read
+    before the next tick.
+    """
+
+    __slots__ = ("out", "count", "contact_walls", "contact_shapes", "contact_points",
+                 "contact_forces", "contact_depth", "contact_k", "fixtures", "fixture_energy",
+                 "faces", "names")  # fmt: skip
+
+    tau_master, tau_slave = _view(kernels.O_TAU_M, 6), _view(kernels.O_TAU_S, 7)
+    tau_hand, tau_env = _view(kernels.O_TAU_H, 6), _view(kernels.O_TAU_ENV, 7)
+    error, error_rate = _view(kernels.O_E, 6), _view(kernels.O_EDOT, 6)
+    hand_wrench, hand_error = _view(kernels.O_FH, 6), _view(kernels.O_EH, 6)
+    reflected_wrench, artificial_wrench = _view(kernels.O_REFL, 6), _view(kernels.O_ART, 6)
+    mapped_position, mapped_wxyz = _view(kernels.O_XMAP, 3), _view(kernels.O_QMAP, 4)
+    elbow_error, commanded_position = _view(kernels.O_EELB, 3), _view(kernels.O_XCMD, 3)
+    qd_master, qd_slave = _view(kernels.O_QDM, 6), _view(kernels.O_QDS, 7)
+
+    @property
+    def contact_depths(self) -> tuple[float, ...]:
+        return tuple(self.contact_depth[: self.count].tolist())
+
+    @property
+    def contact_stiffness(self) -> np.ndarray:
+        return self.contact_k[self.contact_walls[: self.count]]
+
+    @property
+    def contacts(self) -> tuple[Contact, ...]:
+        return tuple(
+            Contact(
+                self.names[0][w], frozen(self.contact_points[i]), frozen(self.contact_forces[i])
+            )
+            for i, w in enumerate(self.contact_walls[: self.count])
+        )
+
+    @property
+    def contact_geoms(self) -> tuple[str, ...]:
+        return tuple(self.names[1][k] for k in self.contact_shapes[: self.count])
 
 
 class _WallBoxes(NamedTuple):
@@ -147,6 +166,9 @@ class Teleoperator:
         kernels.warm_up()
         self._lock = threading.RLock()
         self._plant = Plant(scene, max_walls=max_walls)
+        if (self._plant.master.n, self._plant.slave.n) != (6, 7):
+            raise ValueError("scene: the loop is built for a 6-joint master and a 7-joint slave, "
+                             f"got {self._plant.master.n} and {self._plant.slave.n}")  # fmt: skip
         self._gains = gains or Gains()
         self._cache_gains()
         self._actuate_wrist_roll = actuate_wrist_roll
@@ -154,6 +176,9 @@ class Teleoperator:
         self._wall_slot: dict[int, int] = {}
         self._fixtures: tuple[Fixture, ...] = ()
         self._wall_boxes: _WallBoxes | None = None
+        room = self._plant.slave.collision_geoms.size * max_walls  # every shape in every wall
+        self._contact_buffers = (np.zeros(room, np.int64), np.zeros(room, np.int64),
+                                 np.zeros((room, 3)), np.zeros((room, 3)), np.zeros(room))  # fmt: skip
         self._next_wall_id = 0
         self._control_period = 1e-3
         self._substeps = 2
@@ -163,6 +188,21 @@ class Teleoperator:
         self._geom_names = [self._plant.geom_name(g) for g in self._plant.slave.collision_geoms]
         self._shapes = self._slave_shapes()
         self._rebuild_fixtures()
+        master, slave = self._plant.master, self._plant.slave
+        contiguous = all(np.all(np.diff(a.dof_adr) == 1) for a in (master, slave))
+        self._fast_plant = (master.aligned and slave.aligned and master.gravity_kind == "none"
+                            and slave.gravity_kind == "plain" and slave.n == 7 and contiguous)  # fmt: skip
+        self._jac = np.zeros((15, self._plant.model.nv))
+        self._slave_joints = slave.joint_ids.astype(np.int64)
+        # kernels.actuate assumes the scene's motors: the master's, then the slave's seven
+        motors = np.concatenate((master.actuator_ids[master.actuated], slave.actuator_ids))
+        self._fast_actuation = contiguous and np.array_equal(
+            motors, np.arange(self._plant.model.nu)
+        )
+        self._ints = np.array([master.tool_site_id, slave.tool_site_id, slave.elbow_site_id,
+                               master.dof_adr[0], master.n, slave.dof_adr[0], slave.n,
+                               slave.elbow_joints, *slave.joint_ids, *slave.body_ids],
+                              dtype=np.int64)  # fmt: skip
         self._reset_operator()
 
     # ----------------------------------------------------------------- properties
@@ -456,6 +496,7 @@ class Teleoperator:
         self._energy_since_tick = 0.0
         self._power_in = 0.0
         self._cache: _Evaluation | None = None
+        self._params: np.ndarray | None = None  # kernels.pack(...), rebuilt after a command
         self._sensed = False
 
     def _add(self, wall: Wall) -> int:
@@ -518,6 +559,7 @@ class Teleoperator:
 
     def _invalidate(self) -> None:
         self._cache = None
+        self._params = None
 
     def _cache_gains(self) -> None:
         """The gains as the arrays the control law multiplies by, made once per change."""
@@ -584,11 +626,16 @@ class Teleoperator:
         self._ramp_offset()
         ev = self._current()
         plant = self._plant
-        plant.clear_external()
-        plant.master.apply_torque(ev.tau_master, drive_unactuated=self._actuate_wrist_roll)
-        plant.slave.apply_torque(ev.tau_slave)
-        plant.master.apply_external(ev.tau_hand)
-        plant.slave.apply_external(ev.tau_env)
+        if self._fast_actuation:
+            d = plant.data
+            kernels.actuate(ev.out, d.ctrl, d.qfrc_applied, self._ints, plant.master.actuated,
+                            self._actuate_wrist_roll)  # fmt: skip
+        else:
+            plant.clear_external()
+            plant.master.apply_torque(ev.tau_master, drive_unactuated=self._actuate_wrist_roll)
+            plant.slave.apply_torque(ev.tau_slave)
+            plant.master.apply_external(ev.tau_hand)
+            plant.slave.apply_external(ev.tau_env)
         plant.advance(self._substeps)
         self._faces = ev.faces
         self._cache = None
@@ -596,7 +643,51 @@ class Teleoperator:
         self._power_in = self._energy_since_tick / self._control_period
         self._energy_since_tick = 0.0
 
+    def _fast(self) -> bool:
+        """Whether this instant can take the compiled path of ``kernels.evaluate``."""
+        return (self._fast_plant and self._orientation == "euler_parameters"
+                and self._hold is None and not self._fixtures)  # fmt: skip
+
+    def _evaluation(self, out: np.ndarray, fix=None) -> _Evaluation:
+        """Wrap a filled ``out`` array and this instant's contacts as an ``_Evaluation``."""
+        ev = _Evaluation()
+        ev.out = out
+        ev.fixtures, ev.fixture_energy, ev.faces = (
+            (fix.active, fix.energy, fix.faces) if fix else ((), 0.0, {})
+        )
+        self._environment(ev)
+        return ev
+
+    def _evaluate_fast(self) -> _Evaluation:
+        """The same law as ``_evaluate``, in one compiled call (``kernels.evaluate``)."""
+        plant, d = self._plant, self._plant.data
+        plant.site_jacobians(self._jac)
+        if self._params is None:
+            g = self._gains
+            K_elb = self._K_elbow if self._redundancy != "off" else _ZERO3
+            x_des, q_des = self._target_in_master_base()
+            self._params = kernels.pack(
+                plant.master.base_position, plant.slave.base_position, self._mapping,
+                *self._K_slave, g.alpha, *self._K_hand, K_elb, g.k_damp, self._elbow_target,
+                x_des, q_des, plant.slave.subtree_mass, plant.model.opt.gravity,
+            )  # fmt: skip
+        out = np.empty(kernels.O_SIZE)
+        kernels.evaluate(d.site_xpos, d.site_xmat, d.qvel, self._jac, d.xaxis, d.xanchor,
+                         d.subtree_com, self._ints, self._params, out)  # fmt: skip
+        if self._redundancy == "null_space":
+            self._project_elbow(out, out[kernels.O_EELB : kernels.O_EELB + 3])
+        return self._evaluation(out)
+
+    def _project_elbow(self, out: np.ndarray, elbow_error: np.ndarray) -> None:
+        """Replace eq 15's spring in the slave torque by its null-space projection."""
+        slave = self._plant.slave
+        spring = slave.elbow_jacobian().T @ (self._K_elbow * elbow_error)
+        tau = out[kernels.O_TAU_S : kernels.O_TAU_S + 7]
+        tau += null_space_torque(spring, slave.tool_jacobian(), slave.mass_matrix()) - spring
+
     def _evaluate(self) -> _Evaluation:
+        if self._fast():
+            return self._evaluate_fast()
         plant, g, mapping = self._plant, self._gains, self._mapping
         master, slave = plant.master, plant.slave
         qd_m, qd_s = master.qd, slave.qd
@@ -630,20 +721,21 @@ class Teleoperator:
             law = kernels.law(*args)
         else:
             law = law_reference(*args, orientation=self._orientation)
-        tau_master, tau_slave, tau_hand, e, e_dot, F_hand, e_h, reflected, artificial = law
-        if self._redundancy == "null_space":  # project eq 15's spring (not its damping)
-            spring = J_elb.T @ (K_elb * (self._elbow_target - x_elb))
-            tau_slave = tau_slave - spring + null_space_torque(spring, J_sfr, slave.mass_matrix())
+        out = np.empty(kernels.O_SIZE)
+        kernels.write_law(out, *law)
+        out[kernels.O_XMAP : kernels.O_XMAP + 3] = x_mapped
+        out[kernels.O_QMAP : kernels.O_QMAP + 4] = q_mapped
+        out[kernels.O_EELB : kernels.O_EELB + 3] = self._elbow_target - x_elb
+        out[kernels.O_QDM : kernels.O_QDM + 6] = qd_m
+        out[kernels.O_QDS : kernels.O_QDS + 7] = qd_s
+        out[kernels.O_XCMD : kernels.O_XCMD + 3] = x_cmd
+        if self._redundancy == "null_space":
+            self._project_elbow(out, self._elbow_target - x_elb)
+        return self._evaluation(out, fix)
 
-        contacts, depths, stiffness, geoms, tau_env = self._environment(qd_s)
-        return _Evaluation(
-            tau_master, tau_slave, tau_hand, tau_env, e, e_dot, F_hand, e_h, reflected,
-            artificial, contacts, depths, stiffness, geoms, fix.active, fix.energy, fix.faces,
-            self._elbow_target - x_elb, x_mapped, q_mapped, x_cmd, qd_m, qd_s,
-        )  # fmt: skip
-
-    def _environment(self, qd_s):
-        """Eq 28 at every slave geom inside a wall; their joint torques through J^T (eq 25).
+    def _environment(self, ev: _Evaluation) -> None:
+        """Eq 28 at every slave geom inside a wall, and their joint torque through J^T (eq 25),
+        into ``ev`` (``kernels.environment``).
 
         Environment walls act on every collision shape. Artificial walls guard the
         slave's tool (every shape with ``covers="arm"``) with the same law, their
@@ -652,22 +744,26 @@ class Teleoperator:
         heavy slave there too instead of letting its momentum carry it in. The
         sampled damping ratio ``B T / m`` of 1 (below 2) keeps the guard stable at every T.
         """
-        plant, slave = self._plant, self._plant.slave
+        tau = ev.out[kernels.O_TAU_ENV : kernels.O_TAU_ENV + 7]
+        d, boxes, shapes = self._plant.data, self._wall_boxes, self._shapes
+        buf = self._contact_buffers
+        (
+            ev.contact_walls,
+            ev.contact_shapes,
+            ev.contact_points,
+            ev.contact_forces,
+            ev.contact_depth,
+        ) = buf
+        ev.contact_k, ev.names, ev.count = boxes.stiffness, (boxes.ids, self._geom_names), 0
         if not self._walls:
-            return (), (), (), (), np.zeros(slave.n)
-        d, boxes, shapes = plant.data, self._wall_boxes, self._shapes
-        count, walls, found, points, forces, depths, tau = kernels.environment(
+            tau[:] = 0.0
+            return
+        ev.count = kernels.environment(
             d.geom_xpos, d.geom_xmat, shapes.geoms, shapes.half_length, shapes.radius,
-            shapes.moving, d.xaxis[slave.joint_ids], d.xanchor[slave.joint_ids], qd_s,
+            shapes.moving, d.xaxis, d.xanchor, self._slave_joints, ev.qd_slave,
             boxes.center, boxes.rotation, boxes.half, boxes.stiffness, boxes.damping, boxes.covers,
+            *buf, tau,
         )  # fmt: skip
-        if not count:  # (points and forces are in world axes; tau is in joint space)
-            return (), (), (), (), tau
-        contacts = tuple(Contact(boxes.ids[w], frozen(points[i]), frozen(forces[i]))
-                         for i, w in enumerate(walls[:count]))  # fmt: skip
-        stiffness = tuple(float(boxes.stiffness[w]) for w in walls[:count])
-        geoms = tuple(self._geom_names[k] for k in found[:count])
-        return contacts, tuple(depths[:count].tolist()), stiffness, geoms, tau
 
     def _lyapunov(self, ev: _Evaluation) -> LyapunovTerms:
         g, master, slave = self._gains, self._plant.master, self._plant.slave
@@ -684,19 +780,25 @@ class Teleoperator:
         plant = self._plant
         master, slave = plant.master, plant.slave
 
+        # Bases fixed in the world: their poses, and whether their axes are the world's.
+        frames = {id(master): master.frame(), id(slave): slave.frame()}
+
         def world_point(arm, x):
-            return frozen(arm.base_position + arm.base_rotation @ x)
+            p, R, aligned = frames[id(arm)]
+            return frozen(p + (x if aligned else R @ x))
 
         def world_pose(arm, x, q):
-            R_b = arm.base_rotation
-            return world_point(arm, x), frozen(ep.from_matrix(R_b @ ep.to_matrix(q)))
+            p, R, aligned = frames[id(arm)]
+            wxyz = q if aligned else kernels.quat_from_matrix(R @ ep.matrix_unchecked(q))
+            return world_point(arm, x), frozen(wxyz)
 
         def world_vector(arm, v):
-            return frozen(arm.base_rotation @ v)
+            _, R, aligned = frames[id(arm)]
+            return frozen(v if aligned else R @ v)
 
         def world_wrench(arm, w):
-            R_b = arm.base_rotation
-            return frozen(np.concatenate((R_b @ w[:3], R_b @ w[3:])))
+            _, R, aligned = frames[id(arm)]
+            return frozen(w if aligned else np.concatenate((R @ w[:3], R @ w[3:])))
 
         def arm_state(arm, tau, elbow=None):
             p, q = world_pose(arm, *arm.tool_pose())

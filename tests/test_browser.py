@@ -45,6 +45,12 @@ def gizmo_green_pixels(image: np.ndarray) -> np.ndarray:
     return np.argwhere((g - r > 60) & (g - b > 30) & (g > 150))
 
 
+def scene_region(image: np.ndarray) -> np.ndarray:
+    """The 3D view: left of the control panel, below the browser's orange-edged notice
+    that WebGL runs in software."""
+    return image[170:, : int(image.shape[1] * 0.7)]
+
+
 def screenshot(page) -> np.ndarray:
     from io import BytesIO
 
@@ -81,8 +87,8 @@ def page(demo):
         page.wait_for_selector("canvas", timeout=60_000)
         deadline = time.time() + 60
         while time.time() < deadline:  # software WebGL takes a while for the first frame
-            image = screenshot(page)
-            if len(slave_pixels(image)) > 200 and len(master_pixels(image)) > 100:
+            image = scene_region(screenshot(page))
+            if len(slave_pixels(image)) > 400 and len(master_pixels(image)) > 150:
                 break
             time.sleep(1.0)
         yield page
@@ -92,7 +98,7 @@ def page(demo):
 def test_the_page_shows_both_arms(page, tmp_path):
     image = screenshot(page)
     height, width, _ = image.shape
-    scene = image[:, : int(width * 0.7)]  # left of the control panel
+    scene = scene_region(image)
     master, slave = master_pixels(scene), slave_pixels(scene)
     assert len(master) > 150, f"{len(master)} master-blue pixels"
     assert len(slave) > 400, f"{len(slave)} slave-orange pixels"

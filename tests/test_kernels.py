@@ -123,11 +123,16 @@ def test_the_contact_kernel_finds_mujocos_penetration_depths(rng):
         plant.set_wall(0, wall.center, wall.wxyz, wall.size)
         expected, _, _ = plant.wall_distance(0, g, 1.0)
         d = plant.data
-        count, walls, found, points, forces, depths, tau = kernels.environment(
+        buffers = (np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros((1, 3)), np.zeros((1, 3)),
+                   np.zeros(1))  # fmt: skip
+        walls, found, points, forces, depths = buffers
+        tau = np.zeros(7)
+        count = kernels.environment(
             d.geom_xpos, d.geom_xmat, slave.collision_geoms[k : k + 1].astype(np.int64),
-            half_length[k : k + 1], radius[k : k + 1], moving[k : k + 1], d.xaxis[slave.joint_ids],
-            d.xanchor[slave.joint_ids], np.zeros(7), wall.center[None], wall.rotation[None],
+            half_length[k : k + 1], radius[k : k + 1], moving[k : k + 1], d.xaxis, d.xanchor,
+            slave.joint_ids.astype(np.int64), np.zeros(7), wall.center[None], wall.rotation[None],
             0.5 * wall.size[None], np.array([1000.0]), np.zeros((1, 1)), np.ones((1, 1), np.bool_),
+            *buffers, tau,
         )  # fmt: skip
         if count and 1e-4 < depths[0] < 0.01:
             assert depths[0] == pytest.approx(-expected, abs=1e-6)
@@ -138,3 +143,28 @@ def test_the_contact_kernel_finds_mujocos_penetration_depths(rng):
         elif expected > 1e-4:
             assert count == 0
     assert checked > 30
+
+
+@pytest.mark.parametrize("redundancy", ["elbow", "null_space", "off"])
+def test_the_compiled_tick_equals_the_general_path(rng, redundancy):
+    """``Teleoperator``'s one-call path gives what its step-by-step path gives."""
+    from teleop_core import Teleoperator
+
+    tele = Teleoperator(redundancy=redundancy)
+    s = tele.state
+    tele.add_wall(s.slave.tool_position - [0, 0, 0.045], [0.3, 0.3, 0.1])
+    for _ in range(5):
+        tele.set_hand_target(
+            s.hand_target_position + rng.normal(scale=0.02, size=3), s.hand_target_wxyz
+        )
+        tele.set_gains(alpha=float(rng.uniform(0.3, 2.0)))
+        tele.step(int(rng.integers(50, 200)))
+        assert tele._fast()
+        fast = tele._evaluate()
+        tele._fast_plant = False
+        slow = tele._evaluate()
+        tele._fast_plant = True
+        for name in ("tau_master", "tau_slave", "tau_hand", "tau_env", "error", "error_rate",
+                     "hand_wrench", "reflected_wrench", "mapped_position", "mapped_wxyz"):  # fmt: skip
+            np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), rtol=1e-9,
+                                       atol=1e-9, err_msg=name)  # fmt: skip
