@@ -104,15 +104,15 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as err:
         print(f"teleop-demo: cannot listen on {args.host}:{args.port}: {err}", file=sys.stderr)
         return 2
+    done = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):  # before the URL: a stop may follow at once
+        signal.signal(sig, lambda *_: done.set())
     loop.start()
     app.start()
     url_host = "127.0.0.1" if args.host in ("0.0.0.0", "::") else args.host
     print(
         f"Teleoperation demo at http://{url_host}:{server.get_port()}  (Ctrl-C to stop)", flush=True
     )
-    done = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: done.set())
     while not done.wait(0.2):  # a timed wait lets the signal handlers run
         pass
     print("stopping...", flush=True)
