@@ -7,7 +7,9 @@ teleop-demo --port 9000 --scene my_scene.json --control-period 0.002
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
+import os
 import signal
 import sys
 import threading
@@ -74,6 +76,10 @@ def build(host: str, port: int, scene: Path | None = None, control_period: float
     from teleop_core import Teleoperator
     from teleop_core.scene_file import apply_scene, parse_scene
 
+    # Run the demo ahead of a browser on the same machine, where the OS allows it: every
+    # thread started from here on inherits this (a simulator's usual privilege).
+    with contextlib.suppress(OSError):
+        os.setpriority(os.PRIO_PROCESS, 0, -5)
     tele = Teleoperator(control_period=control_period)
     if scene is not None:
         apply_scene(tele, parse_scene(scene.read_bytes(), max_walls=tele.plant.max_walls))
@@ -81,6 +87,9 @@ def build(host: str, port: int, scene: Path | None = None, control_period: float
                                verbose=False)  # fmt: skip
     server.gui.configure_theme(show_share_button=False, control_width="large")
     server.request_share_url = _refuse_share  # share links would expose the arms to the internet
+    # Hand the interpreter between threads every 0.5 ms (Python's default is 5 ms), so the
+    # simulation thread is never kept waiting long by viser's or the renderer's work.
+    sys.setswitchinterval(0.0005)
     loop = RealTimeLoop(tele)
     return tele, server, loop, TeleopApp(tele, server, loop)
 

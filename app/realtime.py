@@ -11,6 +11,7 @@ for the UI; the server stays up. No control law lives here.
 from __future__ import annotations
 
 import logging
+import os
 import threading
 import time
 import traceback
@@ -89,7 +90,17 @@ class RealTimeLoop:
         warning = self._warning if self._clock() - self._warning_at < WARNING_SECONDS else None
         return LoopStatus(rtf, rate, self._lag, self._max_lag, self.paused, self._error, warning)
 
+    @staticmethod
+    def _raise_priority() -> None:
+        """Ask the OS to run this thread ahead of the browser and the rest, where allowed
+        (a real-time loop's usual privilege); without it the loop still runs."""
+        try:
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), -10)
+        except (OSError, AttributeError):
+            pass
+
     def _run(self) -> None:
+        self._raise_priority()
         T = self.tele.control_period
         while not self._stop.is_set():
             if self._paused.is_set():

@@ -27,6 +27,7 @@ from teleop_core.stability import max_stable_stiffness, passivity_bound
 log = logging.getLogger(__name__)
 
 RENDER_HZ = 30.0
+PLOT_EVERY = 3  # frames between plot updates: 10 Hz is smooth, and a third of the traffic
 PLOT_SECONDS = 10.0
 MIN_ARROW = 0.005  # m: arrows shorter than this on screen are hidden
 MASTER_REACH = (0.12, 0.60)  # m from the master's shoulder: where the gizmo may go
@@ -548,14 +549,16 @@ class TeleopApp:
             art = s.artificial_contacts
             self._set_arrows("artificial", arrows([c.point for c in art] or np.zeros((0, 3)),
                                                   [c.force for c in art] or np.zeros((0, 3))))  # fmt: skip
-            self._update_plots(s)
+            self._record(s)
+            if self.frames % PLOT_EVERY == 0:
+                self._update_plots()
         self.frames += 1
         now = time.perf_counter()
         if now - self._status_at > 0.5:
             self._status_at = now
             self.status.content = self.status_line(s)
 
-    def _update_plots(self, s) -> None:
+    def _record(self, s) -> None:
         ratio = self.tele.force_ratio
         self._history.append((
             s.time, np.linalg.norm(s.error[:3]) * 1e3,
@@ -563,6 +566,8 @@ class TeleopApp:
             np.linalg.norm(s.reflected_wrench[:3]), ratio * np.linalg.norm(s.contact_force),
             s.lyapunov, s.energy_in, s.power_in,
         ))  # fmt: skip
+
+    def _update_plots(self) -> None:
         h = np.array(self._history).T
         self.plot_error.data = (h[0], h[1], h[2])
         self.plot_force.data = (h[0], h[3], h[4])
