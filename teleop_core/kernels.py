@@ -378,6 +378,8 @@ def warm_up() -> None:
                 np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1), np.zeros(7))  # fmt: skip
     out = np.zeros(O_SIZE)
     write_law(out, f6, f7, f6, f6, f6, f6, f6, f6, f6)
+    actuate(out, np.zeros(12), np.zeros(13), np.array([0, 0, 0, 0, 6, 6, 7], np.int64),
+            np.ones(6, np.bool_), False)  # fmt: skip
     ints = np.zeros(22, np.int64)
     ints[4], ints[6] = 6, 7
     evaluate(np.zeros((3, 3)), np.tile(f33.ravel(), (3, 1)), np.zeros(13), np.zeros((15, 13)),

@@ -62,8 +62,9 @@ def test_the_server_serves_the_page_on_loopback(running):
 
 def test_the_loop_keeps_real_time(running):
     tele, _, loop, _, _ = running
+    time.sleep(3.0)  # past start-up: the first frames and any first-use compilation
     t0, w0 = tele.time, time.perf_counter()
-    time.sleep(1.5)
+    time.sleep(3.0)
     rtf = (tele.time - t0) / (time.perf_counter() - w0)
     assert 0.9 < rtf < 1.1
     assert loop.status().control_rate > 800  # ticks/s at T = 1 ms
