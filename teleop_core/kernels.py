@@ -17,7 +17,16 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["contact", "environment", "gravity", "law", "map_master", "quat_from_matrix"]
+__all__ = [
+    "actuate",
+    "environment",
+    "evaluate",
+    "gravity",
+    "law",
+    "map_master",
+    "pack",
+    "quat_from_matrix",
+]
 
 
 @njit(cache=True)
@@ -214,34 +223,6 @@ def gravity(axes, anchors, subtree_com, subtree_mass, g):
 
 
 @njit(cache=True)
-def contact(a, b, dist, center, R, half, J_c, qd_s, stiffness, damping):
-    """Eq 28 at one penetration that MuJoCo's distance query found (``dist < 0``).
-
-    ``a, b``: its two surface points (world); the one deeper in the box (centre, axes R,
-    half sizes) is on the slave. Returns (point on the slave, force on it (world, N),
-    its joint torque ``J_c^T F`` with ``J_c`` the point's position Jacobian in world axes).
-    """
-    la = _mtv(R, a - center)
-    lb = _mtv(R, b - center)
-    ma = np.min(half - np.abs(la))
-    mb = np.min(half - np.abs(lb))
-    deep, surface, local = (a, b, la) if ma >= mb else (b, a, lb)
-    gap = surface - deep
-    length = math.sqrt(gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2])
-    if length > 1e-9:
-        normal = gap / length
-    else:  # touching: the face nearest the point
-        margin = half - np.abs(local)
-        k = np.argmin(margin)
-        normal = R[:, k] * (1.0 if local[k] >= 0.0 else -1.0)
-    velocity = _mv(J_c, qd_s)
-    v_n = normal[0] * velocity[0] + normal[1] * velocity[1] + normal[2] * velocity[2]
-    push = max(stiffness * (-dist) - damping * v_n, 0.0)
-    force = push * normal
-    return deep.copy(), force, _mtv(J_c, force)
-
-
-@njit(cache=True)
 def _box_sdf(px, py, pz, center, R, half):
     """Signed distance (m) of a point to a box (negative inside); no allocation."""
     dx, dy, dz = px - center[0], py - center[1], pz - center[2]
@@ -369,7 +350,6 @@ def warm_up() -> None:
     law(f3, q, J6, f33, False, f3, f6, f3, q, J7, f7, f6, f6, 1.0, f3, q, J6, f3, q, f6, f6,
         J3, f3, f3, f3, 1.0, f6, f7, f33, f33)  # fmt: skip
     gravity(np.zeros((7, 3)), np.zeros((7, 3)), np.zeros((7, 3)), f7, f3)
-    contact(f3, f3, -0.001, f3, f33, np.ones(3), J3, f7, 1.0, 1.0)
     environment(np.zeros((2, 3)), np.tile(f33.ravel(), (2, 1)), np.zeros(1, np.int64), np.zeros(1),
                 np.ones(1), np.ones(1, np.int64), np.zeros((7, 3)), np.zeros((7, 3)),
                 np.arange(7, dtype=np.int64), f7,

@@ -395,12 +395,5 @@ class Plant:
     def geom_name(self, geom: int) -> str:
         return self.model.geom(geom).name or f"geom{geom}"
 
-    def geom_body(self, geom: int) -> int:
-        return int(self.model.geom_bodyid[geom])
-
-    def geom_bound(self, geom: int) -> tuple[np.ndarray, float]:
-        """World centre and bounding-sphere radius (m) of a geom."""
-        return self.data.geom_xpos[geom], float(self.model.geom_rbound[geom])
-
 
 PARKED = [0.0, 0.0, -100.0]  # where unused wall boxes wait, far below the floor

@@ -107,7 +107,6 @@ class _WallBoxes(NamedTuple):
     center: np.ndarray  # (k, 3) m, world
     rotation: np.ndarray  # (k, 3, 3)
     half: np.ndarray  # (k, 3) m
-    radius: np.ndarray  # (k,) m, bounding sphere
     covers: np.ndarray  # (k, n_shapes) bool: which slave shapes each wall acts on
     stiffness: np.ndarray  # (k,) N/m
     damping: np.ndarray  # (k, n_shapes) N s/m: the wall's, or an artificial wall's guard
@@ -533,7 +532,6 @@ class Teleoperator:
             center=np.array([c for c, _ in boxes]).reshape(-1, 3),
             rotation=np.array([w.rotation for _, w in walls]).reshape(-1, 3, 3),
             half=0.5 * np.array([s for _, s in boxes]).reshape(-1, 3),
-            radius=np.array([0.5 * np.linalg.norm(s) for _, s in boxes]),
             covers=np.array([
                 [w.kind == "environment" or w.covers == "arm" or g == shapes[-1] for g in shapes]
                 for _, w in walls

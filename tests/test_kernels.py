@@ -8,7 +8,6 @@ import pytest
 from teleop_core import euler_parameters as ep
 from teleop_core import kernels
 from teleop_core.controller import law_reference
-from teleop_core.walls import contact_force, point_in_box
 
 
 def unit(rng, n=4):
@@ -68,23 +67,6 @@ def test_the_compiled_mapping_equals_the_mapping_module(rng):
         np.testing.assert_allclose(q2, ep.from_matrix(m.orientation_matrix(R)), atol=1e-12)
         np.testing.assert_allclose(J2, m.jacobian(J), atol=1e-12)
         np.testing.assert_allclose(v2, m.jacobian(J)[:3] @ qd, atol=1e-12)
-
-
-def test_the_compiled_contact_equals_eq28(rng):
-    for _ in range(100):
-        R = ep.to_matrix(unit(rng))
-        center, half = rng.normal(size=3), rng.uniform(0.05, 0.5, 3)
-        inside = center + R @ (rng.uniform(-0.9, 0.9, 3) * half)
-        depth, normal = point_in_box(inside, center, R, half)
-        surface = inside - depth * normal  # depth < 0 inside: out along the face normal
-        J, qd = rng.normal(size=(3, 7)), rng.normal(size=7)
-        point, force, tau = kernels.contact(
-            surface, inside, depth, center, R, half, J, qd, 5000.0, 200.0
-        )
-        expected = contact_force(-depth, normal @ (J @ qd), normal, 5000.0, 200.0)
-        np.testing.assert_allclose(point, inside)
-        np.testing.assert_allclose(force, expected, atol=1e-9)
-        np.testing.assert_allclose(tau, J.T @ expected, atol=1e-9)
 
 
 def test_the_compiled_gravity_equals_mujocos(rng):
