@@ -11,7 +11,9 @@ orientations coincide (the master's handle is horizontal, the slave's tool point
 down). ``R_t`` acts on the master's tool frame, so angular velocities map through
 ``R_o`` alone. The master's Jacobian then carries ``s R_o`` on its position rows and
 ``R_o`` on its orientation rows, and ``e_dot = J_s qd_s - J_m qd_m`` still holds
-exactly, so the master torque stays the gradient of the coupling potential.
+exactly, so the master torque stays the gradient of the coupling potential. A
+wrench on the mapped tool is, on the master's own tool, ``[s R_o^T F; R_o^T M]``: the
+transpose of the same rows, so power is kept.
 
 The default scale is 2: the ratio of the reaches (1.35 / 0.64 = 2.1), rounded down so
 the slave's whole workspace is reached near the master's comfortable middle.
@@ -86,15 +88,8 @@ class WorkspaceMapping:
         """Master tool point (m, master base frame) in the slave's base frame."""
         return self.offset + self._sR @ x_m
 
-    def inverse_position(self, x) -> np.ndarray:
-        """A point of the slave's base frame back in the master's (the inverse of ``position``)."""
-        return self._R.T @ (np.asarray(x, dtype=float) - self.offset) / self.scale
-
     def orientation_matrix(self, R_m: np.ndarray) -> np.ndarray:
         return self._R @ R_m @ self._R_tool
-
-    def inverse_orientation_matrix(self, R: np.ndarray) -> np.ndarray:
-        return self._R.T @ R @ self._R_tool.T
 
     def jacobian(self, J_mfr: np.ndarray) -> np.ndarray:
         """The master's force-reflecting Jacobian (6, n) expressed in the mapped coordinates."""
@@ -102,14 +97,3 @@ class WorkspaceMapping:
         np.matmul(self._sR, J_mfr[:3], out=J[:3])
         np.matmul(self._R, J_mfr[3:], out=J[3:])
         return J
-
-    def wrench_to_master(self, wrench) -> np.ndarray:
-        """A wrench on the mapped tool, as the equivalent wrench on the master's own tool.
-
-        Power is kept: ``F' . v' = F . v`` with ``v' = s R_o v``, so ``F = s R_o^T F'``;
-        moments map by ``R_o^T`` alone.
-        """
-        out = np.empty(6)
-        out[:3] = self._sR.T @ wrench[:3]
-        out[3:] = self._R.T @ wrench[3:]
-        return out

@@ -186,7 +186,7 @@ class Teleoperator:
         self._slave_mass = self._plant.slave.lightest_cartesian_mass()
         self._geom_names = [self._plant.geom_name(g) for g in self._plant.slave.collision_geoms]
         self._shapes = self._slave_shapes()
-        self._rebuild_fixtures()
+        self._rebuild_walls()
         master, slave = self._plant.master, self._plant.slave
         contiguous = all(np.all(np.diff(a.dof_adr) == 1) for a in (master, slave))
         self._fast_plant = (master.aligned and slave.aligned and master.gravity_kind == "none"
@@ -294,7 +294,7 @@ class Teleoperator:
         """Set T (s, 0.2 to 20 ms) and optionally the physics substeps per tick."""
         with self._lock:
             self._set_timing(control_period, substeps)
-            self._rebuild_fixtures()  # the artificial walls' guard damping depends on T
+            self._rebuild_walls()  # the artificial walls' guard damping depends on T
 
     def set_mode(self, orientation: str | None = None, redundancy: str | None = None) -> None:
         """Switch the orientation error or the redundancy resolution at run time."""
@@ -406,7 +406,7 @@ class Teleoperator:
             with self._accounting():
                 self._walls[wall_id] = wall
                 self._plant.set_wall(self._wall_slot[wall_id], *self._wall_pose(wall))
-                self._rebuild_fixtures()
+                self._rebuild_walls()
             return wall
 
     def remove_wall(self, wall_id: int) -> None:
@@ -417,7 +417,7 @@ class Teleoperator:
                 self._plant.park_wall(self._wall_slot.pop(wall_id))
                 del self._walls[wall_id]
                 self._faces.pop(wall_id, None)
-                self._rebuild_fixtures()
+                self._rebuild_walls()
 
     def reset(self) -> None:
         """Return both arms to home at rest, the target to the master's home pose, time to 0.
@@ -508,7 +508,7 @@ class Teleoperator:
             with self._accounting():
                 self._walls[wall_id], self._wall_slot[wall_id] = wall, free[0]
                 self._plant.set_wall(free[0], *self._wall_pose(wall))
-                self._rebuild_fixtures()
+                self._rebuild_walls()
             return wall_id
 
     @staticmethod
@@ -520,7 +520,7 @@ class Teleoperator:
         slave = self._plant.slave
         return _Shapes(slave.collision_geoms.astype(np.int64), *slave.collision_shapes())
 
-    def _rebuild_fixtures(self) -> None:
+    def _rebuild_walls(self) -> None:
         """The walls in the forms the control law reads: the artificial ones in the slave's
         base frame, where the command lives, and every box for the contact broad phase."""
         walls = list(self._walls.items())
