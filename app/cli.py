@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import logging
 import os
 import signal
@@ -91,7 +92,12 @@ def build(host: str, port: int, scene: Path | None = None, control_period: float
     # simulation thread is never kept waiting long by viser's or the renderer's work.
     sys.setswitchinterval(0.0005)
     loop = RealTimeLoop(tele)
-    return tele, server, loop, TeleopApp(tele, server, loop)
+    app = TeleopApp(tele, server, loop)
+    # Everything made so far lives as long as the server: keep the collector from walking
+    # it again (a full collection of it held every thread for up to 0.1 s).
+    gc.collect()
+    gc.freeze()
+    return tele, server, loop, app
 
 
 def _refuse_share(*_args, **_kwargs) -> None:

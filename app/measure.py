@@ -4,6 +4,10 @@ Starts the app on a free port, connects one headless Chromium (Playwright, Debia
 ``/usr/bin/chromium``), lets it run with the plots streaming, and prints the
 real-time factor over the run, the worst lag behind wall time, and the rate at which
 the scene was published. ``--seconds`` (default 60) and ``--control-period``.
+
+First, for comparison, it measures the machine itself: a process that does nothing but
+wake every control period (``--baseline-seconds``, default 20) and records how far
+behind its schedule the OS let it fall. The demo's lag cannot be smaller than that.
 """
 
 from __future__ import annotations
@@ -11,11 +15,33 @@ from __future__ import annotations
 import argparse
 import json
 import socket
+import subprocess
 import sys
 import time
 
 ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
         "--disable-component-update", "--disable-sync", "--no-first-run"]  # fmt: skip
+
+
+_IDLE_LOOP = """
+import sys, time
+period, seconds = float(sys.argv[1]), float(sys.argv[2])
+start = time.perf_counter(); tick = 0; worst = 0.0
+while tick * period < seconds:
+    tick += 1
+    delay = start + tick * period - time.perf_counter()
+    if delay > 0:
+        time.sleep(delay)
+    worst = max(worst, time.perf_counter() - (start + tick * period))
+print(worst)
+"""
+
+
+def machine_lag(period: float, seconds: float) -> float:
+    """The worst lag (s) behind a fixed schedule of a process that does nothing else."""
+    run = subprocess.run([sys.executable, "-c", _IDLE_LOOP, str(period), str(seconds)],
+                         capture_output=True, text=True, check=True)  # fmt: skip
+    return float(run.stdout)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -24,7 +50,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--control-period", type=float, default=1e-3, help="T in seconds (default 0.001)"
     )
+    p.add_argument("--baseline-seconds", type=float, default=20.0,
+                   help="how long to measure the idle machine's own lag first (0: skip)")  # fmt: skip
     args = p.parse_args(argv)
+    idle_lag = (
+        machine_lag(args.control_period, args.baseline_seconds)
+        if args.baseline_seconds > 0
+        else None
+    )
     from playwright.sync_api import sync_playwright
 
     from app.cli import build
@@ -52,7 +85,8 @@ def main(argv: list[str] | None = None) -> int:
     server.stop()
     result = {"seconds": wall, "control_period_s": args.control_period,
               "real_time_factor": sim / wall, "max_lag_ms": status.max_lag * 1e3,
-              "publish_hz": frames / wall, "control_rate_hz": status.control_rate}  # fmt: skip
+              "publish_hz": frames / wall, "control_rate_hz": status.control_rate,
+              "idle_process_max_lag_ms": None if idle_lag is None else idle_lag * 1e3}  # fmt: skip
     print(json.dumps(result, indent=2))
     return 0
 

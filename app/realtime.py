@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 log = logging.getLogger(__name__)
 
-MAX_LAG = 0.2  # s behind wall time before the loop gives up catching up
+MAX_LAG = 0.5  # s behind wall time before the loop gives up catching up
 MAX_BATCH = 0.005  # s of simulation per batch, so commands are never held up long
 WINDOW = 2.0  # s of wall time over which the rates are measured
 WARNING_SECONDS = 10.0  # how long a warning stays on the status line
