@@ -27,6 +27,7 @@ from teleop_core.stability import max_stable_stiffness, passivity_bound
 log = logging.getLogger(__name__)
 
 RENDER_HZ = 30.0
+CATCH_UP = 8  # late frames the render loop makes up for (a quarter of a second)
 PLOT_EVERY = 3  # frames between plot updates: 10 Hz is smooth, and a third of the traffic
 PLOT_SECONDS = 10.0
 MIN_ARROW = 0.005  # m: arrows shorter than this on screen are hidden
@@ -187,6 +188,17 @@ class TeleopApp:
             self.clutch.on_update(
                 lambda _: self._command(self.tele.clutch, bool(self.clutch.value))
             )
+        with gui.add_folder("Safety"):
+            self.safety = gui.add_markdown("Running; no limit acting.")
+            self.stop_button = gui.add_button("Safe stop", color="red")
+            self.stop_button.on_click(lambda _: self.tele.stop("stopped from the browser"))
+            self.resume_button = gui.add_button("Resume from the safe stop")
+            self.resume_button.on_click(lambda _: self._resume())
+            lim = self.tele.limits
+            self.force_limit = gui.add_slider("Reflected force limit (N)", 1.0, 100.0, 1.0,
+                                              lim.reflected_force)  # fmt: skip
+            self.force_limit.on_update(lambda e: self._command(
+                self.tele.set_limits, reflected_force=float(self.force_limit.value), event=e))  # fmt: skip
         with gui.add_folder("Presets"):
             self.preset = gui.add_dropdown("Preset", PRESETS, initial_value=PRESETS[0])
             gui.add_button("Apply preset").on_click(
@@ -330,6 +342,13 @@ class TeleopApp:
         self.gizmo.position, self.gizmo.wxyz = home.hand_target_position, home.hand_target_wxyz
         self.loop.resume()
         self.pause_button.label = "Pause"
+
+    def _resume(self) -> None:
+        """Leave a safe stop where the arms are; the gizmo goes to the hand's new target."""
+        self._script = None
+        self.tele.resume()
+        s = self.tele.state
+        self.gizmo.position, self.gizmo.wxyz = s.hand_target_position, s.hand_target_wxyz
 
     def _home_target(self) -> None:
         self._script = None
@@ -508,12 +527,12 @@ class TeleopApp:
                 self.render()
             except Exception:  # noqa: BLE001 - a drawing error must not stop the server
                 log.exception("render failed")
-            next_frame += period
+            # A fixed schedule: a frame the machine made late is made up at once (so the
+            # rate holds at RENDER_HZ), but never more than CATCH_UP frames' worth.
+            next_frame = max(next_frame + period, time.perf_counter() - CATCH_UP * period)
             delay = next_frame - time.perf_counter()
             if delay > 0:
                 time.sleep(delay)
-            else:
-                next_frame = time.perf_counter()
 
     def _run_script(self) -> None:
         if self._script is None:
@@ -557,6 +576,7 @@ class TeleopApp:
         if now - self._status_at > 0.5:
             self._status_at = now
             self.status.content = self.status_line(s)
+            self.safety.content = self.safety_line(s)
 
     def _record(self, s) -> None:
         ratio = self.tele.force_ratio
@@ -573,6 +593,16 @@ class TeleopApp:
         self.plot_force.data = (h[0], h[3], h[4])
         self.plot_energy.data = (h[0], h[5], h[6], h[7])
 
+    @staticmethod
+    def safety_line(s) -> str:
+        """The safety folder's text: a safe stop and why, and the limits acting now."""
+        if s.safe_stop:
+            head = f"**Safe-stopped:** {s.safe_stop}. Both arms are held; *Resume* or *Reset*."
+        else:
+            head = f"Running; energy watchdog at {s.watchdog_excess * 1e3:.1f} mJ."
+        acting = ", ".join(s.limits_active) if s.limits_active else "none"
+        return f"{head}  \nLimits acting: {acting}."
+
     def status_line(self, s) -> str:
         st = self.loop.status()
         parts = [f"**t = {s.time:.1f} s** · real-time factor {st.real_time_factor:.2f}",
@@ -582,6 +612,10 @@ class TeleopApp:
             parts.append("**paused**")
         if s.clutched:
             parts.append("clutch held")
+        if s.safe_stop:
+            parts.append("**safe-stopped** (see Safety)")
+        if s.limits_active:
+            parts.append("limits: " + ", ".join(s.limits_active))
         if st.error:
             parts.append(f"**stopped: {st.error}**")
         elif st.warning:

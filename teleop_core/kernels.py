@@ -23,6 +23,7 @@ __all__ = [
     "evaluate",
     "gravity",
     "law",
+    "limit",
     "map_master",
     "pack",
     "quat_from_matrix",
@@ -358,6 +359,16 @@ def warm_up() -> None:
                 np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1), np.zeros(7))  # fmt: skip
     out = np.zeros(O_SIZE)
     write_law(out, f6, f7, f6, f6, f6, f6, f6, f6, f6)
+    limit(
+        out,
+        np.zeros(O_SIZE),
+        True,
+        np.ones(L_SIZE),
+        1e-3,
+        1.0,
+        np.zeros(13),
+        np.array([0, 0, 0, 0, 6, 6, 7], np.int64),
+    )
     actuate(out, np.zeros(12), np.zeros(13), np.array([0, 0, 0, 0, 6, 6, 7], np.int64),
             np.ones(6, np.bool_), False)  # fmt: skip
     ints = np.zeros(22, np.int64)
@@ -371,7 +382,18 @@ def warm_up() -> None:
 O_TAU_M, O_TAU_S, O_TAU_H, O_TAU_ENV = 0, 6, 13, 19
 O_E, O_EDOT, O_FH, O_EH, O_REFL, O_ART = 26, 32, 38, 44, 50, 56
 O_XMAP, O_QMAP, O_EELB, O_QDM, O_QDS, O_XCMD = 62, 65, 69, 72, 78, 85
-O_SIZE = 88
+O_GRAV_M, O_GRAV_S = 88, 94  # the gravity torques inside O_TAU_M and O_TAU_S
+O_FLAGS, O_PORT, O_LAW, O_Q = 101, 102, 103, 116  # ``limit``'s: see there
+O_TAU_NS = 129  # 7: the null-space elbow torque inside O_TAU_S, left out of the port work
+O_SIZE = 136
+
+# The packed limits of ``limit`` (13 = the master's 6 joints, then the slave's 7).
+L_TAU, L_RATE, L_QD, L_BRAKE, L_STOP, L_FORCE = 0, 13, 26, 39, 52, 65
+L_PORT = 66  # 13 weights of the port work: 1 (master, if its law torque drives it), alpha
+L_SIZE = 79
+# The bits of ``limit``'s result: which limits acted.
+LIMIT_TORQUE_MASTER, LIMIT_TORQUE_SLAVE, LIMIT_TORQUE_RATE = 1, 2, 4
+LIMIT_REFLECTED_FORCE, LIMIT_VELOCITY = 8, 16
 
 # The packed parameters of ``evaluate``: offsets into one float64 array (see ``pack``).
 P_BASE_M, P_BASE_S, P_OFFSET, P_SR, P_RO, P_RT = 0, 3, 6, 9, 18, 27
@@ -446,6 +468,92 @@ def evaluate(site_xpos, site_xmat, qvel, jac, xaxis, xanchor, subtree_com, ints,
     out[O_XMAP : O_XMAP + 3], out[O_QMAP : O_QMAP + 4] = x_c, q_c
     out[O_EELB : O_EELB + 3] = P[P_ELB_DES : P_ELB_DES + 3] - x_elb
     out[O_QDM : O_QDM + 6], out[O_QDS : O_QDS + 7], out[O_XCMD : O_XCMD + 3] = qd_m, qd_s, x_c
+    out[O_GRAV_M : O_GRAV_M + 6], out[O_GRAV_S : O_GRAV_S + 7] = 0.0, grav_s
+    out[O_TAU_NS : O_TAU_NS + 7] = 0.0
+
+
+@njit(cache=True)
+def limit(out, previous, has_previous, lim, T, scale, qpos, ints):
+    """The actuator and operator limits, and the safe stop, on one tick's torques in ``out``.
+
+    In this order, each on what the one before left:
+
+    1. the force reflected to the operator (``O_REFL``): at most ``lim[L_FORCE]`` N; the
+       master's law torque (``O_TAU_M`` less gravity) and the reflected wrench are scaled
+       down together, so the operator feels at most that and the direction is kept;
+    2. the safe stop: the law's torques of both arms and the hand's scaled by ``scale``
+       (1 running, ramped to 0 when stopping), and damping ``-lim[L_STOP] qd`` added
+       while ``scale < 1``; gravity is always held;
+    3. joint velocities: above ``lim[L_QD]`` a braking torque
+       ``-lim[L_BRAKE] (qd - qd_max sign qd)``;
+    4. joint torques: at most ``lim[L_TAU]``;
+    5. torque rate: at most ``lim[L_RATE] T`` from the torques applied last tick (the
+       ``out`` of that tick, ``previous``), when ``has_previous``.
+
+    Writes the torques applied into ``out`` (the law's into ``O_LAW``), the bits
+    ``LIMIT_*`` of the limits that acted into ``out[O_FLAGS]``, the joint angles into
+    ``O_Q``, and into ``out[O_PORT]`` the work (J) that the last tick's virtual elements
+    (the law less gravity and a null-space elbow torque, the hand, the walls) did on the arms through their held
+    torques: ``sum_j w_j (tau_law - g + tau_ext)_j (q_j - q_j,last)``, exact for torques
+    held over the tick, with the weights ``lim[L_PORT]`` of the Lyapunov function (1 on
+    the master, alpha on the slave). The energy watchdog is built on it. ``ints`` as
+    for ``evaluate``.
+    """
+    m0, s0 = ints[3], ints[5]
+    port = 0.0
+    for j in range(13):
+        if j < 6:
+            i, g, x, w_ext = m0 + j, O_GRAV_M + j, O_TAU_H + j, 1.0
+        else:
+            i, g, x, w_ext = s0 + j - 6, O_GRAV_S + j - 6, O_TAU_ENV + j - 6, lim[L_PORT + j]
+        out[O_Q + j] = qpos[i]
+        if has_previous:
+            own = previous[O_LAW + j] - previous[g]
+            if j >= 6:
+                own -= previous[O_TAU_NS + j - 6]
+            held = lim[L_PORT + j] * own + w_ext * previous[x]
+            port += held * (qpos[i] - previous[O_Q + j])
+    out[O_PORT] = port
+    flags = 0
+    F = out[O_REFL : O_REFL + 3]
+    f = math.sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2])
+    c = 1.0
+    if f > lim[L_FORCE]:
+        c = lim[L_FORCE] / f
+        flags |= LIMIT_REFLECTED_FORCE
+    out[O_REFL : O_REFL + 6] *= c * scale
+    out[O_ART : O_ART + 6] *= c * scale
+    for j in range(6):
+        out[O_TAU_H + j] *= scale
+    for j in range(13):
+        if j < 6:
+            k, g, qd, c_j = O_TAU_M + j, out[O_GRAV_M + j], out[O_QDM + j], c
+        else:
+            k, g, qd, c_j = O_TAU_S + j - 6, out[O_GRAV_S + j - 6], out[O_QDS + j - 6], 1.0
+        law = out[k]
+        out[O_LAW + j] = law
+        tau = g + c_j * scale * (law - g)
+        if scale < 1.0:
+            tau -= lim[L_STOP + j] * qd
+        qd_max = lim[L_QD + j]
+        if qd > qd_max:
+            tau -= lim[L_BRAKE + j] * (qd - qd_max)
+            flags |= LIMIT_VELOCITY
+        elif qd < -qd_max:
+            tau -= lim[L_BRAKE + j] * (qd + qd_max)
+            flags |= LIMIT_VELOCITY
+        tau_max = lim[L_TAU + j]
+        if tau > tau_max or tau < -tau_max:
+            tau = max(-tau_max, min(tau_max, tau))
+            flags |= LIMIT_TORQUE_MASTER if j < 6 else LIMIT_TORQUE_SLAVE
+        if has_previous:
+            step = lim[L_RATE + j] * T
+            low, high = previous[k] - step, previous[k] + step
+            if tau > high or tau < low:
+                tau = max(low, min(high, tau))
+                flags |= LIMIT_TORQUE_RATE
+        out[k] = tau
+    out[O_FLAGS] = flags
 
 
 @njit(cache=True)

@@ -30,8 +30,10 @@ class ArmState:
     qd: np.ndarray  # (n,) rad/s
     tool_position: np.ndarray  # (3,) m, world
     tool_wxyz: np.ndarray  # (4,)
-    torque: np.ndarray  # (n,) N m, the controller's command (before the motors' clamp)
+    torque: np.ndarray  # (n,) N m, the control law's command, before the limits
     elbow_position: np.ndarray | None = None  # (3,) m, world; slave only
+    applied_torque: np.ndarray | None = None  # (n,) N m, what the motors apply: after the
+    # limits (teleop_core.safety) and, in a safe stop, the stop's ramp and damping
 
 
 @dataclass(frozen=True)
@@ -64,3 +66,6 @@ class State:
     clutched: bool = False
     orientation: str = "euler_parameters"
     redundancy: str = "elbow"
+    limits_active: tuple[str, ...] = ()  # the limits acting now (``teleop_core.safety``)
+    safe_stop: str | None = None  # why the loop is safe-stopped, or None while it runs
+    watchdog_excess: float = 0.0  # J the loop has made that it was not given, lately

@@ -38,6 +38,7 @@ from teleop_core.gains import Gains
 from teleop_core.lyapunov import LyapunovTerms, lyapunov
 from teleop_core.mapping import DEFAULT_SCALE, WorkspaceMapping
 from teleop_core.plant import Plant
+from teleop_core.safety import Limits, Watchdog, active_limits
 from teleop_core.state import ArmState, State, frozen
 from teleop_core.walls import Contact, Wall
 
@@ -51,6 +52,10 @@ REDUNDANCIES = ("elbow", "null_space", "off")
 OFFSET_RATE = 0.1  # m/s: how fast a new mapping offset is ramped in, so nothing jumps
 _EYE3, _ZERO3 = np.eye(3), np.zeros(3)
 GUARD_DAMPING = 1.0  # the slave-side guard of artificial walls damps at m_slave / T (N s/m)
+STOP_RAMP = 0.25  # s over which a safe stop ramps the stiffnesses to zero
+WALL_RAMP = 0.5  # s over which a wall placed into the slave ramps its stiffness in
+WATCH_PERIOD = 0.005  # s of simulated time between two looks of the energy watchdog
+SAMPLED_DAMPING = 0.5  # the largest B T / M of the limits' damping (stable below 2)
 
 
 def _view(start: int, size: int):
@@ -77,6 +82,16 @@ class _Evaluation:
     mapped_position, mapped_wxyz = _view(kernels.O_XMAP, 3), _view(kernels.O_QMAP, 4)
     elbow_error, commanded_position = _view(kernels.O_EELB, 3), _view(kernels.O_XCMD, 3)
     qd_master, qd_slave = _view(kernels.O_QDM, 6), _view(kernels.O_QDS, 7)
+
+    law_master, law_slave = _view(kernels.O_LAW, 6), _view(kernels.O_LAW + 6, 7)
+
+    @property
+    def limit_flags(self) -> int:
+        return int(self.out[kernels.O_FLAGS])
+
+    @property
+    def port_work(self) -> float:
+        return float(self.out[kernels.O_PORT])
 
     @property
     def contact_depths(self) -> tuple[float, ...]:
@@ -186,6 +201,7 @@ class Teleoperator:
         self._slave_mass = self._plant.slave.lightest_cartesian_mass()
         self._geom_names = [self._plant.geom_name(g) for g in self._plant.slave.collision_geoms]
         self._shapes = self._slave_shapes()
+        self._wall_ramps: dict[int, float] = {}  # wall id: when it started ramping in
         self._rebuild_walls()
         master, slave = self._plant.master, self._plant.slave
         contiguous = all(np.all(np.diff(a.dof_adr) == 1) for a in (master, slave))
@@ -202,6 +218,10 @@ class Teleoperator:
                                master.dof_adr[0], master.n, slave.dof_adr[0], slave.n,
                                slave.elbow_joints, *slave.joint_ids, *slave.body_ids],
                               dtype=np.int64)  # fmt: skip
+        self._limits = Limits.of(master, slave)
+        self._watchdog = Watchdog()
+        self._stop: tuple[str, float] | None = None  # (why, when) of a safe stop
+        self._pack_limits()
         self._reset_operator()
 
     # ----------------------------------------------------------------- properties
@@ -241,6 +261,15 @@ class Teleoperator:
         ``alpha s``: the force scale times the position scale of the mapping.
         """
         return self._gains.alpha * self._mapping.scale
+
+    @property
+    def limits(self) -> Limits:
+        return self._limits
+
+    @property
+    def safe_stop(self) -> str | None:
+        """Why the loop is safe-stopped (it holds both arms), or None while it runs."""
+        return None if self._stop is None else self._stop[0]
 
     @property
     def walls(self) -> dict[int, Wall]:
@@ -288,13 +317,57 @@ class Teleoperator:
             with self._accounting():
                 self._gains = gains
                 self._cache_gains()
+                self._pack_limits()
             return gains
+
+    def set_limits(self, **fields) -> Limits:
+        """Change any limits by name (``teleop_core.safety.Limits``, e.g.
+        ``reflected_force=15.0``); returns the new ``Limits``."""
+        unknown = sorted(set(fields) - set(Limits.field_names()))
+        if unknown:
+            raise ValueError(f"unknown limit(s) {unknown}; valid: {list(Limits.field_names())}")
+        with self._lock:
+            limits = dataclasses.replace(self._limits, **fields)
+            self._limits = limits
+            self._pack_limits()
+            self._invalidate()
+            return limits
+
+    def stop(self, why: str = "stopped by the user") -> None:
+        """Safe-stop: damp both arms, ramp every stiffness to zero over ``STOP_RAMP`` and
+        hold; ``resume`` or ``reset`` recovers."""
+        if not isinstance(why, str):
+            raise ValueError(f"why must be text, got {why!r}")
+        with self._lock:
+            if self._stop is None:
+                self._stop = (why, self._plant.time)
+                self._pack_limits()
+                self._invalidate()
+
+    def resume(self) -> None:
+        """Leave a safe stop where the arms are: the mapping is re-indexed onto the slave's
+        pose and the hand's target put on the master's, so nothing jumps."""
+        with self._lock:
+            if self._stop is None:
+                return
+            self._stop = None
+            self._hold = None
+            master, slave = self._plant.master, self._plant.slave
+            x_s, q_s = slave.tool_pose()
+            self._index_onto(x_s, q_s)
+            x_m, q_m = master.tool_pose()
+            R_b = master.base_rotation
+            self.set_hand_target(master.base_position + R_b @ x_m,
+                                 ep.from_matrix(R_b @ ep.to_matrix(q_m)))  # fmt: skip
+            self._watchdog.rearm()
+            self._invalidate()
 
     def set_control_period(self, control_period: float, substeps: int | None = None) -> None:
         """Set T (s, 0.2 to 20 ms) and optionally the physics substeps per tick."""
         with self._lock:
             self._set_timing(control_period, substeps)
             self._rebuild_walls()  # the artificial walls' guard damping depends on T
+            self._pack_limits()  # and so does the largest stable damping
 
     def set_mode(self, orientation: str | None = None, redundancy: str | None = None) -> None:
         """Switch the orientation error or the redundancy resolution at run time."""
@@ -360,18 +433,20 @@ class Teleoperator:
                 with self._accounting():
                     self._hold = (ev.commanded_position.copy(), ev.mapped_wxyz.copy())
                 return
-            x_hold, q_hold = self._hold
-            x_m, q_m = self._plant.master.tool_pose()
-            R_o = ep.to_matrix(self._mapping.rotation)
-            tool = ep.from_matrix(ep.to_matrix(q_m).T @ R_o.T @ ep.to_matrix(q_hold))
-            offset = x_hold - self._mapping.scale * R_o @ x_m
-            with self._accounting():
-                self._mapping = dataclasses.replace(
-                    self._mapping, offset=offset, tool_rotation=tool
-                )
-                self._offset_goal = None
-                self._hold = None
-                self._faces = {}
+            self._index_onto(*self._hold)
+
+    def _index_onto(self, x_hold, q_hold) -> None:
+        """Re-index the mapping so that the master's pose maps onto ``x_hold, q_hold`` (the
+        slave's base frame), and let go of any hold."""
+        x_m, q_m = self._plant.master.tool_pose()
+        R_o = ep.to_matrix(self._mapping.rotation)
+        tool = ep.from_matrix(ep.to_matrix(q_m).T @ R_o.T @ ep.to_matrix(q_hold))
+        offset = x_hold - self._mapping.scale * R_o @ x_m
+        with self._accounting():
+            self._mapping = dataclasses.replace(self._mapping, offset=offset, tool_rotation=tool)
+            self._offset_goal = None
+            self._hold = None
+            self._faces = {}
 
     def add_wall(self, center, size, wxyz=(1.0, 0.0, 0.0, 0.0), stiffness: float = 5000.0,
                  damping: float = 200.0, kind: str = "environment",
@@ -407,6 +482,7 @@ class Teleoperator:
                 self._walls[wall_id] = wall
                 self._plant.set_wall(self._wall_slot[wall_id], *self._wall_pose(wall))
                 self._rebuild_walls()
+                self._ramp_if_inside(wall_id)
             return wall
 
     def remove_wall(self, wall_id: int) -> None:
@@ -417,6 +493,7 @@ class Teleoperator:
                 self._plant.park_wall(self._wall_slot.pop(wall_id))
                 del self._walls[wall_id]
                 self._faces.pop(wall_id, None)
+                self._wall_ramps.pop(wall_id, None)
                 self._rebuild_walls()
 
     def reset(self) -> None:
@@ -427,6 +504,10 @@ class Teleoperator:
         with self._lock:
             self._plant.reset()
             self._mapping = self._home_mapping(self._mapping.scale)
+            self._stop = None
+            self._wall_ramps.clear()
+            self._rebuild_walls()
+            self._pack_limits()
             self._reset_operator()
 
     def body_poses(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -497,6 +578,10 @@ class Teleoperator:
         self._cache: _Evaluation | None = None
         self._params: np.ndarray | None = None  # kernels.pack(...), rebuilt after a command
         self._sensed = False
+        self._previous: np.ndarray | None = None  # the last tick's out: the torques applied
+        self._port_work = 0.0  # J the virtual elements did on the arms (``kernels.limit``)
+        self._watchdog.rearm()
+        self._watch_at = 0.0
 
     def _add(self, wall: Wall) -> int:
         with self._lock:
@@ -509,6 +594,7 @@ class Teleoperator:
                 self._walls[wall_id], self._wall_slot[wall_id] = wall, free[0]
                 self._plant.set_wall(free[0], *self._wall_pose(wall))
                 self._rebuild_walls()
+                self._ramp_if_inside(wall_id)
             return wall_id
 
     @staticmethod
@@ -536,7 +622,7 @@ class Teleoperator:
                 [w.kind == "environment" or w.covers == "arm" or g == shapes[-1] for g in shapes]
                 for _, w in walls
             ]).reshape(-1, shapes.size),
-            stiffness=np.array([w.stiffness for _, w in walls], dtype=float),
+            stiffness=np.array([w.stiffness * self._ramp(i) for i, w in walls], dtype=float),
             damping=np.array([[guard if w.kind == "artificial" else w.damping for _ in shapes]
                               for _, w in walls], dtype=float).reshape(-1, shapes.size),
         )  # fmt: skip
@@ -548,12 +634,60 @@ class Teleoperator:
                 R_b.T @ (w.center - p_b),
                 R_b.T @ w.rotation,
                 None if w.is_plane else 0.5 * w.size,
-                w.stiffness,
+                w.stiffness * self._ramp(wall_id),
                 w.damping,
             )  # fmt: skip
             for wall_id, w in self._walls.items()
             if w.kind == "artificial"
         )
+
+    def _ramp(self, wall_id: int) -> float:
+        """How far a wall placed into the slave has ramped its stiffness in (0 to 1)."""
+        start = self._wall_ramps.get(wall_id)
+        return 1.0 if start is None else min(1.0, (self._plant.time - start) / WALL_RAMP)
+
+    def _ramp_if_inside(self, wall_id: int) -> None:
+        """Start ramping a wall in if it was placed into the slave (its command, for an
+        artificial wall), unless it is ramping already."""
+        if wall_id in self._wall_ramps:
+            return
+        self._invalidate()
+        ev = self._current()
+        row = self._wall_boxes.ids.index(wall_id)
+        inside = row in ev.contact_walls[: ev.count].tolist()
+        inside |= any(f[0] == wall_id for f in ev.fixtures)
+        if inside:
+            self._wall_ramps[wall_id] = self._plant.time
+            self._rebuild_walls()
+            self._invalidate()
+
+    def _advance_ramps(self) -> None:
+        """One tick of the walls' ramps; the stiffness they add counts as energy put in."""
+        with self._accounting():
+            for wall_id in [i for i in self._wall_ramps if self._ramp(i) >= 1.0]:
+                del self._wall_ramps[wall_id]
+            self._rebuild_walls()
+
+    def _pack_limits(self) -> None:
+        """The limits as ``kernels.limit`` reads them, with the brakes' and the safe stop's
+        damping kept below ``SAMPLED_DAMPING M / T`` so that they are stable sampled."""
+        lim = self._limits.pack()
+        master, slave = self._plant.master, self._plant.slave
+        self._plant.sense()  # the mass matrix at this instant (idempotent between ticks)
+        inertia = np.concatenate((np.diag(master.mass_matrix()), np.diag(slave.mass_matrix())))
+        stable = SAMPLED_DAMPING * inertia / self._control_period
+        for block in (kernels.L_BRAKE, kernels.L_STOP):
+            np.minimum(lim[block : block + 13], stable, out=lim[block : block + 13])
+        drive = master.actuated | self._actuate_wrist_roll
+        lim[kernels.L_PORT : kernels.L_PORT + 6] = drive
+        lim[kernels.L_PORT + 6 : kernels.L_PORT + 13] = self._gains.alpha
+        self._limit_pack = lim
+
+    def _stop_scale(self) -> float:
+        """1 while running; during a safe stop, ramping from 1 to 0 over STOP_RAMP."""
+        if self._stop is None:
+            return 1.0
+        return max(0.0, 1.0 - (self._plant.time - self._stop[1]) / STOP_RAMP)
 
     def _invalidate(self) -> None:
         self._cache = None
@@ -636,10 +770,33 @@ class Teleoperator:
             plant.slave.apply_external(ev.tau_env)
         plant.advance(self._substeps)
         self._faces = ev.faces
+        self._previous = ev.out
         self._cache = None
         self._sensed = False
+        self._port_work += ev.port_work  # the tick before's, now that its motion is known
         self._power_in = self._energy_since_tick / self._control_period
         self._energy_since_tick = 0.0
+        if self._wall_ramps:
+            self._advance_ramps()
+        if self._stop is None and plant.time - self._watch_at >= WATCH_PERIOD - 1e-12:
+            self._watch()
+
+    def _watch(self) -> None:
+        """The energy watchdog's look: safe-stop if the loop made energy it was not given."""
+        dt, self._watch_at = self._plant.time - self._watch_at, self._plant.time
+        ev = self._current()
+        terms = self._lyapunov(ev)
+        stored = terms.total - terms.kinetic_master - terms.kinetic_slave
+        if self._redundancy == "null_space":  # its projected elbow torque has no potential
+            stored -= terms.elbow
+        # The virtual elements' stored energy plus what they did on the arms, less what
+        # the commands put in: constant for a passive law, rising if sampling makes energy.
+        X = self._port_work + ev.port_work + stored - self._energy_in
+        if self._watchdog.check(X, dt, terms.total):
+            why = (f"energy watchdog: the loop made {self._watchdog.excess:.3g} J it was not "
+                   f"given (limit {self._watchdog.limit:.3g} J) at t = {self._plant.time:.3f} s;"
+                   " lower the gains or the control period, then resume or reset")  # fmt: skip
+            self.stop(why)
 
     def _fast(self) -> bool:
         """Whether this instant can take the compiled path of ``kernels.evaluate``."""
@@ -654,6 +811,10 @@ class Teleoperator:
             (fix.active, fix.energy, fix.faces) if fix else ((), 0.0, {})
         )
         self._environment(ev)
+        previous = self._previous
+        kernels.limit(out, out if previous is None else previous, previous is not None,
+                      self._limit_pack, self._control_period, self._stop_scale(),
+                      self._plant.data.qpos, self._ints)  # fmt: skip
         return ev
 
     def _evaluate_fast(self) -> _Evaluation:
@@ -681,7 +842,9 @@ class Teleoperator:
         slave = self._plant.slave
         spring = slave.elbow_jacobian().T @ (self._K_elbow * elbow_error)
         tau = out[kernels.O_TAU_S : kernels.O_TAU_S + 7]
-        tau += null_space_torque(spring, slave.tool_jacobian(), slave.mass_matrix()) - spring
+        projected = null_space_torque(spring, slave.tool_jacobian(), slave.mass_matrix())
+        tau += projected - spring
+        out[kernels.O_TAU_NS : kernels.O_TAU_NS + 7] = projected  # no potential: not watched
 
     def _evaluate(self) -> _Evaluation:
         if self._fast():
@@ -711,10 +874,11 @@ class Teleoperator:
         x_elb, J_elb = slave.elbow_position(), slave.elbow_jacobian()
         K_elb = self._K_elbow if self._redundancy != "off" else _ZERO3
         K_p, K_v = self._K_slave
+        grav_m, grav_s = master.gravity_torque(), slave.gravity_torque()
         args = (x_cmd, q_cmd, J_mapped, G, hold, fix.force, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v,
                 g.alpha, x_m, q_m, J_mfr, x_des, q_des, *self._K_hand, J_elb, x_elb,
-                self._elbow_target, K_elb, g.k_damp, master.gravity_torque(),
-                slave.gravity_torque(), mapping.scaled_rotation, mapping.rotation_matrix)  # fmt: skip
+                self._elbow_target, K_elb, g.k_damp, grav_m, grav_s, mapping.scaled_rotation,
+                mapping.rotation_matrix)  # fmt: skip
         if self._orientation == "euler_parameters":
             law = kernels.law(*args)
         else:
@@ -727,6 +891,9 @@ class Teleoperator:
         out[kernels.O_QDM : kernels.O_QDM + 6] = qd_m
         out[kernels.O_QDS : kernels.O_QDS + 7] = qd_s
         out[kernels.O_XCMD : kernels.O_XCMD + 3] = x_cmd
+        out[kernels.O_GRAV_M : kernels.O_GRAV_M + 6] = grav_m
+        out[kernels.O_GRAV_S : kernels.O_GRAV_S + 7] = grav_s
+        out[kernels.O_TAU_NS : kernels.O_TAU_NS + 7] = 0.0
         if self._redundancy == "null_space":
             self._project_elbow(out, self._elbow_target - x_elb)
         return self._evaluation(out, fix)
@@ -798,9 +965,10 @@ class Teleoperator:
             _, R, aligned = frames[id(arm)]
             return frozen(w if aligned else np.concatenate((R @ w[:3], R @ w[3:])))
 
-        def arm_state(arm, tau, elbow=None):
+        def arm_state(arm, law, applied, elbow=None):
             p, q = world_pose(arm, *arm.tool_pose())
-            return ArmState(frozen(arm.q), frozen(arm.qd), p, q, frozen(tau), elbow)
+            return ArmState(frozen(arm.q), frozen(arm.qd), p, q, frozen(law), elbow,
+                            frozen(applied))  # fmt: skip
 
         mapped_p, mapped_q = world_pose(slave, ev.mapped_position, ev.mapped_wxyz)
         terms = self._lyapunov(ev)
@@ -812,8 +980,10 @@ class Teleoperator:
         )
         return State(
             time=plant.time,
-            master=arm_state(master, ev.tau_master),
-            slave=arm_state(slave, ev.tau_slave, world_point(slave, slave.elbow_position())),
+            master=arm_state(master, ev.law_master, ev.tau_master),
+            slave=arm_state(
+                slave, ev.law_slave, ev.tau_slave, world_point(slave, slave.elbow_position())
+            ),  # fmt: skip
             error=frozen(ev.error),
             error_rate=frozen(ev.error_rate),
             mapped_master_position=mapped_p,
@@ -837,4 +1007,7 @@ class Teleoperator:
             clutched=self.clutched,
             orientation=self._orientation,
             redundancy=self._redundancy,
+            limits_active=active_limits(ev.limit_flags),
+            safe_stop=self.safe_stop,
+            watchdog_excess=self._watchdog.excess,
         )

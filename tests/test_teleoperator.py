@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from teleop_core import Teleoperator
+from teleop_core.teleoperator import WALL_RAMP
 
 
 @pytest.fixture
@@ -81,7 +82,7 @@ def test_the_slave_follows_the_hand(tele):
 
 def test_walls_report_contacts_and_can_be_removed(tele):
     tool = tele.state.slave.tool_position
-    wall = tele.add_wall(tool + [0, 0, -0.045], [0.3, 0.3, 0.1], stiffness=4000, damping=100)
+    wall = tele.add_wall(tool + [0, 0, -0.045], [0.3, 0.3, 0.1], stiffness=4000, damping=0)
     s = tele.state
     assert [c.wall_id for c in s.contacts] == [wall]
     c = s.contacts[0]
@@ -89,7 +90,14 @@ def test_walls_report_contacts_and_can_be_removed(tele):
     assert (wall_id, point is c.point, force is c.force) == (wall, True, True)
     assert s.contact_depths[0] == pytest.approx(0.005, abs=1e-6)
     np.testing.assert_allclose(c.point, tool, atol=1e-6)  # the tool's tip is the tool point
-    np.testing.assert_allclose(c.force, [0, 0, 4000 * 0.005], atol=1e-6)
+    # Placed 5 mm into the tool, the wall ramps its stiffness in from zero (eq 28 times it).
+    np.testing.assert_allclose(c.force, [0, 0, 0], atol=1e-9)
+    tele.step(int(0.5 * WALL_RAMP / tele.control_period))
+    s = tele.state
+    ramp = s.time / WALL_RAMP
+    assert ramp == pytest.approx(0.5)
+    np.testing.assert_allclose(s.contacts[0].force, [0, 0, ramp * 4000 * s.contact_depths[0]],
+                               atol=1e-6)  # fmt: skip
     assert tele.walls[wall].stiffness == 4000
     tele.remove_wall(wall)
     assert tele.state.contacts == () and tele.walls == {}
