@@ -296,15 +296,18 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis
             lo, hi = 0.0, 1.0
             ex, ey, ez = b[0] - a[0], b[1] - a[1], b[2] - a[2]
             if half_length[k] > 0.0:
+                t1, t2 = hi - golden * (hi - lo), lo + golden * (hi - lo)
+                f1 = _box_sdf(a[0] + t1 * ex, a[1] + t1 * ey, a[2] + t1 * ez, C, Rw, H)
+                f2 = _box_sdf(a[0] + t2 * ex, a[1] + t2 * ey, a[2] + t2 * ez, C, Rw, H)
                 for _ in range(26):  # the bracket shrinks to 4e-6 of the segment
-                    t1 = hi - golden * (hi - lo)
-                    t2 = lo + golden * (hi - lo)
-                    f1 = _box_sdf(a[0] + t1 * ex, a[1] + t1 * ey, a[2] + t1 * ez, C, Rw, H)
-                    f2 = _box_sdf(a[0] + t2 * ex, a[1] + t2 * ey, a[2] + t2 * ez, C, Rw, H)
-                    if f1 < f2:
-                        hi = t2
+                    if f1 < f2:  # one new point per step: the other is the last one's
+                        hi, t2, f2 = t2, t1, f1
+                        t1 = hi - golden * (hi - lo)
+                        f1 = _box_sdf(a[0] + t1 * ex, a[1] + t1 * ey, a[2] + t1 * ez, C, Rw, H)
                     else:
-                        lo = t1
+                        lo, t1, f1 = t1, t2, f2
+                        t2 = lo + golden * (hi - lo)
+                        f2 = _box_sdf(a[0] + t2 * ex, a[1] + t2 * ey, a[2] + t2 * ez, C, Rw, H)
             t = 0.5 * (lo + hi)
             sdf = _box_sdf(a[0] + t * ex, a[1] + t * ey, a[2] + t * ez, C, Rw, H)
             for end in (0.0, 1.0):  # the minimum is often an end point: take it exactly

@@ -51,10 +51,11 @@ ORIENTATIONS = ("euler_parameters", "euler_angles")
 REDUNDANCIES = ("elbow", "null_space", "off")
 OFFSET_RATE = 0.1  # m/s: how fast a new mapping offset is ramped in, so nothing jumps
 _EYE3, _ZERO3 = np.eye(3), np.zeros(3)
+_NO_MASS = np.zeros((6, 6)), np.zeros((7, 7))
 GUARD_DAMPING = 1.0  # the slave-side guard of artificial walls damps at m_slave / T (N s/m)
 STOP_RAMP = 0.25  # s over which a safe stop ramps the stiffnesses to zero
 WALL_RAMP = 0.5  # s over which a wall placed into the slave ramps its stiffness in
-WATCH_PERIOD = 0.005  # s of simulated time between two looks of the energy watchdog
+WATCH_PERIOD = 0.01  # s of simulated time between two looks of the energy watchdog
 SAMPLED_DAMPING = 0.5  # the largest B T / M of the limits' damping (stable below 2)
 
 
@@ -202,13 +203,13 @@ class Teleoperator:
         self._geom_names = [self._plant.geom_name(g) for g in self._plant.slave.collision_geoms]
         self._shapes = self._slave_shapes()
         self._wall_ramps: dict[int, float] = {}  # wall id: when it started ramping in
+        self._slave_joints = self._plant.slave.joint_ids.astype(np.int64)
         self._rebuild_walls()
         master, slave = self._plant.master, self._plant.slave
         contiguous = all(np.all(np.diff(a.dof_adr) == 1) for a in (master, slave))
         self._fast_plant = (master.aligned and slave.aligned and master.gravity_kind == "none"
                             and slave.gravity_kind == "plain" and slave.n == 7 and contiguous)  # fmt: skip
         self._jac = np.zeros((15, self._plant.model.nv))
-        self._slave_joints = slave.joint_ids.astype(np.int64)
         # kernels.actuate assumes the scene's motors: the master's, then the slave's seven
         motors = np.concatenate((master.actuator_ids[master.actuated], slave.actuator_ids))
         self._fast_actuation = contiguous and np.array_equal(
@@ -626,6 +627,13 @@ class Teleoperator:
             damping=np.array([[guard if w.kind == "artificial" else w.damping for _ in shapes]
                               for _, w in walls], dtype=float).reshape(-1, shapes.size),
         )  # fmt: skip
+        d, shapes, boxes = self._plant.data, self._shapes, self._wall_boxes
+        self._environment_args = (  # the arrays kernels.environment reads, around qd_slave
+            (d.geom_xpos, d.geom_xmat, shapes.geoms, shapes.half_length, shapes.radius,
+             shapes.moving, d.xaxis, d.xanchor, self._slave_joints),
+            (boxes.center, boxes.rotation, boxes.half, boxes.stiffness, boxes.damping,
+             boxes.covers, *self._contact_buffers),
+        )  # fmt: skip
         slave = self._plant.slave
         R_b, p_b = slave.base_rotation, slave.base_position
         self._fixtures = tuple(
@@ -785,8 +793,8 @@ class Teleoperator:
         """The energy watchdog's look: safe-stop if the loop made energy it was not given."""
         dt, self._watch_at = self._plant.time - self._watch_at, self._plant.time
         ev = self._current()
-        terms = self._lyapunov(ev)
-        stored = terms.total - terms.kinetic_master - terms.kinetic_slave
+        terms = self._lyapunov(ev, kinetic=False)
+        stored = terms.total
         if self._redundancy == "null_space":  # its projected elbow torque has no potential
             stored -= terms.elbow
         # The virtual elements' stored energy plus what they did on the arms, less what
@@ -910,33 +918,30 @@ class Teleoperator:
         sampled damping ratio ``B T / m`` of 1 (below 2) keeps the guard stable at every T.
         """
         tau = ev.out[kernels.O_TAU_ENV : kernels.O_TAU_ENV + 7]
-        d, boxes, shapes = self._plant.data, self._wall_boxes, self._shapes
-        buf = self._contact_buffers
+        boxes = self._wall_boxes
         (
             ev.contact_walls,
             ev.contact_shapes,
             ev.contact_points,
             ev.contact_forces,
             ev.contact_depth,
-        ) = buf
+        ) = self._contact_buffers
         ev.contact_k, ev.names, ev.count = boxes.stiffness, (boxes.ids, self._geom_names), 0
         if not self._walls:
             tau[:] = 0.0
             return
-        ev.count = kernels.environment(
-            d.geom_xpos, d.geom_xmat, shapes.geoms, shapes.half_length, shapes.radius,
-            shapes.moving, d.xaxis, d.xanchor, self._slave_joints, ev.qd_slave,
-            boxes.center, boxes.rotation, boxes.half, boxes.stiffness, boxes.damping, boxes.covers,
-            *buf, tau,
-        )  # fmt: skip
+        ev.count = kernels.environment(*self._environment_args[0], ev.qd_slave,
+                                       *self._environment_args[1], tau)  # fmt: skip
 
-    def _lyapunov(self, ev: _Evaluation) -> LyapunovTerms:
+    def _lyapunov(self, ev: _Evaluation, kinetic: bool = True) -> LyapunovTerms:
+        """L at ``ev``; without the kinetic terms (left 0) when not ``kinetic``."""
         g, master, slave = self._gains, self._plant.master, self._plant.slave
+        M_m, M_s = (master.mass_matrix(), slave.mass_matrix()) if kinetic else _NO_MASS
         K_pm = g.alpha * g.stiffness_slave()
         if self._orientation == "euler_angles":
             K_pm[3:] *= 0.25
         elbow = np.asarray(g.K_pselb) if self._redundancy != "off" else np.zeros(3)
-        return lyapunov(ev.qd_master, master.mass_matrix(), ev.qd_slave, slave.mass_matrix(),
+        return lyapunov(ev.qd_master, M_m, ev.qd_slave, M_s,
                         ev.error, K_pm, ev.hand_error, g.stiffness_hand(), ev.elbow_error,
                         elbow, ev.contact_depths, ev.contact_stiffness, g.alpha,
                         ev.fixture_energy)  # fmt: skip
@@ -973,7 +978,7 @@ class Teleoperator:
         mapped_p, mapped_q = world_pose(slave, ev.mapped_position, ev.mapped_wxyz)
         terms = self._lyapunov(ev)
         environment = [c.force for c in ev.contacts if self._walls[c.wall_id].kind == "environment"]
-        total = np.sum(environment, axis=0) if environment else np.zeros(3)
+        total = sum(environment, np.zeros(3))  # (np.sum of a list walks its items' attributes)
         fixtures = tuple(
             Contact(wall_id, world_point(slave, surface), world_vector(slave, force))
             for wall_id, _, _, surface, force in ev.fixtures
