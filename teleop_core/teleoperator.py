@@ -353,6 +353,7 @@ class Teleoperator:
                 return
             self._stop = None
             self._hold = None
+            self._ensure_sensed()
             master, slave = self._plant.master, self._plant.slave
             x_s, q_s = slave.tool_pose()
             self._index_onto(x_s, q_s)
