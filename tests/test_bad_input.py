@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import socket
 
 import numpy as np
 import pytest
@@ -18,7 +19,12 @@ from viser._scene_handles import TransformControlsEvent
 
 from app.cli import build, parser
 from teleop_core.scene_file import MAX_BYTES
-from tests.test_app import free_port
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 def api(method, *args, **kwargs):
