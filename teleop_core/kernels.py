@@ -362,16 +362,8 @@ def warm_up() -> None:
                 np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1), np.zeros(7))  # fmt: skip
     out = np.zeros(O_SIZE)
     write_law(out, f6, f7, f6, f6, f6, f6, f6, f6, f6)
-    limit(
-        out,
-        np.zeros(O_SIZE),
-        True,
-        np.ones(L_SIZE),
-        1e-3,
-        1.0,
-        np.zeros(13),
-        np.array([0, 0, 0, 0, 6, 6, 7], np.int64),
-    )
+    limit(out, np.zeros(O_SIZE), True, np.ones(L_SIZE), 1e-3, 1.0, np.zeros(13),
+          np.array([0, 0, 0, 0, 6, 6, 7], np.int64))  # fmt: skip
     actuate(out, np.zeros(12), np.zeros(13), np.array([0, 0, 0, 0, 6, 6, 7], np.int64),
             np.ones(6, np.bool_), False)  # fmt: skip
     ints = np.zeros(22, np.int64)
@@ -391,9 +383,9 @@ O_TAU_NS = 129  # 7: the null-space elbow torque inside O_TAU_S, left out of the
 O_SIZE = 136
 
 # The packed limits of ``limit`` (13 = the master's 6 joints, then the slave's 7).
-L_TAU, L_RATE, L_QD, L_BRAKE, L_STOP, L_FORCE = 0, 13, 26, 39, 52, 65
-L_PORT = 66  # 13 weights of the port work: 1 (master, if its law torque drives it), alpha
-L_SIZE = 79
+L_TAU, L_RATE, L_QD, L_DAMP, L_FORCE = 0, 13, 26, 39, 52
+L_PORT = 53  # 13 weights of the port work: 1 (master, if its law torque drives it), alpha
+L_SIZE = 66
 # The bits of ``limit``'s result: which limits acted.
 LIMIT_TORQUE_MASTER, LIMIT_TORQUE_SLAVE, LIMIT_TORQUE_RATE = 1, 2, 4
 LIMIT_REFLECTED_FORCE, LIMIT_VELOCITY = 8, 16
@@ -485,10 +477,10 @@ def limit(out, previous, has_previous, lim, T, scale, qpos, ints):
        master's law torque (``O_TAU_M`` less gravity) and the reflected wrench are scaled
        down together, so the operator feels at most that and the direction is kept;
     2. the safe stop: the law's torques of both arms and the hand's scaled by ``scale``
-       (1 running, ramped to 0 when stopping), and damping ``-lim[L_STOP] qd`` added
+       (1 running, ramped to 0 when stopping), and damping ``-lim[L_DAMP] qd`` added
        while ``scale < 1``; gravity is always held;
     3. joint velocities: above ``lim[L_QD]`` a braking torque
-       ``-lim[L_BRAKE] (qd - qd_max sign qd)``;
+       ``-lim[L_DAMP] (qd - qd_max sign qd)``;
     4. joint torques: at most ``lim[L_TAU]``;
     5. torque rate: at most ``lim[L_RATE] T`` from the torques applied last tick (the
        ``out`` of that tick, ``previous``), when ``has_previous``.
@@ -496,11 +488,11 @@ def limit(out, previous, has_previous, lim, T, scale, qpos, ints):
     Writes the torques applied into ``out`` (the law's into ``O_LAW``), the bits
     ``LIMIT_*`` of the limits that acted into ``out[O_FLAGS]``, the joint angles into
     ``O_Q``, and into ``out[O_PORT]`` the work (J) that the last tick's virtual elements
-    (the law less gravity and a null-space elbow torque, the hand, the walls) did on the arms through their held
-    torques: ``sum_j w_j (tau_law - g + tau_ext)_j (q_j - q_j,last)``, exact for torques
-    held over the tick, with the weights ``lim[L_PORT]`` of the Lyapunov function (1 on
-    the master, alpha on the slave). The energy watchdog is built on it. ``ints`` as
-    for ``evaluate``.
+    (the law less gravity and any null-space elbow torque, the hand, the walls) did on
+    the arms through their held torques: ``sum_j w_j (tau_law - g + tau_ext)_j (q_j -
+    q_j,last)``, exact for torques held over the tick, with the weights ``lim[L_PORT]``
+    of the Lyapunov function (1 on the master, alpha on the slave). The energy watchdog
+    is built on it. ``ints`` as for ``evaluate``.
     """
     m0, s0 = ints[3], ints[5]
     port = 0.0
@@ -537,13 +529,13 @@ def limit(out, previous, has_previous, lim, T, scale, qpos, ints):
         out[O_LAW + j] = law
         tau = g + c_j * scale * (law - g)
         if scale < 1.0:
-            tau -= lim[L_STOP + j] * qd
+            tau -= lim[L_DAMP + j] * qd
         qd_max = lim[L_QD + j]
         if qd > qd_max:
-            tau -= lim[L_BRAKE + j] * (qd - qd_max)
+            tau -= lim[L_DAMP + j] * (qd - qd_max)
             flags |= LIMIT_VELOCITY
         elif qd < -qd_max:
-            tau -= lim[L_BRAKE + j] * (qd + qd_max)
+            tau -= lim[L_DAMP + j] * (qd + qd_max)
             flags |= LIMIT_VELOCITY
         tau_max = lim[L_TAU + j]
         if tau > tau_max or tau < -tau_max:

@@ -8,14 +8,17 @@ hand (25 N, a Kraft-class peak), and joint speeds (the slave's ``qd_max`` from
 ROBOTS.md; the master's, which ROBOTS.md does not give, are an assumption in
 ``assets/kraft.json``).
 
-``Watchdog`` is a passivity check in the style of Hannaford and Ryu (2002) built on the
-Lyapunov function of the paper's proof. Between commands the loop should only lose
-energy: ``L(t) - L(t0) <= E_in(t0, t)``, the energy put in by the operator's commands
-and by the limits' changes to the law's torques. The watchdog keeps the excess
-``X = L - E_in`` and a reference that follows X down at once and creeps up at
-``leak`` W (slow numerical drift); the loop has made energy it was not given when X
-rises more than ``threshold`` J above the reference. A sampled loop past its
-stability bound (paper section XI) does that within a few periods.
+``Watchdog`` is a passivity observer in the style of Hannaford and Ryu (2002) on the
+control law's port, built from the potential terms of the Lyapunov function of the
+paper's proof (eqs 22 and 28). The law is a set of virtual springs and dampers: the
+energy stored in its springs, plus the work its held torques have done on the arms
+(``kernels.limit``'s port work), less the energy the operator's commands put in, is
+the excess X; a passive law never raises it. The watchdog keeps a reference that
+follows X down at once and creeps up at ``leak`` W (slow numerical drift); the law
+has made energy it was not given when X rises more than ``threshold`` J, plus
+``relative`` times the stored energy, above the reference. A sampled loop past its
+stability bound (paper section XI) does that within a few periods. The limits act
+after the law, on the torques applied, so they do not enter this check.
 """
 
 from __future__ import annotations
@@ -38,8 +41,6 @@ LIMIT_NAMES = {
     kernels.LIMIT_REFLECTED_FORCE: "reflected force",
     kernels.LIMIT_VELOCITY: "joint velocity",
 }
-
-BRAKE_SPEEDUP = 1.0  # a joint over its speed limit by this fraction meets its full torque
 
 
 def active_limits(flags: int) -> tuple[str, ...]:
@@ -113,8 +114,9 @@ class Limits:
         out[kernels.L_TAU : kernels.L_TAU + 13] = tau
         out[kernels.L_RATE : kernels.L_RATE + 13] = tau / self.torque_rise_time
         out[kernels.L_QD : kernels.L_QD + 13] = qd
-        out[kernels.L_BRAKE : kernels.L_BRAKE + 13] = tau / (BRAKE_SPEEDUP * qd)
-        out[kernels.L_STOP : kernels.L_STOP + 13] = tau / qd  # full torque at the speed limit
+        # N m s/rad: the safe stop's damping meets the torque limit at the speed limit, a
+        # speed brake (acting on the speed above the limit) at twice it
+        out[kernels.L_DAMP : kernels.L_DAMP + 13] = tau / qd
         out[kernels.L_FORCE] = self.reflected_force
         return out
 
@@ -124,7 +126,7 @@ class Watchdog:
 
     def __init__(self, threshold: float = 0.02, relative: float = 0.02, leak: float = 0.02):
         self.threshold = threshold  # J the loop may make before it is stopped, plus
-        self.relative = relative  # this fraction of the energy in the loop (L)
+        self.relative = relative  # this fraction of the energy stored in the law's springs
         self.leak = leak  # W the reference creeps up by: numerical drift, not instability
         self.limit = threshold  # J, the limit at the last check
         self.reference: float | None = None
@@ -136,8 +138,8 @@ class Watchdog:
         self.excess = 0.0
 
     def check(self, X: float, dt: float, energy: float = 0.0) -> bool:
-        """One look at the excess ``X`` (J) ``dt`` s after the last, with ``energy`` (J, L)
-        in the loop now; True means stop."""
+        """One look at the excess ``X`` (J) ``dt`` s after the last, with ``energy`` (J)
+        stored in the law's springs now; True means stop."""
         if not math.isfinite(X):
             self.excess = math.inf
             return True

@@ -679,14 +679,15 @@ class Teleoperator:
 
     def _pack_limits(self) -> None:
         """The limits as ``kernels.limit`` reads them, with the brakes' and the safe stop's
-        damping kept below ``SAMPLED_DAMPING M / T`` so that they are stable sampled."""
+        damping (N m s/rad) kept below ``SAMPLED_DAMPING M_jj / T`` so that it is stable
+        sampled."""
         lim = self._limits.pack()
         master, slave = self._plant.master, self._plant.slave
         self._plant.sense()  # the mass matrix at this instant (idempotent between ticks)
         inertia = np.concatenate((np.diag(master.mass_matrix()), np.diag(slave.mass_matrix())))
         stable = SAMPLED_DAMPING * inertia / self._control_period
-        for block in (kernels.L_BRAKE, kernels.L_STOP):
-            np.minimum(lim[block : block + 13], stable, out=lim[block : block + 13])
+        damp = lim[kernels.L_DAMP : kernels.L_DAMP + 13]
+        np.minimum(damp, stable, out=damp)
         drive = master.actuated | self._actuate_wrist_roll
         lim[kernels.L_PORT : kernels.L_PORT + 6] = drive
         lim[kernels.L_PORT + 6 : kernels.L_PORT + 13] = self._gains.alpha
