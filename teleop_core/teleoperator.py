@@ -380,6 +380,8 @@ class Teleoperator:
         with self._lock, self._accounting():
             self._orientation = orientation or self._orientation
             self._redundancy = redundancy or self._redundancy
+            # What the watchdog counts as stored depends on the modes: start it afresh.
+            self._watchdog.rearm()
 
     def set_mapping(self, scale: float | None = None, offset=None) -> None:
         """Change the position scale s or the offset o of the workspace mapping, without a jump.

@@ -196,3 +196,18 @@ def test_singular_poses_give_no_nan_and_no_runaway(q_slave):
         s = tele.state
         assert np.all(np.isfinite(s.slave.q)) and np.all(np.isfinite(s.error))
         assert np.abs(s.slave.qd).max() < 5.0
+
+
+def test_switching_modes_does_not_trip_the_watchdog():
+    """The null-space mode leaves the elbow's spring out of the check; switching back to
+    eq 15 must not count that spring's energy as made."""
+    tele = Teleoperator(redundancy="null_space")
+    for k, mode in enumerate(["elbow", "null_space", "off", "elbow"] * 2):
+        wander(tele, 2.0, seed=k)
+        tele.set_hand_target(tele.state.hand_target_position, tele.state.hand_target_wxyz)
+        s = tele.state
+        assert s.safe_stop is None, (mode, s.safe_stop)
+        tele.set_elbow_target(s.slave.elbow_position + [0, 0, 0.05])  # a loaded elbow spring
+        tele.set_mode(redundancy=mode, orientation=("euler_parameters", "euler_angles")[k % 2])
+        tele.step(50)
+    assert tele.safe_stop is None
