@@ -28,9 +28,13 @@ __all__ = [
     "Coupling",
     "coupling",
     "coupling_euler_angles",
+    "damper_share",
+    "hand_energy",
     "hand_wrench",
+    "held_spring",
     "null_space_torque",
     "redundancy_torque",
+    "spring_energy",
 ]
 
 
@@ -133,38 +137,90 @@ def null_space_torque(tau0, J, M) -> np.ndarray:
     return tau0 - J.T @ (J_bar.T @ tau0)
 
 
-def hand_wrench(x_des, q_des, x_m, q_m, twist_m, K, B) -> tuple[np.ndarray, np.ndarray]:
-    """The operator's hand as a spring/dashpot on the master tool (eq 24).
+def held_spring(force, peak: float) -> tuple[np.ndarray, bool]:
+    """An isotropic spring's force ``f = k x`` (N, (3,)) held to the magnitude ``peak``
+    along its own direction; and whether that bound acted.
+
+    Held radially, ``f`` stays the exact gradient of a potential (``spring_energy``), so
+    the bounded spring is as passive as the linear one.
+    """
+    size = float(np.sqrt(force @ force))
+    if size <= peak:
+        return force, False
+    return force * (peak / size), True
+
+
+def spring_energy(k: float, x, peak: float) -> float:
+    """The potential (J) of an isotropic spring of stiffness ``k`` stretched by ``x`` whose
+    force is held to ``peak`` (``held_spring``): ``1/2 k |x|^2`` up to ``|x| = peak / k``,
+    then ``peak (|x| - peak / 2k)``."""
+    r = float(np.sqrt(np.dot(x, x)))
+    if k * r <= peak:
+        return 0.5 * k * r * r
+    return peak * (r - 0.5 * peak / k)
+
+
+def damper_share(spring, damper, peak: float) -> float:
+    """The largest ``c`` in [0, 1] with ``|spring + c damper| <= peak`` (given
+    ``|spring| <= peak``): how much of a damper's force fits under the bound. A damper
+    scaled by any such ``c`` still only dissipates."""
+    total = spring + damper
+    a = damper @ damper
+    if total @ total <= peak * peak or a == 0.0:
+        return 1.0
+    b, c = spring @ damper, spring @ spring - peak * peak
+    return float(max(0.0, (-b + np.sqrt(max(b * b - a * c, 0.0))) / a))
+
+
+def hand_wrench(x_des, q_des, x_m, q_m, twist_m, K, B,
+                peak=(np.inf, np.inf)) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The operator's hand as a spring/dashpot on the master tool (eq 24), as strong as a
+    human's at most.
 
     Returns the wrench the hand applies to the master at its tool, in the master's
     base frame, ``[K (x_des - x_m) - B v; W_h^T K_rot de_h - B_rot omega]``, and the hand
     error ``e_h = [x_des - x_m; de_h]`` with ``de_h`` the Euler-parameter error of the
     target relative to the master (eq 11). The moment is the exact gradient of
-    ``1/2 K_rot |de_h|^2``. ``twist_m`` (6,) is the tool's ``[v; omega]``; ``K``, ``B`` (6,).
-    The master feels it through ``J_mfr^T`` (eq 23).
+    ``1/2 K_rot |de_h|^2``. ``twist_m`` (6,) is the tool's ``[v; omega]``; ``K``, ``B`` (6,)
+    (isotropic: the same for x, y and z, as ``Gains`` makes them).
+    ``peak`` = (force N, moment N m): a person pushes with some 100-200 N. Each spring is
+    held to its peak (``held_spring``; the moment's spring acts on ``de_h``, and
+    ``|W_h| = 1/2``, so it is held to twice the peak there), and its damper keeps the
+    share that fits under it (``damper_share``), so the bounded hand is still a passive
+    spring and damper. The master feels it through ``J_mfr^T`` (eq 23).
     """
     de, W = error_and_W(q_m, q_des)
     e_h = np.empty(6)
     e_h[:3] = x_des - x_m
     e_h[3:] = de[1:]
-    spring = K * e_h
+    force, _ = held_spring(K[:3] * e_h[:3], peak[0])
+    spring_rot, _ = held_spring(K[3:] * e_h[3:], 2.0 * peak[1])
+    moment = W.T @ spring_rot
+    damper = -B * twist_m
     wrench = np.empty(6)
-    wrench[:3] = spring[:3]
-    wrench[3:] = W.T @ spring[3:]
-    wrench -= B * twist_m
+    wrench[:3] = force + damper_share(force, damper[:3], peak[0]) * damper[:3]
+    wrench[3:] = moment + damper_share(moment, damper[3:], peak[1]) * damper[3:]
     return wrench, e_h
 
 
+def hand_energy(e_h, K, peak=(np.inf, np.inf)) -> float:
+    """The hand springs' potential (J) at the hand error ``e_h`` (6,), with their forces held
+    to ``peak`` as in ``hand_wrench``: the hand's term of the Lyapunov function (eq 22)."""
+    return spring_energy(K[0], e_h[:3], peak[0]) + spring_energy(K[3], e_h[3:], 2.0 * peak[1])
+
+
 def law_reference(x_c, q_c, J_c, G, hold, fix_force, qd_m, x_s, q_s, J_s, qd_s, K_p, K_v, alpha,
-                  x_m, q_m, J_mfr, x_des, q_des, K_h, B_h, J_elb, x_elb, x_elb_des, K_elb, k_damp,
-                  grav_m, grav_s, sR, R_o, orientation: str = "euler_parameters"):  # fmt: skip
+                  x_m, q_m, J_mfr, x_des, q_des, K_h, B_h, peak_h, J_elb, x_elb, x_elb_des, K_elb,
+                  k_damp, grav_m, grav_s, sR, R_o,
+                  orientation: str = "euler_parameters"):  # fmt: skip
     """One tick's control law composed from the functions above: the reference that
     ``kernels.law`` is tested against, and the path for ``orientation="euler_angles"``.
 
     Arguments and results as ``kernels.law``: the command (mapped, moved out of the
     artificial walls by G, or held by the clutch), both arms, the hand's target, the
-    elbow and the gravity torques. Returns tau_master, tau_slave, tau_hand, e, e_dot,
-    F_hand, e_h, reflected, artificial (wrenches on the master's tool, its base frame).
+    elbow and the gravity torques; ``peak_h`` the hand's (force N, moment N m). Returns
+    tau_master, tau_slave, tau_hand, e, e_dot, F_hand, e_h, reflected, artificial
+    (wrenches on the master's tool, its base frame) and whether the hand's bound acted.
     """
     J_cmd = np.zeros_like(J_c) if hold else J_c
     if orientation == "euler_parameters":
@@ -186,6 +242,15 @@ def law_reference(x_c, q_c, J_c, G, hold, fix_force, qd_m, x_s, q_s, J_s, qd_s, 
     tau_master = J_mfr.T @ reflected + grav_m
     tau_red = redundancy_torque(J_elb, x_elb_des, x_elb, K_elb, k_damp, qd_s)
     tau_slave = c.tau_slave + grav_s + tau_red
-    F_hand, e_h = hand_wrench(x_des, q_des, x_m, q_m, J_mfr @ qd_m, K_h, B_h)
+    F_hand, e_h = hand_wrench(x_des, q_des, x_m, q_m, J_mfr @ qd_m, K_h, B_h, peak_h)
     return (tau_master, tau_slave, J_mfr.T @ F_hand, c.error, c.error_rate, F_hand, e_h,
-            reflected, artificial)  # fmt: skip
+            reflected, artificial, hand_limited(F_hand, e_h, K_h, peak_h))  # fmt: skip
+
+
+def hand_limited(F_hand, e_h, K, peak) -> bool:
+    """Whether ``hand_wrench``'s bound acted: a spring held, or its wrench at the peak."""
+    at_peak = (np.linalg.norm(F_hand[:3]) >= peak[0] * (1.0 - 1e-12)
+               or np.linalg.norm(F_hand[3:]) >= peak[1] * (1.0 - 1e-12))  # fmt: skip
+    held = (np.linalg.norm(K[:3] * e_h[:3]) > peak[0]
+            or np.linalg.norm(K[3:] * e_h[3:]) > 2.0 * peak[1])  # fmt: skip
+    return bool(at_peak or held)

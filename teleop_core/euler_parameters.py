@@ -50,13 +50,16 @@ def _vector(v, name: str, size: int) -> np.ndarray:
 
 
 def _quaternion(q, name: str) -> np.ndarray:
+    """``q`` as unit Euler parameters. The largest component is divided out first, so that
+    neither a huge (1e200) nor a tiny (1e-200) but finite set over- or underflows."""
     a = _vector(q, name, 4)
-    norm = np.sqrt(a @ a)
-    if norm < 1e-12:
+    largest = float(np.max(np.abs(a)))
+    if largest == 0.0:
         raise ValueError(
             f"{name} must have nonzero norm (a unit quaternion wxyz), got {a.tolist()}"
         )
-    return a / norm
+    a = a / largest
+    return a / np.sqrt(a @ a)
 
 
 def skew(v) -> np.ndarray:

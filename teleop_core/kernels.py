@@ -154,13 +154,15 @@ def map_master(x_m, R_m, J_mfr, qd_m, offset, sR, R_o, R_tool):
 
 @njit(cache=True)
 def law(x_c, q_c, J_c, G, hold, fix_force, qd_m, x_s, q_s, J_s, qd_s, K_p, K_v, alpha,
-        x_m, q_m, J_mfr, x_des, q_des, K_h, B_h, J_elb, x_elb, x_elb_des, K_elb, k_damp,
+        x_m, q_m, J_mfr, x_des, q_des, K_h, B_h, peak_h, J_elb, x_elb, x_elb_des, K_elb, k_damp,
         grav_m, grav_s, sR, R_o):  # fmt: skip
-    """Both controllers (eqs 16-17, 20-21), the elbow (eq 15) and the hand (eq 24).
+    """Both controllers (eqs 16-17, 20-21), the elbow (eq 15) and the hand (eq 24), held to
+    ``peak_h`` (force N, moment N m) as ``controller.hand_wrench`` holds it.
 
     ``x_c, q_c, J_c``: the command (the mapped master, moved out of the artificial walls
     by G, or the clutch's hold when ``hold``); ``fix_force`` the walls' force on it.
-    Returns tau_master, tau_slave, tau_hand, e, e_dot, F_hand, e_h, reflected, artificial.
+    Returns tau_master, tau_slave, tau_hand, e, e_dot, F_hand, e_h, reflected, artificial,
+    and 1.0 if the hand's bound acted (else 0.0).
     """
     de, W = _error_and_W(q_c, q_s)
     e = np.empty(6)
@@ -197,13 +199,39 @@ def law(x_c, q_c, J_c, G, hold, fix_force, qd_m, x_s, q_s, J_s, qd_s, K_p, K_v, 
     e_h = np.empty(6)
     e_h[:3] = x_des - x_m
     e_h[3:] = de_h
-    spring = K_h * e_h
+    force, held_f = _held(K_h[:3] * e_h[:3], peak_h[0])
+    spring_rot, held_m = _held(K_h[3:] * e_h[3:], 2.0 * peak_h[1])
+    moment = _mtv(W_h, spring_rot)
+    damper = -B_h * _mv(J_mfr, qd_m)
+    share_f = _damper_share(force, damper[:3], peak_h[0])
+    share_m = _damper_share(moment, damper[3:], peak_h[1])
     F_hand = np.empty(6)
-    F_hand[:3] = spring[:3]
-    F_hand[3:] = _mtv(W_h, spring[3:])
-    F_hand -= B_h * _mv(J_mfr, qd_m)
+    F_hand[:3] = force + share_f * damper[:3]
+    F_hand[3:] = moment + share_m * damper[3:]
     tau_hand = _mtv(J_mfr, F_hand)
-    return tau_master, tau_slave, tau_hand, e, e_dot, F_hand, e_h, reflected, artificial
+    limited = 1.0 if held_f or held_m or share_f < 1.0 or share_m < 1.0 else 0.0
+    return tau_master, tau_slave, tau_hand, e, e_dot, F_hand, e_h, reflected, artificial, limited
+
+
+@njit(cache=True)
+def _held(force, peak):
+    """``controller.held_spring``: ``force`` held to the magnitude ``peak``, and whether."""
+    size = math.sqrt(force[0] * force[0] + force[1] * force[1] + force[2] * force[2])
+    if size <= peak:
+        return force, False
+    return force * (peak / size), True
+
+
+@njit(cache=True)
+def _damper_share(spring, damper, peak):
+    """``controller.damper_share``: the share of ``damper`` that fits under ``peak``."""
+    total = spring + damper
+    a = damper[0] * damper[0] + damper[1] * damper[1] + damper[2] * damper[2]
+    if total[0] * total[0] + total[1] * total[1] + total[2] * total[2] <= peak * peak or a == 0.0:
+        return 1.0
+    b = spring[0] * damper[0] + spring[1] * damper[1] + spring[2] * damper[2]
+    c = spring[0] * spring[0] + spring[1] * spring[1] + spring[2] * spring[2] - peak * peak
+    return max(0.0, (-b + math.sqrt(max(b * b - a * c, 0.0))) / a)
 
 
 @njit(cache=True)
@@ -352,7 +380,7 @@ def warm_up() -> None:
     quat_from_matrix(f33)
     map_master(f3, f33, J6, f6, f3, f33, f33, f33)
     law(f3, q, J6, f33, False, f3, f6, f3, q, J7, f7, f6, f6, 1.0, f3, q, J6, f3, q, f6, f6,
-        J3, f3, f3, f3, 1.0, f6, f7, f33, f33)  # fmt: skip
+        np.ones(2), J3, f3, f3, f3, 1.0, f6, f7, f33, f33)  # fmt: skip
     gravity(np.zeros((7, 3)), np.zeros((7, 3)), np.zeros((7, 3)), f7, f3)
     environment(np.zeros((2, 3)), np.tile(f33.ravel(), (2, 1)), np.zeros(1, np.int64), np.zeros(1),
                 np.ones(1), np.ones(1, np.int64), np.zeros((7, 3)), np.zeros((7, 3)),
@@ -361,7 +389,7 @@ def warm_up() -> None:
                 np.ones((1, 1), dtype=np.bool_), np.zeros(1, np.int64), np.zeros(1, np.int64),
                 np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1), np.zeros(7))  # fmt: skip
     out = np.zeros(O_SIZE)
-    write_law(out, f6, f7, f6, f6, f6, f6, f6, f6, f6)
+    write_law(out, f6, f7, f6, f6, f6, f6, f6, f6, f6, 0.0)
     limit(out, np.zeros(O_SIZE), True, np.ones(L_SIZE), 1e-3, 1.0, np.zeros(13),
           np.array([0, 0, 0, 0, 6, 6, 7], np.int64))  # fmt: skip
     actuate(out, np.zeros(12), np.zeros(13), np.array([0, 0, 0, 0, 6, 6, 7], np.int64),
@@ -380,7 +408,8 @@ O_XMAP, O_QMAP, O_EELB, O_QDM, O_QDS, O_XCMD = 62, 65, 69, 72, 78, 85
 O_GRAV_M, O_GRAV_S = 88, 94  # the gravity torques inside O_TAU_M and O_TAU_S
 O_FLAGS, O_PORT, O_LAW, O_Q = 101, 102, 103, 116  # ``limit``'s: see there
 O_TAU_NS = 129  # 7: the null-space elbow torque inside O_TAU_S, left out of the port work
-O_SIZE = 136
+O_HAND_HELD = 136  # 1.0 when the hand's bound acted (``law``)
+O_SIZE = 137
 
 # The packed limits of ``limit`` (13 = the master's 6 joints, then the slave's 7).
 L_TAU, L_RATE, L_QD, L_DAMP, L_FORCE = 0, 13, 26, 39, 52
@@ -388,16 +417,16 @@ L_PORT = 53  # 13 weights of the port work: 1 (master, if its law torque drives 
 L_SIZE = 66
 # The bits of ``limit``'s result: which limits acted.
 LIMIT_TORQUE_MASTER, LIMIT_TORQUE_SLAVE, LIMIT_TORQUE_RATE = 1, 2, 4
-LIMIT_REFLECTED_FORCE, LIMIT_VELOCITY = 8, 16
+LIMIT_REFLECTED_FORCE, LIMIT_VELOCITY, LIMIT_HAND = 8, 16, 32
 
 # The packed parameters of ``evaluate``: offsets into one float64 array (see ``pack``).
 P_BASE_M, P_BASE_S, P_OFFSET, P_SR, P_RO, P_RT = 0, 3, 6, 9, 18, 27
 P_KP, P_KV, P_ALPHA, P_KH, P_BH, P_KELB, P_KDAMP = 36, 42, 48, 49, 55, 61, 64
-P_ELB_DES, P_XDES, P_QDES, P_MASS, P_G = 65, 68, 71, 75, 82
-P_SIZE = 85
+P_ELB_DES, P_XDES, P_QDES, P_MASS, P_G, P_PEAK_H = 65, 68, 71, 75, 82, 85
+P_SIZE = 87
 
 
-def pack(p_base_m, p_base_s, mapping, K_p, K_v, alpha, K_h, B_h, K_elb, k_damp, x_elb_des,
+def pack(p_base_m, p_base_s, mapping, K_p, K_v, alpha, K_h, B_h, peak_h, K_elb, k_damp, x_elb_des,
          x_des, q_des, subtree_mass, gravity) -> np.ndarray:  # fmt: skip
     """Every number ``evaluate`` needs besides the plant's state, in one array."""
     out = np.empty(P_SIZE)
@@ -407,7 +436,7 @@ def pack(p_base_m, p_base_s, mapping, K_p, K_v, alpha, K_h, B_h, K_elb, k_damp, 
     out[P_RO : P_RO + 9] = mapping.rotation_matrix.ravel()
     out[P_RT : P_RT + 9] = mapping.tool_rotation_matrix.ravel()
     out[P_KP : P_KP + 6], out[P_KV : P_KV + 6], out[P_ALPHA] = K_p, K_v, alpha
-    out[P_KH : P_KH + 6], out[P_BH : P_BH + 6] = K_h, B_h
+    out[P_KH : P_KH + 6], out[P_BH : P_BH + 6], out[P_PEAK_H : P_PEAK_H + 2] = K_h, B_h, peak_h
     out[P_KELB : P_KELB + 3], out[P_KDAMP] = K_elb, k_damp
     out[P_ELB_DES : P_ELB_DES + 3], out[P_XDES : P_XDES + 3] = x_elb_des, x_des
     out[P_QDES : P_QDES + 4], out[P_MASS : P_MASS + 7], out[P_G : P_G + 3] = (
@@ -456,10 +485,10 @@ def evaluate(site_xpos, site_xmat, qvel, jac, xaxis, xanchor, subtree_com, ints,
     law_out = law(x_c, q_c, J_c, np.eye(3), False, np.zeros(3), qd_m, x_s, q_s, J_sfr, qd_s,
               P[P_KP : P_KP + 6], P[P_KV : P_KV + 6], P[P_ALPHA], x_m, q_m, J_mfr,
               P[P_XDES : P_XDES + 3], P[P_QDES : P_QDES + 4], P[P_KH : P_KH + 6],
-              P[P_BH : P_BH + 6], J_elb, x_elb, P[P_ELB_DES : P_ELB_DES + 3],
+              P[P_BH : P_BH + 6], P[P_PEAK_H : P_PEAK_H + 2], J_elb, x_elb,
+              P[P_ELB_DES : P_ELB_DES + 3],
               P[P_KELB : P_KELB + 3], P[P_KDAMP], np.zeros(nm), grav_s, sR, R_o)  # fmt: skip
-    tau_m, tau_s, tau_h, e, e_dot, F_hand, e_h, reflected, artificial = law_out
-    write_law(out, tau_m, tau_s, tau_h, e, e_dot, F_hand, e_h, reflected, artificial)
+    write_law(out, *law_out)
     out[O_XMAP : O_XMAP + 3], out[O_QMAP : O_QMAP + 4] = x_c, q_c
     out[O_EELB : O_EELB + 3] = P[P_ELB_DES : P_ELB_DES + 3] - x_elb
     out[O_QDM : O_QDM + 6], out[O_QDS : O_QDS + 7], out[O_XCMD : O_XCMD + 3] = qd_m, qd_s, x_c
@@ -548,12 +577,15 @@ def limit(out, previous, has_previous, lim, T, scale, qpos, ints):
                 tau = max(low, min(high, tau))
                 flags |= LIMIT_TORQUE_RATE
         out[k] = tau
+    if out[O_HAND_HELD] > 0.0:
+        flags |= LIMIT_HAND
     out[O_FLAGS] = flags
 
 
 @njit(cache=True)
-def write_law(out, tau_m, tau_s, tau_h, e, e_dot, F_hand, e_h, reflected, artificial):
+def write_law(out, tau_m, tau_s, tau_h, e, e_dot, F_hand, e_h, reflected, artificial, held):
     """Put ``law``'s results into ``evaluate``'s output layout."""
+    out[O_HAND_HELD] = held
     out[O_TAU_M : O_TAU_M + 6], out[O_TAU_S : O_TAU_S + 7], out[O_TAU_H : O_TAU_H + 6] = (
         tau_m,
         tau_s,

@@ -26,6 +26,17 @@ __all__ = ["Arm", "Plant"]
 
 COLLISION_GROUP = 3  # the geom group of the arms' collision shapes (assets/README.md)
 WALL_GROUP = 5  # wall boxes: geometry for distance queries only, never drawn or collided
+SENTINEL = 1.0  # kept in MuJoCo's userdata[0], which its resets zero
+WARNING_SCAN = 10  # ``Plant.advance`` reads MuJoCo's warning counters every this many calls
+WARNINGS = {  # mjtWarning, in MuJoCo's words; {} is the DOF, actuator or count it names
+    int(mujoco.mjtWarning.mjWARN_INERTIA): "inertia matrix too close to singular at DOF {}",
+    int(mujoco.mjtWarning.mjWARN_CONTACTFULL): "too many contacts ({})",
+    int(mujoco.mjtWarning.mjWARN_CNSTRFULL): "constraint buffer full ({})",
+    int(mujoco.mjtWarning.mjWARN_BADQPOS): "NaN, Inf or huge value in QPOS at DOF {}",
+    int(mujoco.mjtWarning.mjWARN_BADQVEL): "NaN, Inf or huge value in QVEL at DOF {}",
+    int(mujoco.mjtWarning.mjWARN_BADQACC): "NaN, Inf or huge value in QACC at DOF {}",
+    int(mujoco.mjtWarning.mjWARN_BADCTRL): "NaN, Inf or huge value in CTRL at actuator {}",
+}
 
 
 def _as_slice(indices: np.ndarray):
@@ -123,6 +134,16 @@ class Arm:
     @property
     def n(self) -> int:
         return self.joint_ids.size
+
+    @property
+    def reach(self) -> float:
+        """How far the tool can be from the base at most (m): the lengths of the chain's
+        links (each body's offset from its parent, from the base out) and the tool's offset
+        on the last, added up."""
+        m = self.model
+        links = m.body_pos[self.body_ids]
+        tool = m.site_pos[self.tool_site_id]
+        return float(np.linalg.norm(links, axis=1).sum() + np.linalg.norm(tool))
 
     def frame(self) -> tuple[np.ndarray, np.ndarray, bool]:
         """The base's world position, rotation and whether its axes are the world's."""
@@ -307,6 +328,7 @@ class Plant:
                 name=f"wall{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.1, 0.1, 0.1],
                 contype=0, conaffinity=0, group=WALL_GROUP, rgba=[0, 0, 0, 0],
             )  # fmt: skip
+        spec.nuserdata = max(spec.nuserdata, 1)  # userdata[0]: the reset sentinel (``advance``)
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         mujoco.mj_kinematics(self.model, self.data)  # place the fixed bases
@@ -317,7 +339,16 @@ class Plant:
             [self.model.body_mocapid[self.model.body(f"wall{i}").id] for i in range(max_walls)]
         )
         self._fromto = np.zeros(6)
+        self._qpos_before = np.zeros(self.model.nq)
+        self._scan_countdown = WARNING_SCAN
+        self._clock = 0.0  # s: the time MuJoCo's data should be at
+        self._report: str | None = None  # what went wrong, until ``advance`` returns it
+        self._keep_walls()
         self.reset()
+
+    def _keep_walls(self) -> None:
+        """Remember where the walls are, to put them back if MuJoCo resets its data."""
+        self._mocap = self.data.mocap_pos.copy(), self.data.mocap_quat.copy()
 
     @property
     def max_walls(self) -> int:
@@ -333,27 +364,83 @@ class Plant:
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key(keyframe).id)
         self.data.mocap_pos[:], self.data.mocap_quat[:] = mocap_pos, mocap_quat
         self.forward()
+        self._clock, self._report = self.time, None
+        self.data.userdata[0] = SENTINEL
 
     def forward(self) -> None:
         mujoco.mj_forward(self.model, self.data)
 
     def step(self, n: int = 1) -> None:
+        """n bare physics steps (no control, no checks: for benchmarks and tests)."""
         mujoco.mj_step(self.model, self.data, n)
+        self._clock = self.time
 
     def sense(self) -> None:
         """Compute everything that depends on the current positions and velocities.
 
         ``mj_step1``: kinematics, Jacobians, mass matrix, bias forces. Call it before
         reading the arms and setting torques, then ``advance``; after a bare ``step``
-        MuJoCo's kinematic quantities lag the integrated ``qpos`` by one step.
+        MuJoCo's kinematic quantities lag the integrated ``qpos`` by one step. A reset
+        of MuJoCo's own here is caught as in ``advance``.
         """
         mujoco.mj_step1(self.model, self.data)
+        self._check_reset(self._clock)
 
-    def advance(self, n: int = 1) -> None:
-        """Integrate n physics steps with the torques held, after ``sense``."""
-        mujoco.mj_step2(self.model, self.data)
+    def advance(self, n: int = 1) -> str | None:
+        """Integrate n physics steps with the torques held, after ``sense``; return None, or
+        what went wrong in words.
+
+        No MuJoCo warning passes unnoticed. When a position, velocity or acceleration turns
+        NaN, infinite or huge, MuJoCo warns that "the simulation is unstable" and resets
+        its data by itself (``mj_checkPos``/``Vel``/``Acc``, in ``advance`` or ``sense``):
+        time back to 0, the arms to ``qpos0``, the walls to their model places. A sentinel
+        in ``userdata`` that the reset zeroes catches that at once; the arms are then put back where they were before the last
+        ``advance``, at rest, the walls where they were, and the time to where it would
+        have been. The other warnings (a non-positive inertia, full contact or constraint
+        buffers, a bad control) change nothing by themselves and are looked for every
+        ``WARNING_SCAN`` calls.
+        """
+        d = self.data
+        np.copyto(self._qpos_before, d.qpos)
+        time = self._clock + n * self.model.opt.timestep
+        mujoco.mj_step2(self.model, d)
         if n > 1:
-            mujoco.mj_step(self.model, self.data, n - 1)
+            mujoco.mj_step(self.model, d, n - 1)
+        self._check_reset(time)
+        self._clock = d.time
+        report, self._report = self._report, None
+        self._scan_countdown -= 1
+        if report is None and self._scan_countdown <= 0:
+            self._scan_countdown = WARNING_SCAN
+            report = "; ".join(self.warnings()) or None
+        return report
+
+    def warnings(self) -> list[str]:
+        """MuJoCo's warnings since the last call, in words (``mjtWarning``); clears them."""
+        found = []
+        for kind, stat in enumerate(self.data.warning):
+            if stat.number > 0:
+                what = WARNINGS.get(kind, f"warning {kind}").format(stat.lastinfo)
+                found.append(f"MuJoCo: {what} ({stat.number} time(s))")
+                stat.number = 0
+        return found
+
+    def _check_reset(self, time: float) -> None:
+        """If MuJoCo reset its data (it zeroes ``userdata``, where ``SENTINEL`` is kept):
+        the arms back where they were before the last ``advance``, at rest; the walls where
+        they were; the time ``time``. What MuJoCo reported is kept for ``advance``."""
+        d = self.data
+        if d.userdata[0] == SENTINEL:
+            return
+        report = self.warnings() or ["MuJoCo reset its data"]
+        d.qpos[:] = self._qpos_before
+        d.qvel[:] = 0.0
+        d.act[:] = 0.0
+        d.time = time
+        d.mocap_pos[:], d.mocap_quat[:] = self._mocap
+        d.userdata[0] = SENTINEL
+        mujoco.mj_forward(self.model, d)
+        self._report = "; ".join(report) + " (the simulation was unstable: MuJoCo reset its data)"
 
     def site_jacobians(self, out: np.ndarray) -> None:
         """MuJoCo's Jacobians of the master's tool, the slave's tool and the slave's elbow
@@ -375,10 +462,12 @@ class Plant:
         self.model.geom_aabb[g] = np.concatenate((np.zeros(3), half))
         self.data.mocap_pos[k] = center
         self.data.mocap_quat[k] = wxyz
+        self._keep_walls()
         mujoco.mj_kinematics(self.model, self.data)
 
     def park_wall(self, slot: int) -> None:
         self.data.mocap_pos[self.wall_mocap[slot]] = PARKED
+        self._keep_walls()
         mujoco.mj_kinematics(self.model, self.data)
 
     def wall_distance(self, slot: int, geom: int, distmax: float):

@@ -40,6 +40,7 @@ LIMIT_NAMES = {
     kernels.LIMIT_TORQUE_RATE: "torque rate",
     kernels.LIMIT_REFLECTED_FORCE: "reflected force",
     kernels.LIMIT_VELOCITY: "joint velocity",
+    kernels.LIMIT_HAND: "hand force",
 }
 
 
@@ -66,7 +67,14 @@ def _model_table(name: str) -> dict:
 @dataclass(frozen=True)
 class Limits:
     """Joint torques (N m) and speeds (rad/s) per joint, master then slave; the time a
-    torque takes to rise from zero to its limit (s); the reflected force (N)."""
+    torque takes to rise from zero to its limit (s); the reflected force (N); the
+    operator's hand: its peak force (N) and moment (N m).
+
+    The hand is a human's: a person pushes with some 100-200 N, and twists a handle with
+    10-20 N m at the wrist and some 30 N m with the whole arm in a firm grip, so the hand
+    model's springs and dampers (eq 24) are held to ``hand_force`` and ``hand_moment``
+    however far its target is (``controller.hand_wrench``).
+    """
 
     torque_master: tuple[float, ...]
     torque_slave: tuple[float, ...]
@@ -74,13 +82,17 @@ class Limits:
     velocity_slave: tuple[float, ...]
     torque_rise_time: float = 0.01
     reflected_force: float = 25.0
+    hand_force: float = 150.0
+    hand_moment: float = 30.0
 
     def __post_init__(self):
         for name, size in (("torque_master", 6), ("torque_slave", 7), ("velocity_master", 6),
                            ("velocity_slave", 7)):  # fmt: skip
             object.__setattr__(self, name, _positive_vector(getattr(self, name), name, size))
         for name, (low, high, unit) in (("torque_rise_time", (1e-4, 10.0, "s")),
-                                        ("reflected_force", (0.1, 1000.0, "N"))):  # fmt: skip
+                                        ("reflected_force", (0.1, 1000.0, "N")),
+                                        ("hand_force", (0.1, 1000.0, "N")),
+                                        ("hand_moment", (0.01, 100.0, "N m"))):  # fmt: skip
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
                 raise ValueError(f"{name} must be a number, got {v!r}")

@@ -150,7 +150,32 @@ def parse_scene(text: str | bytes, max_walls: int = 16) -> Scene:
 
 
 def apply_scene(tele, scene: Scene) -> None:
-    """Apply a parsed scene to a ``Teleoperator``: walls replaced, everything else set."""
+    """Apply a parsed scene to a ``Teleoperator``, all or nothing: walls replaced, everything
+    else set.
+
+    What only the loop can check (each wall inside the slave's working volume, their
+    number) is checked before anything changes; then the whole scene is applied between
+    two ticks (``tele.batch()``), and should a command still fail half-way, the scene as
+    it was is put back before the error is raised.
+    """
+    if scene.walls is not None:
+        if len(scene.walls) > tele.plant.max_walls:
+            _fail("walls", f"at most {tele.plant.max_walls} walls, got {len(scene.walls)}")
+        for i, wall in enumerate(scene.walls):
+            try:
+                tele.check_wall(wall)
+            except ValueError as err:
+                _fail(f"walls[{i}]", str(err))
+    with tele.batch():
+        before = parse_scene(scene_to_json(tele), tele.plant.max_walls)
+        try:
+            _set_scene(tele, scene)
+        except Exception:
+            _set_scene(tele, before)
+            raise
+
+
+def _set_scene(tele, scene: Scene) -> None:
     if scene.control_period is not None:
         tele.set_control_period(scene.control_period)
     if scene.gains is not None:

@@ -32,7 +32,7 @@ import numpy as np
 
 from teleop_core import euler_parameters as ep
 from teleop_core import kernels
-from teleop_core.controller import hand_wrench, law_reference, null_space_torque
+from teleop_core.controller import hand_energy, hand_wrench, law_reference, null_space_torque
 from teleop_core.fixtures import Fixture, project
 from teleop_core.gains import Gains
 from teleop_core.lyapunov import LyapunovTerms, lyapunov
@@ -57,6 +57,13 @@ STOP_RAMP = 0.25  # s over which a safe stop ramps the stiffnesses to zero
 WALL_RAMP = 0.5  # s over which a wall placed into the slave ramps its stiffness in
 WATCH_PERIOD = 0.01  # s of simulated time between two looks of the energy watchdog
 SAMPLED_DAMPING = 0.5  # the largest B T / M of the limits' damping (stable below 2)
+# The working volume: hand targets lie within 3 master reaches of the master's base, wall
+# centres within 5 slave reaches of the slave's base (``Arm.reach``: 0.79 m and 1.70 m, so
+# 2.37 m and 8.50 m).
+WORKING_VOLUME = {"hand": 3.0, "wall": 5.0}
+# The limit watchdog (``_watch_chatter``): stop when the torque-rate limit acts on more
+# than this share of the ticks (here 50%) for this long (s).
+CHATTER = (0.1, 0.5)
 
 
 def _view(start: int, size: int):
@@ -221,6 +228,8 @@ class Teleoperator:
                               dtype=np.int64)  # fmt: skip
         self._limits = Limits.of(master, slave)
         self._watchdog = Watchdog()
+        self._chatter: list[float] = []  # per look: the share of ticks rate-limited
+        self._rate_limited = 0  # ticks since the last look on which the rate limit acted
         self._stop: tuple[str, float] | None = None  # (why, when) of a safe stop
         self._pack_limits()
         self._reset_operator()
@@ -294,19 +303,31 @@ class Teleoperator:
 
     # ------------------------------------------------------------------- commands
     def set_hand_target(self, position, wxyz) -> None:
-        """Move the hand's target pose ``x_des`` (world m, wxyz); effective at the next tick."""
+        """Move the hand's target pose ``x_des`` (world m, wxyz); effective at the next tick.
+
+        The target must lie in the master's working volume: within 3 times the master's
+        reach of its base (``WORKING_VOLUME``)."""
         p = _finite_vector(position, "position", 3)
         q = _finite_vector(wxyz, "wxyz", 4)
-        if np.linalg.norm(q) < 1e-9:
+        if not np.any(q):
             raise ValueError(f"wxyz must have nonzero norm (a unit quaternion), got {q.tolist()}")
+        q = ep.canonical(q)  # overflow-safe; checked in full before anything is stored
+        self._check_in_volume(p, self._plant.master, "hand", "position")
         with self._lock:
             before = self._hand_potential()
-            self._target_position, self._target_wxyz = p, ep.canonical(q)
+            self._target_position, self._target_wxyz = p, q
             # Moving x_des does work on the hand's spring: exactly this jump of L.
             added = self._hand_potential() - before
             self._energy_in += added
             self._energy_since_tick += added
             self._invalidate()
+
+    @contextlib.contextmanager
+    def batch(self):
+        """``with tele.batch():`` the commands given inside take effect together, at the
+        same tick boundary (no tick runs between them)."""
+        with self._lock:
+            yield
 
     def set_gains(self, **fields) -> Gains:
         """Change any gains by name (e.g. ``alpha=1.0, K_ps=3000``); returns the new ``Gains``."""
@@ -329,9 +350,9 @@ class Teleoperator:
             raise ValueError(f"unknown limit(s) {unknown}; valid: {list(Limits.field_names())}")
         with self._lock:
             limits = dataclasses.replace(self._limits, **fields)
-            self._limits = limits
-            self._pack_limits()
-            self._invalidate()
+            with self._accounting():  # the hand's peak shapes its springs' potential
+                self._limits = limits
+                self._pack_limits()
             return limits
 
     def stop(self, why: str = "stopped by the user") -> None:
@@ -362,6 +383,7 @@ class Teleoperator:
             self.set_hand_target(master.base_position + R_b @ x_m,
                                  ep.from_matrix(R_b @ ep.to_matrix(q_m)))  # fmt: skip
             self._watchdog.rearm()
+            self._chatter.clear()
             self._invalidate()
 
     def set_control_period(self, control_period: float, substeps: int | None = None) -> None:
@@ -382,6 +404,7 @@ class Teleoperator:
             self._redundancy = redundancy or self._redundancy
             # What the watchdog counts as stored depends on the modes: start it afresh.
             self._watchdog.rearm()
+            self._chatter.clear()
 
     def set_mapping(self, scale: float | None = None, offset=None) -> None:
         """Change the position scale s or the offset o of the workspace mapping, without a jump.
@@ -482,6 +505,7 @@ class Teleoperator:
             if old.is_plane and fields.get("size") is not None:
                 raise ValueError("size: a half-space wall has no size")
             wall = dataclasses.replace(old, **fields)
+            self.check_wall(wall)
             with self._accounting():
                 self._walls[wall_id] = wall
                 self._plant.set_wall(self._wall_slot[wall_id], *self._wall_pose(wall))
@@ -585,9 +609,31 @@ class Teleoperator:
         self._previous: np.ndarray | None = None  # the last tick's out: the torques applied
         self._port_work = 0.0  # J the virtual elements did on the arms (``kernels.limit``)
         self._watchdog.rearm()
+        self._chatter.clear()
         self._watch_at = 0.0
 
+    def _check_in_volume(self, point, arm, kind: str, name: str) -> None:
+        """Refuse a point (m, world) outside ``arm``'s working volume for ``kind``: the ball
+        of ``WORKING_VOLUME[kind]`` times its reach about its base."""
+        radius = WORKING_VOLUME[kind] * arm.reach
+        distance = float(np.linalg.norm(point - arm.base_position))
+        if not distance <= radius:
+            raise ValueError(
+                f"{name} must lie in the {arm.prefix.rstrip('_')}'s working volume, within "
+                f"{radius:.2f} m of its base at {np.round(arm.base_position, 3).tolist()} "
+                f"({WORKING_VOLUME[kind]:g} x its reach); got {np.asarray(point).tolist()}, "
+                f"{distance:.3g} m away"
+            )
+
+    def check_wall(self, wall: Wall) -> None:
+        """Refuse a wall this loop cannot hold: its centre (a half-space's point) must lie in
+        the slave's working volume (5 times its reach about its base, ``WORKING_VOLUME``)."""
+        if not isinstance(wall, Wall):
+            raise ValueError(f"wall must be a teleop_core.Wall, got {type(wall).__name__}")
+        self._check_in_volume(wall.center, self._plant.slave, "wall", "wall center")
+
     def _add(self, wall: Wall) -> int:
+        self.check_wall(wall)
         with self._lock:
             free = sorted(set(range(self._plant.max_walls)) - set(self._wall_slot.values()))
             if not free:
@@ -694,6 +740,7 @@ class Teleoperator:
         lim[kernels.L_PORT : kernels.L_PORT + 6] = drive
         lim[kernels.L_PORT + 6 : kernels.L_PORT + 13] = self._gains.alpha
         self._limit_pack = lim
+        self._hand_peak = np.array([self._limits.hand_force, self._limits.hand_moment])
 
     def _stop_scale(self) -> float:
         """1 while running; during a safe stop, ramping from 1 to 0 over STOP_RAMP."""
@@ -750,7 +797,7 @@ class Teleoperator:
         x_m, q_m = self._plant.master.tool_pose()
         K = self._gains.stiffness_hand()
         _, e_h = hand_wrench(x_des, q_des, x_m, q_m, np.zeros(6), K, np.zeros(6))
-        return 0.5 * float(e_h @ (K * e_h))
+        return hand_energy(e_h, K, self._hand_peak)
 
     def _ramp_offset(self) -> None:
         """Move the mapping's offset one tick's worth toward a requested one."""
@@ -780,8 +827,14 @@ class Teleoperator:
             plant.slave.apply_torque(ev.tau_slave)
             plant.master.apply_external(ev.tau_hand)
             plant.slave.apply_external(ev.tau_env)
-        plant.advance(self._substeps)
+        trouble = plant.advance(self._substeps)
+        if trouble is not None:
+            self._sensed = False
+            self.stop(f"{trouble} at t = {plant.time:.3f} s; the arms were put back where they"
+                      " were a tick before, at rest. Lower the gains, the walls' stiffness or"
+                      " the control period, then resume or reset")  # fmt: skip
         self._faces = ev.faces
+        self._rate_limited += ev.limit_flags & kernels.LIMIT_TORQUE_RATE > 0
         self._previous = ev.out
         self._cache = None
         self._sensed = False
@@ -791,7 +844,9 @@ class Teleoperator:
         if self._wall_ramps:
             self._advance_ramps()
         if self._stop is None and plant.time - self._watch_at >= WATCH_PERIOD - 1e-12:
+            dt = plant.time - self._watch_at
             self._watch()
+            self._watch_chatter(dt)
 
     def _watch(self) -> None:
         """The energy watchdog's look: safe-stop if the loop made energy it was not given."""
@@ -809,6 +864,25 @@ class Teleoperator:
                    f"given (limit {self._watchdog.limit:.3g} J) at t = {self._plant.time:.3f} s;"
                    " lower the gains or the control period, then resume or reset")  # fmt: skip
             self.stop(why)
+
+    def _watch_chatter(self, dt: float) -> None:
+        """The second look: a loop far past its stability bound whose torques the motors'
+        limits hold back. The port check above watches the law alone, and the limits hide
+        such a loop from it (they, not the law, then put the energy in); but its torques
+        then slew at their rate limit back and forth on nearly every tick: every gain at its
+        maximum does so on all of them, ordinary motion on a few in a hundred at most
+        (``tests/test_safety.py`` runs a minute of it). Stop when the
+        torque-rate limit has acted on more than ``CHATTER[1]`` of the ticks for
+        ``CHATTER[0]`` s."""
+        ticks, self._rate_limited = self._rate_limited, 0
+        window, share = CHATTER
+        self._chatter.append(ticks * self._control_period / max(dt, 1e-12))
+        del self._chatter[: -max(1, round(window / WATCH_PERIOD))]
+        if len(self._chatter) * WATCH_PERIOD >= window - 1e-9 and min(self._chatter) > share:
+            self.stop(f"limit watchdog: the torques slewed at their rate limit on more than "
+                      f"{share:.0%} of the ticks for {window:g} s at t = {self._plant.time:.3f}"
+                      " s (the loop chatters against the motors' limits); lower the gains or"
+                      " the control period, then resume or reset")  # fmt: skip
 
     def _fast(self) -> bool:
         """Whether this instant can take the compiled path of ``kernels.evaluate``."""
@@ -839,7 +913,8 @@ class Teleoperator:
             x_des, q_des = self._target_in_master_base()
             self._params = kernels.pack(
                 plant.master.base_position, plant.slave.base_position, self._mapping,
-                *self._K_slave, g.alpha, *self._K_hand, K_elb, g.k_damp, self._elbow_target,
+                *self._K_slave, g.alpha, *self._K_hand, self._hand_peak, K_elb, g.k_damp,
+                self._elbow_target,
                 x_des, q_des, plant.slave.subtree_mass, plant.model.opt.gravity,
             )  # fmt: skip
         out = np.empty(kernels.O_SIZE)
@@ -888,7 +963,7 @@ class Teleoperator:
         K_p, K_v = self._K_slave
         grav_m, grav_s = master.gravity_torque(), slave.gravity_torque()
         args = (x_cmd, q_cmd, J_mapped, G, hold, fix.force, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v,
-                g.alpha, x_m, q_m, J_mfr, x_des, q_des, *self._K_hand, J_elb, x_elb,
+                g.alpha, x_m, q_m, J_mfr, x_des, q_des, *self._K_hand, self._hand_peak, J_elb, x_elb,
                 self._elbow_target, K_elb, g.k_damp, grav_m, grav_s, mapping.scaled_rotation,
                 mapping.rotation_matrix)  # fmt: skip
         if self._orientation == "euler_parameters":
@@ -948,7 +1023,7 @@ class Teleoperator:
         return lyapunov(ev.qd_master, M_m, ev.qd_slave, M_s,
                         ev.error, K_pm, ev.hand_error, g.stiffness_hand(), ev.elbow_error,
                         elbow, ev.contact_depths, ev.contact_stiffness, g.alpha,
-                        ev.fixture_energy)  # fmt: skip
+                        ev.fixture_energy, self._hand_peak)  # fmt: skip
 
     def _snapshot(self, ev: _Evaluation) -> State:
         plant = self._plant

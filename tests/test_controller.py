@@ -8,7 +8,7 @@ import pytest
 
 from conftest import random_q
 from teleop_core import euler_parameters as ep
-from teleop_core.controller import coupling, hand_wrench, redundancy_torque
+from teleop_core.controller import coupling, hand_energy, hand_wrench, redundancy_torque
 from teleop_core.gains import Gains
 from teleop_core.mapping import WorkspaceMapping
 from teleop_core.plant import Plant
@@ -133,6 +133,58 @@ def test_hand_damping_opposes_the_tool_velocity():
     twist = np.array([0.1, -0.2, 0.3, 1.0, 0.0, -1.0])
     F, _ = hand_wrench(np.zeros(3), [1, 0, 0, 0], np.zeros(3), [1, 0, 0, 0], twist, K, B)
     np.testing.assert_allclose(F, -B * twist)
+
+
+PEAK = (150.0, 30.0)  # N, N m: the hand's default bound (``safety.Limits``)
+
+
+def test_the_held_hand_is_the_gradient_of_its_potential_and_never_exceeds_its_peak(rng):
+    """Far targets: the springs' force and moment are held at the peak, and they are still
+    the exact gradient of ``hand_energy`` (finite differences of the master's pose)."""
+    K = np.array([500.0] * 3 + [400.0] * 3)  # a firm grip, so the moment's bound acts too
+    held = 0
+    for _ in range(60):
+        q_des = (lambda q: q / np.linalg.norm(q))(rng.normal(size=4))
+        q_m = (lambda q: q / np.linalg.norm(q))(rng.normal(size=4))
+        x = rng.normal(size=3) * rng.choice([0.05, 1.0, 1000.0])  # m, target at the origin
+        F, e_h = hand_wrench(np.zeros(3), q_des, x, q_m, np.zeros(6), K, np.zeros(6), PEAK)
+        assert np.linalg.norm(F[:3]) <= PEAK[0] * (1 + 1e-12)
+        assert np.linalg.norm(F[3:]) <= PEAK[1] * (1 + 1e-12)
+        held += np.linalg.norm(K[:3] * x) > PEAK[0]
+
+        def V(dx, axis, angle):
+            """The springs' potential, the one whose gradient is checked, after a move."""
+            turn = np.concatenate(([np.cos(angle / 2)], np.sin(angle / 2) * axis))
+            _, e = hand_wrench(np.zeros(3), q_des, x + dx, ep.multiply(turn, q_m), np.zeros(6),
+                               K, np.zeros(6), PEAK)  # fmt: skip
+            if angle:  # keep only the spring that the move stretches (the other is far
+                e[:3] = 0.0  # larger, and would drown the difference in rounding)
+            else:
+                e[3:] = 0.0
+            return hand_energy(e, K, PEAK)
+
+        h = 1e-6 * max(1.0, np.linalg.norm(x))
+        for axis in np.eye(3):
+            dV = (V(h * axis, axis, 0.0) - V(-h * axis, axis, 0.0)) / (2 * h)
+            assert F[:3] @ axis == pytest.approx(-dV, rel=1e-5, abs=1e-5)
+            dV = (V(0.0, axis, H) - V(0.0, axis, -H)) / (2 * H)
+            assert F[3:] @ axis == pytest.approx(-dV, rel=1e-5, abs=1e-5)
+    assert held > 20
+
+
+def test_the_held_hand_damper_only_dissipates_and_fits_under_the_peak(rng):
+    K, B = np.array([500.0] * 3 + [20.0] * 3), np.array([60.0] * 3 + [0.5] * 3)
+    for _ in range(200):
+        x = rng.normal(size=3) * rng.choice([0.01, 0.5])
+        twist = rng.normal(size=6) * rng.choice([0.1, 10.0])
+        q = [1.0, 0.0, 0.0, 0.0]
+        F, _ = hand_wrench(np.zeros(3), q, x, q, twist, K, B, PEAK)
+        spring, _ = hand_wrench(np.zeros(3), q, x, q, np.zeros(6), K, np.zeros(6), PEAK)
+        damper = F - spring
+        assert np.linalg.norm(F[:3]) <= PEAK[0] * (1 + 1e-12)
+        assert np.linalg.norm(F[3:]) <= PEAK[1] * (1 + 1e-12)
+        assert damper[:3] @ twist[:3] <= 1e-12 and damper[3:] @ twist[3:] <= 1e-12
+        np.testing.assert_allclose(np.cross(damper[:3], -B[:3] * twist[:3]), 0, atol=1e-9)
 
 
 def test_redundancy_torque_is_eq15(rng):

@@ -33,6 +33,7 @@ def random_law_inputs(rng, hold=False):
             rng.normal(size=7), rng.uniform(10, 3000, 6), rng.uniform(0, 100, 6),
             rng.uniform(0.1, 3.0), rng.normal(size=3), unit(rng), rng.normal(size=(6, 6)),
             rng.normal(size=3), unit(rng), rng.uniform(0, 500, 6), rng.uniform(0, 50, 6),
+            rng.uniform(5.0, 300.0, 2) if rng.random() < 0.5 else np.full(2, np.inf),
             rng.normal(size=(3, 7)), rng.normal(size=3), rng.normal(size=3),
             rng.uniform(0, 1000, 3), rng.uniform(0, 5), rng.normal(size=6), rng.normal(size=7),
             s * R_o, R_o)  # fmt: skip
@@ -40,12 +41,15 @@ def random_law_inputs(rng, hold=False):
 
 def test_the_compiled_law_equals_the_reference_composition(rng):
     names = ("tau_master", "tau_slave", "tau_hand", "e", "e_dot", "F_hand", "e_h", "reflected",
-             "artificial")  # fmt: skip
+             "artificial", "hand_held")  # fmt: skip
+    held = 0
     for k in range(100):
         args = random_law_inputs(rng, hold=(k % 5 == 0))
         fast, slow = kernels.law(*args), law_reference(*args)
         for name, a, b in zip(names, fast, slow):
             np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-9, err_msg=name)
+        held += bool(fast[-1])
+    assert 10 < held < 90  # the hand's bound acted in some draws, not in others
 
 
 def test_the_compiled_mapping_equals_the_mapping_module(rng):
