@@ -66,7 +66,9 @@ def _model_table(name: str) -> dict:
 @dataclass(frozen=True)
 class Limits:
     """Joint torques (N m) and speeds (rad/s) per joint, master then slave; the time a
-    torque takes to rise from zero to its limit (s); the reflected force (N)."""
+    torque takes to rise from zero to its limit (s); the reflected force (N); whether
+    the energy watchdog may safe-stop the loop (``watchdog=False`` lets a loop past its
+    stability bound show what it does: ``teleop_core.stability`` and demonstrations)."""
 
     torque_master: tuple[float, ...]
     torque_slave: tuple[float, ...]
@@ -74,8 +76,12 @@ class Limits:
     velocity_slave: tuple[float, ...]
     torque_rise_time: float = 0.01
     reflected_force: float = 25.0
+    watchdog: bool = True
 
     def __post_init__(self):
+        if not isinstance(self.watchdog, (bool, np.bool_)):
+            raise ValueError(f"watchdog must be True or False, got {self.watchdog!r}")
+        object.__setattr__(self, "watchdog", bool(self.watchdog))
         for name, size in (("torque_master", 6), ("torque_slave", 7), ("velocity_master", 6),
                            ("velocity_slave", 7)):  # fmt: skip
             object.__setattr__(self, name, _positive_vector(getattr(self, name), name, size))

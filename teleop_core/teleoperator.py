@@ -790,7 +790,8 @@ class Teleoperator:
         self._energy_since_tick = 0.0
         if self._wall_ramps:
             self._advance_ramps()
-        if self._stop is None and plant.time - self._watch_at >= WATCH_PERIOD - 1e-12:
+        if (self._stop is None and self._limits.watchdog
+                and plant.time - self._watch_at >= WATCH_PERIOD - 1e-12):  # fmt: skip
             self._watch()
 
     def _watch(self) -> None:
