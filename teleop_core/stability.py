@@ -2,30 +2,49 @@
 
 "The positional gain matrices for both the master and slave K_pm and K_ps will be set
 to large values while avoiding a limit cycle phenomenon." How large depends on the
-control period T. The estimate starts from the sampled-data passivity bound of
-Colgate and Schenkel (1997) for a virtual spring K and damper B held over T on a
-device with physical damping b:
+control period T.
 
-    b > K T / 2 + B.
+**The analytic bound.** The loop, linearised at the home pose, is two rigid arms
+(joint mass matrices ``M_m``, ``M_s``) under the torques of eqs 15-17 and 24 held over
+each period: ``tau = -K q - D v`` with the joint-space stiffness and damping
 
-Their B is a damper on a differentiated position, which costs passivity. Here the
-controllers damp the measured velocity, which adds to b instead (for a mass under a
-sampled spring and damper the exact discrete condition is ``K T / 2 < b + B``, with
-``B < 2 m / T`` as well). The light master dominates: through the mapping it sees
-``alpha s^2 K_ps`` and ``alpha s^2 K_vs``, its effective mass m is its lightest
-Cartesian inertia, and the hand supplies b. So
+    K = A C^T diag(K_p) C + H^T diag(K_h) H + J_elb^T K_pselb J_elb,
+    D = A C^T diag(K_v) C + H^T diag(B_h) H + k_damp,
 
-    K_ps_max = 2 (K_vs + K_vhand / (alpha s^2)) / T,
-    and none at all if (alpha s^2 K_vs + K_vhand) T / m >= 2.
+where ``C = [-J_m, J_s]`` maps joint motion to the error e (rotation rows halved:
+``de = 1/2 dtheta`` near alignment, DESIGN.md eq 21), ``A = diag(alpha, 1)`` weights
+the master's share (eq 16), ``H`` is the master's ``J_mfr`` and the wrist roll that
+the Kraft does not drive feels only the hand. The exact zero-order-hold step of
+``M qdd = tau`` is
 
-``max_stable_stiffness`` then confirms the estimate by short simulations, bisecting
-between a stable and an unstable run; ``stability_map`` grids (K_ps, T) for a plot.
-A run is unstable when L climbs above twice the energy it was given.
+    q+ = q + T v - T^2/2 M^-1 (K q + D v),    v+ = v - T M^-1 (K q + D v),
+
+and the sampled loop is stable when every eigenvalue of that step lies inside the
+unit circle. For one mass this is Colgate and Schenkel's (1997) pair ``K T / 2 < B``
+and ``B T / m < 2``; here the second one binds first at long T: the master's light
+wrist under the hand's damping and the reflected ``alpha s^2 K_vs`` rings at the
+Nyquist rate from about 5 ms at the defaults, whatever K_ps is (the limits then hold
+it in a small limit cycle). ``passivity_bound`` returns the largest K_ps (with
+K_ps_rot scaled alike) for which the step is stable at a period ``1 + MARGIN`` times
+T (the torque-rate limit and the plant's own lag are not in the model), and 0 where
+the damping alone is unstable there.
+
+**The simulation.** ``classify_run`` nudges the hand's target by 1 cm and runs the
+loop with the energy watchdog off (its safe stop would cap L and hide the
+divergence). The run is ``"divergent"`` when L peaks above ``DIVERGED`` times the
+energy it was given, grows, turns non-finite or the plant safe-stops;
+``"decaying"`` when each arm's kinetic energy peaks in the last quarter of the window
+below ``DECAYED`` times its peak in the third, or below ``QUIET`` times the budget
+(its motion has died out); a ``"limit_cycle"`` otherwise (bounded, never dying out). Only a decaying run is stable. ``max_stable_stiffness``
+bisects on that, ``divergence_stiffness`` on divergence, ``stability_map`` grids
+(K_ps, T). ``python -m teleop_core.stability`` prints the table of the README.
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import functools
 import math
 from typing import NamedTuple
 
@@ -34,26 +53,52 @@ import numpy as np
 from teleop_core.gains import Gains
 
 __all__ = [
+    "DECAYING",
+    "DIVERGENT",
+    "LIMIT_CYCLE",
+    "Run",
     "StabilityEstimate",
     "StabilityMap",
+    "classify_run",
+    "divergence_stiffness",
     "energy_gain",
     "max_stable_stiffness",
     "passivity_bound",
+    "sampled_step_radius",
     "stability_map",
 ]
 
-UNSTABLE = 2.0  # a run whose L peaks above this many times its energy budget is unstable
+DECAYING, LIMIT_CYCLE, DIVERGENT = "decaying", "limit_cycle", "divergent"
+DIVERGED = 2.0  # a run whose L peaks above this many times its energy budget diverges
+GROWING = 2.0  # ... or whose late kinetic energy is this many times its earlier one
+DECAYED = 0.5  # a run decays when its late kinetic energy is below this share of the earlier
+QUIET = 1e-3  # ... or below this share of its energy budget (a ringing that has died out)
+MARGIN = 0.1  # the analytic bound is that of a period this much longer than T
+K_MIN, K_MAX = 100.0, 1e6  # N/m, the softest and the stiffest K_ps the bisection tries
+PERIOD_RANGE = (0.2e-3, 20e-3)  # s, as Teleoperator's control_period
+
+
+class Run(NamedTuple):
+    """How one simulated run behaved."""
+
+    kind: str  # DECAYING, LIMIT_CYCLE or DIVERGENT
+    peak: float  # peak of L over the energy the run was given (L(0) + energy put in)
+    decay: float  # kinetic energy peak, last quarter of the window over the third quarter
+    why: str = ""  # what made it divergent, when it is
 
 
 class StabilityEstimate(NamedTuple):
     control_period: float  # s
-    bound: float  # N/m, the analytic estimate of K_ps_max (0 when damping alone is unstable)
-    stable: float  # N/m, the stiffest K_ps seen stable in simulation
-    unstable: float  # N/m, the softest K_ps seen unstable in simulation
+    bound: float  # N/m, the analytic K_ps_max (0 when damping alone is unstable)
+    stable: float  # N/m, the stiffest K_ps seen stable (decaying) in simulation; 0 if none
+    unstable: float  # N/m, the softest K_ps seen not stable in simulation (inf if none)
+    reason: str = ""  # why the bracket ends where it does, in words
 
     @property
     def confirmed(self) -> float:
         """The boundary the simulations bracket (geometric mean of the two), N/m."""
+        if self.stable <= 0.0 or not math.isfinite(self.unstable):
+            return self.stable
         return math.sqrt(self.stable * self.unstable)
 
 
@@ -62,10 +107,22 @@ class StabilityMap(NamedTuple):
     control_period: np.ndarray  # (t,) s
     gain: np.ndarray  # (t, k) peak L over energy budget of each run
     bound: np.ndarray  # (t,) the analytic K_ps_max at each T
+    kind: np.ndarray  # (t, k) str: DECAYING, LIMIT_CYCLE or DIVERGENT
+    decay: np.ndarray  # (t, k) the decay figure of each run (Run.decay)
 
     @property
     def stable(self) -> np.ndarray:
-        return self.gain < UNSTABLE
+        return self.kind == DECAYING
+
+
+def _period(control_period) -> float:
+    lo, hi = PERIOD_RANGE
+    if isinstance(control_period, bool) or not isinstance(control_period, (int, float)):
+        raise ValueError(f"control_period must be a number of seconds, got {control_period!r}")
+    if not math.isfinite(control_period) or not lo <= control_period <= hi:
+        raise ValueError(f"control_period must be in [{lo * 1e3:g}, {hi * 1e3:g}] ms, "
+                         f"got {control_period!r} s")  # fmt: skip
+    return float(control_period)
 
 
 def _with_stiffness(gains: Gains, K_ps: float) -> Gains:
@@ -73,72 +130,225 @@ def _with_stiffness(gains: Gains, K_ps: float) -> Gains:
     return dataclasses.replace(gains, K_ps=K_ps, K_ps_rot=gains.K_ps_rot * K_ps / gains.K_ps)
 
 
-def passivity_bound(control_period: float, gains: Gains | None = None, scale: float = 2.0,
-                    master_mass: float | None = None) -> float:  # fmt: skip
-    """The analytic K_ps_max (N/m) at control period T (s); see the module docstring."""
-    g = gains or Gains()
-    if master_mass is None:
-        from teleop_core.teleoperator import Teleoperator
-
-        master_mass = Teleoperator().plant.master.lightest_cartesian_mass()
-    reflect = g.alpha * scale**2
-    if (reflect * g.K_vs + g.K_vhand) * control_period / master_mass >= 2.0:
-        return 0.0
-    return 2.0 * (g.K_vs + g.K_vhand / reflect) / control_period
+def default_window(control_period: float) -> float:
+    """Seconds of a run: 2 s, or 300 periods where that is longer (the ringing of the
+    long periods builds up over tens of them)."""
+    return max(2.0, 300.0 * control_period)
 
 
-def energy_gain(gains: Gains, control_period: float, seconds: float = 1.5) -> float:
-    """Peak of L over the energy the run was given (L(0) + energy_in), after a 1 cm nudge.
-
-    Below 1 the loop only dissipated; far above it, it made energy: a limit cycle.
-    """
+# --------------------------------------------------------------------- analytic bound
+@functools.lru_cache(maxsize=8)
+def _home_geometry(scale: float):
+    """The Jacobians and mass matrices of the loop at its home pose (see the module text)."""
     from teleop_core.teleoperator import Teleoperator
 
-    tele = Teleoperator(gains=gains, control_period=control_period)
+    tele = Teleoperator(scale=scale)
+    master, slave = tele.plant.master, tele.plant.slave
+    J_mfr = master.tool_jacobian()
+    C = np.hstack((-tele.mapping.jacobian(J_mfr), slave.tool_jacobian()))
+    C[3:] *= 0.5
+    M = np.zeros((master.n + slave.n,) * 2)
+    M[: master.n, : master.n] = master.mass_matrix()
+    M[master.n :, master.n :] = slave.mass_matrix()
+    drive = np.concatenate((master.actuated, np.ones(slave.n, bool)))
+    return C, J_mfr, slave.elbow_jacobian(), np.linalg.inv(M), drive, master.n
+
+
+def _stiffness_damping(g: Gains, scale: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Joint-space K and D (N m/rad, N m s/rad) of the linearised loop, and M^-1."""
+    C, J_mfr, J_elb, M_inv, drive, nm = _home_geometry(scale)
+    share = np.where(np.arange(C.shape[1]) < nm, g.alpha, 1.0) * drive  # eq 16's alpha
+    K = share[:, None] * (C.T @ (np.repeat([g.K_ps, g.K_ps_rot], 3)[:, None] * C))
+    D = share[:, None] * (C.T @ (np.repeat([g.K_vs, g.K_vs_rot], 3)[:, None] * C))
+    H_k = J_mfr.copy()
+    H_k[3:] *= 0.5  # the hand's spring acts on de_h, its damper on omega (eq 24)
+    K[:nm, :nm] += H_k.T @ (g.stiffness_hand()[:, None] * H_k)
+    D[:nm, :nm] += J_mfr.T @ (g.damping_hand()[:, None] * J_mfr)
+    K[nm:, nm:] += J_elb.T @ (np.asarray(g.K_pselb)[:, None] * J_elb)
+    D[nm:, nm:] += g.k_damp * np.eye(K.shape[0] - nm)
+    return K, D, M_inv
+
+
+def sampled_step_radius(control_period: float, gains: Gains | None = None,
+                        scale: float = 2.0) -> float:  # fmt: skip
+    """Spectral radius of the linearised loop's zero-order-hold step over T (s); below 1
+    is stable (see the module text)."""
+    K, D, M_inv = _stiffness_damping(gains or Gains(), scale)
+    T, n = control_period, K.shape[0]
+    a, b = M_inv @ K, M_inv @ D
+    step = np.eye(2 * n)
+    step[:n, :n] -= 0.5 * T * T * a
+    step[:n, n:] = T * np.eye(n) - 0.5 * T * T * b
+    step[n:, :n] = -T * a
+    step[n:, n:] -= T * b
+    return float(np.abs(np.linalg.eigvals(step)).max())
+
+
+def passivity_bound(control_period: float, gains: Gains | None = None,
+                    scale: float = 2.0) -> float:  # fmt: skip
+    """The analytic K_ps_max (N/m) at control period T (s): the largest K_ps whose
+    linearised sampled loop is stable at ``(1 + MARGIN) T``; 0 where the damping alone
+    is not. Never above the simulated boundary for T in 0.5-20 ms at the defaults."""
+    T = _period(control_period) * (1.0 + MARGIN)
+    g = gains or Gains()
+
+    def stable(K: float) -> bool:
+        return sampled_step_radius(T, _with_stiffness(g, K), scale) < 1.0
+
+    lo, hi = 1.0, K_MAX
+    if not stable(lo):
+        return 0.0
+    if stable(hi):
+        return hi
+    while hi / lo > 1.001:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
+
+
+# -------------------------------------------------------------------------- simulation
+def classify_run(gains: Gains, control_period: float, seconds: float | None = None) -> Run:
+    """Nudge the hand's target 1 cm and run ``seconds`` (default ``default_window``) with
+    the watchdog off; classify the run as decaying, limit cycle or divergent."""
+    from teleop_core.teleoperator import Teleoperator
+
+    T = _period(control_period)
+    seconds = default_window(T) if seconds is None else float(seconds)
+    tele = Teleoperator(gains=gains, control_period=T)
+    tele.set_limits(watchdog=False)
     s = tele.state
     tele.set_hand_target(s.hand_target_position + [0.01, 0.0, 0.0], s.hand_target_wxyz)
     budget = s.lyapunov + tele.state.energy_in
-    peak, every = 0.0, max(1, int(round(0.005 / control_period)))
-    for _ in range(int(round(seconds / control_period / every))):
+    every = max(1, int(round(0.002 / T)))
+    samples = max(8, int(round(seconds / T / every)))
+    kinetic, peak = np.zeros((samples, 2)), 0.0  # J, master's and slave's
+    for i in range(samples):
         tele.step(every)
-        L = tele.state.lyapunov
-        if not math.isfinite(L):
-            return math.inf
+        s = tele.state
+        L = s.lyapunov
+        if s.safe_stop or not math.isfinite(L):
+            why = s.safe_stop or "L is not finite"
+            return Run(DIVERGENT, math.inf if not math.isfinite(L) else L / budget, math.inf, why)
         peak = max(peak, L)
-        if peak > 10 * UNSTABLE * budget:
-            break
-    return peak / budget
+        kinetic[i] = s.lyapunov_terms.kinetic_master, s.lyapunov_terms.kinetic_slave
+        if peak > DIVERGED * budget:
+            return Run(DIVERGENT, peak / budget, math.inf, f"L rose to {peak / budget:.3g} x "
+                       f"its budget at t = {s.time:.3f} s")  # fmt: skip
+    decay = _decay(kinetic, QUIET * budget)
+    if decay > GROWING:
+        return Run(DIVERGENT, peak / budget, decay, f"kinetic energy grew {decay:.3g} x")
+    return Run(DECAYING if decay < DECAYED else LIMIT_CYCLE, peak / budget, decay)
+
+
+def _decay(kinetic: np.ndarray, quiet: float) -> float:
+    """The largest, over the arms, of the kinetic energy's peak in the last quarter of
+    the record over its peak in the third; an arm whose late peak is below ``quiet`` (J)
+    has died out and counts 0. (The light master can ring while the heavy slave's
+    larger motion dies out: each arm is judged on its own.)"""
+    quarter = kinetic.shape[0] // 4
+    early = kinetic[2 * quarter : 3 * quarter].max(axis=0)
+    late = kinetic[3 * quarter :].max(axis=0)
+    ratios = [lt / max(e, 1e-15) for e, lt in zip(early, late) if lt >= quiet]
+    return float(max(ratios, default=0.0))
+
+
+def energy_gain(gains: Gains, control_period: float, seconds: float | None = None) -> float:
+    """Peak of L over the energy the run was given (``classify_run``'s ``peak``).
+
+    Below 1 the loop only dissipated; above ``DIVERGED`` it made energy and diverged.
+    """
+    return classify_run(gains, control_period, seconds).peak
+
+
+def _boundary(T: float, g: Gains, seconds, rtol: float, accept: tuple[str, ...],
+              what: str) -> StabilityEstimate:  # fmt: skip
+    """Bisect K_ps at T for the edge of the runs whose kind is in ``accept``."""
+    bound = passivity_bound(T, g)
+
+    def ok(K: float) -> bool:
+        return classify_run(_with_stiffness(g, K), T, seconds).kind in accept
+
+    if not ok(K_MIN):
+        return StabilityEstimate(T, bound, 0.0, K_MIN, f"nothing is {what} at T = {T * 1e3:g} "
+                                 f"ms: even K_ps = {K_MIN:g} N/m is not (the damping alone)")  # fmt: skip
+    lo, hi = K_MIN, min(max(bound, 2.0 * K_MIN), K_MAX)
+    while ok(hi):
+        if hi >= K_MAX:
+            return StabilityEstimate(T, bound, K_MAX, math.inf,
+                                     f"{what} up to the largest K_ps, {K_MAX:g} N/m")  # fmt: skip
+        lo, hi = hi, min(4.0 * hi, K_MAX)
+    while hi / lo > 1.0 + rtol:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return StabilityEstimate(T, bound, lo, hi, f"bisected to {rtol:.0%}")
 
 
 def max_stable_stiffness(control_period: float, gains: Gains | None = None,
-                         seconds: float = 1.5, rtol: float = 0.1) -> StabilityEstimate:  # fmt: skip
-    """The highest stable K_ps at T: the passivity bound, confirmed by bisection in simulation."""
-    g = gains or Gains()
-    bound = passivity_bound(control_period, g)
-    guess = bound if bound > 0 else g.K_ps
+                         seconds: float | None = None, rtol: float = 0.1) -> StabilityEstimate:  # fmt: skip
+    """The highest K_ps whose run decays at T (s), bracketed by bisection in simulation.
 
-    def stable(K: float) -> bool:
-        return energy_gain(_with_stiffness(g, K), control_period, seconds) < UNSTABLE
+    ``stable`` is 0 (with the ``reason``) where nothing decays; never raises for a
+    valid T. A limit cycle is not stable.
+    """
+    T = _period(control_period)
+    return _boundary(T, gains or Gains(), seconds, rtol, (DECAYING,), "stable")
 
-    lo, hi = guess / 2, guess * 2
-    while not stable(lo):
-        if lo < 1.0:  # the damping alone is unstable at this T: no stiffness is
-            return StabilityEstimate(control_period, bound, 0.0, lo)
-        hi, lo = lo, lo / 4
-    while stable(hi) and hi < 1e6:
-        lo, hi = hi, hi * 4
-    while hi / lo > 1 + rtol:
-        mid = math.sqrt(lo * hi)
-        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
-    return StabilityEstimate(control_period, bound, lo, hi)
+
+def divergence_stiffness(control_period: float, gains: Gains | None = None,
+                         seconds: float | None = None, rtol: float = 0.1) -> StabilityEstimate:  # fmt: skip
+    """The highest K_ps whose run stays bounded (decays or cycles) at T (s); above
+    ``unstable`` the loop diverges."""
+    T = _period(control_period)
+    return _boundary(T, gains or Gains(), seconds, rtol, (DECAYING, LIMIT_CYCLE), "bounded")
 
 
 def stability_map(stiffness, control_period, gains: Gains | None = None,
-                  seconds: float = 1.0) -> StabilityMap:  # fmt: skip
-    """Energy gain of short runs over a grid of K_ps (N/m) and T (s), for a stability plot."""
+                  seconds: float | None = None) -> StabilityMap:  # fmt: skip
+    """Every run of a grid of K_ps (N/m) and T (s), classified, for a stability plot."""
     g = gains or Gains()
     K = np.asarray(stiffness, dtype=float)
     T = np.asarray(control_period, dtype=float)
-    gain = np.array([[energy_gain(_with_stiffness(g, k), t, seconds) for k in K] for t in T])
-    bound = np.array([passivity_bound(t, g) for t in T])
-    return StabilityMap(K, T, gain, bound)
+    runs = [[classify_run(_with_stiffness(g, k), float(t), seconds) for k in K] for t in T]
+    return StabilityMap(
+        K, T, np.array([[r.peak for r in row] for row in runs]),
+        np.array([passivity_bound(float(t), g) for t in T]),
+        np.array([[r.kind for r in row] for row in runs]),
+        np.array([[r.decay for r in row] for row in runs]),
+    )  # fmt: skip
+
+
+# ------------------------------------------------------------------------------- CLI
+def main(argv: list[str] | None = None) -> int:
+    import mujoco
+
+    p = argparse.ArgumentParser(
+        prog="python -m teleop_core.stability",
+        description="The K_ps stability boundary of the loop at the default gains, per "
+        "control period T: the analytic bound (passivity_bound), the simulated edge of "
+        "the decaying runs (max_stable_stiffness) and of the bounded ones "
+        "(divergence_stiffness; between the two the loop holds a limit cycle). Each "
+        "simulated edge is a bracket [stable, unstable] in N/m; runs nudge the hand 1 cm "
+        "with the energy watchdog off. Takes a few minutes.",
+    )
+    p.add_argument("--periods", type=float, nargs="+", default=[1, 2, 3, 4, 5, 6, 8, 10],
+                   metavar="MS", help="control periods in ms (default: 1 2 3 4 5 6 8 10)")  # fmt: skip
+    p.add_argument("--rtol", type=float, default=0.1, help="bisection bracket (default 0.1)")
+    p.add_argument("--seconds", type=float, default=None,
+                   help="simulated seconds per run (default: 2 s, or 300 periods)")  # fmt: skip
+    args = p.parse_args(argv)
+    print(f"K_ps boundary at the default gains (MuJoCo {mujoco.__version__}), N/m")
+    print(f"{'T ms':>5} {'bound':>9} {'decaying up to':>22} {'diverges from':>22}")
+    for ms in args.periods:
+        T = ms * 1e-3
+        st = max_stable_stiffness(T, seconds=args.seconds, rtol=args.rtol)
+        dv = divergence_stiffness(T, seconds=args.seconds, rtol=args.rtol)
+
+        def bracket(e: StabilityEstimate) -> str:
+            return f"[{e.stable:9.4g}, {e.unstable:9.4g}]"
+
+        print(f"{ms:5g} {st.bound:9.4g} {bracket(st):>22} {bracket(dv):>22}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
