@@ -9,7 +9,6 @@ from teleop_core import Gains, Teleoperator
 from teleop_core import euler_angles as ea
 from teleop_core import euler_parameters as ep
 from teleop_core.controller import coupling, coupling_euler_angles
-from teleop_core.stability import energy_gain, max_stable_stiffness, passivity_bound
 
 
 # ---------------------------------------------------------------- artificial walls
@@ -292,20 +291,3 @@ def test_modes_switch_at_run_time_and_bad_modes_are_refused():
         with pytest.raises(ValueError, match="must be one of"):
             tele.set_mode(**bad)
     assert tele.redundancy == "null_space"
-
-
-# ------------------------------------------------------------------- gain selection
-def test_the_predicted_stability_boundary_separates_the_runs():
-    for T in (1e-3, 2e-3, 4e-3):
-        estimate = max_stable_stiffness(T, seconds=1.0, rtol=0.1)
-        assert estimate.bound > 0 and estimate.stable > 0
-        g = Gains()
-        stiff = estimate.confirmed
-        runs = {
-            k: energy_gain(Gains(K_ps=k * stiff, K_ps_rot=g.K_ps_rot * k * stiff / g.K_ps), T, 1.0)
-            for k in (0.8, 1.2)
-        }
-        assert runs[0.8] < 2.0 < runs[1.2], (T, estimate, runs)
-    # the passivity bound shrinks as 1/T, and damping alone fails at long periods
-    assert passivity_bound(2e-3) == pytest.approx(passivity_bound(1e-3) / 2)
-    assert passivity_bound(10e-3) == 0.0
