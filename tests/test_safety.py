@@ -122,6 +122,18 @@ def test_the_limit_cycle_preset_is_caught_and_safe_stopped():
     assert wander(tele, 5.0) < tele._watchdog.threshold and tele.safe_stop is None
 
 
+def test_the_watchdog_can_be_switched_off_and_only_by_a_bool():
+    tele = with_preset("Limit cycle at high gain")
+    for bad in ("no", 0, None):
+        with pytest.raises(ValueError, match="watchdog"):
+            tele.set_limits(watchdog=bad)
+    assert tele.limits.watchdog is True
+    assert tele.set_limits(watchdog=False).watchdog is False
+    tele.step(int(0.3 / tele.control_period))  # caught within 0.1 s when it is on
+    assert tele.safe_stop is None
+    assert tele.state.lyapunov > 0.0
+
+
 def test_resume_leaves_the_stop_without_a_jump():
     tele = Teleoperator()
     wander(tele, 1.0)
