@@ -264,13 +264,17 @@ def _boundary(T: float, g: Gains, seconds, rtol: float, accept: tuple[str, ...],
               what: str) -> StabilityEstimate:  # fmt: skip
     """Bisect K_ps at T for the edge of the runs whose kind is in ``accept``."""
     bound = passivity_bound(T, g)
+    window = default_window(T) if seconds is None else float(seconds)
 
     def ok(K: float) -> bool:
-        return classify_run(_with_stiffness(g, K), T, seconds).kind in accept
+        return classify_run(_with_stiffness(g, K), T, window).kind in accept
 
-    if not ok(K_MIN):
+    # the softest coupling settles slowest: it is judged over twice the window
+    softest = classify_run(_with_stiffness(g, K_MIN), T, 2.0 * window)
+    if softest.kind not in accept:
         return StabilityEstimate(T, bound, 0.0, K_MIN, f"nothing is {what} at T = {T * 1e3:g} "
-                                 f"ms: even K_ps = {K_MIN:g} N/m is not (the damping alone)")  # fmt: skip
+                                 f"ms: even K_ps = {K_MIN:g} N/m gives a {softest.kind} run "
+                                 "(the damping alone)")  # fmt: skip
     lo, hi = K_MIN, min(max(bound, 2.0 * K_MIN), K_MAX)
     while ok(hi):
         if hi >= K_MAX:
