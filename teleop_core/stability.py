@@ -322,6 +322,22 @@ def stability_map(stiffness, control_period, gains: Gains | None = None,
 
 
 # ------------------------------------------------------------------------------- CLI
+MEASURED = """measured at the defaults (MuJoCo 4.1.0, K_ps in N/m, brackets to 10%):
+  T ms    bound   decays up to        diverges from
+  0.5     316k    above 1M            above 1M
+  1       158k    345k-376k           376k-410k
+  2        79k    112k-122k           122k-133k
+  3        53k    68k-74k             74k-81k
+  4        39k    51k-56k             51k-56k
+  4.5        0    43k-47k             43k-47k
+  5          0    none (below 100)    33k-36k
+  6          0    none (below 100)    18k-20k
+  8          0    none (below 100)    7.0k-7.6k
+  10, 20     0    none (below 100)    below 100
+From about 5 ms the master's wrist rings under its damping alone (a limit cycle at
+every K_ps); between the two columns the loop holds a limit cycle."""
+
+
 def main(argv: list[str] | None = None) -> int:
     import mujoco
 
@@ -333,6 +349,8 @@ def main(argv: list[str] | None = None) -> int:
         "(divergence_stiffness; between the two the loop holds a limit cycle). Each "
         "simulated edge is a bracket [stable, unstable] in N/m; runs nudge the hand 1 cm "
         "with the energy watchdog off. Takes a few minutes.",
+        epilog=MEASURED,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--periods", type=float, nargs="+", default=[1, 2, 3, 4, 5, 6, 8, 10],
                    metavar="MS", help="control periods in ms (default: 1 2 3 4 5 6 8 10)")  # fmt: skip
