@@ -35,8 +35,11 @@ divergence). The run is ``"divergent"`` when L peaks above ``DIVERGED`` times th
 energy it was given, grows, turns non-finite or the plant safe-stops;
 ``"decaying"`` when each arm's kinetic energy peaks in the last quarter of the window
 below ``DECAYED`` times its peak in the third, or below ``QUIET`` times the budget
-(its motion has died out); a ``"limit_cycle"`` otherwise (bounded, never dying out). Only a decaying run is stable. ``max_stable_stiffness``
-bisects on that, ``divergence_stiffness`` on divergence, ``stability_map`` grids
+(its motion has died out); a ``"limit_cycle"`` otherwise (bounded, never dying
+out). Only a decaying run is stable. ``max_stable_stiffness`` bisects on that between
+``K_MIN`` and ``K_MAX`` (it first judges ``K_MIN``, over twice the window since a
+soft coupling settles slowly, and returns 0 with a reason if even that is not
+stable); ``divergence_stiffness`` bisects on divergence; ``stability_map`` grids
 (K_ps, T). ``python -m teleop_core.stability`` prints the table of the README.
 """
 
@@ -50,7 +53,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from teleop_core.gains import Gains
+from teleop_core.gains import _RANGES, Gains
 
 __all__ = [
     "DECAYING",
@@ -76,6 +79,7 @@ QUIET = 1e-3  # ... or below this share of its energy budget (a ringing that has
 MARGIN = 0.1  # the analytic bound is that of a period this much longer than T
 K_MIN, K_MAX = 100.0, 1e6  # N/m, the softest and the stiffest K_ps the bisection tries
 PERIOD_RANGE = (0.2e-3, 20e-3)  # s, as Teleoperator's control_period
+K_PS_ROT_MAX = _RANGES["K_ps_rot"][1]  # N m, the largest K_ps_rot a Gains allows
 
 
 class Run(NamedTuple):
@@ -126,8 +130,9 @@ def _period(control_period) -> float:
 
 
 def _with_stiffness(gains: Gains, K_ps: float) -> Gains:
-    """The gains with K_ps set and the rotational stiffness scaled with it."""
-    return dataclasses.replace(gains, K_ps=K_ps, K_ps_rot=gains.K_ps_rot * K_ps / gains.K_ps)
+    """The gains with K_ps set and the rotational stiffness scaled with it (within its range)."""
+    K_rot = min(gains.K_ps_rot * K_ps / gains.K_ps, K_PS_ROT_MAX)
+    return dataclasses.replace(gains, K_ps=K_ps, K_ps_rot=K_rot)
 
 
 def default_window(control_period: float) -> float:
