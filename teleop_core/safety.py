@@ -68,7 +68,9 @@ def _model_table(name: str) -> dict:
 class Limits:
     """Joint torques (N m) and speeds (rad/s) per joint, master then slave; the time a
     torque takes to rise from zero to its limit (s); the reflected force (N); the
-    operator's hand: its peak force (N) and moment (N m).
+    operator's hand: its peak force (N) and moment (N m); whether the energy and limit
+    watchdogs may safe-stop the loop (``watchdog=False`` lets a loop past its stability
+    bound show what it does: ``teleop_core.stability`` and demonstrations).
 
     The hand is a human's: a person pushes with some 100-200 N, and twists a handle with
     10-20 N m at the wrist and some 30 N m with the whole arm in a firm grip, so the hand
@@ -84,8 +86,12 @@ class Limits:
     reflected_force: float = 25.0
     hand_force: float = 150.0
     hand_moment: float = 30.0
+    watchdog: bool = True
 
     def __post_init__(self):
+        if not isinstance(self.watchdog, (bool, np.bool_)):
+            raise ValueError(f"watchdog must be True or False, got {self.watchdog!r}")
+        object.__setattr__(self, "watchdog", bool(self.watchdog))
         for name, size in (("torque_master", 6), ("torque_slave", 7), ("velocity_master", 6),
                            ("velocity_slave", 7)):  # fmt: skip
             object.__setattr__(self, name, _positive_vector(getattr(self, name), name, size))

@@ -353,6 +353,10 @@ class Teleoperator:
             with self._accounting():  # the hand's peak shapes its springs' potential
                 self._limits = limits
                 self._pack_limits()
+            if "watchdog" in fields:  # its looks start afresh from here
+                self._watchdog.rearm()
+                self._chatter.clear()
+                self._watch_at = self._plant.time
             return limits
 
     def stop(self, why: str = "stopped by the user") -> None:
@@ -843,7 +847,8 @@ class Teleoperator:
         self._energy_since_tick = 0.0
         if self._wall_ramps:
             self._advance_ramps()
-        if self._stop is None and plant.time - self._watch_at >= WATCH_PERIOD - 1e-12:
+        if (self._stop is None and self._limits.watchdog
+                and plant.time - self._watch_at >= WATCH_PERIOD - 1e-12):  # fmt: skip
             dt = plant.time - self._watch_at
             self._watch()
             self._watch_chatter(dt)
