@@ -190,11 +190,14 @@ def test_euler_parameters_have_no_artificial_singularity_and_euler_angles_do():
 
 def test_closed_loop_pitch_through_90_degrees_both_measured():
     """Drive the tool's pitch to 90 deg with a firm grip: torques stay moderate with Euler
-    parameters and blow up with Euler angles (bounded only by the documented saturation)."""
+    parameters and blow up with Euler angles (bounded only by the documented saturation).
+    The law is measured with the watchdogs off; on, they stop the Euler-angle run there (the
+    torques chatter against their rate limit) and let the Euler-parameter run through."""
     ratios = {}
     for mode in ("euler_parameters", "euler_angles"):
         tele = Teleoperator(orientation=mode, actuate_wrist_roll=True,
                             gains=Gains(K_phand_rot=400.0, K_vhand_rot=3.0))  # fmt: skip
+        tele.set_limits(watchdog=False)
         s = tele.state
         p0, q0 = s.hand_target_position.copy(), s.hand_target_wxyz
         torques, pitches = [], []
@@ -211,6 +214,15 @@ def test_closed_loop_pitch_through_90_degrees_both_measured():
         ratios[mode] = max(torques) / np.median(torques)
     assert ratios["euler_parameters"] < 15.0
     assert ratios["euler_angles"] > 10 * ratios["euler_parameters"], ratios
+    for mode, stops in (("euler_parameters", False), ("euler_angles", True)):
+        tele = Teleoperator(orientation=mode, actuate_wrist_roll=True,
+                            gains=Gains(K_phand_rot=400.0, K_vhand_rot=3.0))  # fmt: skip
+        p0, q0 = tele.state.hand_target_position.copy(), tele.state.hand_target_wxyz
+        for k in range(5000):
+            b = np.radians(130) * min(1.0, k / 4000)
+            tele.set_hand_target(p0, ep.multiply([np.cos(b / 2), 0, np.sin(b / 2), 0], q0))
+            tele.step()
+        assert (tele.safe_stop is not None) == stops, (mode, tele.safe_stop)
 
 
 def test_euler_angle_rates_are_exact():
