@@ -4,30 +4,8 @@
 to large values while avoiding a limit cycle phenomenon." How large depends on the
 control period T.
 
-**The analytic bound.** The loop, linearised at the home pose, is two rigid arms
-(joint mass matrices ``M_m``, ``M_s``) under the torques of eqs 15-17 and 24 held over
-each period: ``tau = -K q - D v`` with the joint-space stiffness and damping
-
-    K = A C^T diag(K_p) C + H^T diag(K_h) H + J_elb^T K_pselb J_elb,
-    D = A C^T diag(K_v) C + H^T diag(B_h) H + k_damp,
-
-where ``C = [-J_m, J_s]`` maps joint motion to the error e (rotation rows halved:
-``de = 1/2 dtheta`` near alignment, DESIGN.md eq 21), ``A = diag(alpha, 1)`` weights
-the master's share (eq 16), ``H`` is the master's ``J_mfr`` and the wrist roll that
-the Kraft does not drive feels only the hand. The exact zero-order-hold step of
-``M qdd = tau`` is
-
-    q+ = q + T v - T^2/2 M^-1 (K q + D v),    v+ = v - T M^-1 (K q + D v),
-
-and the sampled loop is stable when every eigenvalue of that step lies inside the
-unit circle. For one mass this is Colgate and Schenkel's (1997) pair ``K T / 2 < B``
-and ``B T / m < 2``; here the second one binds first at long T: the master's light
-wrist under the hand's damping and the reflected ``alpha s^2 K_vs`` rings at the
-Nyquist rate from about 5 ms at the defaults, whatever K_ps is (the limits then hold
-it in a small limit cycle). ``passivity_bound`` returns the largest K_ps (with
-K_ps_rot scaled alike) for which the step is stable at a period ``1 + MARGIN`` times
-T (the torque-rate limit and the plant's own lag are not in the model), and 0 where
-the damping alone is unstable there.
+**The analytic bound** is ``teleop_core.sampled_bound``'s: the loop linearised at home
+and sampled with a zero-order hold, at a period 10% longer than T.
 
 **The simulation.** ``classify_run`` nudges the hand's target by 1 cm and runs the
 loop with the energy watchdog off (its safe stop would cap L and hide the
@@ -46,14 +24,19 @@ stable); ``divergence_stiffness`` bisects on divergence; ``stability_map`` grids
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import functools
 import math
 from typing import NamedTuple
 
 import numpy as np
 
-from teleop_core.gains import _RANGES, Gains
+from teleop_core.gains import Gains
+from teleop_core.sampled_bound import (
+    K_MAX,
+    _period,
+    _with_stiffness,
+    passivity_bound,
+    sampled_step_radius,
+)
 
 __all__ = [
     "DECAYING",
@@ -76,10 +59,7 @@ DIVERGED = 2.0  # a run whose L peaks above this many times its energy budget di
 GROWING = 2.0  # ... or whose late kinetic energy is this many times its earlier one
 DECAYED = 0.8  # a run decays when its late kinetic energy is below this share of the earlier
 QUIET = 1e-3  # ... or below this share of its energy budget (a ringing that has died out)
-MARGIN = 0.1  # the analytic bound is that of a period this much longer than T
-K_MIN, K_MAX = 100.0, 1e6  # N/m, the softest and the stiffest K_ps the bisection tries
-PERIOD_RANGE = (0.2e-3, 20e-3)  # s, as Teleoperator's control_period
-K_PS_ROT_MAX = _RANGES["K_ps_rot"][1]  # N m, the largest K_ps_rot a Gains allows
+K_MIN = 100.0  # N/m, the softest K_ps the bisection tries (the stiffest: K_MAX)
 
 
 class Run(NamedTuple):
@@ -119,96 +99,10 @@ class StabilityMap(NamedTuple):
         return self.kind == DECAYING
 
 
-def _period(control_period) -> float:
-    lo, hi = PERIOD_RANGE
-    if isinstance(control_period, bool) or not isinstance(control_period, (int, float)):
-        raise ValueError(f"control_period must be a number of seconds, got {control_period!r}")
-    if not math.isfinite(control_period) or not lo <= control_period <= hi:
-        raise ValueError(f"control_period must be in [{lo * 1e3:g}, {hi * 1e3:g}] ms, "
-                         f"got {control_period!r} s")  # fmt: skip
-    return float(control_period)
-
-
-def _with_stiffness(gains: Gains, K_ps: float) -> Gains:
-    """The gains with K_ps set and the rotational stiffness scaled with it (within its range)."""
-    K_rot = min(gains.K_ps_rot * K_ps / gains.K_ps, K_PS_ROT_MAX)
-    return dataclasses.replace(gains, K_ps=K_ps, K_ps_rot=K_rot)
-
-
 def default_window(control_period: float) -> float:
     """Seconds of a run: 2 s, or 300 periods where that is longer (the ringing of the
     long periods builds up over tens of them)."""
     return max(2.0, 300.0 * control_period)
-
-
-# --------------------------------------------------------------------- analytic bound
-@functools.lru_cache(maxsize=8)
-def _home_geometry(scale: float):
-    """The Jacobians and mass matrices of the loop at its home pose (see the module text)."""
-    from teleop_core.teleoperator import Teleoperator
-
-    tele = Teleoperator(scale=scale)
-    master, slave = tele.plant.master, tele.plant.slave
-    J_mfr = master.tool_jacobian()
-    C = np.hstack((-tele.mapping.jacobian(J_mfr), slave.tool_jacobian()))
-    C[3:] *= 0.5
-    M = np.zeros((master.n + slave.n,) * 2)
-    M[: master.n, : master.n] = master.mass_matrix()
-    M[master.n :, master.n :] = slave.mass_matrix()
-    drive = np.concatenate((master.actuated, np.ones(slave.n, bool)))
-    return C, J_mfr, slave.elbow_jacobian(), np.linalg.inv(M), drive, master.n
-
-
-def _stiffness_damping(g: Gains, scale: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Joint-space K and D (N m/rad, N m s/rad) of the linearised loop, and M^-1."""
-    C, J_mfr, J_elb, M_inv, drive, nm = _home_geometry(scale)
-    share = np.where(np.arange(C.shape[1]) < nm, g.alpha, 1.0) * drive  # eq 16's alpha
-    K = share[:, None] * (C.T @ (np.repeat([g.K_ps, g.K_ps_rot], 3)[:, None] * C))
-    D = share[:, None] * (C.T @ (np.repeat([g.K_vs, g.K_vs_rot], 3)[:, None] * C))
-    H_k = J_mfr.copy()
-    H_k[3:] *= 0.5  # the hand's spring acts on de_h, its damper on omega (eq 24)
-    K[:nm, :nm] += H_k.T @ (g.stiffness_hand()[:, None] * H_k)
-    D[:nm, :nm] += J_mfr.T @ (g.damping_hand()[:, None] * J_mfr)
-    K[nm:, nm:] += J_elb.T @ (np.asarray(g.K_pselb)[:, None] * J_elb)
-    D[nm:, nm:] += g.k_damp * np.eye(K.shape[0] - nm)
-    return K, D, M_inv
-
-
-def sampled_step_radius(control_period: float, gains: Gains | None = None,
-                        scale: float = 2.0) -> float:  # fmt: skip
-    """Spectral radius of the linearised loop's zero-order-hold step over T (s); below 1
-    is stable (see the module text)."""
-    K, D, M_inv = _stiffness_damping(gains or Gains(), scale)
-    T, n = control_period, K.shape[0]
-    a, b = M_inv @ K, M_inv @ D
-    step = np.eye(2 * n)
-    step[:n, :n] -= 0.5 * T * T * a
-    step[:n, n:] = T * np.eye(n) - 0.5 * T * T * b
-    step[n:, :n] = -T * a
-    step[n:, n:] -= T * b
-    return float(np.abs(np.linalg.eigvals(step)).max())
-
-
-def passivity_bound(control_period: float, gains: Gains | None = None,
-                    scale: float = 2.0) -> float:  # fmt: skip
-    """The analytic K_ps_max (N/m) at control period T (s): the largest K_ps whose
-    linearised sampled loop is stable at ``(1 + MARGIN) T``; 0 where the damping alone
-    is not. Never above the simulated boundary for T in 0.5-20 ms at the defaults."""
-    T = _period(control_period) * (1.0 + MARGIN)
-    g = gains or Gains()
-
-    def stable(K: float) -> bool:
-        return sampled_step_radius(T, _with_stiffness(g, K), scale) < 1.0
-
-    lo, hi = 1.0, K_MAX
-    if not stable(lo):
-        return 0.0
-    if stable(hi):
-        return hi
-    while hi / lo > 1.001:
-        mid = math.sqrt(lo * hi)
-        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
-    return lo
 
 
 # -------------------------------------------------------------------------- simulation
