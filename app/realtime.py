@@ -6,6 +6,11 @@ control rate achieved and how far behind it is, for the status line. If it ever 
 more than ``MAX_LAG`` behind (the machine was busy), it lets that time go and says so,
 rather than racing to catch up. An exception in a tick pauses the loop and is kept
 for the UI; the server stays up. No control law lives here.
+
+The loop's clock follows the simulation's: whenever simulated time is not what the
+loop's own steps made it (a reset sent it back to 0, a preset changed the period), the
+loop starts its clock afresh from the new time and forgets the rates it measured, so
+the status line never shows a lag or a real-time factor that did not happen.
 """
 
 from __future__ import annotations
@@ -69,8 +74,12 @@ class RealTimeLoop:
 
     def resume(self) -> None:
         self._error = None
-        self._reanchor = True
+        self.restart_clock()
         self._paused.clear()
+
+    def restart_clock(self) -> None:
+        """Start the clock afresh at the simulation's time (after a reset or a preset)."""
+        self._reanchor = True
 
     @property
     def paused(self) -> bool:
@@ -101,25 +110,29 @@ class RealTimeLoop:
 
     def _run(self) -> None:
         self._raise_priority()
-        T = self.tele.control_period
+        wall0 = sim0 = expected = 0.0
         while not self._stop.is_set():
             if self._paused.is_set():
                 self._reanchor = True
                 self._samples.clear()
                 time.sleep(0.01)
                 continue
-            if self._reanchor:
-                wall0, sim0 = self._clock(), self.tele.time
-                self._reanchor = False
             T = self.tele.control_period
+            sim = self.tele.time
+            if self._reanchor or abs(sim - expected) > 0.5 * T:  # someone else moved time
+                self._reanchor = False
+                wall0, sim0, expected = self._clock(), sim, sim
+                self._lag = 0.0
+                self._warning = None  # it was about the run before
+                self._samples.clear()
             now = self._clock()
-            lag = (now - wall0) - (self.tele.time - sim0)
+            lag = (now - wall0) - (sim - sim0)
             self._lag = max(lag, 0.0)
             if lag > MAX_LAG:
                 self._warning = f"fell {lag * 1e3:.0f} ms behind wall time; skipped ahead"
                 self._warning_at = now
                 log.warning(self._warning)
-                wall0, sim0 = now, self.tele.time
+                wall0, sim0 = now, sim
                 continue
             if lag < T:
                 time.sleep(min(T - lag, 0.002))
@@ -134,6 +147,10 @@ class RealTimeLoop:
                 self._paused.set()
                 continue
             self._ticks += n
-            self._samples.append((self._clock(), self.tele.time, self._ticks))
+            expected = self.tele.time
+            if abs(expected - (sim + n * T)) > 0.5 * T:  # reset or re-timed during the batch
+                self._reanchor = True
+                continue
+            self._samples.append((self._clock(), expected, self._ticks))
             while self._samples and self._samples[-1][0] - self._samples[0][0] > WINDOW:
                 self._samples.popleft()
