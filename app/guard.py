@@ -1,0 +1,160 @@
+"""A guard in front of viser 1.1.1's handling of what browsers send.
+
+viser trusts its clients more than a public demo can. ``install(server)`` wraps the
+server's (and every connection's) incoming-message dispatch, so that a message the
+browser's own client never sends is dropped before viser acts on it. It covers these
+behaviours of viser 1.1.1 (``_gui_api.py``, ``_scene_api.py``; see
+``docs/upstream-viser.md`` for each with its reproduction):
+
+1. ``GuiUpdateMessage`` may name any attribute of a control (``_handle_gui_updates``
+   does ``setattr(handle._impl, name, value)`` for every key): ``{"update_cb": []}``
+   detaches the control's callbacks, ``{"props": ...}`` or ``{"is_button": ...}``
+   break it. The guard passes only updates whose sole key is ``value``.
+2. A ``value`` is cast with ``type(current)(value)`` and nothing else: no min/max, so
+   NaN, inf, 1e308, ``"5"`` (a string) or ``true`` reach the callbacks and are
+   re-broadcast to every client. The guard passes a number only if it is a real
+   (not bool, not text), finite and inside the control's min/max (per component for
+   vectors); a bool only to checkboxes and buttons; text only if it is one of a
+   dropdown's options (or, for a text box, at most ``MAX_TEXT`` characters).
+3. A ``GuiUpdateMessage`` to an upload button sets its value to whatever was sent.
+   The guard refuses it: an upload button's value comes only from an upload.
+4. ``FileTransferStartUpload`` may name any input as its target, and the finished
+   upload then becomes that control's value (an ``UploadedFile`` in a slider). The
+   guard passes uploads only to upload buttons, and only up to ``max_upload_bytes``.
+5. ``TransformControlsUpdateMessage`` poses are stored unchecked; the guard drops
+   one whose position or wxyz is not three or four finite numbers.
+
+A refused update is answered, to its sender only, with the value in force, so its
+control shows the truth; the other clients never saw it. Each kind of refusal is
+logged once and counted in ``Guard.refused``. Controls made with ``client.gui`` (per
+client) are not looked up and pass unchecked: the app makes none.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import Counter
+from numbers import Real
+
+from viser import _messages
+from viser._gui_handles import GuiButtonHandle, GuiUploadButtonHandle, UploadedFile
+
+log = logging.getLogger(__name__)
+
+MAX_TEXT = 10_000  # characters in a text box
+MAX_UPLOAD_BYTES = 10 * 1024 * 1024
+
+
+def _finite(x, lo=None, hi=None) -> bool:
+    if isinstance(x, bool) or not isinstance(x, Real) or not math.isfinite(x):
+        return False
+    return (lo is None or x >= lo) and (hi is None or x <= hi)
+
+
+def check_value(handle, value) -> str | None:
+    """Why ``value`` may not become ``handle``'s value (None: it may)."""
+    current = handle._impl.value
+    if isinstance(handle, GuiUploadButtonHandle) or isinstance(current, UploadedFile):
+        return "a value for an upload button"
+    if isinstance(current, bool):
+        if not isinstance(value, bool):
+            return "a non-bool for a checkbox or button"
+        if isinstance(handle, GuiButtonHandle) and value is not True:
+            return "a button press that is not true"
+        return None
+    lo, hi = getattr(handle, "min", None), getattr(handle, "max", None)
+    if isinstance(current, Real):
+        return None if _finite(value, lo, hi) else "a number out of range or not finite"
+    if isinstance(current, str):
+        options = getattr(handle, "options", None)
+        if not isinstance(value, str):
+            return "a non-string for a text control"
+        if options is not None and value not in options:
+            return "a choice that is not an option"
+        return None if len(value) <= MAX_TEXT else "text too long"
+    if isinstance(current, tuple):
+        if not isinstance(value, (list, tuple)) or len(value) != len(current):
+            return "a vector of the wrong length"
+        los = lo if isinstance(lo, tuple) else (lo,) * len(current)
+        his = hi if isinstance(hi, tuple) else (hi,) * len(current)
+        if all(_finite(x, a, b) for x, a, b in zip(value, los, his)):
+            return None
+        return "a vector out of range or not finite"
+    return "a value for a control of an unknown kind"
+
+
+class Guard:
+    """Checks each incoming message against the server's controls; see the module."""
+
+    def __init__(self, server, max_upload_bytes: int = MAX_UPLOAD_BYTES):
+        self.server = server
+        self.max_upload_bytes = max_upload_bytes
+        self.refused: Counter[str] = Counter()
+
+    def check(self, message) -> tuple[str | None, object]:
+        """(why the message must be dropped or None, the control it aimed at or None)."""
+        controls = self.server.gui._gui_input_handle_from_uuid
+        kind = type(message)
+        if kind is _messages.GuiUpdateMessage:
+            handle = controls.get(message.uuid)
+            updates = message.updates
+            if not isinstance(updates, dict) or set(updates) != {"value"}:
+                return "a GUI update of something other than value", handle
+            if handle is None:
+                return None, None  # viser ignores it
+            return check_value(handle, updates["value"]), handle
+        if kind is _messages.FileTransferStartUpload:
+            handle = controls.get(message.source_component_uuid)
+            if not isinstance(handle, GuiUploadButtonHandle):
+                return "an upload to a control that is not an upload button", None
+            size, parts = message.size_bytes, message.part_count
+            if not (_finite(size, 0, self.max_upload_bytes) and _finite(parts, 0, size + 1)):
+                return "an upload too large or of a bad size", None
+            return None, handle
+        if kind is _messages.TransformControlsUpdateMessage:
+            pose = (message.position, message.wxyz)
+            if not all(isinstance(v, (list, tuple)) for v in pose) or not (
+                len(pose[0]) == 3 and len(pose[1]) == 4 and all(map(_finite, (*pose[0], *pose[1])))
+            ):
+                return "a gizmo pose that is not finite", None
+        return None, None
+
+    def wrap(self, interface, answer: bool) -> None:
+        """Put the check in front of ``interface``'s dispatch (a server or a connection)."""
+        dispatch = interface._handle_incoming_message
+
+        async def guarded(client_id, message) -> None:
+            why, handle = self.check(message)
+            if why is None:
+                await dispatch(client_id, message)
+                return
+            if answer:  # the server's copy of the message: count, log and answer once
+                self._refuse(client_id, why, handle)
+
+        interface._handle_incoming_message = guarded
+
+    def _refuse(self, client_id, why: str, handle) -> None:
+        self.refused[why] += 1
+        if self.refused[why] == 1:
+            log.warning("refused a client's message: %s (logged once)", why)
+        client = self.server.get_clients().get(client_id)
+        if client is None or handle is None or isinstance(handle, GuiButtonHandle):
+            return
+        value = handle._impl.value
+        if not isinstance(value, UploadedFile):
+            client._websock_connection.queue_message(
+                _messages.GuiUpdateMessage(handle._impl.uuid, {"value": value})
+            )
+
+
+def install(server, max_upload_bytes: int = MAX_UPLOAD_BYTES) -> Guard:
+    """Guard ``server`` (a ``viser.ViserServer``) and each connection made to it from now on."""
+    guard = Guard(server, max_upload_bytes)
+    websock = server._websock_server
+    guard.wrap(websock, answer=True)
+    websock.on_client_connect(lambda conn: guard.wrap(conn, answer=False))
+    return guard
+
+
+__all__ = ["Guard", "check_value", "install"]
