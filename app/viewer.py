@@ -4,10 +4,17 @@ A thin view over ``teleop_core.Teleoperator``; no control law lives here. Data f
 (DESIGN.md section 3): GUI callbacks only call the Teleoperator's commands; the
 ``RealTimeLoop`` thread steps it; ``render`` runs at 30 Hz on its own thread and, from
 the latest snapshot, moves viser nodes inside ``server.atomic()``.
+
+No client can corrupt what the app runs on: each callback checks the value it was sent
+(``app.controls``) and writes the value in force back into its control; the render loop
+reads the app's own ``ViewState``, never a control; any error in a command, an upload
+or a frame is reported and the simulation runs on. ``app.guard`` refuses, before viser
+acts on them, the messages the browser never sends.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import threading
@@ -17,12 +24,18 @@ from collections import deque
 import numpy as np
 import viser
 from mjviser import ViserMujocoScene
+from viser._gui_handles import UploadedFile
 
+from app import controls as c
+from app.controls import GAIN_SLIDERS, ViewState, show
 from app.presets import PRESETS, preset
 from app.realtime import RealTimeLoop
+from app.studies import OneAtATime
+from app.walls_panel import WallsPanel
 from teleop_core import euler_parameters as ep
 from teleop_core.scene_file import MAX_BYTES, apply_scene, parse_scene, scene_to_json
 from teleop_core.stability import max_stable_stiffness, passivity_bound
+from teleop_core.teleoperator import ORIENTATIONS, REDUNDANCIES
 
 log = logging.getLogger(__name__)
 
@@ -37,8 +50,6 @@ COLORS = {
     "hand": (40, 110, 230),
     "contact": (240, 150, 20),
     "artificial": (150, 60, 220),
-    "environment": (150, 120, 90),
-    "artificial_wall": (120, 90, 230),
 }
 ABOUT = """\
 **Stiffness control of teleoperators with redundant, dissimilar kinematics**
@@ -60,15 +71,16 @@ def _quat_y(degrees: float) -> np.ndarray:
     return np.array([np.cos(half), 0.0, np.sin(half), 0.0])
 
 
-class TeleopApp:
+class TeleopApp(WallsPanel):
     """The viser scene and GUI over one ``Teleoperator`` and its real-time loop."""
 
     def __init__(self, tele, server: viser.ViserServer, loop: RealTimeLoop):
         self.tele, self.server, self.loop = tele, server, loop
         self._stop = threading.Event()
-        self._syncing = False
+        self.view = ViewState()
+        self._study = OneAtATime("stability-map")
+        self._frame_errors: set[str] = set()
         self._script: tuple[float, np.ndarray, np.ndarray, float, float] | None = None
-        self._walls: dict[int, dict] = {}
         self._arrow_counts: dict[str, int] = {}
         self._arrows: dict[str, viser.ArrowsHandle] = {}
         self._history = deque(maxlen=int(PLOT_SECONDS * RENDER_HZ))
@@ -105,8 +117,8 @@ class TeleopApp:
         s.add_label("/labels/slave", "Slave (CESARm-style, approximate)",
                     position=slave_base + [0.0, 0.0, 1.45])  # fmt: skip
         self.gizmo = s.add_transform_controls(
-            "/hand_target", scale=0.3, position=home.hand_target_position,
-            wxyz=home.hand_target_wxyz, depth_test=False,
+            "/hand_target", scale=0.3, position=np.array(home.hand_target_position),
+            wxyz=np.array(home.hand_target_wxyz), depth_test=False,  # copies: viser writes into them
         )  # fmt: skip
         self.gizmo.on_update(self._on_gizmo)
         self.ghost = s.add_icosphere("/hand_ghost", radius=0.025, color=(40, 110, 230),
@@ -178,78 +190,64 @@ class TeleopApp:
             gui.add_markdown(ABOUT)
 
     def _build_control_panel(self) -> None:
-        gui = self.server.gui
+        gui, act = self.server.gui, self._action
         with gui.add_folder("Run"):
             self.pause_button = gui.add_button("Pause")
-            self.pause_button.on_click(lambda _: self._toggle_pause())
-            gui.add_button("Reset").on_click(lambda _: self._reset())
-            gui.add_button("Home (hand back to start)").on_click(lambda _: self._home_target())
+            self.pause_button.on_click(act(lambda _: self._toggle_pause()))
+            gui.add_button("Reset").on_click(act(lambda _: self._reset()))
+            gui.add_button("Home (hand back to start)").on_click(act(lambda _: self._home_target()))
             self.clutch = gui.add_checkbox("Clutch (hold the slave, free the master)", False)
-            self.clutch.on_update(
-                lambda _: self._command(self.tele.clutch, bool(self.clutch.value))
-            )
+            self.clutch.on_update(self._input(
+                lambda v: self.tele.clutch(c.flag(v, "engaged"))))  # fmt: skip
         with gui.add_folder("Safety"):
             self.safety = gui.add_markdown("Running; no limit acting.")
             self.stop_button = gui.add_button("Safe stop", color="red")
-            self.stop_button.on_click(lambda _: self.tele.stop("stopped from the browser"))
+            self.stop_button.on_click(act(lambda _: self.tele.stop("stopped from the browser")))
             self.resume_button = gui.add_button("Resume from the safe stop")
-            self.resume_button.on_click(lambda _: self._resume())
+            self.resume_button.on_click(act(lambda _: self._resume()))
             lim = self.tele.limits
             self.force_limit = gui.add_slider("Reflected force limit (N)", 1.0, 100.0, 1.0,
                                               lim.reflected_force)  # fmt: skip
-            self.force_limit.on_update(lambda e: self._command(
-                self.tele.set_limits, reflected_force=float(self.force_limit.value), event=e))  # fmt: skip
+            self.force_limit.on_update(self._input(lambda v: self.tele.set_limits(
+                reflected_force=c.number(v, "reflected_force"))))  # fmt: skip
         with gui.add_folder("Presets"):
             self.preset = gui.add_dropdown("Preset", PRESETS, initial_value=PRESETS[0])
+            self.preset.on_update(self._input(
+                lambda v: setattr(self.view, "preset", c.choice(v, "preset", PRESETS))))  # fmt: skip
             gui.add_button("Apply preset").on_click(
-                lambda e: self._apply_preset(self.preset.value, e)
+                act(lambda _: self._apply_preset(self.view.preset))
             )
             self.preset_note = gui.add_markdown("")
         with gui.add_folder("Gains"):
             g = self.tele.gains
-            self.gain_inputs = {
-                "K_ps": gui.add_slider("K_ps (N/m)", 100.0, 20000.0, 100.0, g.K_ps),
-                "K_vs": gui.add_slider("K_vs (N s/m)", 0.0, 300.0, 5.0, g.K_vs),
-                "K_ps_rot": gui.add_slider("K_ps rot (N m)", 1.0, 1000.0, 1.0, g.K_ps_rot),
-                "K_vs_rot": gui.add_slider("K_vs rot (N m s)", 0.0, 30.0, 0.5, g.K_vs_rot),
-                "alpha": gui.add_slider("alpha (force scale)", 0.1, 4.0, 0.05, g.alpha),
-                "K_phand": gui.add_slider("Hand K (N/m)", 50.0, 3000.0, 10.0, g.K_phand),
-                "K_vhand": gui.add_slider("Hand B (N s/m)", 0.0, 200.0, 1.0, g.K_vhand),
-                "K_phand_rot": gui.add_slider("Hand K rot (N m)", 0.0, 500.0, 1.0, g.K_phand_rot),
-                "K_vhand_rot": gui.add_slider("Hand B rot (N m s)", 0.0, 5.0, 0.05, g.K_vhand_rot),
-                "K_pselb": gui.add_slider("Elbow height K (N/m)", 0.0, 3000.0, 10.0, g.K_pselb[2]),
-                "k_damp": gui.add_slider("k_damp (N m s/rad)", 0.0, 20.0, 0.1, g.k_damp),
-            }
-            for name, handle in self.gain_inputs.items():
-                handle.on_update(lambda _, n=name: self._on_gain(n))
+            self.gain_inputs = {}
+            for name, (label, lo, hi, step) in GAIN_SLIDERS.items():
+                value = g.K_pselb[2] if name == "K_pselb" else getattr(g, name)
+                self.gain_inputs[name] = handle = gui.add_slider(label, lo, hi, step, value)
+                handle.on_update(self._input(lambda v, n=name: self._set_gain(n, v)))
         with gui.add_folder("Loop and modes"):
             self.period = gui.add_number("Control period (ms)", 1.0, min=0.2, max=20.0, step=0.1)
-            self.period.on_update(lambda _: self._on_period())
+            self.period.on_update(self._input(lambda v: self.tele.set_control_period(
+                c.number(v, "control_period_ms") * 1e-3)))  # fmt: skip
             self.orientation = gui.add_dropdown("Orientation", ("euler_parameters", "euler_angles"))
             self.redundancy = gui.add_dropdown("Redundancy", ("elbow", "null_space", "off"))
-            self.orientation.on_update(lambda _: self._on_mode())
-            self.redundancy.on_update(lambda _: self._on_mode())
+            self.orientation.on_update(self._input(
+                lambda v: self.tele.set_mode(orientation=c.choice(v, "orientation", ORIENTATIONS))))  # fmt: skip
+            self.redundancy.on_update(self._input(
+                lambda v: self.tele.set_mode(redundancy=c.choice(v, "redundancy", REDUNDANCIES))))  # fmt: skip
             self.scale = gui.add_slider("Position scale s", 0.5, 4.0, 0.1, self.tele.mapping.scale)
-            self.scale.on_update(lambda _: self._on_scale())
+            self.scale.on_update(self._input(self._set_scale))
         with gui.add_folder("View"):
-            self.arrow_scale = gui.add_slider("Arrow length (mm per N)", 1.0, 50.0, 1.0, 10.0)
+            self.arrow_scale = gui.add_slider("Arrow length (mm per N)", 1.0, 50.0, 1.0,
+                                              self.view.arrow_mm_per_N)  # fmt: skip
+            self.arrow_scale.on_update(self._input(lambda v: setattr(
+                self.view, "arrow_mm_per_N", c.number(v, "arrow_mm_per_N"))))  # fmt: skip
             self.show_outline = gui.add_checkbox("Show the master's workspace at the slave", False)
-            self.show_outline.on_update(
-                lambda _: setattr(self.outline, "visible", self.show_outline.value)
-            )
+            self.show_outline.on_update(self._input(self._set_outline))
         with gui.add_folder("Scene file"):
-            gui.add_button("Download scene (JSON)").on_click(self._download_scene)
+            gui.add_button("Download scene (JSON)").on_click(act(self._download_scene))
             self.upload = gui.add_upload_button("Load scene (JSON)", mime_type="application/json")
-            self.upload.on_upload(self._load_scene_upload)
-
-    def _build_walls_panel(self) -> None:
-        gui = self.server.gui
-        self.add_environment_button = gui.add_button("Add environment wall")
-        self.add_environment_button.on_click(lambda e: self._add_wall("environment", e))
-        self.add_artificial_button = gui.add_button("Add artificial wall")
-        self.add_artificial_button.on_click(lambda e: self._add_wall("artificial", e))
-        self.wall_list = gui.add_markdown("No walls.")
-        self.wall_folder_parent = gui.add_folder("Wall settings")
+            self.upload.on_upload(act(self._load_scene_upload))
 
     def _build_plots(self) -> None:
         gui = self.server.gui
@@ -270,7 +268,9 @@ class TeleopApp:
                                  {"label": "power in (W)", "stroke": "purple"}),
             title="Lyapunov function (eq 22) and the energy put in", aspect=1.6,
         )  # fmt: skip
-        gui.add_button("Compute stability map (about 20 s)").on_click(self._stability_map)
+        gui.add_button("Compute stability map (about 20 s)").on_click(
+            self._action(self._stability_map)
+        )
         self.plot_stability = gui.add_uplot(
             (np.array([1.0, 2.0]), np.zeros(2), np.zeros(2), np.zeros(2)),
             ({"label": "T (ms)"}, {"label": "passivity bound K_ps (N/m)", "stroke": "gray"},
@@ -286,17 +286,47 @@ class TeleopApp:
         clients = [client] if client is not None else list(self.server.get_clients().values())
         (log.warning if error else log.info)("%s: %s", title, body)
         self.last_notification = (title, body)
-        for c in clients:
-            c.add_notification(title, body, color="red" if error else "green",
-                               auto_close_seconds=None if error else 4.0)  # fmt: skip
+        for cl in clients:
+            cl.add_notification(title, body, color="red" if error else "green",
+                                auto_close_seconds=None if error else 4.0)  # fmt: skip
+
+    def _refused(self, event, title: str, err: Exception) -> None:
+        """Report an exception to the client that caused it; the server runs on."""
+        if not isinstance(err, ValueError):  # not a refusal the code expected: keep the trace
+            log.exception("%s", title)
+        self._notify(event, title, str(err) if isinstance(err, ValueError)
+                     else f"{type(err).__name__}: {err}")  # fmt: skip
 
     def _command(self, call, *args, event=None, **kwargs):
-        """Run one Teleoperator command; a bad value becomes a notification, nothing else."""
+        """Run one Teleoperator command; any error becomes a notification, nothing else."""
         try:
             return call(*args, **kwargs)
-        except ValueError as err:
-            self._notify(event, "Not applied", str(err))
+        except Exception as err:  # noqa: BLE001 - one client's bad value must not stop the demo
+            self._refused(event, "Not applied", err)
             return None
+
+    def _action(self, do):
+        """A button's callback: ``do(event)``, any error reported to the client that pressed."""
+
+        def callback(event) -> None:
+            try:
+                do(event)
+            except Exception as err:  # noqa: BLE001
+                self._refused(event, "Not done", err)
+
+        return callback
+
+    def _input(self, apply, write_back=None):
+        """A control's callback: ``apply(value sent)`` checks and commands it; then the value
+        in force goes back into the control(s), so every client sees the truth."""
+
+        def callback(event) -> None:
+            if c.writing():  # the app's own write-back: nothing to do
+                return
+            self._command(apply, event.target.value, event=event)
+            (write_back or self._show_in_force)()
+
+        return callback
 
     def clamp_target(self, position) -> np.ndarray:
         """Keep the hand target inside the master's reach: a shell about its shoulder,
@@ -315,16 +345,25 @@ class TeleopApp:
     def _on_gizmo(self, event) -> None:
         self._script = None
         target = event.target
-        clamped = self.clamp_target(target.position)
-        if not np.allclose(clamped, target.position):
-            target.position = clamped
-        self._command(self.tele.set_hand_target, clamped, np.asarray(target.wxyz), event=event)
+        try:
+            p = self.clamp_target(c.numbers(tuple(target.position), "position", 3))
+            self.tele.set_hand_target(p, c.unit_wxyz(target.wxyz))
+        except Exception as err:  # noqa: BLE001
+            self._refused(event, "Not applied", err)
+        self._show_target()
+
+    def _show_target(self) -> None:
+        """Put the gizmo where the hand's target is (unless it is there already)."""
+        s = self.tele.state
+        p, q = s.hand_target_position, s.hand_target_wxyz
+        g_p, g_q = np.asarray(self.gizmo.position), np.asarray(self.gizmo.wxyz)
+        if not (np.allclose(g_p, p) and (np.allclose(g_q, q) or np.allclose(g_q, -q))):
+            self.gizmo.position, self.gizmo.wxyz = p, q
 
     def set_hand_target(self, position, wxyz) -> None:
         """Move the target and the gizmo together (presets, home, scripts)."""
-        p = self.clamp_target(position)
-        self.tele.set_hand_target(p, wxyz)
-        self.gizmo.position, self.gizmo.wxyz = p, wxyz
+        self.tele.set_hand_target(self.clamp_target(position), wxyz)
+        self._show_target()
 
     def _toggle_pause(self) -> None:
         if self.loop.paused:
@@ -334,149 +373,90 @@ class TeleopApp:
             self.loop.pause()
             self.pause_button.label = "Resume"
 
-    def _reset(self) -> None:
+    def _restart(self) -> None:
+        """After a reset: the clutch off, the loop's clock restarted, the controls true."""
         self._script = None
-        self.tele.reset()
-        self.clutch.value = False
-        home = self.tele.state
-        self.gizmo.position, self.gizmo.wxyz = home.hand_target_position, home.hand_target_wxyz
+        if self.tele.clutched:
+            self.tele.clutch(False)
+        self.loop.restart_clock()
+        self._show_target()
         self.loop.resume()
         self.pause_button.label = "Pause"
+
+    def _reset(self) -> None:
+        self.tele.reset()
+        self._restart()
+        self._show_in_force()
 
     def _resume(self) -> None:
         """Leave a safe stop where the arms are; the gizmo goes to the hand's new target."""
         self._script = None
         self.tele.resume()
-        s = self.tele.state
-        self.gizmo.position, self.gizmo.wxyz = s.hand_target_position, s.hand_target_wxyz
+        self._show_target()
 
     def _home_target(self) -> None:
         self._script = None
         self.set_hand_target(self._home.hand_target_position, self._home.hand_target_wxyz)
 
-    def _on_gain(self, name: str) -> None:
-        if self._syncing:
-            return
-        value = float(self.gain_inputs[name].value)
-        if name == "K_pselb":
-            value = (0.0, 0.0, value)
-        self._command(self.tele.set_gains, **{name: value})
+    def _set_gain(self, name: str, value) -> None:
+        _, lo, hi, _ = GAIN_SLIDERS[name]
+        value = c.number(value, name, lo, hi)
+        self.tele.set_gains(**{name: (0.0, 0.0, value) if name == "K_pselb" else value})
 
-    def _on_period(self) -> None:
-        if not self._syncing:
-            self._command(self.tele.set_control_period, float(self.period.value) * 1e-3)
+    def _set_scale(self, value) -> None:
+        self.tele.set_mapping(scale=c.number(value, "scale"))
+        self.outline.points = self._workspace_outline()
 
-    def _on_mode(self) -> None:
-        if not self._syncing:
-            self._command(self.tele.set_mode, orientation=self.orientation.value,
-                          redundancy=self.redundancy.value)  # fmt: skip
+    def _set_outline(self, value) -> None:
+        self.view.show_outline = c.flag(value, "show the workspace")
+        self.outline.visible = self.view.show_outline
 
-    def _on_scale(self) -> None:
-        if not self._syncing:
-            self._command(self.tele.set_mapping, scale=float(self.scale.value))
-            self.outline.points = self._workspace_outline()
+    def _show_in_force(self) -> None:
+        """Write the settings in force into every control (a no-op where they agree)."""
+        tele, g = self.tele, self.tele.gains
+        for name, handle in self.gain_inputs.items():
+            show(handle, float(g.K_pselb[2] if name == "K_pselb" else getattr(g, name)))
+        show(self.force_limit, float(tele.limits.reflected_force))
+        show(self.period, round(tele.control_period * 1e3, 3))
+        show(self.orientation, tele.orientation)
+        show(self.redundancy, tele.redundancy)
+        show(self.scale, float(tele.mapping.scale))
+        show(self.clutch, bool(tele.clutched))
+        show(self.arrow_scale, float(self.view.arrow_mm_per_N))
+        show(self.show_outline, bool(self.view.show_outline))
+        show(self.preset, self.view.preset)
 
     def _sync_controls(self) -> None:
         """Show the Teleoperator's settings in the GUI (after a preset or a scene file)."""
-        self._syncing = True
-        try:
-            g = self.tele.gains
-            for name, handle in self.gain_inputs.items():
-                handle.value = g.K_pselb[2] if name == "K_pselb" else getattr(g, name)
-            self.period.value = round(self.tele.control_period * 1e3, 3)
-            self.orientation.value = self.tele.orientation
-            self.redundancy.value = self.tele.redundancy
-            self.scale.value = self.tele.mapping.scale
-            self.outline.points = self._workspace_outline()
-        finally:
-            self._syncing = False
+        self._show_in_force()
+        self.outline.points = self._workspace_outline()
         self._sync_walls()
+
+    def _apply_scene(self, scene) -> None:
+        """``apply_scene``, all or nothing: if it fails part-way, the scene before is restored."""
+        before = scene_to_json(self.tele)
+        try:
+            apply_scene(self.tele, scene)
+        except Exception:
+            if scene_to_json(self.tele) != before:
+                apply_scene(self.tele, parse_scene(before, max_walls=self.tele.plant.max_walls))
+            raise
+        finally:
+            self._sync_controls()
 
     def _apply_preset(self, name: str, event=None) -> None:
         p = preset(name, self._home.slave.tool_position)
+        scene = parse_scene(json.dumps(p.scene))
         self.tele.reset()
-        self.clutch.value = False
-        apply_scene(self.tele, parse_scene(json.dumps(p.scene)))
+        self._apply_scene(scene)
+        self._restart()
         home = self._home
         start_wxyz = home.hand_target_wxyz
         self.set_hand_target(home.hand_target_position + p.target, start_wxyz)
-        self._script = None
         if p.sweep > 0:
             self._script = (time.perf_counter(), home.hand_target_position + p.target, start_wxyz,
                             p.pitch, p.sweep)  # fmt: skip
         self.preset_note.content = p.note
-        self._sync_controls()
-        self.loop.resume()
-
-    def _add_wall(self, kind: str, event=None) -> None:
-        tool = self._home.slave.tool_position
-        if kind == "environment":  # a table under the slave's tool
-            wall_id = self._command(self.tele.add_wall, tool - [0.0, 0.0, 0.08], [0.5, 0.5, 0.1],
-                                    event=event)  # fmt: skip
-        else:  # a virtual floor just under it
-            wall_id = self._command(self.tele.add_wall, tool - [0.0, 0.0, 0.03], [0.4, 0.4, 0.02],
-                                    kind="artificial", event=event)  # fmt: skip
-        if wall_id is not None:
-            self._sync_walls()
-
-    def _sync_walls(self) -> None:
-        """One box, gizmo and settings folder per wall of the Teleoperator."""
-        walls = self.tele.walls
-        for wall_id in list(self._walls):
-            if wall_id not in walls:
-                for handle in self._walls.pop(wall_id).values():
-                    handle.remove()
-        for wall_id, wall in walls.items():
-            if wall_id not in self._walls:
-                self._walls[wall_id] = self._make_wall(wall_id, wall)
-        lines = [f"- wall {i}: {w.kind}, {'half-space' if w.is_plane else 'box'}, "
-                 f"{w.stiffness:.0f} N/m" for i, w in walls.items()]  # fmt: skip
-        self.wall_list.content = "\n".join(lines) if lines else "No walls."
-
-    def _make_wall(self, wall_id: int, wall) -> dict:
-        s, gui = self.server.scene, self.server.gui
-        color = COLORS["environment"] if wall.kind == "environment" else COLORS["artificial_wall"]
-        center, size = wall.box()
-        size = np.minimum(size, 4.0)  # draw a half-space as a 4 m slab
-        box = s.add_box(f"/walls/{wall_id}/box", color=color, dimensions=tuple(size),
-                        opacity=0.85 if wall.kind == "environment" else 0.35,
-                        position=center, wxyz=wall.wxyz)  # fmt: skip
-        gizmo = s.add_transform_controls(f"/walls/{wall_id}/gizmo", scale=0.25,
-                                         position=wall.center, wxyz=wall.wxyz)  # fmt: skip
-
-        def moved(event, wall_id=wall_id, box=box) -> None:
-            w = self._command(self.tele.set_wall, wall_id, center=np.asarray(event.target.position),
-                              wxyz=np.asarray(event.target.wxyz), event=event)  # fmt: skip
-            if w is not None:
-                c, _ = w.box()
-                box.position, box.wxyz = c, w.wxyz
-
-        gizmo.on_update(moved)
-        with self.wall_folder_parent:
-            folder = gui.add_folder(f"Wall {wall_id} ({wall.kind})")
-        with folder:
-            handles = {}
-            if not wall.is_plane:
-                handles["size"] = gui.add_vector3("Size (m)", tuple(wall.size), min=(0.001,) * 3,
-                                                  max=(20.0,) * 3, step=0.01)  # fmt: skip
-            handles["stiffness"] = gui.add_number("Stiffness (N/m)", wall.stiffness, min=1.0,
-                                                  max=1e6, step=100.0)  # fmt: skip
-            handles["damping"] = gui.add_number("Damping (N s/m)", wall.damping, min=0.0, max=1e5,
-                                                step=10.0)  # fmt: skip
-            delete = gui.add_button("Delete wall")
-
-        def edited(event, wall_id=wall_id, field=None) -> None:
-            value = handles[field].value
-            w = self._command(self.tele.set_wall, wall_id, event=event,
-                              **{field: np.asarray(value) if field == "size" else float(value)})  # fmt: skip
-            if w is not None and field == "size":
-                box.dimensions = tuple(w.size)
-
-        for field, handle in handles.items():
-            handle.on_update(lambda e, f=field: edited(e, field=f))
-        delete.on_click(lambda e, wall_id=wall_id: (self._command(self.tele.remove_wall, wall_id,
-                                                                   event=e), self._sync_walls()))  # fmt: skip
-        return {"box": box, "gizmo": gizmo, "folder": folder}
 
     def _download_scene(self, event) -> None:
         content = scene_to_json(self.tele).encode()
@@ -484,7 +464,9 @@ class TeleopApp:
         target.send_file_download("teleop_scene.json", content)
 
     def _load_scene_upload(self, event) -> None:
-        uploaded = self.upload.value
+        uploaded = event.target.value
+        if not isinstance(uploaded, UploadedFile) or not isinstance(uploaded.content, bytes):
+            raise ValueError("the upload is not a file")
         self.load_scene_bytes(uploaded.content, event)
 
     def load_scene_bytes(self, content: bytes, event=None) -> bool:
@@ -496,11 +478,10 @@ class TeleopApp:
             return False
         try:
             scene = parse_scene(content, max_walls=self.tele.plant.max_walls)
-        except ValueError as err:
-            self._notify(event, "Scene not loaded", str(err))
+            self._apply_scene(scene)
+        except Exception as err:  # noqa: BLE001 - any failure leaves the scene as it was
+            self._refused(event, "Scene not loaded", err)
             return False
-        apply_scene(self.tele, scene)
-        self._sync_controls()
         self._notify(event, "Scene loaded", f"{len(scene.walls or ())} walls", error=False)
         return True
 
@@ -516,23 +497,39 @@ class TeleopApp:
             self.plot_stability.visible = True
             self._notify(event, "Stability map ready", "see the Plots tab", error=False)
 
-        threading.Thread(target=work, name="stability-map", daemon=True).start()
+        if not self._study.start(
+            work, lambda err: self._refused(event, "Stability map failed", err)
+        ):
+            self._notify(event, "Stability map", "one is being computed already; it will appear "
+                         "in the Plots tab when it is ready", error=False)  # fmt: skip
 
     # ---------------------------------------------------------------------- render
     def _render_loop(self) -> None:
         period = 1.0 / RENDER_HZ
         next_frame = time.perf_counter()
         while not self._stop.is_set():
-            try:
-                self.render()
-            except Exception:  # noqa: BLE001 - a drawing error must not stop the server
-                log.exception("render failed")
+            self.render_safely()
             # A fixed schedule: a frame the machine made late is made up at once (so the
             # rate holds at RENDER_HZ), but never more than CATCH_UP frames' worth.
             next_frame = max(next_frame + period, time.perf_counter() - CATCH_UP * period)
             delay = next_frame - time.perf_counter()
             if delay > 0:
                 time.sleep(delay)
+
+    def render_safely(self) -> bool:
+        """One frame; a failure is logged (once for each kind) and shown, and the next frame
+        is drawn as usual. False if this frame failed."""
+        try:
+            self.render()
+            return True
+        except Exception as err:  # noqa: BLE001 - a drawing error must not stop the server
+            kind = f"{type(err).__name__}: {err}"[:200]
+            if kind not in self._frame_errors and len(self._frame_errors) < 20:
+                self._frame_errors.add(kind)
+                log.exception("a frame failed (logged once; drawing goes on): %s", kind)
+                with contextlib.suppress(Exception):
+                    self.status.content = f"**display error: {kind}** (the simulation runs on)"
+            return False
 
     def _run_script(self) -> None:
         if self._script is None:
@@ -549,7 +546,7 @@ class TeleopApp:
         s = self.tele.state
         xpos, xmat, mocap_pos, mocap_quat = self.tele.body_poses()
         self.mj_scene.update_from_arrays(xpos[None], xmat[None], mocap_pos[None], mocap_quat[None])
-        per_newton = float(self.arrow_scale.value) * 1e-3
+        per_newton = self.view.arrow_mm_per_N * 1e-3
         handle = s.master.tool_position
 
         def arrows(origins, forces) -> np.ndarray:
@@ -605,7 +602,8 @@ class TeleopApp:
 
     def status_line(self, s) -> str:
         st = self.loop.status()
-        parts = [f"**t = {s.time:.1f} s** · real-time factor {st.real_time_factor:.2f}",
+        factor = f"{st.real_time_factor:.2f}" if st.control_rate > 0 else "(measuring)"
+        parts = [f"**t = {s.time:.1f} s** · real-time factor {factor}",
                  f"{st.control_rate:.0f} ticks/s (T = {self.tele.control_period * 1e3:g} ms)",
                  f"lag {st.lag * 1e3:.1f} ms"]  # fmt: skip
         if st.paused:

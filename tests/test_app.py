@@ -44,9 +44,9 @@ def click(button) -> None:
 
 def drag(gizmo, position, wxyz=None) -> None:
     """What viser does when a browser drags a gizmo: set its pose, fire its callbacks."""
-    gizmo._impl.position = np.asarray(position, dtype=float)
+    gizmo._impl.position = np.array(position, dtype=float)  # a fresh array, as viser makes
     if wxyz is not None:
-        gizmo._impl.wxyz = np.asarray(wxyz, dtype=float)
+        gizmo._impl.wxyz = np.array(wxyz, dtype=float)
     for phase in ("start", "update", "end"):
         for callback in list(gizmo._impl_aux.update_cb):
             callback(TransformControlsEvent(client=None, client_id=None, target=gizmo, phase=phase))

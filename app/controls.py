@@ -1,0 +1,130 @@
+"""What the app keeps of its controls itself, so that no client can corrupt it.
+
+A viser control's value is whatever a client last sent (viser 1.1.1 checks neither
+type nor range; ``app.guard`` refuses the worst of it). So the app never reads a
+control's value back later: each callback checks the value it was sent (``number``,
+``choice``, ``flag``) against the app's own ranges (``GAIN_SLIDERS``, ``VIEW_RANGES``),
+stores or commands it, and then writes the value in force back into the control
+(``show``), so that every client sees the truth. The view settings the render loop
+uses live in ``ViewState``, here, not in viser's handles.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import threading
+from dataclasses import dataclass
+from numbers import Real
+
+import numpy as np
+from viser._messages import GuiUpdateMessage
+
+# gain name -> (label, min, max, step): the Gains folder's sliders
+GAIN_SLIDERS = {
+    "K_ps": ("K_ps (N/m)", 100.0, 20000.0, 100.0),
+    "K_vs": ("K_vs (N s/m)", 0.0, 300.0, 5.0),
+    "K_ps_rot": ("K_ps rot (N m)", 1.0, 1000.0, 1.0),
+    "K_vs_rot": ("K_vs rot (N m s)", 0.0, 30.0, 0.5),
+    "alpha": ("alpha (force scale)", 0.1, 4.0, 0.05),
+    "K_phand": ("Hand K (N/m)", 50.0, 3000.0, 10.0),
+    "K_vhand": ("Hand B (N s/m)", 0.0, 200.0, 1.0),
+    "K_phand_rot": ("Hand K rot (N m)", 0.0, 500.0, 1.0),
+    "K_vhand_rot": ("Hand B rot (N m s)", 0.0, 5.0, 0.05),
+    "K_pselb": ("Elbow height K (N/m)", 0.0, 3000.0, 10.0),
+    "k_damp": ("k_damp (N m s/rad)", 0.0, 20.0, 0.1),
+}
+# the other numeric controls: name -> (min, max)
+RANGES = {
+    "arrow_mm_per_N": (1.0, 50.0),
+    "reflected_force": (1.0, 100.0),
+    "control_period_ms": (0.2, 20.0),
+    "scale": (0.5, 4.0),
+    "wall_size": (0.001, 20.0),
+    "stiffness": (1.0, 1e6),
+    "damping": (0.0, 1e5),
+}
+
+
+def number(value, name: str, lo: float | None = None, hi: float | None = None) -> float:
+    """``value`` as a float if it is a finite real in [lo, hi]; else a ValueError naming ``name``."""
+    lo, hi = (lo, hi) if lo is not None or hi is not None else RANGES.get(name, (None, None))
+    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r:.40}")
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        raise ValueError(f"{name} must be in [{lo:g}, {hi:g}], got {value:g}")
+    return float(value)
+
+
+def numbers(value, name: str, size: int) -> tuple[float, ...]:
+    """A vector of ``size`` finite reals in ``RANGES[name]``."""
+    if not isinstance(value, (list, tuple)) or len(value) != size:
+        raise ValueError(f"{name} must be {size} numbers, got {value!r:.40}")
+    return tuple(number(v, name) for v in value)
+
+
+def unit_wxyz(value) -> np.ndarray:
+    """Four finite numbers as a unit quaternion (wxyz), scaled by the largest first so that
+    neither 1e200 nor 1e-300 overflows or vanishes; a ValueError if all are zero."""
+    q = np.array(numbers(tuple(value), "wxyz", 4))
+    largest = np.max(np.abs(q))
+    if largest == 0.0:
+        raise ValueError("wxyz must have nonzero norm (a unit quaternion), got [0, 0, 0, 0]")
+    q = q / largest
+    return q / np.linalg.norm(q)
+
+
+def choice(value, name: str, options) -> str:
+    if not isinstance(value, str) or value not in options:
+        raise ValueError(f"{name} must be one of {list(options)}, got {value!r:.40}")
+    return value
+
+
+def flag(value, name: str) -> bool:
+    if not isinstance(value, bool):
+        raise ValueError(f"{name} must be true or false, got {value!r:.40}")
+    return value
+
+
+@dataclass
+class ViewState:
+    """The view settings the render loop draws with (shared by every visitor)."""
+
+    arrow_mm_per_N: float = 10.0
+    show_outline: bool = False
+    preset: str = "Free motion"
+
+
+_quiet = threading.local()
+
+
+@contextlib.contextmanager
+def writing_back():
+    """While the app writes values into its controls: their callbacks (which viser runs
+    at once, on this thread) must do nothing."""
+    _quiet.active = True
+    try:
+        yield
+    finally:
+        _quiet.active = False
+
+
+def writing() -> bool:
+    """Whether this thread is writing values back (a callback should return)."""
+    return getattr(_quiet, "active", False)
+
+
+def show(handle, value) -> None:
+    """Write the value in force into a control (viser sends it only if it differs)."""
+    with writing_back():
+        if type(handle._impl.value) is type(value):
+            handle.value = value
+        else:  # a client left a value of another type (viser's setter would cast to it)
+            handle._impl.value = value
+            handle._impl.gui_api._websock_interface.queue_message(
+                GuiUpdateMessage(handle._impl.uuid, {"value": value})
+            )
+
+
+__all__ = ["GAIN_SLIDERS", "RANGES", "ViewState", "choice", "flag", "number", "numbers",
+           "show", "unit_wxyz", "writing", "writing_back"]  # fmt: skip

@@ -1,0 +1,127 @@
+"""The Walls tab: one box, gizmo and settings folder per wall of the Teleoperator.
+
+A mixin of ``TeleopApp`` (it uses the app's ``tele``, ``server``, ``_command``,
+``_input`` and ``_home``). As everywhere in the app, each callback checks what it was
+sent and writes the wall in force back into the wall's controls and gizmo.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app import controls as c
+from app.controls import show
+
+COLORS = {"environment": (150, 120, 90), "artificial": (120, 90, 230)}
+
+
+def _same_pose(handle, position, wxyz) -> bool:
+    q, p = np.asarray(handle.wxyz, dtype=float), np.asarray(handle.position, dtype=float)
+    return bool(np.allclose(p, position) and (np.allclose(q, wxyz) or np.allclose(q, -wxyz)))
+
+
+class WallsPanel:
+    def _build_walls_panel(self) -> None:
+        gui = self.server.gui
+        self._walls: dict[int, dict] = {}
+        self.add_environment_button = gui.add_button("Add environment wall")
+        self.add_environment_button.on_click(
+            self._action(lambda e: self._add_wall("environment", e))
+        )
+        self.add_artificial_button = gui.add_button("Add artificial wall")
+        self.add_artificial_button.on_click(self._action(lambda e: self._add_wall("artificial", e)))
+        self.wall_list = gui.add_markdown("No walls.")
+        self.wall_folder_parent = gui.add_folder("Wall settings")
+
+    def _add_wall(self, kind: str, event=None) -> None:
+        tool = self._home.slave.tool_position
+        if kind == "environment":  # a table under the slave's tool
+            wall_id = self._command(self.tele.add_wall, tool - [0.0, 0.0, 0.08], [0.5, 0.5, 0.1],
+                                    event=event)  # fmt: skip
+        else:  # a virtual floor just under it
+            wall_id = self._command(self.tele.add_wall, tool - [0.0, 0.0, 0.03], [0.4, 0.4, 0.02],
+                                    kind="artificial", event=event)  # fmt: skip
+        if wall_id is not None:
+            self._sync_walls()
+
+    def _sync_walls(self) -> None:
+        """One box, gizmo and settings folder per wall, each showing the wall in force."""
+        walls = self.tele.walls
+        for wall_id in list(self._walls):
+            if wall_id not in walls:
+                for handle in self._walls.pop(wall_id).values():
+                    if not isinstance(handle, dict):
+                        handle.remove()
+        for wall_id, wall in walls.items():
+            if wall_id not in self._walls:
+                self._walls[wall_id] = self._make_wall(wall_id, wall)
+            self._show_wall(wall_id)
+        lines = [f"- wall {i}: {w.kind}, {'half-space' if w.is_plane else 'box'}, "
+                 f"{w.stiffness:.0f} N/m" for i, w in walls.items()]  # fmt: skip
+        self.wall_list.content = "\n".join(lines) if lines else "No walls."
+
+    def _show_wall(self, wall_id: int) -> None:
+        """Write the wall in force into its box, gizmo and controls."""
+        wall, parts = self.tele.walls.get(wall_id), self._walls.get(wall_id)
+        if wall is None or parts is None:
+            return
+        center, size = wall.box()
+        box, gizmo, inputs = parts["box"], parts["gizmo"], parts["inputs"]
+        box.position, box.wxyz = center, wall.wxyz
+        box.dimensions = tuple(np.minimum(size, 4.0))  # draw a half-space as a 4 m slab
+        if not _same_pose(gizmo, wall.center, wall.wxyz):
+            gizmo.position, gizmo.wxyz = wall.center, wall.wxyz
+        for field, handle in inputs.items():
+            value = getattr(wall, field)
+            show(handle, tuple(map(float, value)) if field == "size" else float(value))
+
+    def _make_wall(self, wall_id: int, wall) -> dict:
+        s, gui = self.server.scene, self.server.gui
+        center, size = wall.box()
+        box = s.add_box(f"/walls/{wall_id}/box", color=COLORS[wall.kind],
+                        dimensions=tuple(np.minimum(size, 4.0)),
+                        opacity=0.85 if wall.kind == "environment" else 0.35,
+                        position=np.array(center), wxyz=np.array(wall.wxyz))  # fmt: skip
+        # copies: viser writes later poses into these arrays
+        gizmo = s.add_transform_controls(f"/walls/{wall_id}/gizmo", scale=0.25,
+                                         position=np.array(wall.center), wxyz=np.array(wall.wxyz))  # fmt: skip
+
+        def moved(event) -> None:
+            try:
+                center = c.numbers(tuple(event.target.position), "center", 3)
+                wxyz = c.unit_wxyz(event.target.wxyz)
+            except ValueError as err:
+                self._notify(event, "Not applied", str(err))
+            else:
+                self._command(self.tele.set_wall, wall_id, center=np.array(center), wxyz=wxyz,
+                              event=event)  # fmt: skip
+            self._show_wall(wall_id)
+
+        gizmo.on_update(moved)
+        with self.wall_folder_parent:
+            folder = gui.add_folder(f"Wall {wall_id} ({wall.kind})")
+        with folder:
+            inputs = {}
+            if not wall.is_plane:
+                inputs["size"] = gui.add_vector3("Size (m)", tuple(wall.size), min=(0.001,) * 3,
+                                                 max=(20.0,) * 3, step=0.01)  # fmt: skip
+            inputs["stiffness"] = gui.add_number("Stiffness (N/m)", wall.stiffness, min=1.0,
+                                                 max=1e6, step=100.0)  # fmt: skip
+            inputs["damping"] = gui.add_number("Damping (N s/m)", wall.damping, min=0.0, max=1e5,
+                                               step=10.0)  # fmt: skip
+            delete = gui.add_button("Delete wall")
+
+        def edit(field: str, value) -> None:
+            checked = (np.array(c.numbers(value, "wall_size", 3)) if field == "size"
+                       else c.number(value, field))  # fmt: skip
+            self.tele.set_wall(wall_id, **{field: checked})
+
+        for field, handle in inputs.items():
+            handle.on_update(self._input(lambda v, f=field: edit(f, v),
+                                         write_back=lambda: self._show_wall(wall_id)))  # fmt: skip
+        delete.on_click(self._action(lambda e: (self._command(self.tele.remove_wall, wall_id,
+                                                              event=e), self._sync_walls())))  # fmt: skip
+        return {"box": box, "gizmo": gizmo, "folder": folder, "inputs": inputs}
+
+
+__all__ = ["WallsPanel"]
