@@ -14,9 +14,12 @@ import os
 import signal
 import sys
 import threading
+import time
 from pathlib import Path
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
+COMPILING = ("compiling the control law with numba (about 20 s on an idle machine, minutes on a "
+             "busy one; once: it is cached afterwards)...")  # fmt: skip
 
 
 def _port(text: str) -> int:
@@ -72,6 +75,7 @@ def build(host: str, port: int, scene: Path | None = None, control_period: float
     """
     import viser
 
+    from app.guard import install as install_guard
     from app.realtime import RealTimeLoop
     from app.viewer import TeleopApp
     from teleop_core import Teleoperator
@@ -81,23 +85,65 @@ def build(host: str, port: int, scene: Path | None = None, control_period: float
     # thread started from here on inherits this (a simulator's usual privilege).
     with contextlib.suppress(OSError):
         os.setpriority(os.PRIO_PROCESS, 0, -5)
-    tele = Teleoperator(control_period=control_period)
+    # The first start compiles the kernels: say so at once, or if a stale cache makes it slow.
+    with _said_if_slow(COMPILING, after=5.0 if _kernels_cached() else 0.0):
+        tele = Teleoperator(control_period=control_period)
     if scene is not None:
         apply_scene(tele, parse_scene(scene.read_bytes(), max_walls=tele.plant.max_walls))
     server = viser.ViserServer(host=host, port=port, label="Teleoperation (Jansen et al. 1990)",
                                verbose=False)  # fmt: skip
     server.gui.configure_theme(show_share_button=False, control_width="large")
     server.request_share_url = _refuse_share  # share links would expose the arms to the internet
+    guard = install_guard(server)  # refuse what browsers never send (see app/guard.py)
     # Hand the interpreter between threads every 0.5 ms (Python's default is 5 ms), so the
     # simulation thread is never kept waiting long by viser's or the renderer's work.
     sys.setswitchinterval(0.0005)
     loop = RealTimeLoop(tele)
     app = TeleopApp(tele, server, loop)
+    app.guard = guard
     # Everything made so far lives as long as the server: keep the collector from walking
     # it again (a full collection of it held every thread for up to 0.1 s).
     gc.collect()
     gc.freeze()
     return tele, server, loop, app
+
+
+def _kernels_cached() -> bool:
+    """Whether numba's cache holds compiled kernels (``@njit(cache=True)`` writes them next to
+    the source, or under ``NUMBA_CACHE_DIR``); they may still be stale."""
+    import numba
+
+    from teleop_core import kernels
+
+    beside = Path(kernels.__file__).parent / "__pycache__"
+    if beside.is_dir() and next(beside.glob("kernels.*.nbi"), None):
+        return True
+    chosen = Path(numba.config.CACHE_DIR) if numba.config.CACHE_DIR else None
+    return bool(chosen and chosen.is_dir() and next(chosen.rglob("kernels.*.nbi"), None))
+
+
+@contextlib.contextmanager
+def _said_if_slow(message: str, after: float, every: float = 30.0):
+    """Print ``message`` if the block is still running ``after`` seconds on, then every
+    ``every`` seconds how long so far, then how long it took: no one waits in silence."""
+    start = time.perf_counter()
+    done, said = threading.Event(), threading.Event()
+
+    def say() -> None:
+        if done.wait(after):
+            return
+        said.set()
+        print(message, flush=True)
+        while not done.wait(every):
+            print(f"  still compiling ({time.perf_counter() - start:.0f} s)...", flush=True)
+
+    threading.Thread(target=say, name="compiling-notice", daemon=True).start()
+    try:
+        yield
+    finally:
+        done.set()
+        if said.is_set():
+            print(f"  compiled in {time.perf_counter() - start:.0f} s", flush=True)
 
 
 def _refuse_share(*_args, **_kwargs) -> None:
