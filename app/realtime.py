@@ -28,12 +28,13 @@ log = logging.getLogger(__name__)
 MAX_LAG = 0.5  # s behind wall time before the loop gives up catching up
 MAX_BATCH = 0.005  # s of simulation per batch, so commands are never held up long
 WINDOW = 2.0  # s of wall time over which the rates are measured
+MIN_WINDOW = 0.25  # s: over less, a rate says nothing (status: 0, "measuring")
 WARNING_SECONDS = 10.0  # how long a warning stays on the status line
 
 
 class LoopStatus(NamedTuple):
-    real_time_factor: float  # simulated seconds per wall second, over the last WINDOW
-    control_rate: float  # ticks per wall second, over the last WINDOW
+    real_time_factor: float  # simulated seconds per wall second, over the last WINDOW (0: not yet)
+    control_rate: float  # ticks per wall second, over the last WINDOW (0: not measured yet)
     lag: float  # s the simulation is behind wall time now
     max_lag: float  # s, the largest lag seen since the last reset of the counters
     paused: bool
@@ -78,8 +79,12 @@ class RealTimeLoop:
         self._paused.clear()
 
     def restart_clock(self) -> None:
-        """Start the clock afresh at the simulation's time (after a reset or a preset)."""
+        """Start the clock afresh at the simulation's time (after a reset or a preset), and
+        forget the figures of the run before, now: the status line may be read at once."""
         self._reanchor = True
+        self._lag = 0.0
+        self._warning = None
+        self._samples.clear()
 
     @property
     def paused(self) -> bool:
@@ -94,7 +99,7 @@ class RealTimeLoop:
         rtf = rate = 0.0
         if len(samples) >= 2:
             (w0, s0, k0), (w1, s1, k1) = samples[0], samples[-1]
-            if w1 > w0:
+            if w1 - w0 >= MIN_WINDOW:
                 rtf, rate = (s1 - s0) / (w1 - w0), (k1 - k0) / (w1 - w0)
         warning = self._warning if self._clock() - self._warning_at < WARNING_SECONDS else None
         return LoopStatus(rtf, rate, self._lag, self._max_lag, self.paused, self._error, warning)
