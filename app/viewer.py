@@ -373,20 +373,31 @@ class TeleopApp(WallsPanel):
             self.loop.pause()
             self.pause_button.label = "Resume"
 
+    @contextlib.contextmanager
+    def _loop_held(self, resume: bool):
+        """Hold the loop while the block changes the simulation, so that the time it takes
+        is not counted as lag; then run it (``resume``) or leave it as it was."""
+        was_paused = self.loop.paused
+        self.loop.pause()
+        try:
+            yield
+        finally:
+            if resume or not was_paused:
+                self.loop.resume()  # its clock restarts at the simulation's time
+                self.pause_button.label = "Pause"
+
     def _restart(self) -> None:
-        """After a reset: the clutch off, the loop's clock restarted, the controls true."""
+        """After a reset: no script, the clutch off, the gizmo on the target."""
         self._script = None
         if self.tele.clutched:
             self.tele.clutch(False)
-        self.loop.restart_clock()
         self._show_target()
-        self.loop.resume()
-        self.pause_button.label = "Pause"
 
     def _reset(self) -> None:
-        self.tele.reset()
-        self._restart()
-        self._show_in_force()
+        with self._loop_held(resume=True):
+            self.tele.reset()
+            self._restart()
+            self._show_in_force()
 
     def _resume(self) -> None:
         """Leave a safe stop where the arms are; the gizmo goes to the hand's new target."""
@@ -447,12 +458,13 @@ class TeleopApp(WallsPanel):
     def _apply_preset(self, name: str, event=None) -> None:
         p = preset(name, self._home.slave.tool_position)
         scene = parse_scene(json.dumps(p.scene))
-        self.tele.reset()
-        self._apply_scene(scene)
-        self._restart()
         home = self._home
         start_wxyz = home.hand_target_wxyz
-        self.set_hand_target(home.hand_target_position + p.target, start_wxyz)
+        with self._loop_held(resume=True):
+            self.tele.reset()
+            self._apply_scene(scene)
+            self._restart()
+            self.set_hand_target(home.hand_target_position + p.target, start_wxyz)
         if p.sweep > 0:
             self._script = (time.perf_counter(), home.hand_target_position + p.target, start_wxyz,
                             p.pitch, p.sweep)  # fmt: skip
@@ -478,7 +490,8 @@ class TeleopApp(WallsPanel):
             return False
         try:
             scene = parse_scene(content, max_walls=self.tele.plant.max_walls)
-            self._apply_scene(scene)
+            with self._loop_held(resume=False):
+                self._apply_scene(scene)
         except Exception as err:  # noqa: BLE001 - any failure leaves the scene as it was
             self._refused(event, "Scene not loaded", err)
             return False
