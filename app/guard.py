@@ -23,6 +23,11 @@ behaviours of viser 1.1.1 (``_gui_api.py``, ``_scene_api.py``; see
    guard passes uploads only to upload buttons, and only up to ``max_upload_bytes``.
 5. ``TransformControlsUpdateMessage`` poses are stored unchecked; the guard drops
    one whose position or wxyz is not three or four finite numbers.
+6. viser counts a client as connected only after its first ``ViewerCameraMessage``,
+   but applies and re-broadcasts a GUI update from a client that never sent one, and
+   only then finds no client to run the callbacks for: every visitor's control then
+   shows a value the app never heard of. The guard drops GUI updates, uploads and
+   gizmo moves from a client that has not finished connecting.
 
 A refused update is answered, to its sender only, with the value in force, so its
 control shows the truth; the other clients never saw it. Each kind of refusal is
@@ -41,6 +46,10 @@ from viser import _messages
 from viser._gui_handles import GuiButtonHandle, GuiUploadButtonHandle, UploadedFile
 
 log = logging.getLogger(__name__)
+
+# the messages by which a client acts on the app
+ACTS = (_messages.GuiUpdateMessage, _messages.FileTransferStartUpload,
+        _messages.FileTransferPart, _messages.TransformControlsUpdateMessage)  # fmt: skip
 
 MAX_TEXT = 10_000  # characters in a text box
 MAX_UPLOAD_BYTES = 10 * 1024 * 1024
@@ -126,6 +135,12 @@ class Guard:
 
         async def guarded(client_id, message) -> None:
             why, handle = self.check(message)
+            if (
+                why is None
+                and type(message) in ACTS
+                and client_id not in self.server._connected_clients
+            ):
+                why = "a message from a client that has not finished connecting"
             if why is None:
                 await dispatch(client_id, message)
                 return
