@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import logging
+import re
 import signal
 import socket
 import subprocess
@@ -149,6 +151,48 @@ def test_every_preset_applies_and_runs(running, name):
     assert loop.status().error is None
     assert np.all(np.isfinite(tele.state.slave.q))
     app._apply_preset("Free motion")
+
+
+def test_reset_and_every_preset_leave_the_status_line_true(running):
+    """The loop's clock restarts with the simulation's: no 'fell 762945 ms behind', no
+    real-time factor of -9.12 after a Reset or a preset (issue 11, item 5)."""
+    tele, _, loop, app, _ = running
+    for action in ["Reset", *PRESETS, "Reset"]:
+        time.sleep(0.7)  # longer than the loop's MAX_LAG since its clock last started
+        start = time.perf_counter()
+        app._reset() if action == "Reset" else app._apply_preset(action)
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            line = app.status_line(tele.state)
+            since = (time.perf_counter() - start) * 1e3 + 50.0  # ms: no lag can be longer
+            # A busy machine may make the loop really fall behind: then the figure is true.
+            behind = re.search(r"fell (\d+) ms behind", line)
+            assert behind is None or float(behind.group(1)) <= since, (action, line)
+            assert float(re.search(r"lag ([-\d.]+) ms", line).group(1)) <= since, (action, line)
+            factor = re.search(r"real-time factor (\S+)", line).group(1)
+            assert factor == "(measuring)" or 0.0 <= float(factor) < 2.0, (action, line)
+            time.sleep(0.05)
+    assert loop.status().error is None
+    app._apply_preset("Free motion")
+
+
+def test_the_render_loop_survives_a_bad_frame(running, caplog, monkeypatch):
+    """A frame that fails is logged once and shown; the next frames are drawn."""
+    tele, _, _, app, _ = running
+
+    def broken():
+        raise RuntimeError("a bad frame")
+
+    with caplog.at_level(logging.ERROR, logger="app.viewer"):
+        monkeypatch.setattr(tele, "body_poses", broken)
+        time.sleep(1.0)  # some 30 frames fail
+        shown = app.status.content
+        monkeypatch.undo()
+    assert sum("a bad frame" in r.getMessage() for r in caplog.records) == 1
+    assert "a bad frame" in shown
+    frames = app.frames
+    time.sleep(1.0)
+    assert app.frames > frames + 5
 
 
 def test_help_documents_every_option():

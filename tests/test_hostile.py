@@ -1,0 +1,302 @@
+"""A hostile client against the running app, speaking viser's protocol as a browser does.
+
+Each attack of issue 11 item 6 is repeated over a loopback websocket (msgpack frames,
+viser's versioned subprotocol, as ``app.load`` speaks it), with a second, honest client
+watching. After each: the simulation still advances, its state is what it was (or, for
+a request that is valid once normalised, exactly that request), and the observer's
+copy of every control shows the value in force.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import socket
+import threading
+import time
+import uuid
+
+import msgspec
+import numpy as np
+import pytest
+import viser
+import zstandard
+from websockets.sync.client import connect
+
+import app.viewer as viewer
+from app.cli import build
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Client:
+    """One websocket client: sends messages, and records everything the server sends."""
+
+    def __init__(self, port: int, camera: bool = True):
+        self.ws = connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"],
+                          max_size=None, open_timeout=30)  # fmt: skip
+        self.messages: list[dict] = []
+        self._lock = threading.Lock()
+        self._closed = threading.Event()
+        self._thread = threading.Thread(target=self._read, daemon=True)
+        self._thread.start()
+        # viser counts a client as connected once it reports its camera, as a browser does
+        if camera:
+            self.send("ViewerCameraMessage", wxyz=[1.0, 0, 0, 0], position=[3.0, 0, 1], fov=1.0,
+                      near=0.01, far=100.0, image_height=600, image_width=800,
+                      look_at=[0.0, 0, 0], up_direction=[0.0, 0, 1])  # fmt: skip
+
+    def _read(self) -> None:
+        unzip = zstandard.ZstdDecompressor()
+        while not self._closed.is_set():
+            try:
+                raw = self.ws.recv(timeout=0.5)
+            except TimeoutError:
+                continue
+            except Exception:  # noqa: BLE001 - closed
+                return
+            size, packed = int.from_bytes(raw[:8], "little"), int.from_bytes(raw[8:16], "little")
+            inner = unzip.decompress(raw[16 : 16 + packed], max_output_size=size)
+            with self._lock:
+                self.messages.extend(msgspec.msgpack.decode(inner)["messages"])
+
+    def send(self, kind: str, **fields) -> None:
+        self.ws.send(msgspec.msgpack.encode({"type": kind, **fields}))
+
+    def value(self, uid: str):
+        """The latest value the server told this client for control ``uid``."""
+        latest = None
+        with self._lock:
+            for m in self.messages:
+                if m.get("uuid") != uid:
+                    continue
+                if m["type"] == "GuiUpdateMessage" and "value" in m["updates"]:
+                    latest = m["updates"]["value"]
+                elif "value" in m and m["type"] != "GuiUpdateMessage":
+                    latest = m["value"]
+        return latest
+
+    def orientation(self, name: str):
+        with self._lock:
+            found = [m["wxyz"] for m in self.messages
+                     if m["type"] == "SetOrientationMessage" and m.get("name") == name]  # fmt: skip
+        return np.asarray(found[-1]) if found else None
+
+    def notifications(self) -> list[str]:
+        with self._lock:
+            return [f"{m['props']['title']}: {m['props']['body']}" for m in self.messages
+                    if m["type"] == "NotificationShowMessage"]  # fmt: skip
+
+    def close(self) -> None:
+        self._closed.set()
+        self.ws.close()
+
+
+def study_stub(*_args, **_kwargs):
+    """The stability study's shape at a fraction of its cost (its result is not tested here)."""
+    time.sleep(2.0)
+    return type("Result", (), {"confirmed": 1000.0})()
+
+
+@pytest.fixture(scope="module")
+def running():
+    port = free_port()
+    tele, server, loop, app = build("127.0.0.1", port)
+    loop.start()
+    app.start()
+    real_study, viewer.max_stable_stiffness = viewer.max_stable_stiffness, study_stub
+    hostile, observer = Client(port), Client(port)
+    time.sleep(2.0)  # both have had the scene
+    yield tele, server, loop, app, hostile, observer
+    hostile.close()
+    observer.close()
+    viewer.max_stable_stiffness = real_study
+    app.stop()
+    loop.stop()
+    server.stop()
+
+
+def uid(handle) -> str:
+    return handle._impl.uuid
+
+
+def button(server, label: str):
+    return next(h for h in server.gui._gui_input_handle_from_uuid.values()
+                if getattr(h, "label", None) == label)  # fmt: skip
+
+
+def snapshot(tele) -> tuple:
+    s = tele.state
+    walls = sorted((w.kind, tuple(np.round(w.center, 9)), tuple(np.round(w.size, 9)),
+                    w.stiffness, w.damping) for w in tele.walls.values())  # fmt: skip
+    return (tele.gains, walls, tuple(np.round(s.hand_target_position, 9)),
+            tuple(np.round(s.hand_target_wxyz, 9)),
+            tele.control_period, tele.mapping.scale, tele.orientation, tele.redundancy,
+            tele.clutched, tele.limits)  # fmt: skip
+
+
+def wait_for(condition, seconds: float = 3.0) -> bool:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        if condition():
+            return True
+        time.sleep(0.05)
+    return condition()
+
+
+def assert_still_running(tele, loop, app) -> None:
+    t0, frames0 = tele.time, app.frames
+    assert wait_for(lambda: tele.time > t0 + 0.2 and app.frames > frames0 + 3, 5.0), (
+        f"stalled: t {t0} -> {tele.time}, frames {frames0} -> {app.frames}, {loop.status()}"
+    )
+    assert loop.status().error is None and not loop.paused
+    assert np.all(np.isfinite(tele.state.slave.q))
+
+
+def assert_sees(client: Client, handle, in_force) -> None:
+    """The client's copy of ``handle`` comes to show ``in_force`` (it may lag a little)."""
+    assert wait_for(lambda: client.value(uid(handle)) == in_force), (
+        f"{handle.label}: the client shows {client.value(uid(handle))!r}, in force {in_force!r}"
+    )
+
+
+@pytest.mark.parametrize("wxyz", ["scaled", [1e200, 0.0, 0.0, 0.0]])
+def test_a_quaternion_that_overflows(running, wxyz):
+    tele, server, loop, app, hostile, observer = running
+    before = snapshot(tele)
+    s = tele.state
+    sent = np.asarray(s.hand_target_wxyz) * 1e200 if wxyz == "scaled" else np.asarray(wxyz)
+    hostile.send("TransformControlsUpdateMessage", name="/hand_target", owner="",
+                 position=s.hand_target_position.tolist(), wxyz=sent.tolist())  # fmt: skip
+    time.sleep(0.5)
+    target = tele.state.hand_target_wxyz
+    asked = sent / np.max(np.abs(sent))
+    np.testing.assert_allclose(target, asked / np.linalg.norm(asked), atol=1e-12)
+    if wxyz == "scaled":
+        assert snapshot(tele) == before
+    # the next gain change must not halt the simulation
+    app._command(tele.set_gains, K_vs=tele.gains.K_vs)
+    assert_still_running(tele, loop, app)
+    seen = observer.orientation("/hand_target")
+    assert seen is not None and np.all(np.isfinite(seen))
+    assert np.allclose(seen, target) or np.allclose(seen, -target), (seen, target)
+    app._home_target()
+
+
+def upload(client: Client, target_uid: str, content: bytes, name: str = "scene.json") -> None:
+    transfer = str(uuid.uuid4())
+    client.send("FileTransferStartUpload", source_component_uuid=target_uid,
+                transfer_uuid=transfer, filename=name, mime_type="application/json",
+                part_count=1, size_bytes=len(content))  # fmt: skip
+    client.send("FileTransferPart", source_component_uuid=target_uid, transfer_uuid=transfer,
+                part_index=0, content=content)  # fmt: skip
+
+
+def test_a_scene_file_that_half_applies_is_all_or_nothing(running):
+    tele, server, loop, app, hostile, observer = running
+    tele.add_wall(tele.state.slave.tool_position + [1.0, 0, 0], [0.1, 0.1, 0.1])
+    app._sync_walls()
+    before, scene_before = snapshot(tele), viewer.scene_to_json(tele)
+    wall = {"center": [1.0, 0.0, 0.3], "size": [0.1, 0.1, 0.1], "wxyz": [1e200, 0, 0, 0]}
+    content = json.dumps({"gains": {"K_ps": 3210.0}, "walls": [wall]}).encode()
+    told = len(hostile.notifications())
+    upload(hostile, uid(app.upload), content)
+    assert wait_for(lambda: len(hostile.notifications()) > told), "the client was told nothing"
+    note = hostile.notifications()[-1]
+    after = snapshot(tele)
+    if note.startswith("Scene loaded"):  # valid once normalised: then all of it
+        assert tele.gains.K_ps == 3210.0 and len(tele.walls) == 1
+        (w,) = tele.walls.values()
+        np.testing.assert_allclose(w.wxyz, [1.0, 0, 0, 0])
+    else:
+        assert note.startswith("Scene not loaded"), note
+        assert after == before  # nothing changed
+    assert_still_running(tele, loop, app)
+    assert_sees(observer, app.gain_inputs["K_ps"], tele.gains.K_ps)
+    assert app.load_scene_bytes(scene_before.encode())
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf, 1e308, 1e5, "5", True, None])
+def test_sliders_that_lie(running, value):
+    tele, server, loop, app, hostile, observer = running
+    before = snapshot(tele)
+    handle = app.gain_inputs["K_ps"]
+    hostile.send("GuiUpdateMessage", uuid=uid(handle), updates={"value": value})
+    time.sleep(0.3)
+    assert snapshot(tele) == before
+    assert_still_running(tele, loop, app)
+    for client in (observer, hostile):  # every client shows the value in force
+        assert_sees(client, handle, tele.gains.K_ps)
+
+
+def test_an_upload_aimed_at_a_slider(running):
+    tele, server, loop, app, hostile, observer = running
+    before, view = snapshot(tele), app.view.arrow_mm_per_N
+    upload(hostile, uid(app.arrow_scale), b'{"walls": []}')
+    time.sleep(0.5)
+    assert isinstance(app.arrow_scale.value, float) and app.view.arrow_mm_per_N == view
+    assert snapshot(tele) == before
+    assert_still_running(tele, loop, app)  # frames are drawn
+    assert_sees(observer, app.arrow_scale, view)
+
+
+def test_attribute_injection_does_not_detach_a_control(running):
+    tele, server, loop, app, hostile, observer = running
+    handle, k_vs = app.gain_inputs["K_vs"], tele.gains.K_vs
+    hostile.send("GuiUpdateMessage", uuid=uid(handle), updates={"update_cb": []})
+    hostile.send("GuiUpdateMessage", uuid=uid(handle), updates={"value": 45.0, "update_cb": []})
+    time.sleep(0.3)
+    assert tele.gains.K_vs == k_vs
+    hostile.send("GuiUpdateMessage", uuid=uid(handle), updates={"value": 45.0})  # still attached
+    assert wait_for(lambda: tele.gains.K_vs == 45.0), "the K_vs slider was detached"
+    assert_sees(observer, handle, 45.0)
+    hostile.send("GuiUpdateMessage", uuid=uid(handle), updates={"value": k_vs})
+    assert wait_for(lambda: tele.gains.K_vs == k_vs)
+
+
+def test_attribute_injection_on_the_clutch_does_not_break_reset(running):
+    tele, server, loop, app, hostile, observer = running
+    hostile.send("GuiUpdateMessage", uuid=uid(app.clutch), updates={"update_cb": []})
+    hostile.send("GuiUpdateMessage", uuid=uid(app.clutch), updates={"value": True})
+    assert wait_for(lambda: tele.clutched), "the clutch was detached"
+    t_before = tele.time
+    hostile.send("GuiUpdateMessage", uuid=uid(button(server, "Reset")), updates={"value": True})
+    assert wait_for(lambda: tele.time < t_before and not tele.clutched)
+    assert_still_running(tele, loop, app)
+    assert "warning" not in app.status_line(tele.state)
+    assert_sees(observer, app.clutch, False)
+
+
+def test_twenty_presses_of_the_stability_map_start_one_study(running):
+    tele, server, loop, app, hostile, observer = running
+    press = uid(button(server, "Compute stability map (about 20 s)"))
+    for _ in range(20):
+        hostile.send("GuiUpdateMessage", uuid=press, updates={"value": True})
+    most, end = 0, time.monotonic() + 1.5
+    while time.monotonic() < end:
+        most = max(most, sum(t.name == "stability-map" for t in threading.enumerate()))
+        time.sleep(0.02)
+    assert most == 1
+    assert wait_for(lambda: sum("being computed already" in n for n in hostile.notifications())
+                    >= 19)  # fmt: skip
+    assert_still_running(tele, loop, app)
+    assert wait_for(lambda: "Stability map ready" in " ".join(hostile.notifications()), 10.0)
+
+
+def test_a_client_that_never_finished_connecting_changes_nothing(running):
+    """viser applies and re-broadcasts its GUI updates, but runs no callback for it."""
+    tele, server, loop, app, hostile, observer = running
+    silent = Client(server.get_port(), camera=False)
+    try:
+        handle, before = app.gain_inputs["K_ps"], snapshot(tele)
+        silent.send("GuiUpdateMessage", uuid=uid(handle), updates={"value": 4300.0})
+        time.sleep(0.5)
+        assert snapshot(tele) == before and handle.value == tele.gains.K_ps
+        assert_sees(observer, handle, tele.gains.K_ps)
+        assert_still_running(tele, loop, app)
+    finally:
+        silent.close()
