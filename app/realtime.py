@@ -15,6 +15,7 @@ the status line never shows a lag or a real-time factor that did not happen.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import threading
@@ -80,11 +81,9 @@ class RealTimeLoop:
 
     def restart_clock(self) -> None:
         """Start the clock afresh at the simulation's time (after a reset or a preset), and
-        forget the figures of the run before, now: the status line may be read at once."""
-        self._reanchor = True
-        self._lag = 0.0
+        forget the figures of the run before (``status`` reports none until it has)."""
         self._warning = None
-        self._samples.clear()
+        self._reanchor = True
 
     @property
     def paused(self) -> bool:
@@ -95,6 +94,8 @@ class RealTimeLoop:
         self._samples.clear()
 
     def status(self) -> LoopStatus:
+        if self._reanchor:  # the clock is about to restart: no figure of the last run holds
+            return LoopStatus(0.0, 0.0, 0.0, self._max_lag, self.paused, self._error, None)
         samples = list(self._samples)
         rtf = rate = 0.0
         if len(samples) >= 2:
@@ -125,11 +126,11 @@ class RealTimeLoop:
             T = self.tele.control_period
             sim = self.tele.time
             if self._reanchor or abs(sim - expected) > 0.5 * T:  # someone else moved time
-                self._reanchor = False
                 wall0, sim0, expected = self._clock(), sim, sim
                 self._lag = 0.0
                 self._warning = None  # it was about the run before
                 self._samples.clear()
+                self._reanchor = False  # last: until here, status() reports nothing
             now = self._clock()
             lag = (now - wall0) - (sim - sim0)
             self._lag = max(lag, 0.0)
@@ -156,6 +157,8 @@ class RealTimeLoop:
             if abs(expected - (sim + n * T)) > 0.5 * T:  # reset or re-timed during the batch
                 self._reanchor = True
                 continue
-            self._samples.append((self._clock(), expected, self._ticks))
-            while self._samples and self._samples[-1][0] - self._samples[0][0] > WINDOW:
-                self._samples.popleft()
+            samples = self._samples
+            samples.append((self._clock(), expected, self._ticks))
+            with contextlib.suppress(IndexError):  # reset_counters may empty it meanwhile
+                while samples[-1][0] - samples[0][0] > WINDOW:
+                    samples.popleft()
