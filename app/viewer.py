@@ -347,10 +347,14 @@ class TeleopApp(WallsPanel):
         target = event.target
         try:
             p = self.clamp_target(c.numbers(tuple(target.position), "position", 3))
-            self.tele.set_hand_target(p, c.unit_wxyz(target.wxyz))
+            q = c.unit_wxyz(target.wxyz)
+            self.tele.set_hand_target(p, q)
         except Exception as err:  # noqa: BLE001
             self._refused(event, "Not applied", err)
-        self._show_target()
+            self._show_target()
+            return
+        if not (np.allclose(p, target.position) and np.allclose(q, target.wxyz)):
+            self.gizmo.position, self.gizmo.wxyz = p, q  # clamped or normalised: show it
 
     def _show_target(self) -> None:
         """Put the gizmo where the hand's target is (unless it is there already)."""
