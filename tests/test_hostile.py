@@ -235,10 +235,10 @@ def test_sliders_that_lie(running, value):
 
 def test_an_upload_aimed_at_a_slider(running):
     tele, server, loop, app, hostile, observer = running
-    before, view = snapshot(tele), app.view.arrow_mm_per_N
+    before, view = snapshot(tele), app.arrow_scale.value
     upload(hostile, uid(app.arrow_scale), b'{"walls": []}')
     time.sleep(0.5)
-    assert isinstance(app.arrow_scale.value, float) and app.view.arrow_mm_per_N == view
+    assert app.arrow_scale.value == view, app.arrow_scale.value
     assert snapshot(tele) == before
     assert_still_running(tele, loop, app)  # frames are drawn
     assert_sees(observer, app.arrow_scale, view)
