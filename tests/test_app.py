@@ -188,11 +188,28 @@ def test_the_render_loop_survives_a_bad_frame(running, caplog, monkeypatch):
         time.sleep(1.0)  # some 30 frames fail
         shown = app.status.content
         monkeypatch.undo()
-    assert sum("a bad frame" in r.getMessage() for r in caplog.records) == 1
+    errors = [r for r in caplog.records if r.levelno >= logging.ERROR]
+    assert len(errors) == 1 and "a bad frame" in errors[0].getMessage()  # logged once
     assert "a bad frame" in shown
     frames = app.frames
     time.sleep(1.0)
     assert app.frames > frames + 5
+
+
+def test_the_first_start_says_it_is_compiling(capsys):
+    """A cold numba cache compiles for 20 s or more: the CLI says so at once, and then how
+    long it took; a warm start says nothing unless it is slow (issue 11, item 5)."""
+    from app import cli
+
+    with cli._said_if_slow(cli.COMPILING, after=0.0, every=0.1):
+        time.sleep(0.35)
+    out = capsys.readouterr().out
+    assert out.startswith("compiling the control law") and "still compiling" in out
+    assert "compiled in" in out
+    with cli._said_if_slow(cli.COMPILING, after=5.0):
+        pass
+    assert capsys.readouterr().out == ""
+    assert isinstance(cli._kernels_cached(), bool)  # where the cache lies depends on the install
 
 
 def test_help_documents_every_option():
