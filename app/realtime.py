@@ -6,10 +6,16 @@ control rate achieved and how far behind it is, for the status line. If it ever 
 more than ``MAX_LAG`` behind (the machine was busy), it lets that time go and says so,
 rather than racing to catch up. An exception in a tick pauses the loop and is kept
 for the UI; the server stays up. No control law lives here.
+
+The loop's clock follows the simulation's: whenever simulated time is not what the
+loop's own steps made it (a reset sent it back to 0, a preset changed the period), the
+loop starts its clock afresh from the new time and forgets the rates it measured, so
+the status line never shows a lag or a real-time factor that did not happen.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import threading
@@ -23,12 +29,13 @@ log = logging.getLogger(__name__)
 MAX_LAG = 0.5  # s behind wall time before the loop gives up catching up
 MAX_BATCH = 0.005  # s of simulation per batch, so commands are never held up long
 WINDOW = 2.0  # s of wall time over which the rates are measured
+MIN_WINDOW = 0.25  # s: over less, a rate says nothing (status: 0, "measuring")
 WARNING_SECONDS = 10.0  # how long a warning stays on the status line
 
 
 class LoopStatus(NamedTuple):
-    real_time_factor: float  # simulated seconds per wall second, over the last WINDOW
-    control_rate: float  # ticks per wall second, over the last WINDOW
+    real_time_factor: float  # simulated seconds per wall second, over the last WINDOW (0: not yet)
+    control_rate: float  # ticks per wall second, over the last WINDOW (0: not measured yet)
     lag: float  # s the simulation is behind wall time now
     max_lag: float  # s, the largest lag seen since the last reset of the counters
     paused: bool
@@ -69,8 +76,14 @@ class RealTimeLoop:
 
     def resume(self) -> None:
         self._error = None
-        self._reanchor = True
+        self.restart_clock()
         self._paused.clear()
+
+    def restart_clock(self) -> None:
+        """Start the clock afresh at the simulation's time (after a reset or a preset), and
+        forget the figures of the run before (``status`` reports none until it has)."""
+        self._warning = None
+        self._reanchor = True
 
     @property
     def paused(self) -> bool:
@@ -81,11 +94,13 @@ class RealTimeLoop:
         self._samples.clear()
 
     def status(self) -> LoopStatus:
+        if self._reanchor:  # the clock is about to restart: no figure of the last run holds
+            return LoopStatus(0.0, 0.0, 0.0, self._max_lag, self.paused, self._error, None)
         samples = list(self._samples)
         rtf = rate = 0.0
         if len(samples) >= 2:
             (w0, s0, k0), (w1, s1, k1) = samples[0], samples[-1]
-            if w1 > w0:
+            if w1 - w0 >= MIN_WINDOW:
                 rtf, rate = (s1 - s0) / (w1 - w0), (k1 - k0) / (w1 - w0)
         warning = self._warning if self._clock() - self._warning_at < WARNING_SECONDS else None
         return LoopStatus(rtf, rate, self._lag, self._max_lag, self.paused, self._error, warning)
@@ -101,25 +116,29 @@ class RealTimeLoop:
 
     def _run(self) -> None:
         self._raise_priority()
-        T = self.tele.control_period
+        wall0 = sim0 = expected = 0.0
         while not self._stop.is_set():
             if self._paused.is_set():
                 self._reanchor = True
                 self._samples.clear()
                 time.sleep(0.01)
                 continue
-            if self._reanchor:
-                wall0, sim0 = self._clock(), self.tele.time
-                self._reanchor = False
             T = self.tele.control_period
+            sim = self.tele.time
+            if self._reanchor or abs(sim - expected) > 0.5 * T:  # someone else moved time
+                wall0, sim0, expected = self._clock(), sim, sim
+                self._lag = 0.0
+                self._warning = None  # it was about the run before
+                self._samples.clear()
+                self._reanchor = False  # last: until here, status() reports nothing
             now = self._clock()
-            lag = (now - wall0) - (self.tele.time - sim0)
+            lag = (now - wall0) - (sim - sim0)
             self._lag = max(lag, 0.0)
             if lag > MAX_LAG:
                 self._warning = f"fell {lag * 1e3:.0f} ms behind wall time; skipped ahead"
                 self._warning_at = now
                 log.warning(self._warning)
-                wall0, sim0 = now, self.tele.time
+                wall0, sim0 = now, sim
                 continue
             if lag < T:
                 time.sleep(min(T - lag, 0.002))
@@ -134,6 +153,12 @@ class RealTimeLoop:
                 self._paused.set()
                 continue
             self._ticks += n
-            self._samples.append((self._clock(), self.tele.time, self._ticks))
-            while self._samples and self._samples[-1][0] - self._samples[0][0] > WINDOW:
-                self._samples.popleft()
+            expected = self.tele.time
+            if abs(expected - (sim + n * T)) > 0.5 * T:  # reset or re-timed during the batch
+                self._reanchor = True
+                continue
+            samples = self._samples
+            samples.append((self._clock(), expected, self._ticks))
+            with contextlib.suppress(IndexError):  # reset_counters may empty it meanwhile
+                while samples[-1][0] - samples[0][0] > WINDOW:
+                    samples.popleft()
