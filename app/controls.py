@@ -20,6 +20,8 @@ from numbers import Real
 import numpy as np
 from viser._messages import GuiUpdateMessage
 
+from teleop_core import euler_parameters as ep
+
 # gain name -> (label, min, max, step): the Gains folder's sliders
 GAIN_SLIDERS = {
     "K_ps": ("K_ps (N/m)", 100.0, 20000.0, 100.0),
@@ -64,14 +66,10 @@ def numbers(value, name: str, size: int) -> tuple[float, ...]:
 
 
 def unit_wxyz(value) -> np.ndarray:
-    """Four finite numbers as a unit quaternion (wxyz), scaled by the largest first so that
-    neither 1e200 nor 1e-300 overflows or vanishes; a ValueError if all are zero."""
-    q = np.array(numbers(tuple(value), "wxyz", 4))
-    largest = np.max(np.abs(q))
-    if largest == 0.0:
-        raise ValueError("wxyz must have nonzero norm (a unit quaternion), got [0, 0, 0, 0]")
-    q = q / largest
-    return q / np.linalg.norm(q)
+    """Four finite numbers as unit Euler parameters (wxyz, ``e4 >= 0``), normalised without
+    overflow by the core (``euler_parameters.canonical``: 1e200 and 1e-300 are fine); a
+    ValueError if all are zero."""
+    return ep.canonical(numbers(tuple(value), "wxyz", 4))
 
 
 def choice(value, name: str, options) -> str:

@@ -19,7 +19,8 @@ def test_unit_wxyz_neither_overflows_nor_vanishes(q):
     u = unit_wxyz(q)
     assert np.all(np.isfinite(u)) and abs(np.linalg.norm(u) - 1.0) < 1e-12
     scaled = np.array(q) / np.max(np.abs(q))
-    np.testing.assert_allclose(u, scaled / np.linalg.norm(scaled), atol=1e-15)
+    r = scaled / np.linalg.norm(scaled)
+    assert u[0] >= 0.0 and min(np.abs(u - r).max(), np.abs(u + r).max()) < 1e-15  # q ~ -q
 
 
 @pytest.mark.parametrize("q", [[0, 0, 0, 0], [math.nan, 0, 0, 0], [math.inf, 0, 0, 0],
