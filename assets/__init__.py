@@ -1,7 +1,8 @@
 """The arm models: MJCF files of the Kraft-style master and the CESARm-style slave, and the scene.
 
-Installed as the package ``teleop_core.assets``; ``path(name)`` finds a file in it
-wherever the package is installed.
+Installed as the package ``teleop_core.assets``, and in a source checkout reached
+under that name through the symlink ``teleop_core/assets -> ../assets``; ``path(name)``
+finds a file in it wherever the package is.
 """
 
 from __future__ import annotations
