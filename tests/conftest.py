@@ -3,12 +3,19 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+import teleop_core
 from teleop_core import assets
 from teleop_core.dh import DHTable
+
+
+def pytest_report_header() -> str:
+    """Which teleop_core is under test: the checkout's, or an installed one."""
+    return f"teleop_core: {Path(teleop_core.__file__).parent}; models: {assets.DIR}"
 
 
 def load_spec(arm: str) -> dict:
