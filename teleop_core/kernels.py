@@ -384,7 +384,7 @@ O_SIZE = 136
 
 # The packed limits of ``limit`` (13 = the master's 6 joints, then the slave's 7).
 L_TAU, L_RATE, L_QD, L_DAMP, L_FORCE = 0, 13, 26, 39, 52
-L_PORT = 53  # 13 weights of the port work: 1 (master, if its law torque drives it), alpha
+L_PORT = 53  # 13 weights of the port work, the Lyapunov function's: 1 (master), alpha (slave)
 L_SIZE = 66
 # The bits of ``limit``'s result: which limits acted.
 LIMIT_TORQUE_MASTER, LIMIT_TORQUE_SLAVE, LIMIT_TORQUE_RATE = 1, 2, 4
@@ -491,8 +491,11 @@ def limit(out, previous, has_previous, lim, T, scale, qpos, ints):
     (the law less gravity and any null-space elbow torque, the hand, the walls) did on
     the arms through their held torques: ``sum_j w_j (tau_law - g + tau_ext)_j (q_j -
     q_j,last)``, exact for torques held over the tick, with the weights ``lim[L_PORT]``
-    of the Lyapunov function (1 on the master, alpha on the slave). The energy watchdog
-    is built on it. ``ints`` as for ``evaluate``.
+    of the Lyapunov function (1 on the master, alpha on the slave). ``tau_law`` is the
+    law's torque before the limits, on every joint, the passive wrist roll's too (the
+    plant drops it, after the law): the coupling spring's energy changes with every
+    joint, so its port does too. The energy watchdog is built on it. ``ints`` as for
+    ``evaluate``.
     """
     m0, s0 = ints[3], ints[5]
     port = 0.0

@@ -13,8 +13,11 @@ control law's port, built from the potential terms of the Lyapunov function of t
 paper's proof (eqs 22 and 28). The law is a set of virtual springs and dampers: the
 energy stored in its springs, plus the work its held torques have done on the arms
 (``kernels.limit``'s port work), less the energy the operator's commands put in, is
-the excess X; a passive law never raises it. The watchdog keeps a reference that
-follows X down at once and creeps up at ``leak`` W (slow numerical drift); the law
+the excess X; a passive law never raises it. The port is every joint the law computes
+a torque for, the Kraft's passive wrist roll too: the plant drops that torque, after
+the law, but the coupling spring's energy still changes as the roll turns, by the work
+of the torque the law computed there. The watchdog keeps a reference that follows X
+down at once and creeps up at ``leak`` W (slow numerical drift); the law
 has made energy it was not given when X rises more than ``threshold`` J, plus
 ``relative`` times the stored energy, above the reference. A sampled loop past its
 stability bound (paper section XI) does that within a few periods. The limits act

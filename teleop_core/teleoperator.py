@@ -690,8 +690,11 @@ class Teleoperator:
         stable = SAMPLED_DAMPING * inertia / self._control_period
         damp = lim[kernels.L_DAMP : kernels.L_DAMP + 13]
         np.minimum(damp, stable, out=damp)
-        drive = master.actuated | self._actuate_wrist_roll
-        lim[kernels.L_PORT : kernels.L_PORT + 6] = drive
+        # The law's port is every joint it computes a torque for, the passive roll's too:
+        # the coupling's energy moves with that joint whether or not the plant applies the
+        # torque (dropping it acts after the law, like the limits). Left out, the roll's
+        # motion winding the coupling spring read as energy the law made.
+        lim[kernels.L_PORT : kernels.L_PORT + 6] = 1.0
         lim[kernels.L_PORT + 6 : kernels.L_PORT + 13] = self._gains.alpha
         self._limit_pack = lim
 
