@@ -21,6 +21,7 @@ import json
 import os
 import re
 import resource
+import shutil
 import sys
 import tempfile
 import time
@@ -190,6 +191,8 @@ def soak(minutes: float, seed: int = 0, warm_up: float = 30.0, control_period: f
         if rerun and os.path.exists(path):
             with open(path) as f:
                 trip["made_J_at"] = dict(zip([f"{p:g}" for p in periods], json.load(f)))
+    if rerun:
+        shutil.rmtree(folder, ignore_errors=True)
     return {
         "simulated_s": ticks * T,
         "wall_s": time.perf_counter() - start,
