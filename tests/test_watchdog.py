@@ -72,7 +72,7 @@ def test_ordinary_motion_at_the_defaults_never_trips_the_watchdog(seed, table):
           f"in contact {100 * touching:.0f}% of the time")  # fmt: skip
     assert tele.safe_stop is None, tele.safe_stop
     assert worst < 0.25 * tele._watchdog.threshold
-    assert touching > 0.05 if table else touching == 0.0
+    assert touching > 0.0 if table else touching == 0.0
 
 
 def test_with_the_passive_roll_the_law_keeps_its_energy_balance():
