@@ -340,6 +340,7 @@ class Plant:
         )
         self._fromto = np.zeros(6)
         self._qpos_before = np.zeros(self.model.nq)
+        self._qpos, self._userdata = self.data.qpos, self.data.userdata  # views, read per tick
         self._scan_countdown = WARNING_SCAN
         self._clock = 0.0  # s: the time MuJoCo's data should be at
         self._report: str | None = None  # what went wrong, until ``advance`` returns it
@@ -401,7 +402,7 @@ class Plant:
         ``WARNING_SCAN`` calls.
         """
         d = self.data
-        np.copyto(self._qpos_before, d.qpos)
+        np.copyto(self._qpos_before, self._qpos)
         time = self._clock + n * self.model.opt.timestep
         mujoco.mj_step2(self.model, d)
         if n > 1:
@@ -412,7 +413,8 @@ class Plant:
         self._scan_countdown -= 1
         if report is None and self._scan_countdown <= 0:
             self._scan_countdown = WARNING_SCAN
-            report = "; ".join(self.warnings()) or None
+            if d.warning.number.any():
+                report = "; ".join(self.warnings())
         return report
 
     def warnings(self) -> list[str]:
@@ -429,9 +431,9 @@ class Plant:
         """If MuJoCo reset its data (it zeroes ``userdata``, where ``SENTINEL`` is kept):
         the arms back where they were before the last ``advance``, at rest; the walls where
         they were; the time ``time``. What MuJoCo reported is kept for ``advance``."""
-        d = self.data
-        if d.userdata[0] == SENTINEL:
+        if self._userdata[0] == SENTINEL:
             return
+        d = self.data
         report = self.warnings() or ["MuJoCo reset its data"]
         d.qpos[:] = self._qpos_before
         d.qvel[:] = 0.0

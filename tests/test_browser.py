@@ -21,10 +21,13 @@ ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
 # TELEOP_SCREENSHOT=1 refreshes the README's picture from this test
 SCREENSHOT = Path(__file__).resolve().parents[1] / "docs" / "screenshot.png"
 
-pytestmark = pytest.mark.skipif(
-    shutil.which(CHROMIUM) is None,
-    reason="Debian's chromium is not installed (apt-get install chromium)",
-)
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(
+        shutil.which(CHROMIUM) is None,
+        reason="Debian's chromium is not installed (apt-get install chromium)",
+    ),
+]
 
 
 def master_pixels(image: np.ndarray) -> np.ndarray:

@@ -10,6 +10,8 @@ from teleop_core import euler_angles as ea
 from teleop_core import euler_parameters as ep
 from teleop_core.controller import coupling, coupling_euler_angles
 
+pytestmark = pytest.mark.slow  # long runs: CI runs them once, not against the wheel
+
 
 # ---------------------------------------------------------------- artificial walls
 def artificial_floor(tele, gap=0.02, **kwargs):

@@ -6,7 +6,11 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from teleop_core.soak import soak
+
+pytestmark = pytest.mark.slow  # long runs: CI runs them once, not against the wheel
 
 
 def test_a_short_soak_has_no_nan_and_flat_memory():

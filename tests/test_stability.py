@@ -28,6 +28,8 @@ from teleop_core.stability import (
     stability_map,
 )
 
+pytestmark = pytest.mark.slow  # long runs: CI runs them once, not against the wheel
+
 SECONDS = 2.0
 
 

@@ -13,6 +13,8 @@ import pytest
 from teleop_core import Teleoperator
 from teleop_core.safety import Watchdog
 
+pytestmark = pytest.mark.slow  # long runs: CI runs them once, not against the wheel
+
 AMPLITUDE = np.array([0.04] * 3 + [np.radians(15.0)] * 3)  # m, rad: each axis of the hand
 
 
