@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import socket
 from pathlib import Path
 
 import numpy as np
@@ -41,3 +42,10 @@ def random_q(rng: np.random.Generator, arm: str) -> np.ndarray:
     """Joint angles drawn uniformly inside the arm's limits."""
     lim = np.asarray(load_spec(arm)["dh"]["qlim"])
     return rng.uniform(lim[:, 0], lim[:, 1])
+
+
+def free_port() -> int:
+    """A TCP port on loopback that nothing listens on now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]

@@ -10,7 +10,6 @@ from __future__ import annotations
 import contextlib
 import io
 import json
-import socket
 
 import numpy as np
 import pytest
@@ -18,13 +17,8 @@ from viser._gui_handles import GuiEvent
 from viser._scene_handles import TransformControlsEvent
 
 from app.cli import build, parser
+from conftest import free_port
 from teleop_core.scene_file import MAX_BYTES
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def api(method, *args, **kwargs):

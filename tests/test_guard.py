@@ -3,19 +3,13 @@
 from __future__ import annotations
 
 import math
-import socket
 
 import pytest
 import viser
 from viser import _messages
 
 from app.guard import Guard, install
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from conftest import free_port
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import socket
 import threading
 import time
 import uuid
@@ -25,12 +24,7 @@ from websockets.sync.client import connect
 
 import app.viewer as viewer
 from app.cli import build
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from conftest import free_port
 
 
 class Client:
