@@ -877,11 +877,11 @@ class Teleoperator:
         """The second look: a loop far past its stability bound whose torques the motors'
         limits hold back. The port check above watches the law alone, and the limits hide
         such a loop from it (they, not the law, then put the energy in); but its torques
-        then slew at their rate limit back and forth on nearly every tick: every gain at its
-        maximum does so on all of them, ordinary motion on a few in a hundred at most
-        (``tests/test_safety.py`` runs a minute of it). Stop when the
-        torque-rate limit has acted on more than ``CHATTER[1]`` of the ticks for
-        ``CHATTER[0]`` s."""
+        then slew at their rate limit back and forth on nearly every tick (every gain at its
+        maximum: on all of them), where ordinary motion meets that limit only now and then
+        (``tests/test_safety.py`` and ``tests/test_watchdog.py`` run minutes of it without a
+        stop). Stop when the torque-rate limit has acted on more than ``CHATTER[1]`` of the
+        ticks for ``CHATTER[0]`` s."""
         ticks, self._rate_limited = self._rate_limited, 0
         window, share = CHATTER
         self._chatter.append(ticks * self._control_period / max(dt, 1e-12))
