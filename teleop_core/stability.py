@@ -229,8 +229,8 @@ MEASURED = """measured at the defaults (MuJoCo 4.1.0, K_ps in N/m, brackets to 1
   3        53k    68k-74k             74k-81k
   4        39k    51k-56k             51k-56k
   4.5        0    43k-47k             43k-47k
-  5          0    none (below 100)    33k-36k
-  6          0    none (below 100)    18k-20k
+  5          0    none (below 100)    30k-33k
+  6          0    none (below 100)    20k-22k
   8          0    none (below 100)    7.0k-7.6k
   10, 20     0    none (below 100)    below 100
 From about 5 ms the master's wrist rings under its damping alone (a limit cycle at
