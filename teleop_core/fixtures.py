@@ -26,7 +26,8 @@ operator feels ``alpha s K`` per metre of commanded penetration.
 
 A command is kept on the face it entered through, like a god-object proxy (Zilles and
 Salisbury 1995), so it cannot pop through a thin box however hard the hand pushes;
-the face is let go when the command leaves the face's side extent or backs out.
+the face is let go when the command backs out of it (depth 0), not sooner, so that the
+command never jumps (past the box's side the held face acts as its plane).
 Pure numpy.
 """
 
@@ -60,11 +61,15 @@ class Projection(NamedTuple):
 
 
 def _box_face(local: np.ndarray, half: np.ndarray, face):
-    """Depth of a box-local point behind a face, or None if it is not held by that face."""
+    """Depth of a box-local point behind a held face, or None once it has backed out.
+
+    The face holds the command until its depth is back to zero, also past the face's side
+    extent: letting it go deeper would make the command jump out by the depth, the wall's
+    spring vanish and the coupling's stretch by as much (the soak at 177 s: 41 mm behind a
+    face, the box's edge passed, 0.87 J made in one tick at any control period). Held, the
+    command is the projection onto the face's plane, continuous, and its force the
+    gradient of the wall's energy."""
     axis, sign = face
-    others = [j for j in range(3) if j != axis]
-    if np.any(np.abs(local[others]) > half[others]):
-        return None
     depth = half[axis] - sign * local[axis]
     return depth if depth > 0.0 else None
 
