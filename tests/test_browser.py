@@ -59,7 +59,8 @@ def screenshot(page) -> np.ndarray:
 
     from PIL import Image
 
-    return np.asarray(Image.open(BytesIO(page.screenshot())).convert("RGB"))
+    # software WebGL on a busy 2-core machine can take tens of seconds for one frame
+    return np.asarray(Image.open(BytesIO(page.screenshot(timeout=120_000))).convert("RGB"))
 
 
 @pytest.fixture(scope="module")
@@ -108,7 +109,8 @@ def test_the_page_shows_both_arms(page, tmp_path):
     # the operator's station is left of the remote site, as the scene places them
     assert np.median(master[:, 1]) < np.median(slave[:, 1])
     page.screenshot(
-        path=str(SCREENSHOT if os.environ.get("TELEOP_SCREENSHOT") else tmp_path / "page.png")
+        path=str(SCREENSHOT if os.environ.get("TELEOP_SCREENSHOT") else tmp_path / "page.png"),
+        timeout=120_000,
     )
 
 
