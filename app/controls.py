@@ -6,7 +6,7 @@ control's value back later: each callback checks the value it was sent (``number
 ``choice``, ``flag``) against the app's own ranges (``GAIN_SLIDERS``, ``VIEW_RANGES``),
 stores or commands it, and then writes the value in force back into the control
 (``show``), so that every client sees the truth. The view settings the render loop
-uses live in ``ViewState``, here, not in viser's handles.
+uses live in ``ViewState``, here (one per tab), not in viser's handles.
 """
 
 from __future__ import annotations
@@ -86,11 +86,10 @@ def flag(value, name: str) -> bool:
 
 @dataclass
 class ViewState:
-    """The view settings the render loop draws with (shared by every visitor)."""
+    """One browser tab's view settings (``app.tab_view``): each tab has its own."""
 
     arrow_mm_per_N: float = 10.0
     show_outline: bool = False
-    preset: str = "Free motion"
 
 
 _quiet = threading.local()
@@ -112,6 +111,17 @@ def writing() -> bool:
     return getattr(_quiet, "active", False)
 
 
+def show_in_force(pairs, only=None) -> None:
+    """``show`` each (control, value in force) of ``pairs``; with ``only``, that control alone.
+
+    A callback writes back only its own control: one that wrote back all of them could
+    overwrite a value another control has just been sent, before that control's own
+    callback (on another of viser's threads) has read it."""
+    for handle, value in pairs:
+        if only is None or handle._impl.uuid == only._impl.uuid:
+            show(handle, value)
+
+
 def show(handle, value) -> None:
     """Write the value in force into a control (viser sends it only if it differs)."""
     with writing_back():
@@ -125,4 +135,4 @@ def show(handle, value) -> None:
 
 
 __all__ = ["GAIN_SLIDERS", "RANGES", "ViewState", "choice", "flag", "number", "numbers",
-           "show", "unit_wxyz", "writing", "writing_back"]  # fmt: skip
+           "show", "show_in_force", "unit_wxyz", "writing", "writing_back"]  # fmt: skip

@@ -31,8 +31,9 @@ behaviours of viser 1.1.1 (``_gui_api.py``, ``_scene_api.py``; see
 
 A refused update is answered, to its sender only, with the value in force, so its
 control shows the truth; the other clients never saw it. Each kind of refusal is
-logged once and counted in ``Guard.refused``. Controls made with ``client.gui`` (per
-client) are not looked up and pass unchecked: the app makes none.
+logged once and counted in ``Guard.refused``. A control made with ``client.gui`` (one
+tab's own, such as the app's View controls) is looked up in that client's registry and
+checked the same way; another client cannot reach it (viser ignores the uuid there).
 """
 
 from __future__ import annotations
@@ -101,12 +102,20 @@ class Guard:
         self.max_upload_bytes = max_upload_bytes
         self.refused: Counter[str] = Counter()
 
-    def check(self, message) -> tuple[str | None, object]:
+    def _control(self, client_id, uid):
+        """The control ``uid`` as client ``client_id`` sees it: the server's or its own."""
+        handle = self.server.gui._gui_input_handle_from_uuid.get(uid)
+        if handle is None:
+            client = self.server.get_clients().get(client_id)
+            if client is not None:
+                handle = client.gui._gui_input_handle_from_uuid.get(uid)
+        return handle
+
+    def check(self, message, client_id=None) -> tuple[str | None, object]:
         """(why the message must be dropped or None, the control it aimed at or None)."""
-        controls = self.server.gui._gui_input_handle_from_uuid
         kind = type(message)
         if kind is _messages.GuiUpdateMessage:
-            handle = controls.get(message.uuid)
+            handle = self._control(client_id, message.uuid)
             updates = message.updates
             if not isinstance(updates, dict) or set(updates) != {"value"}:
                 return "a GUI update of something other than value", handle
@@ -114,7 +123,7 @@ class Guard:
                 return None, None  # viser ignores it
             return check_value(handle, updates["value"]), handle
         if kind is _messages.FileTransferStartUpload:
-            handle = controls.get(message.source_component_uuid)
+            handle = self._control(client_id, message.source_component_uuid)
             if not isinstance(handle, GuiUploadButtonHandle):
                 return "an upload to a control that is not an upload button", None
             size, parts = message.size_bytes, message.part_count
@@ -134,7 +143,7 @@ class Guard:
         dispatch = interface._handle_incoming_message
 
         async def guarded(client_id, message) -> None:
-            why, handle = self.check(message)
+            why, handle = self.check(message, client_id)
             if (
                 why is None
                 and type(message) in ACTS

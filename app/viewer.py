@@ -7,7 +7,7 @@ the latest snapshot, moves viser nodes inside ``server.atomic()``.
 
 No client can corrupt what the app runs on: each callback checks the value it was sent
 (``app.controls``) and writes the value in force back into its control; the render loop
-reads the app's own ``ViewState``, never a control; any error in a command, an upload
+reads the app's own state, never a control (view settings are per tab: ``app.tab_view``); any error in a command, an upload
 or a frame is reported and the simulation runs on. ``app.guard`` refuses, before viser
 acts on them, the messages the browser never sends.
 """
@@ -27,10 +27,11 @@ from mjviser import ViserMujocoScene
 from viser._gui_handles import UploadedFile
 
 from app import controls as c
-from app.controls import GAIN_SLIDERS, ViewState, show
+from app.controls import GAIN_SLIDERS
 from app.presets import PRESETS, preset
 from app.realtime import RealTimeLoop
 from app.studies import OneAtATime
+from app.tab_view import TabViews
 from app.walls_panel import WallsPanel
 from teleop_core import euler_parameters as ep
 from teleop_core.scene_file import MAX_BYTES, apply_scene, parse_scene, scene_to_json
@@ -43,14 +44,7 @@ RENDER_HZ = 30.0
 CATCH_UP = 8  # late frames the render loop makes up for (a quarter of a second)
 PLOT_EVERY = 3  # frames between plot updates: 10 Hz is smooth, and a third of the traffic
 PLOT_SECONDS = 10.0
-MIN_ARROW = 0.005  # m: arrows shorter than this on screen are hidden
 MASTER_REACH = (0.12, 0.60)  # m from the master's shoulder: where the gizmo may go
-COLORS = {
-    "reflected": (220, 40, 40),
-    "hand": (40, 110, 230),
-    "contact": (240, 150, 20),
-    "artificial": (150, 60, 220),
-}
 ABOUT = """\
 **Stiffness control of teleoperators with redundant, dissimilar kinematics**
 
@@ -77,12 +71,10 @@ class TeleopApp(WallsPanel):
     def __init__(self, tele, server: viser.ViserServer, loop: RealTimeLoop):
         self.tele, self.server, self.loop = tele, server, loop
         self._stop = threading.Event()
-        self.view = ViewState()
+        self.preset_name = PRESETS[0]
         self._study = OneAtATime("stability-map")
         self._frame_errors: set[str] = set()
         self._script: tuple[float, np.ndarray, np.ndarray, float, float] | None = None
-        self._arrow_counts: dict[str, int] = {}
-        self._arrows: dict[str, viser.ArrowsHandle] = {}
         self._history = deque(maxlen=int(PLOT_SECONDS * RENDER_HZ))
         self._status_at = 0.0
         self.frames = 0  # scene updates published, for the real-time measurement
@@ -127,10 +119,6 @@ class TeleopApp(WallsPanel):
                                           thickness=0.004)  # fmt: skip
         self.command = s.add_icosphere("/commanded", radius=0.02, color=(120, 90, 230),
                                        opacity=0.4, position=home.commanded_position)  # fmt: skip
-        self.outline = s.add_line_segments("/workspace", self._workspace_outline(),
-                                           (120, 120, 140), thickness=0.003, visible=False)  # fmt: skip
-        for name in ("reflected", "hand", "contact", "artificial"):
-            self._set_arrows(name, np.zeros((0, 2, 3)))
         # From in front of both arms, the operator's station on the left, aimed a little
         # right of centre so the control panel does not cover the slave.
         self.server.initial_camera.position = (2.9, 0.8, 1.7)
@@ -157,23 +145,6 @@ class TeleopApp(WallsPanel):
             pts = centre + radius * ring
             segments.append(np.stack([pts[:-1], pts[1:]], 1))
         return np.concatenate(segments)
-
-    def _set_arrows(self, name: str, points: np.ndarray) -> None:
-        """Show arrows (N, 2, 3); a new handle only when N changes."""
-        n = len(points)
-        handle = self._arrows.get(name)
-        if handle is not None and self._arrow_counts.get(name) == n:
-            if n:
-                handle.points = points
-            return
-        if handle is not None:
-            handle.remove()
-        shown = points if n else np.zeros((1, 2, 3)) + [[[0, 0, 0], [0, 0, 1e-6]]]
-        self._arrows[name] = self.server.scene.add_arrows(
-            f"/forces/{name}", shown.astype(np.float32), COLORS[name], shaft_radius=0.006,
-            head_radius=0.016, head_length=0.035, visible=bool(n),
-        )  # fmt: skip
-        self._arrow_counts[name] = n
 
     # ------------------------------------------------------------------------- GUI
     def _build_gui(self, home) -> None:
@@ -213,9 +184,9 @@ class TeleopApp(WallsPanel):
         with gui.add_folder("Presets"):
             self.preset = gui.add_dropdown("Preset", PRESETS, initial_value=PRESETS[0])
             self.preset.on_update(self._input(
-                lambda v: setattr(self.view, "preset", c.choice(v, "preset", PRESETS))))  # fmt: skip
+                lambda v: setattr(self, "preset_name", c.choice(v, "preset", PRESETS))))  # fmt: skip
             gui.add_button("Apply preset").on_click(
-                act(lambda _: self._apply_preset(self.view.preset))
+                act(lambda _: self._apply_preset(self.preset_name))
             )
             self.preset_note = gui.add_markdown("")
         with gui.add_folder("Gains"):
@@ -237,13 +208,9 @@ class TeleopApp(WallsPanel):
                 lambda v: self.tele.set_mode(redundancy=c.choice(v, "redundancy", REDUNDANCIES))))  # fmt: skip
             self.scale = gui.add_slider("Position scale s", 0.5, 4.0, 0.1, self.tele.mapping.scale)
             self.scale.on_update(self._input(self._set_scale))
-        with gui.add_folder("View"):
-            self.arrow_scale = gui.add_slider("Arrow length (mm per N)", 1.0, 50.0, 1.0,
-                                              self.view.arrow_mm_per_N)  # fmt: skip
-            self.arrow_scale.on_update(self._input(lambda v: setattr(
-                self.view, "arrow_mm_per_N", c.number(v, "arrow_mm_per_N"))))  # fmt: skip
-            self.show_outline = gui.add_checkbox("Show the master's workspace at the slave", False)
-            self.show_outline.on_update(self._input(self._set_outline))
+        # each tab's own View controls go in here as it connects (app.tab_view)
+        self.tabs = TabViews(self.server, gui.add_folder("View (this tab only)"),
+                             self._workspace_outline, self._input)  # fmt: skip
         with gui.add_folder("Scene file"):
             gui.add_button("Download scene (JSON)").on_click(act(self._download_scene))
             self.upload = gui.add_upload_button("Load scene (JSON)", mime_type="application/json")
@@ -318,13 +285,14 @@ class TeleopApp(WallsPanel):
 
     def _input(self, apply, write_back=None):
         """A control's callback: ``apply(value sent)`` checks and commands it; then the value
-        in force goes back into the control(s), so every client sees the truth."""
+        in force goes back into that control, so every client sees the truth (``write_back(only=
+        control)``; by default ``_show_in_force``)."""
 
         def callback(event) -> None:
             if c.writing():  # the app's own write-back: nothing to do
                 return
             self._command(apply, event.target.value, event=event)
-            (write_back or self._show_in_force)()
+            (write_back or self._show_in_force)(only=event.target)
 
         return callback
 
@@ -420,31 +388,28 @@ class TeleopApp(WallsPanel):
 
     def _set_scale(self, value) -> None:
         self.tele.set_mapping(scale=c.number(value, "scale"))
-        self.outline.points = self._workspace_outline()
+        self.tabs.move_outline()
 
-    def _set_outline(self, value) -> None:
-        self.view.show_outline = c.flag(value, "show the workspace")
-        self.outline.visible = self.view.show_outline
-
-    def _show_in_force(self) -> None:
-        """Write the settings in force into every control (a no-op where they agree)."""
+    def _show_in_force(self, only=None) -> None:
+        """Write the settings in force into every control, or ``only`` that one (a no-op
+        where they agree)."""
         tele, g = self.tele, self.tele.gains
-        for name, handle in self.gain_inputs.items():
-            show(handle, float(g.K_pselb[2] if name == "K_pselb" else getattr(g, name)))
-        show(self.force_limit, float(tele.limits.reflected_force))
-        show(self.period, round(tele.control_period * 1e3, 3))
-        show(self.orientation, tele.orientation)
-        show(self.redundancy, tele.redundancy)
-        show(self.scale, float(tele.mapping.scale))
-        show(self.clutch, bool(tele.clutched))
-        show(self.arrow_scale, float(self.view.arrow_mm_per_N))
-        show(self.show_outline, bool(self.view.show_outline))
-        show(self.preset, self.view.preset)
+        gains = [(handle, float(g.K_pselb[2] if name == "K_pselb" else getattr(g, name)))
+                 for name, handle in self.gain_inputs.items()]  # fmt: skip
+        c.show_in_force(gains + [
+            (self.force_limit, float(tele.limits.reflected_force)),
+            (self.period, round(tele.control_period * 1e3, 3)),
+            (self.orientation, tele.orientation),
+            (self.redundancy, tele.redundancy),
+            (self.scale, float(tele.mapping.scale)),
+            (self.clutch, bool(tele.clutched)),
+            (self.preset, self.preset_name),
+        ], only)  # fmt: skip
 
     def _sync_controls(self) -> None:
         """Show the Teleoperator's settings in the GUI (after a preset or a scene file)."""
         self._show_in_force()
-        self.outline.points = self._workspace_outline()
+        self.tabs.move_outline()
         self._sync_walls()
 
     def _apply_scene(self, scene) -> None:
@@ -563,28 +528,15 @@ class TeleopApp(WallsPanel):
         s = self.tele.state
         xpos, xmat, mocap_pos, mocap_quat = self.tele.body_poses()
         self.mj_scene.update_from_arrays(xpos[None], xmat[None], mocap_pos[None], mocap_quat[None])
-        per_newton = self.view.arrow_mm_per_N * 1e-3
         handle = s.master.tool_position
-
-        def arrows(origins, forces) -> np.ndarray:
-            origins, forces = np.reshape(origins, (-1, 3)), np.reshape(forces, (-1, 3)) * per_newton
-            keep = np.linalg.norm(forces, axis=1) >= MIN_ARROW
-            return np.stack([origins[keep], origins[keep] + forces[keep]], axis=1)
-
         with self.server.atomic():
             self.ghost.position = s.hand_target_position
             self.spring.points = np.array([[handle, s.hand_target_position]], dtype=np.float32)
             self.command.position = s.commanded_position
-            self._set_arrows("reflected", arrows(handle, s.reflected_wrench[:3]))
-            self._set_arrows("hand", arrows(handle, s.hand_wrench[:3]))
-            self._set_arrows("contact", arrows([c.point for c in s.contacts] or np.zeros((0, 3)),
-                                               [c.force for c in s.contacts] or np.zeros((0, 3))))  # fmt: skip
-            art = s.artificial_contacts
-            self._set_arrows("artificial", arrows([c.point for c in art] or np.zeros((0, 3)),
-                                                  [c.force for c in art] or np.zeros((0, 3))))  # fmt: skip
             self._record(s)
             if self.frames % PLOT_EVERY == 0:
                 self._update_plots()
+            self.tabs.draw(s)
         self.frames += 1
         now = time.perf_counter()
         if now - self._status_at > 0.5:

@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 
 from app import controls as c
-from app.controls import show
 
 COLORS = {"environment": (150, 120, 90), "artificial": (120, 90, 230)}
 
@@ -60,8 +59,8 @@ class WallsPanel:
                  f"{w.stiffness:.0f} N/m" for i, w in walls.items()]  # fmt: skip
         self.wall_list.content = "\n".join(lines) if lines else "No walls."
 
-    def _show_wall(self, wall_id: int) -> None:
-        """Write the wall in force into its box, gizmo and controls."""
+    def _show_wall(self, wall_id: int, only=None) -> None:
+        """Write the wall in force into its box, gizmo and controls (or ``only`` that control)."""
         wall, parts = self.tele.walls.get(wall_id), self._walls.get(wall_id)
         if wall is None or parts is None:
             return
@@ -71,9 +70,9 @@ class WallsPanel:
         box.dimensions = tuple(np.minimum(size, 4.0))  # draw a half-space as a 4 m slab
         if not _same_pose(gizmo, wall.center, wall.wxyz):
             gizmo.position, gizmo.wxyz = wall.center, wall.wxyz
-        for field, handle in inputs.items():
-            value = getattr(wall, field)
-            show(handle, tuple(map(float, value)) if field == "size" else float(value))
+        c.show_in_force([(handle, tuple(map(float, getattr(wall, field))) if field == "size"
+                          else float(getattr(wall, field))) for field, handle in inputs.items()],
+                        only)  # fmt: skip
 
     def _make_wall(self, wall_id: int, wall) -> dict:
         s, gui = self.server.scene, self.server.gui
@@ -118,7 +117,7 @@ class WallsPanel:
 
         for field, handle in inputs.items():
             handle.on_update(self._input(lambda v, f=field: edit(f, v),
-                                         write_back=lambda: self._show_wall(wall_id)))  # fmt: skip
+                                         write_back=lambda only: self._show_wall(wall_id, only)))  # fmt: skip
         delete.on_click(self._action(lambda e: (self._command(self.tele.remove_wall, wall_id,
                                                               event=e), self._sync_walls())))  # fmt: skip
         return {"box": box, "gizmo": gizmo, "folder": folder, "inputs": inputs}

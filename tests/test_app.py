@@ -18,7 +18,7 @@ from viser._scene_handles import TransformControlsEvent
 
 from app.cli import build
 from app.presets import PRESETS
-from conftest import free_port
+from conftest import Client, free_port
 
 
 @pytest.fixture(scope="module")
@@ -127,12 +127,17 @@ def test_share_links_are_refused(running):
 
 
 def test_a_frame_draws_arrows_for_every_force(running):
-    tele, _, _, app, _ = running
-    app._apply_preset("Push into a wall")
-    time.sleep(3.0)
-    app.render()
-    assert app._arrow_counts["contact"] >= 1
-    assert app._arrow_counts["reflected"] == 1 and app._arrow_counts["hand"] == 1
+    tele, _, _, app, port = running
+    client = Client(port)
+    try:
+        app._apply_preset("Push into a wall")
+        time.sleep(3.0)
+        app.render()
+        counts = client.tab(app).counts
+        assert counts["contact"] >= 1
+        assert counts["reflected"] == 1 and counts["hand"] == 1
+    finally:
+        client.close()
     assert "real-time factor" in app.status_line(tele.state)
     app._apply_preset("Free motion")
 

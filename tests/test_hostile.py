@@ -15,79 +15,12 @@ import threading
 import time
 import uuid
 
-import msgspec
 import numpy as np
 import pytest
-import viser
-import zstandard
-from websockets.sync.client import connect
 
 import app.viewer as viewer
 from app.cli import build
-from conftest import free_port
-
-
-class Client:
-    """One websocket client: sends messages, and records everything the server sends."""
-
-    def __init__(self, port: int, camera: bool = True):
-        self.ws = connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"],
-                          max_size=None, open_timeout=30)  # fmt: skip
-        self.messages: list[dict] = []
-        self._lock = threading.Lock()
-        self._closed = threading.Event()
-        self._thread = threading.Thread(target=self._read, daemon=True)
-        self._thread.start()
-        # viser counts a client as connected once it reports its camera, as a browser does
-        if camera:
-            self.send("ViewerCameraMessage", wxyz=[1.0, 0, 0, 0], position=[3.0, 0, 1], fov=1.0,
-                      near=0.01, far=100.0, image_height=600, image_width=800,
-                      look_at=[0.0, 0, 0], up_direction=[0.0, 0, 1])  # fmt: skip
-
-    def _read(self) -> None:
-        unzip = zstandard.ZstdDecompressor()
-        while not self._closed.is_set():
-            try:
-                raw = self.ws.recv(timeout=0.5)
-            except TimeoutError:
-                continue
-            except Exception:  # noqa: BLE001 - closed
-                return
-            size, packed = int.from_bytes(raw[:8], "little"), int.from_bytes(raw[8:16], "little")
-            inner = unzip.decompress(raw[16 : 16 + packed], max_output_size=size)
-            with self._lock:
-                self.messages.extend(msgspec.msgpack.decode(inner)["messages"])
-
-    def send(self, kind: str, **fields) -> None:
-        self.ws.send(msgspec.msgpack.encode({"type": kind, **fields}))
-
-    def value(self, uid: str):
-        """The latest value the server told this client for control ``uid``."""
-        latest = None
-        with self._lock:
-            for m in self.messages:
-                if m.get("uuid") != uid:
-                    continue
-                if m["type"] == "GuiUpdateMessage" and "value" in m["updates"]:
-                    latest = m["updates"]["value"]
-                elif "value" in m and m["type"] != "GuiUpdateMessage":
-                    latest = m["value"]
-        return latest
-
-    def orientation(self, name: str):
-        with self._lock:
-            found = [m["wxyz"] for m in self.messages
-                     if m["type"] == "SetOrientationMessage" and m.get("name") == name]  # fmt: skip
-        return np.asarray(found[-1]) if found else None
-
-    def notifications(self) -> list[str]:
-        with self._lock:
-            return [f"{m['props']['title']}: {m['props']['body']}" for m in self.messages
-                    if m["type"] == "NotificationShowMessage"]  # fmt: skip
-
-    def close(self) -> None:
-        self._closed.set()
-        self.ws.close()
+from conftest import Client, free_port
 
 
 def study_stub(*_args, **_kwargs):
@@ -229,13 +162,49 @@ def test_sliders_that_lie(running, value):
 
 def test_an_upload_aimed_at_a_slider(running):
     tele, server, loop, app, hostile, observer = running
-    before, view = snapshot(tele), app.arrow_scale.value
-    upload(hostile, uid(app.arrow_scale), b'{"walls": []}')
+    mine = hostile.tab(app)
+    before, view = snapshot(tele), mine.state.arrow_mm_per_N
+    upload(hostile, uid(mine.arrow_scale), b'{"walls": []}')
     time.sleep(0.5)
-    assert app.arrow_scale.value == view, app.arrow_scale.value
+    assert mine.state.arrow_mm_per_N == view and mine.arrow_scale.value == view
     assert snapshot(tele) == before
     assert_still_running(tele, loop, app)  # frames are drawn
-    assert_sees(observer, app.arrow_scale, view)
+    assert_sees(hostile, mine.arrow_scale, view)
+
+
+def test_each_tab_has_its_own_view_settings(running):
+    """One tab's arrow length and outline are its own: the other tab's settings, controls
+    and arrows do not change, and one client cannot reach another's controls."""
+    tele, server, loop, app, hostile, observer = running
+    mine, theirs = hostile.tab(app), observer.tab(app)
+    assert mine is not theirs and uid(mine.arrow_scale) != uid(theirs.arrow_scale)
+    hostile.send("GuiUpdateMessage", uuid=uid(mine.arrow_scale), updates={"value": 40.0})
+    hostile.send("GuiUpdateMessage", uuid=uid(mine.show_outline), updates={"value": True})
+    hostile.send("GuiUpdateMessage", uuid=uid(theirs.arrow_scale), updates={"value": 2.0})
+    hostile.send("GuiUpdateMessage", uuid=uid(mine.arrow_scale), updates={"value": math.nan})
+    assert wait_for(lambda: mine.state.arrow_mm_per_N == 40.0 and mine.state.show_outline)
+    time.sleep(0.3)
+    assert theirs.state.arrow_mm_per_N == 10.0 and not theirs.state.show_outline
+    assert mine.outline.visible and not theirs.outline.visible
+    assert_sees(hostile, mine.arrow_scale, 40.0)
+    assert_sees(observer, theirs.arrow_scale, 10.0)
+    assert observer.value(uid(mine.arrow_scale)) is None  # never even told of it
+    # the same hand force, drawn 4 times as long in the tab that asked for it
+    tele.set_hand_target(tele.state.hand_target_position + [0.0, 0.0, 0.1],
+                         tele.state.hand_target_wxyz)  # fmt: skip
+    time.sleep(0.5)
+    app.render()
+    length = {}
+    for name, view in (("mine", mine), ("theirs", theirs)):
+        (arrow,) = view._arrows["hand"].points
+        length[name] = np.linalg.norm(arrow[1] - arrow[0])
+    assert length["theirs"] > 0.01
+    assert length["mine"] == pytest.approx(4.0 * length["theirs"], rel=0.02), length
+    app._home_target()
+    hostile.send("GuiUpdateMessage", uuid=uid(mine.arrow_scale), updates={"value": 10.0})
+    hostile.send("GuiUpdateMessage", uuid=uid(mine.show_outline), updates={"value": False})
+    assert wait_for(lambda: mine.state.arrow_mm_per_N == 10.0 and not mine.state.show_outline), (
+        mine.state, mine.show_outline._impl.value)
 
 
 def test_attribute_injection_does_not_detach_a_control(running):
