@@ -109,17 +109,17 @@ def build(host: str, port: int, scene: Path | None = None, control_period: float
 
 
 def _kernels_cached() -> bool:
-    """Whether numba's cache holds compiled kernels (``@njit(cache=True)`` writes them next to
-    the source, or under ``NUMBA_CACHE_DIR``); they may still be stale."""
+    """Whether numba's cache holds the compiled tick (``@njit(cache=True)`` writes it next to
+    the source, or under ``NUMBA_CACHE_DIR``); it may still be stale."""
     import numba
 
-    from teleop_core import kernels
+    from teleop_core import tick
 
-    beside = Path(kernels.__file__).parent / "__pycache__"
-    if beside.is_dir() and next(beside.glob("kernels.*.nbi"), None):
+    beside = Path(tick.__file__).parent / "__pycache__"
+    if beside.is_dir() and next(beside.glob("tick.*.nbi"), None):
         return True
     chosen = Path(numba.config.CACHE_DIR) if numba.config.CACHE_DIR else None
-    return bool(chosen and chosen.is_dir() and next(chosen.rglob("kernels.*.nbi"), None))
+    return bool(chosen and chosen.is_dir() and next(chosen.rglob("tick.*.nbi"), None))
 
 
 @contextlib.contextmanager

@@ -1,7 +1,7 @@
 """The bilateral stiffness controllers, the redundancy torque and the hand (Jansen et al. 1990).
 
-Pure numpy. Every pose here is already in the slave's base frame: the master's tool
-pose and Jacobian have been through ``WorkspaceMapping`` (DESIGN.md section 2).
+Every pose here is already in the slave's base frame: the master's tool pose and
+Jacobian have been through ``WorkspaceMapping`` (DESIGN.md section 2).
 
     e     = [x_s - x_m; de]                                 eqs 11-12, 16-17
     e_dot = J_s qd_s - J_m qd_m,  J = blockdiag(I3, W) J_fr    eqs 20-21
@@ -13,6 +13,16 @@ Both controller torques are the exact gradient of the coupling potential
 ``1/2 e^T K_pm e`` (the slave's scaled by 1/alpha) plus damping on ``e_dot``.
 ``W`` takes the sign of the reported ``de``: flipping both leaves every torque
 unchanged (DESIGN.md, eq 21).
+
+The two controllers run on their own sides of a ``Channel`` (``teleop_core.channel``).
+The master's side sends its command: the mapped tool's pose ``(x_c, q_c)`` and velocity
+``(v_c, w_c) = (G J_c[:3] qd_m, J_c[3:] qd_m)``. The slave's side closes the error on it
+(``slave_coupling``: eqs 17 and 20) and sends back the coupling's wrench on the
+command, ``[F_pos; W^T F_rot]``; the master's side turns that into its torque
+(``master_torque``: eq 16, ``J_c^T`` of that wrench times alpha). Composed with no
+delay, they are eqs 16-17 exactly (``coupling``).
+
+Compiled with numba (``teleop_core.compiled``): the loop runs these functions.
 """
 
 from __future__ import annotations
@@ -23,19 +33,32 @@ import numpy as np
 
 from teleop_core import euler_angles as ea
 from teleop_core import euler_parameters as ep
+from teleop_core import mapping
+from teleop_core.compiled import jit, mm, mtv, mv, solve
 
 __all__ = [
+    "EULER_ANGLES",
+    "EULER_PARAMETERS",
     "Coupling",
     "coupling",
     "coupling_euler_angles",
     "damper_share",
+    "error_and_W",
+    "hand",
     "hand_energy",
     "hand_wrench",
     "held_spring",
+    "master_torque",
     "null_space_torque",
+    "orientation_error",
+    "orientation_gains",
     "redundancy_torque",
+    "slave_coupling",
     "spring_energy",
 ]
+
+EULER_PARAMETERS, EULER_ANGLES = 0, 1  # the orientation error, as the compiled code names it
+ANGLE_GAIN = 0.25  # Euler angles: per rad of angle error, a quarter of the per-de gain
 
 
 class Coupling(NamedTuple):
@@ -48,41 +71,224 @@ class Coupling(NamedTuple):
     master_wrench: np.ndarray  # (6,) the wrench tau_master exerts at the master's tool point
 
 
-def error_and_W(q_m, q_s) -> tuple[np.ndarray, np.ndarray]:
-    """The orientation error ``(de4, de)`` (eqs 11-12, short way round) and its W (eq 21).
+@jit
+def error_and_W(q_m, q_s):
+    """The orientation error ``de`` (3,) (eqs 11-12, short way round) and its W (eq 21).
 
     ``relative`` flips to ``de4 >= 0``; W flips with it, so ``d(de)/dt = W (w_s - w_m)``
-    still holds. Unit quaternions are trusted (this is the control loop's hot path).
+    still holds. Unit quaternions are trusted.
     """
     de, sign = ep.relative_unchecked(q_m, q_s)
     W = ep.w_matrix_unchecked(q_m, q_s)
-    return de, (W if sign > 0 else -W)
+    if sign < 0.0:
+        W = -W
+    return de[1:].copy(), W
 
 
-def _task_jacobian(J_fr: np.ndarray, W: np.ndarray, G=None) -> np.ndarray:
-    """Eq 20, ``blockdiag(I3, W) J_fr``, with the position rows optionally through G."""
-    J = np.empty_like(J_fr)
-    if G is None:
-        J[:3] = J_fr[:3]
-    else:
-        np.matmul(G, J_fr[:3], out=J[:3])
-    np.matmul(W, J_fr[3:], out=J[3:])
-    return J
+@jit
+def orientation_error(q_c, q_s, orientation):
+    """The orientation rows of ``e`` and each arm's rate matrix: ``(de, W_c, W_s)``.
+
+    ``EULER_PARAMETERS``: ``de`` of eq 11 and one W (eq 21) for both arms.
+    ``EULER_ANGLES`` (the comparison): ``phi_s - phi_c`` (ZYX) and each arm's own
+    ``E(phi)^-1``, singular at pitch +-90 deg (``euler_angles``).
+    """
+    if orientation == EULER_PARAMETERS:
+        de, W = error_and_W(q_c, q_s)
+        return de, W, W
+    phi_c = ea.from_matrix(ep.matrix_unchecked(q_c))
+    phi_s = ea.from_matrix(ep.matrix_unchecked(q_s))
+    return ea.angle_error(phi_c, phi_s), ea.rate_matrix_inverse(phi_c), ea.rate_matrix_inverse(phi_s)
 
 
-def _couple(e, J_m, qd_m, J_s, qd_s, K_p, K_v, alpha, W, G) -> Coupling:
-    e_dot = J_s @ qd_s - J_m @ qd_m
+@jit
+def slave_coupling(x_c, q_c, v_c, w_c, x_s, q_s, J_sfr, qd_s, K_p, K_v, orientation):
+    """Eq 17's coupling on the slave's side, against the command it received.
+
+    ``e = [x_s - x_c; de]``, ``e_dot = J_s qd_s - [v_c; W_c w_c]`` (eq 20, ``J_s`` =
+    ``blockdiag(I3, W_s) J_sfr``), ``F = K_p e + K_v e_dot`` (N; N m; gains (6,), as
+    ``orientation_gains`` gives them). Returns ``e``, ``e_dot``, ``F``,
+    the slave's torque ``-J_s^T F`` (n,) and the coupling's wrench on the command,
+    ``[F_pos; W_c^T F_rot]`` (6,), for the master's side.
+    """
+    de, W_c, W_s = orientation_error(q_c, q_s, orientation)
+    e = np.empty(6)
+    e[:3] = x_s - x_c
+    e[3:] = de
+    J_s = np.empty(J_sfr.shape)
+    J_s[:3] = J_sfr[:3]
+    J_s[3:] = mm(W_s, J_sfr[3:])
+    e_dot = mv(J_s, qd_s)
+    e_dot[:3] -= v_c
+    e_dot[3:] -= mv(W_c, w_c)
     F = K_p * e + K_v * e_dot
-    master_wrench = np.empty(6)
-    master_wrench[:3] = F[:3] if G is None else G.T @ F[:3]
-    master_wrench[3:] = W.T @ F[3:]
-    master_wrench *= alpha
-    return Coupling(e, e_dot, F, alpha * (J_m.T @ F), -(J_s.T @ F), W, master_wrench)
+    on_command = np.empty(6)
+    on_command[:3] = F[:3]
+    on_command[3:] = mtv(W_c, F[3:])
+    return e, e_dot, F, -mtv(J_s, F), on_command
+
+
+@jit
+def master_torque(on_command, G, fix_force, alpha, sR, R_o, J_mfr, hold):
+    """Eq 16 on the master's side, from the coupling's wrench on the command (received).
+
+    The wrench on the mapped tool is ``alpha [G^T f; m]`` plus the artificial walls'
+    force ``fix_force`` (``fixtures``; ``G`` the Jacobian of their projection); on the
+    master's own tool it is ``mapping.unmap_wrench`` of that, and the torque ``J_mfr^T``
+    of it (n,). While ``hold`` (the clutch) the master feels nothing. Returns the torque,
+    the reflected wrench and the artificial walls' part of it, both (6,) on the
+    master's tool in its base frame.
+    """
+    on_master = np.zeros(6)
+    artificial = np.zeros(6)
+    if not hold:
+        on_master[:3] = alpha * mtv(G, on_command[:3]) + fix_force
+        on_master[3:] = alpha * on_command[3:]
+        artificial[:3] = mtv(sR, fix_force)
+    reflected = mapping.unmap_wrench(on_master, sR, R_o)
+    return mtv(J_mfr, reflected), reflected, artificial
+
+
+@jit
+def redundancy_torque(J_elb, x_elb_des, x_elb, K_pselb, k_damp, qd_s):
+    """Eq 15: ``J_red^T K_pselb (x_elb_des - x_elb) - k_damp qd_s``.
+
+    ``J_elb`` (3, n) the elbow point's position Jacobian (the paper's ``J_red``
+    without its zero rows), ``K_pselb`` (3,) N/m the diagonal of a positive
+    semi-definite stiffness, ``k_damp`` N m s/rad. Returns (n,) N m.
+    """
+    return mtv(J_elb, K_pselb * (x_elb_des - x_elb)) - k_damp * qd_s
+
+
+@jit
+def null_space_torque(tau0, J, M):
+    """The dynamically consistent null-space projection of a joint torque (Khatib 1987).
+
+    ``N^T tau0`` with ``N^T = I - J^T Jbar^T``, ``Jbar = M^-1 J^T (J M^-1 J^T)^-1``: the
+    part of ``tau0`` that makes no acceleration at the task ``J`` (6, n). The paper
+    avoids this construction (a pseudoinverse); it is here for comparison.
+    """
+    Minv_JT = solve(M, J.T.copy())
+    Lambda_inv = mm(J, Minv_JT)
+    y = mtv(Minv_JT, tau0)
+    z = solve(Lambda_inv, y.reshape(-1, 1))[:, 0]
+    return tau0 - mtv(J, z)
+
+
+@jit
+def held_spring(force, peak):
+    """An isotropic spring's force ``f = k x`` (N, (3,)) held to the magnitude ``peak``
+    along its own direction; and whether that bound acted.
+
+    Held radially, ``f`` stays the exact gradient of a potential (``spring_energy``), so
+    the bounded spring is as passive as the linear one.
+    """
+    size = np.sqrt(force[0] * force[0] + force[1] * force[1] + force[2] * force[2])
+    if size <= peak:
+        return force, False
+    return force * (peak / size), True
+
+
+@jit
+def spring_energy(k, x, peak):
+    """The potential (J) of an isotropic spring of stiffness ``k`` stretched by ``x`` whose
+    force is held to ``peak`` (``held_spring``): ``1/2 k |x|^2`` up to ``|x| = peak / k``,
+    then ``peak (|x| - peak / 2k)``."""
+    r = np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+    if k * r <= peak:
+        return 0.5 * k * r * r
+    return peak * (r - 0.5 * peak / k)
+
+
+@jit
+def damper_share(spring, damper, peak):
+    """The largest ``c`` in [0, 1] with ``|spring + c damper| <= peak`` (given
+    ``|spring| <= peak``): how much of a damper's force fits under the bound. A damper
+    scaled by any such ``c`` still only dissipates."""
+    total = spring + damper
+    a = damper[0] * damper[0] + damper[1] * damper[1] + damper[2] * damper[2]
+    if total[0] * total[0] + total[1] * total[1] + total[2] * total[2] <= peak * peak or a == 0.0:
+        return 1.0
+    b = spring[0] * damper[0] + spring[1] * damper[1] + spring[2] * damper[2]
+    c = spring[0] * spring[0] + spring[1] * spring[1] + spring[2] * spring[2] - peak * peak
+    return max(0.0, (-b + np.sqrt(max(b * b - a * c, 0.0))) / a)
+
+
+@jit
+def hand(x_des, q_des, x_m, q_m, twist_m, K, B, peak):
+    """The operator's hand as a spring/dashpot on the master tool (eq 24), as strong as a
+    human's at most.
+
+    Returns the wrench the hand applies to the master at its tool, in the master's
+    base frame, ``[K (x_des - x_m) - B v; W_h^T K_rot de_h - B_rot omega]``; the hand
+    error ``e_h = [x_des - x_m; de_h]`` with ``de_h`` the Euler-parameter error of the
+    target relative to the master (eq 11); and whether the bound acted. The moment is
+    the exact gradient of ``1/2 K_rot |de_h|^2``. ``twist_m`` (6,) is the tool's
+    ``[v; omega]``; ``K``, ``B`` (6,) (isotropic, as ``Gains`` makes them).
+    ``peak`` (2,) = (force N, moment N m): a person pushes with some 100-200 N. Each
+    spring is held to its peak (``held_spring``; the moment's spring acts on ``de_h``,
+    and ``|W_h| = 1/2``, so it is held to twice the peak there), and its damper keeps
+    the share that fits under it (``damper_share``), so the bounded hand is still a
+    passive spring and damper. The master feels it through ``J_mfr^T`` (eq 23).
+    """
+    de, W = error_and_W(q_m, q_des)
+    e_h = np.empty(6)
+    e_h[:3] = x_des - x_m
+    e_h[3:] = de
+    force, held_f = held_spring(K[:3] * e_h[:3], peak[0])
+    spring_rot, held_m = held_spring(K[3:] * e_h[3:], 2.0 * peak[1])
+    moment = mtv(W, spring_rot)
+    damper = -B * twist_m
+    share_f = damper_share(force, damper[:3], peak[0])
+    share_m = damper_share(moment, damper[3:], peak[1])
+    wrench = np.empty(6)
+    wrench[:3] = force + share_f * damper[:3]
+    wrench[3:] = moment + share_m * damper[3:]
+    return wrench, e_h, held_f or held_m or share_f < 1.0 or share_m < 1.0
+
+
+@jit
+def hand_energy(e_h, K, peak):
+    """The hand springs' potential (J) at the hand error ``e_h`` (6,), with their forces held
+    to ``peak`` (2,) as in ``hand``: the hand's term of the Lyapunov function (eq 22)."""
+    return spring_energy(K[0], e_h[:3], peak[0]) + spring_energy(K[3], e_h[3:], 2.0 * peak[1])
+
+
+def orientation_gains(K, orientation: int) -> np.ndarray:
+    """A (6,) gain as the loop applies it in ``orientation``: for Euler angles, a quarter
+    on the orientation rows, so that per radian of angle error it matches the gain per
+    unit of ``de`` (``|de| ~ angle / 2``) for small angles."""
+    K = np.array(K, dtype=float)
+    if orientation == EULER_ANGLES:
+        K[3:] *= ANGLE_GAIN
+    return K
+
+
+# ------------------------------------------------------------ composed, for scripts and tests
+def _array(x, shape=None) -> np.ndarray:
+    a = np.ascontiguousarray(x, dtype=float)
+    return a if shape is None else a.reshape(shape)
+
+
+def _coupling(x_m, q_m, J_mfr, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v, alpha, G, orientation):
+    x_m, q_m, J_mfr, qd_m = _array(x_m), _array(q_m), _array(J_mfr), _array(qd_m)
+    G = np.eye(3) if G is None else _array(G)
+    twist = mv(J_mfr, qd_m)
+    e, e_dot, F, tau_s, on_command = slave_coupling(
+        x_m, q_m, mv(G, twist[:3]), twist[3:].copy(), _array(x_s), _array(q_s), _array(J_sfr),
+        _array(qd_s), _array(K_p), _array(K_v), orientation,
+    )  # fmt: skip
+    identity = np.eye(3)  # the pose is already mapped: no scale, no rotation back
+    tau_m, wrench, _ = master_torque(on_command, G, np.zeros(3), float(alpha), identity, identity,
+                                     J_mfr, False)  # fmt: skip
+    W = orientation_error(q_m, _array(q_s), orientation)[1]
+    return Coupling(e, e_dot, F, tau_m, tau_s, W, wrench)
 
 
 def coupling(x_m, q_m, J_mfr, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v, alpha: float,
              G=None) -> Coupling:  # fmt: skip
-    """Master and slave stiffness-control torques (eqs 16-17, 20-21).
+    """Master and slave stiffness-control torques (eqs 16-17, 20-21): both sides with no
+    channel between them.
 
     ``x_m`` (3,) m, ``q_m`` (4,) wxyz, ``J_mfr`` (6, n_m): the master's mapped tool pose
     and force-reflecting Jacobian; likewise the slave's. ``K_p``, ``K_v``: (6,) slave
@@ -91,12 +297,8 @@ def coupling(x_m, q_m, J_mfr, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v, alpha: floa
     (``fixtures.project``), the Jacobian of that move; the master's position rows
     become ``G J_mfr[:3]`` so the torque stays the gradient of the potential.
     """
-    de, W = error_and_W(q_m, q_s)
-    e = np.empty(6)
-    e[:3] = x_s - x_m
-    e[3:] = de[1:]
-    return _couple(e, _task_jacobian(J_mfr, W, G), qd_m, _task_jacobian(J_sfr, W), qd_s,
-                   K_p, K_v, alpha, W, G)  # fmt: skip
+    return _coupling(x_m, q_m, J_mfr, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v, alpha, G,
+                     EULER_PARAMETERS)  # fmt: skip
 
 
 def coupling_euler_angles(x_m, R_m, J_mfr, qd_m, x_s, R_s, J_sfr, qd_s, K_p, K_v, alpha: float,
@@ -105,152 +307,17 @@ def coupling_euler_angles(x_m, R_m, J_mfr, qd_m, x_s, R_s, J_sfr, qd_s, K_p, K_v
 
     ``e = [x_s - x_m; phi_s - phi_m]`` and each arm's orientation rows are its own
     analytic Jacobian ``E(phi)^-1 J_omega``, singular at pitch +-90 deg (see
-    ``euler_angles``). ``R_m``, ``R_s``: (3, 3) rotations; otherwise as ``coupling``.
+    ``euler_angles``). ``R_m``, ``R_s``: (3, 3) rotations; otherwise as ``coupling``,
+    with the gains used as given (the loop passes them through ``orientation_gains``).
     The ``W`` field holds the master's ``E^-1``.
     """
-    phi_m, phi_s = ea.from_matrix(R_m), ea.from_matrix(R_s)
-    Ei_m, Ei_s = ea.rate_matrix_inverse(phi_m), ea.rate_matrix_inverse(phi_s)
-    e = np.concatenate((x_s - x_m, ea.angle_error(phi_m, phi_s)))
-    return _couple(e, _task_jacobian(J_mfr, Ei_m, G), qd_m, _task_jacobian(J_sfr, Ei_s), qd_s,
-                   K_p, K_v, alpha, Ei_m, G)  # fmt: skip
-
-
-def redundancy_torque(J_elb, x_elb_des, x_elb, K_pselb, k_damp: float, qd_s) -> np.ndarray:
-    """Eq 15: ``J_red^T K_pselb (x_elb_des - x_elb) - k_damp qd_s``.
-
-    ``J_elb`` (3, n) the elbow point's position Jacobian (the paper's ``J_red``
-    without its zero rows), ``K_pselb`` (3,) N/m the diagonal of a positive
-    semi-definite stiffness, ``k_damp`` N m s/rad. Returns (n,) N m.
-    """
-    return J_elb.T @ (K_pselb * (x_elb_des - x_elb)) - k_damp * qd_s
-
-
-def null_space_torque(tau0, J, M) -> np.ndarray:
-    """The dynamically consistent null-space projection of a joint torque (Khatib 1987).
-
-    ``N^T tau0`` with ``N^T = I - J^T Jbar^T``, ``Jbar = M^-1 J^T (J M^-1 J^T)^-1``: the
-    part of ``tau0`` that makes no acceleration at the task ``J`` (6, n). The paper
-    avoids this construction (a pseudoinverse); it is here for comparison.
-    """
-    Minv_JT = np.linalg.solve(M, J.T)
-    J_bar = Minv_JT @ np.linalg.inv(J @ Minv_JT)
-    return tau0 - J.T @ (J_bar.T @ tau0)
-
-
-def held_spring(force, peak: float) -> tuple[np.ndarray, bool]:
-    """An isotropic spring's force ``f = k x`` (N, (3,)) held to the magnitude ``peak``
-    along its own direction; and whether that bound acted.
-
-    Held radially, ``f`` stays the exact gradient of a potential (``spring_energy``), so
-    the bounded spring is as passive as the linear one.
-    """
-    size = float(np.sqrt(force @ force))
-    if size <= peak:
-        return force, False
-    return force * (peak / size), True
-
-
-def spring_energy(k: float, x, peak: float) -> float:
-    """The potential (J) of an isotropic spring of stiffness ``k`` stretched by ``x`` whose
-    force is held to ``peak`` (``held_spring``): ``1/2 k |x|^2`` up to ``|x| = peak / k``,
-    then ``peak (|x| - peak / 2k)``."""
-    r = float(np.sqrt(np.dot(x, x)))
-    if k * r <= peak:
-        return 0.5 * k * r * r
-    return peak * (r - 0.5 * peak / k)
-
-
-def damper_share(spring, damper, peak: float) -> float:
-    """The largest ``c`` in [0, 1] with ``|spring + c damper| <= peak`` (given
-    ``|spring| <= peak``): how much of a damper's force fits under the bound. A damper
-    scaled by any such ``c`` still only dissipates."""
-    total = spring + damper
-    a = damper @ damper
-    if total @ total <= peak * peak or a == 0.0:
-        return 1.0
-    b, c = spring @ damper, spring @ spring - peak * peak
-    return float(max(0.0, (-b + np.sqrt(max(b * b - a * c, 0.0))) / a))
+    return _coupling(x_m, ep.from_matrix(R_m), J_mfr, qd_m, x_s, ep.from_matrix(R_s), J_sfr,
+                     qd_s, K_p, K_v, alpha, G, EULER_ANGLES)  # fmt: skip
 
 
 def hand_wrench(x_des, q_des, x_m, q_m, twist_m, K, B,
                 peak=(np.inf, np.inf)) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """The operator's hand as a spring/dashpot on the master tool (eq 24), as strong as a
-    human's at most.
-
-    Returns the wrench the hand applies to the master at its tool, in the master's
-    base frame, ``[K (x_des - x_m) - B v; W_h^T K_rot de_h - B_rot omega]``, and the hand
-    error ``e_h = [x_des - x_m; de_h]`` with ``de_h`` the Euler-parameter error of the
-    target relative to the master (eq 11). The moment is the exact gradient of
-    ``1/2 K_rot |de_h|^2``. ``twist_m`` (6,) is the tool's ``[v; omega]``; ``K``, ``B`` (6,)
-    (isotropic: the same for x, y and z, as ``Gains`` makes them).
-    ``peak`` = (force N, moment N m): a person pushes with some 100-200 N. Each spring is
-    held to its peak (``held_spring``; the moment's spring acts on ``de_h``, and
-    ``|W_h| = 1/2``, so it is held to twice the peak there), and its damper keeps the
-    share that fits under it (``damper_share``), so the bounded hand is still a passive
-    spring and damper. The master feels it through ``J_mfr^T`` (eq 23).
-    """
-    de, W = error_and_W(q_m, q_des)
-    e_h = np.empty(6)
-    e_h[:3] = x_des - x_m
-    e_h[3:] = de[1:]
-    force, _ = held_spring(K[:3] * e_h[:3], peak[0])
-    spring_rot, _ = held_spring(K[3:] * e_h[3:], 2.0 * peak[1])
-    moment = W.T @ spring_rot
-    damper = -B * twist_m
-    wrench = np.empty(6)
-    wrench[:3] = force + damper_share(force, damper[:3], peak[0]) * damper[:3]
-    wrench[3:] = moment + damper_share(moment, damper[3:], peak[1]) * damper[3:]
+    """``hand`` for any array-likes (unit quaternions): the hand's wrench and its error."""
+    wrench, e_h, _ = hand(_array(x_des), _array(q_des), _array(x_m), _array(q_m),
+                          _array(twist_m), _array(K), _array(B), _array(peak))  # fmt: skip
     return wrench, e_h
-
-
-def hand_energy(e_h, K, peak=(np.inf, np.inf)) -> float:
-    """The hand springs' potential (J) at the hand error ``e_h`` (6,), with their forces held
-    to ``peak`` as in ``hand_wrench``: the hand's term of the Lyapunov function (eq 22)."""
-    return spring_energy(K[0], e_h[:3], peak[0]) + spring_energy(K[3], e_h[3:], 2.0 * peak[1])
-
-
-def law_reference(x_c, q_c, J_c, G, hold, fix_force, qd_m, x_s, q_s, J_s, qd_s, K_p, K_v, alpha,
-                  x_m, q_m, J_mfr, x_des, q_des, K_h, B_h, peak_h, J_elb, x_elb, x_elb_des, K_elb,
-                  k_damp, grav_m, grav_s, sR, R_o,
-                  orientation: str = "euler_parameters"):  # fmt: skip
-    """One tick's control law composed from the functions above: the reference that
-    ``kernels.law`` is tested against, and the path for ``orientation="euler_angles"``.
-
-    Arguments and results as ``kernels.law``: the command (mapped, moved out of the
-    artificial walls by G, or held by the clutch), both arms, the hand's target, the
-    elbow and the gravity torques; ``peak_h`` the hand's (force N, moment N m). Returns
-    tau_master, tau_slave, tau_hand, e, e_dot, F_hand, e_h, reflected, artificial
-    (wrenches on the master's tool, its base frame) and whether the hand's bound acted.
-    """
-    J_cmd = np.zeros_like(J_c) if hold else J_c
-    if orientation == "euler_parameters":
-        c = coupling(x_c, q_c, J_cmd, qd_m, x_s, q_s, J_s, qd_s, K_p, K_v, alpha, G)
-    else:  # rad of angle error: a quarter of the per-de gain matches for small angles
-        K_p, K_v = K_p.copy(), K_v.copy()
-        K_p[3:] *= 0.25
-        K_v[3:] *= 0.25
-        c = coupling_euler_angles(x_c, ep.matrix_unchecked(q_c), J_cmd, qd_m, x_s,
-                                  ep.matrix_unchecked(q_s), J_s, qd_s, K_p, K_v, alpha, G)  # fmt: skip
-    on_master = np.zeros(6)
-    if not hold:
-        on_master = c.master_wrench.copy()
-        on_master[:3] += fix_force
-    reflected = np.concatenate((sR.T @ on_master[:3], R_o.T @ on_master[3:]))
-    artificial = np.zeros(6)
-    if not hold:
-        artificial[:3] = sR.T @ fix_force
-    tau_master = J_mfr.T @ reflected + grav_m
-    tau_red = redundancy_torque(J_elb, x_elb_des, x_elb, K_elb, k_damp, qd_s)
-    tau_slave = c.tau_slave + grav_s + tau_red
-    F_hand, e_h = hand_wrench(x_des, q_des, x_m, q_m, J_mfr @ qd_m, K_h, B_h, peak_h)
-    return (tau_master, tau_slave, J_mfr.T @ F_hand, c.error, c.error_rate, F_hand, e_h,
-            reflected, artificial, hand_limited(F_hand, e_h, K_h, peak_h))  # fmt: skip
-
-
-def hand_limited(F_hand, e_h, K, peak) -> bool:
-    """Whether ``hand_wrench``'s bound acted: a spring held, or its wrench at the peak."""
-    at_peak = (np.linalg.norm(F_hand[:3]) >= peak[0] * (1.0 - 1e-12)
-               or np.linalg.norm(F_hand[3:]) >= peak[1] * (1.0 - 1e-12))  # fmt: skip
-    held = (np.linalg.norm(K[:3] * e_h[:3]) > peak[0]
-            or np.linalg.norm(K[3:] * e_h[3:]) > 2.0 * peak[1])  # fmt: skip
-    return bool(at_peak or held)

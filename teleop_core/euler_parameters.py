@@ -25,6 +25,8 @@ import math
 
 import numpy as np
 
+from teleop_core.compiled import jit, mm
+
 __all__ = [
     "canonical",
     "conjugate",
@@ -150,10 +152,11 @@ def w_matrix(q_m, q_s) -> np.ndarray:
     return w_matrix_unchecked(_quaternion(q_m, "q_m"), _quaternion(q_s, "q_s"))
 
 
-# The same equations without input checks, for the control loop's hot path: unit
-# quaternions (any indexable of 4 floats) and rotation matrices are trusted.
+# The same equations without input checks, compiled: the code the control loop runs
+# (``teleop_core.tick``). Unit quaternions ((4,) arrays) and rotation matrices are trusted.
 
 
+@jit
 def matrix_unchecked(q) -> np.ndarray:
     """Eq 5 written out entry by entry (as printed in the paper); q must be unit."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -166,6 +169,7 @@ def matrix_unchecked(q) -> np.ndarray:
     )
 
 
+@jit
 def from_matrix_unchecked(R) -> np.ndarray:
     """Shepperd's method on a trusted rotation matrix; canonical (w >= 0)."""
     r00, r01, r02 = float(R[0, 0]), float(R[0, 1]), float(R[0, 2])
@@ -194,6 +198,7 @@ def from_matrix_unchecked(R) -> np.ndarray:
     return np.array([q[0] / n, q[1] / n, q[2] / n, q[3] / n])
 
 
+@jit
 def relative_unchecked(q_m, q_s) -> tuple[np.ndarray, float]:
     """Eqs 11-12 on trusted unit quaternions: ``([de4, de], sign)``, with ``sign = -1``
     when the short way round flipped eq 11's result (so W must flip with it)."""
@@ -208,10 +213,11 @@ def relative_unchecked(q_m, q_s) -> tuple[np.ndarray, float]:
     return np.array([de4, d1, d2, d3]), 1.0
 
 
+@jit
 def w_matrix_unchecked(q_m, q_s) -> np.ndarray:
     """Eq 21 (corrected) on trusted unit quaternions, without the short-way flip."""
     m4, m1, m2, m3 = q_m[0], q_m[1], q_m[2], q_m[3]
     s4, s1, s2, s3 = q_s[0], q_s[1], q_s[2], q_s[3]
     A = np.array([[s4, s3, -s2], [-s3, s4, s1], [s2, -s1, s4]])  # eS4 I - skew(eS)
     B = np.array([[m4, m3, -m2], [-m3, m4, m1], [m2, -m1, m4]])  # eM4 I - skew(eM)
-    return 0.5 * (np.outer((s1, s2, s3), (m1, m2, m3)) + A @ B)
+    return 0.5 * (np.outer(np.array([s1, s2, s3]), np.array([m1, m2, m3])) + mm(A, B))

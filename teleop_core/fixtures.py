@@ -28,7 +28,9 @@ A command is kept on the face it entered through, like a god-object proxy (Zille
 Salisbury 1995), so it cannot pop through a thin box however hard the hand pushes;
 the face is let go when the command backs out of it (depth 0), not sooner, so that the
 command never jumps (past the box's side the held face acts as its plane).
-Pure numpy.
+
+``project_walls`` is the compiled form the loop runs, on the walls stacked as arrays
+(``FixtureArrays``); ``project`` is the same for a tuple of ``Fixture``.
 """
 
 from __future__ import annotations
@@ -37,7 +39,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["Fixture", "Projection", "project"]
+from teleop_core.compiled import jit, mtv, mv
+
+__all__ = ["ACTIVE_SIZE", "Fixture", "FixtureArrays", "Projection", "project", "project_walls"]
+
+ACTIVE_SIZE = 11  # a row of ``project_walls``' ``active``: wall row, depth, n, point, force
 
 
 class Fixture(NamedTuple):
@@ -51,6 +57,30 @@ class Fixture(NamedTuple):
     damping: float  # N s/m
 
 
+class FixtureArrays(NamedTuple):
+    """Fixtures stacked for ``project_walls`` (k walls, in order)."""
+
+    center: np.ndarray  # (k, 3) m
+    rotation: np.ndarray  # (k, 3, 3)
+    half: np.ndarray  # (k, 3) m; ignored for a half-space
+    plane: np.ndarray  # (k,) bool: a half-space
+    stiffness: np.ndarray  # (k,) N/m
+    damping: np.ndarray  # (k,) N s/m
+
+    @classmethod
+    def of(cls, fixtures) -> FixtureArrays:
+        k = len(fixtures)
+        return cls(
+            np.array([f.center for f in fixtures], dtype=float).reshape(k, 3),
+            np.array([f.rotation for f in fixtures], dtype=float).reshape(k, 3, 3),
+            np.array([np.zeros(3) if f.half is None else f.half for f in fixtures],
+                     dtype=float).reshape(k, 3),  # fmt: skip
+            np.array([f.half is None for f in fixtures], dtype=np.bool_).reshape(k),
+            np.array([f.stiffness for f in fixtures], dtype=float).reshape(k),
+            np.array([f.damping for f in fixtures], dtype=float).reshape(k),
+        )
+
+
 class Projection(NamedTuple):
     point: np.ndarray  # (3,) x_c, the command moved out of every wall (m)
     G: np.ndarray | None  # (3, 3) d x_c / d x; None when no wall moved it (the identity)
@@ -60,61 +90,84 @@ class Projection(NamedTuple):
     active: tuple  # (wall_id, depth m, normal (3,), surface point (3,), wall force N) per wall
 
 
-def _box_face(local: np.ndarray, half: np.ndarray, face):
-    """Depth of a box-local point behind a held face, or None once it has backed out.
+@jit
+def _penetration(x, center, R, half, plane, face):
+    """(depth, outward normal, face axis, face sign) of the command in one wall; depth <= 0
+    outside. ``face`` (2,): the held face's (axis, sign), axis -1 for none.
 
-    The face holds the command until its depth is back to zero, also past the face's side
-    extent: letting it go deeper would make the command jump out by the depth, the wall's
-    spring vanish and the coupling's stretch by as much (the soak at 177 s: 41 mm behind a
-    face, the box's edge passed, 0.87 J made in one tick at any control period). Held, the
-    command is the projection onto the face's plane, continuous, and its force the
-    gradient of the wall's energy."""
-    axis, sign = face
-    depth = half[axis] - sign * local[axis]
-    return depth if depth > 0.0 else None
+    A held face holds the command until its depth is back to zero, also past the face's
+    side extent: letting it go deeper would make the command jump out by the depth, the
+    wall's spring vanish and the coupling's stretch by as much (the soak at 177 s: 41 mm
+    behind a face, the box's edge passed, 0.87 J made in one tick at any control period).
+    Held, the command is the projection onto the face's plane, continuous, and its force
+    the gradient of the wall's energy."""
+    local = mtv(R, x - center)
+    if plane:
+        return -local[2], R[:, 2].copy(), -1, 0.0
+    axis, sign = int(face[0]), face[1]
+    if axis < 0:
+        best = np.inf
+        for i in range(3):
+            margin = half[i] - abs(local[i])
+            if margin <= 0.0:
+                return 0.0, np.zeros(3), -1, 0.0
+            if margin < best:
+                best, axis = margin, i
+        sign = 1.0 if local[axis] >= 0.0 else -1.0
+    return half[axis] - sign * local[axis], sign * R[:, axis], axis, sign
 
 
-def _penetration(x: np.ndarray, f: Fixture, face):
-    """(depth, outward normal, face) of the command in one wall, or None outside."""
-    local = f.rotation.T @ (x - f.center)
-    if f.half is None:
-        depth = -local[2]
-        return (depth, f.rotation[:, 2], None) if depth > 0.0 else None
-    if face is None:
-        if np.any(np.abs(local) >= f.half):
-            return None
-        axis = int(np.argmin(f.half - np.abs(local)))
-        face = (axis, 1.0 if local[axis] >= 0.0 else -1.0)
-    depth = _box_face(local, f.half, face)
-    if depth is None:
-        return None
-    return depth, face[1] * f.rotation[:, face[0]], face
+@jit
+def project_walls(x, velocity, center, rotation, half, plane, stiffness, damping, alpha,
+                  faces, held, active):  # fmt: skip
+    """Move the commanded point ``x`` (m, (3,)) out of every artificial wall, in order.
+
+    ``velocity`` (m/s, (3,)) is the command's, for the walls' damping; walls as
+    ``FixtureArrays``; ``faces`` (k, 2) the faces held since the last tick (axis -1: none),
+    ``held`` (k, 2) receives this tick's; ``active`` (k, ACTIVE_SIZE) receives a row per
+    wall the command is in: its row, depth, normal, surface point and wall force (N).
+    Returns ``(x_c, G, force on the command (N), energy (J), rows of active)``.
+    """
+    point, G = x.copy(), np.eye(3)
+    force, energy, count = np.zeros(3), 0.0, 0
+    held[:, 0] = -1.0
+    held[:, 1] = 0.0
+    for w in range(center.shape[0]):
+        depth, n, axis, sign = _penetration(point, center[w], rotation[w], half[w], plane[w],
+                                            faces[w])  # fmt: skip
+        if depth <= 0.0:
+            continue
+        v = mv(G, velocity)
+        v_n = n[0] * v[0] + n[1] * v[1] + n[2] * v[2]
+        push = max(0.0, stiffness[w] * depth - damping[w] * v_n)  # N, in the slave's workspace
+        force += alpha * push * mtv(G, n)
+        energy += 0.5 * alpha * stiffness[w] * depth * depth
+        point = point + depth * n
+        G = G - np.outer(n, mtv(G, n))
+        held[w, 0], held[w, 1] = axis, sign
+        active[count, 0], active[count, 1] = w, depth
+        active[count, 2:5], active[count, 5:8], active[count, 8:11] = n, point, push * n
+        count += 1
+    return point, G, force, energy, count
 
 
 def project(x, velocity, fixtures, alpha: float, faces: dict | None = None) -> Projection:
-    """Move the commanded point ``x`` (m, (3,)) out of every artificial wall, in order.
-
-    ``velocity`` (m/s, (3,)) is the command's, for the walls' damping; ``faces`` the
-    faces held since the last tick (``Projection.faces`` of the previous call).
-    """
+    """``project_walls`` on a tuple of ``Fixture``: the command ``x`` (m, (3,)) moved out of
+    every artificial wall, in order; ``faces`` the faces held since the last tick
+    (``Projection.faces`` of the previous call)."""
     if not fixtures:
-        return Projection(x, None, np.zeros(3), 0.0, {}, ())
+        return Projection(np.asarray(x, dtype=float), None, np.zeros(3), 0.0, {}, ())
     faces = faces or {}
-    point, G = np.array(x, dtype=float), np.eye(3)
-    force, energy = np.zeros(3), 0.0
-    held, active = {}, []
-    for f in fixtures:
-        hit = _penetration(point, f, faces.get(f.wall_id))
-        if hit is None:
-            continue
-        depth, n, face = hit
-        v_n = n @ (G @ velocity)
-        push = max(0.0, f.stiffness * depth - f.damping * v_n)  # N, in the slave's workspace
-        force += alpha * push * (G.T @ n)
-        energy += 0.5 * alpha * f.stiffness * depth * depth
-        point = point + depth * n
-        G = G - np.outer(n, n @ G)
-        if face is not None:
-            held[f.wall_id] = face
-        active.append((f.wall_id, depth, n, point.copy(), push * n))
-    return Projection(point, G if active else None, force, energy, held, tuple(active))
+    k = len(fixtures)
+    given = np.array([faces.get(f.wall_id, (-1, 0.0)) for f in fixtures], dtype=float)
+    held, active = np.zeros((k, 2)), np.zeros((k, ACTIVE_SIZE))
+    velocity = np.zeros(3) if velocity is None else np.asarray(velocity, dtype=float)
+    point, G, force, energy, count = project_walls(
+        np.asarray(x, dtype=float), velocity, *FixtureArrays.of(fixtures), float(alpha), given,
+        held, active,
+    )  # fmt: skip
+    faces_out = {f.wall_id: (int(held[i, 0]), float(held[i, 1]))
+                 for i, f in enumerate(fixtures) if held[i, 0] >= 0}  # fmt: skip
+    rows = tuple((fixtures[int(a[0])].wall_id, float(a[1]), a[2:5].copy(), a[5:8].copy(),
+                  a[8:11].copy()) for a in active[:count])  # fmt: skip
+    return Projection(point, G if count else None, force, energy, faces_out, rows)

@@ -27,8 +27,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from teleop_core import euler_parameters as ep
+from teleop_core.compiled import jit, mm, mtv, mv
 
-__all__ = ["DEFAULT_SCALE", "WorkspaceMapping"]
+__all__ = ["DEFAULT_SCALE", "WorkspaceMapping", "map_pose", "unmap_wrench"]
 
 DEFAULT_SCALE = 2.0
 SCALE_RANGE = (0.1, 10.0)
@@ -97,3 +98,26 @@ class WorkspaceMapping:
         np.matmul(self._sR, J_mfr[:3], out=J[:3])
         np.matmul(self._R, J_mfr[3:], out=J[3:])
         return J
+
+
+@jit
+def map_pose(x_m, R_m, J_mfr, qd_m, offset, sR, R_o, R_tool):
+    """The master's tool in the slave's workspace: ``x' = o + s R_o x``, ``R' = R_o R R_t``,
+    the Jacobian's rows ``s R_o`` and ``R_o``; returns ``(x', R', q', J', twist' = J' qd)``
+    (``q'`` the canonical Euler parameters of ``R'``)."""
+    x = offset + mv(sR, x_m)
+    R = mm(mm(R_o, R_m), R_tool)
+    J = np.empty(J_mfr.shape)
+    J[:3] = mm(sR, J_mfr[:3])
+    J[3:] = mm(R_o, J_mfr[3:])
+    return x, R, ep.from_matrix_unchecked(R), J, mv(J, qd_m)
+
+
+@jit
+def unmap_wrench(wrench, sR, R_o):
+    """A wrench (6,) on the mapped tool as the same on the master's own tool,
+    ``[s R_o^T F; R_o^T M]``: the transpose of ``map_pose``'s Jacobian rows, so power is kept."""
+    out = np.empty(6)
+    out[:3] = mtv(sR, wrench[:3])
+    out[3:] = mtv(R_o, wrench[3:])
+    return out

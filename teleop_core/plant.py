@@ -19,7 +19,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from teleop_core import assets, kernels
+from teleop_core import assets
+from teleop_core import layout as lo
+from teleop_core.compiled import jit
+from teleop_core.gravity import MIXED, NONE, PLAIN, holding_torque
 from teleop_core.euler_parameters import from_matrix_unchecked
 
 __all__ = ["Arm", "Plant"]
@@ -288,25 +291,22 @@ class Arm:
         return self._M[np.ix_(self._dofs, self._dofs)]
 
     def gravity_torque(self) -> np.ndarray:
-        """Joint torque (N m) that holds the arm still against gravity, (n,).
+        """Joint torque (N m) that holds the arm still against gravity, (n,)
+        (``gravity.holding_torque``): zero for the counterbalanced master."""
+        d, j, b = self.data, self.joint_ids, self.body_ids
+        return holding_torque(self.gravity_code, d.xaxis[j], d.xanchor[j], d.subtree_com[b],
+                              self._subtree_mass, d.xipos[b], self._gravity_weight,
+                              self.model.opt.gravity)  # fmt: skip
 
-        What the actuators must supply: the part a counterbalance carries (MuJoCo
-        ``gravcomp``) is left out, so it is zero for the counterbalanced master.
-        For joint j, ``tau_j = -z_j . sum_{k >= j} (c_k - p_j) x m_k g``.
-        """
-        d = self.data
-        if self._gravity == "none":
-            return np.zeros(self.n)
-        anchors = d.xanchor[self.joint_ids]
-        if self._gravity == "plain":  # MuJoCo's subtree centres of mass carry the sums
-            return kernels.gravity(d.xaxis[self.joint_ids], anchors, d.subtree_com[self.body_ids],
-                                   self._subtree_mass, self.model.opt.gravity)  # fmt: skip
-        w = self._gravity_weight
-        mass_after = np.cumsum(w[::-1])[::-1]
-        moment_after = np.cumsum((w[:, None] * d.xipos[self.body_ids])[::-1], axis=0)[::-1]
-        lever = moment_after - mass_after[:, None] * anchors
-        # z . (l x g) = (z x l) . g
-        return -(np.cross(d.xaxis[self.joint_ids], lever) @ self.model.opt.gravity)
+    @property
+    def gravity_weight(self) -> np.ndarray:
+        """Each body's mass less the share its counterbalance carries (kg), (n,)."""
+        return self._gravity_weight.copy()
+
+    @property
+    def gravity_code(self) -> int:
+        """``gravity_kind`` as ``gravity`` numbers it (``NONE``, ``PLAIN``, ``MIXED``)."""
+        return {"none": NONE, "plain": PLAIN, "mixed": MIXED}[self._gravity]
 
 
 class Plant:
@@ -452,6 +452,15 @@ class Plant:
         jac(m, d, out[6:9], out[9:12], self.slave.tool_site_id)
         jac(m, d, out[12:15], None, self.slave.elbow_site_id)
 
+    def hold_torques(self, out: np.ndarray, drive_passive: bool = False) -> None:
+        """Hold one tick's torques (``out`` in ``layout.O_*``) until the next: the
+        controllers' through the motors, the hand's and the walls' as external joint
+        torques, and the master's passive joints' only when ``drive_passive``
+        (``actuate``)."""
+        d, m, s = self.data, self.master, self.slave
+        actuate(out, d.ctrl, d.qfrc_applied, m.dof_adr, m.actuator_ids, s.dof_adr,
+                s.actuator_ids, drive_passive)  # fmt: skip
+
     def clear_external(self) -> None:
         self.data.qfrc_applied[:] = 0.0
 
@@ -488,3 +497,24 @@ class Plant:
 
 
 PARKED = [0.0, 0.0, -100.0]  # where unused wall boxes wait, far below the floor
+
+
+@jit
+def actuate(out, ctrl, qfrc_applied, dofs_m, motors_m, dofs_s, motors_s, drive_passive):
+    """Hold one tick's torques: the controllers' through the motors (``ctrl``, clamped by
+    MuJoCo to their ranges; ``motors_*`` each joint's actuator, -1 for none), the hand's
+    (master) and the walls' (slave) as external joint torques (``qfrc_applied``), and a
+    passive master joint's law torque only when ``drive_passive`` (an idealised actuator,
+    as the stability proof assumes)."""
+    qfrc_applied[:] = 0.0
+    for j in range(dofs_m.shape[0]):
+        tau = out[lo.O_TAU_M + j]
+        if motors_m[j] >= 0:
+            ctrl[motors_m[j]] = tau
+        elif drive_passive:
+            qfrc_applied[dofs_m[j]] = tau
+        qfrc_applied[dofs_m[j]] += out[lo.O_TAU_H + j]
+    for j in range(dofs_s.shape[0]):
+        if motors_s[j] >= 0:
+            ctrl[motors_s[j]] = out[lo.O_TAU_S + j]
+        qfrc_applied[dofs_s[j]] += out[lo.O_TAU_ENV + j]

@@ -1,6 +1,6 @@
 """What keeps the loop safe: actuator and operator limits, and the energy watchdog.
 
-``Limits`` are the numbers the compiled ``kernels.limit`` enforces on every tick:
+``Limits`` are the numbers the compiled ``enforce`` enforces on every tick:
 joint torques (ROBOTS.md's ``tau_peak`` of the Kraft-style master, ``tau_max`` of
 the CESARm-style slave), how fast a torque may change (from zero to full in
 ``torque_rise_time``; Franka allows 1 N m/ms), the force reflected to the operator's
@@ -12,7 +12,7 @@ ROBOTS.md; the master's, which ROBOTS.md does not give, are an assumption in
 control law's port, built from the potential terms of the Lyapunov function of the
 paper's proof (eqs 22 and 28). The law is a set of virtual springs and dampers: the
 energy stored in its springs, plus the work its held torques have done on the arms
-(``kernels.limit``'s port work), less the energy the operator's commands put in, is
+(``enforce``'s port work), less the energy the operator's commands put in, is
 the excess X; a passive law never raises it. The port is every joint the law computes
 a torque for, the Kraft's passive wrist roll too: the plant drops that torque, after
 the law, but the coupling spring's energy still changes as the roll turns, by the work
@@ -32,18 +32,19 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from teleop_core import kernels
+from teleop_core import layout as lo
+from teleop_core.compiled import jit
 
-__all__ = ["LIMIT_NAMES", "Limits", "Watchdog", "active_limits"]
+__all__ = ["LIMIT_NAMES", "Limits", "Watchdog", "active_limits", "enforce"]
 
-# The limits that can act, by the bit ``kernels.limit`` sets, in the order they are shown.
+# The limits that can act, by the bit ``enforce`` sets, in the order they are shown.
 LIMIT_NAMES = {
-    kernels.LIMIT_TORQUE_MASTER: "master torque",
-    kernels.LIMIT_TORQUE_SLAVE: "slave torque",
-    kernels.LIMIT_TORQUE_RATE: "torque rate",
-    kernels.LIMIT_REFLECTED_FORCE: "reflected force",
-    kernels.LIMIT_VELOCITY: "joint velocity",
-    kernels.LIMIT_HAND: "hand force",
+    lo.LIMIT_TORQUE_MASTER: "master torque",
+    lo.LIMIT_TORQUE_SLAVE: "slave torque",
+    lo.LIMIT_TORQUE_RATE: "torque rate",
+    lo.LIMIT_REFLECTED_FORCE: "reflected force",
+    lo.LIMIT_VELOCITY: "joint velocity",
+    lo.LIMIT_HAND: "hand force",
 }
 
 
@@ -128,17 +129,17 @@ class Limits:
         return tuple(f.name for f in fields(cls))
 
     def pack(self) -> np.ndarray:
-        """The array ``kernels.limit`` reads (layout ``kernels.L_*``)."""
+        """The array ``enforce`` reads (layout ``lo.L_*``)."""
         tau = np.concatenate((self.torque_master, self.torque_slave))
         qd = np.concatenate((self.velocity_master, self.velocity_slave))
-        out = np.empty(kernels.L_SIZE)
-        out[kernels.L_TAU : kernels.L_TAU + 13] = tau
-        out[kernels.L_RATE : kernels.L_RATE + 13] = tau / self.torque_rise_time
-        out[kernels.L_QD : kernels.L_QD + 13] = qd
+        out = np.empty(lo.L_SIZE)
+        out[lo.L_TAU : lo.L_TAU + 13] = tau
+        out[lo.L_RATE : lo.L_RATE + 13] = tau / self.torque_rise_time
+        out[lo.L_QD : lo.L_QD + 13] = qd
         # N m s/rad: the safe stop's damping meets the torque limit at the speed limit, a
         # speed brake (acting on the speed above the limit) at twice it
-        out[kernels.L_DAMP : kernels.L_DAMP + 13] = tau / qd
-        out[kernels.L_FORCE] = self.reflected_force
+        out[lo.L_DAMP : lo.L_DAMP + 13] = tau / qd
+        out[lo.L_FORCE] = self.reflected_force
         return out
 
 
@@ -170,3 +171,92 @@ class Watchdog:
         self.excess = X - self.reference
         self.limit = self.threshold + self.relative * max(energy, 0.0)
         return self.excess > self.limit
+
+
+@jit
+def enforce(out, previous, has_previous, lim, T, scale, qpos, ints):
+    """The actuator and operator limits, and the safe stop, on one tick's torques in ``out``.
+
+    In this order, each on what the one before left:
+
+    1. the force reflected to the operator (``lo.O_REFL``): at most ``lim[lo.L_FORCE]`` N; the
+       master's law torque (``lo.O_TAU_M`` less gravity) and the reflected wrench are scaled
+       down together, so the operator feels at most that and the direction is kept;
+    2. the safe stop: the law's torques of both arms and the hand's scaled by ``scale``
+       (1 running, ramped to 0 when stopping), and damping ``-lim[lo.L_DAMP] qd`` added
+       while ``scale < 1``; gravity is always held;
+    3. joint velocities: above ``lim[lo.L_QD]`` a braking torque
+       ``-lim[lo.L_DAMP] (qd - qd_max sign qd)``;
+    4. joint torques: at most ``lim[lo.L_TAU]``;
+    5. torque rate: at most ``lim[lo.L_RATE] T`` from the torques applied last tick (the
+       ``out`` of that tick, ``previous``), when ``has_previous``.
+
+    Writes the torques applied into ``out`` (the law's into ``lo.O_LAW``), the bits
+    ``LIMIT_*`` of the limits that acted into ``out[lo.O_FLAGS]``, the joint angles into
+    ``lo.O_Q``, and into ``out[lo.O_PORT]`` the work (J) that the last tick's virtual elements
+    (the law less gravity and any null-space elbow torque, the hand, the walls) did on
+    the arms through their held torques: ``sum_j w_j (tau_law - g + tau_ext)_j (q_j -
+    q_j,last)``, exact for torques held over the tick, with the weights ``lim[lo.L_PORT]``
+    of the Lyapunov function (1 on the master, alpha on the slave). ``tau_law`` is the
+    law's torque before the limits, on every joint, the passive wrist roll's too (the
+    plant drops it, after the law): the coupling spring's energy changes with every
+    joint, so its port does too. The energy watchdog is built on it. ``ints`` as for
+    ``tick.evaluate``.
+    """
+    m0, s0 = ints[3], ints[5]
+    port = 0.0
+    for j in range(lo.NJ):
+        if j < lo.NM:
+            i, g, x, w_ext = m0 + j, lo.O_GRAV_M + j, lo.O_TAU_H + j, 1.0
+        else:
+            i, g, x, w_ext = s0 + j - lo.NM, lo.O_GRAV_S + j - lo.NM, lo.O_TAU_ENV + j - lo.NM, lim[lo.L_PORT + j]
+        out[lo.O_Q + j] = qpos[i]
+        if has_previous:
+            own = previous[lo.O_LAW + j] - previous[g]
+            if j >= lo.NM:
+                own -= previous[lo.O_TAU_NS + j - lo.NM]
+            held = lim[lo.L_PORT + j] * own + w_ext * previous[x]
+            port += held * (qpos[i] - previous[lo.O_Q + j])
+    out[lo.O_PORT] = port
+    flags = 0
+    F = out[lo.O_REFL : lo.O_REFL + 3]
+    f = math.sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2])
+    c = 1.0
+    if f > lim[lo.L_FORCE]:
+        c = lim[lo.L_FORCE] / f
+        flags |= lo.LIMIT_REFLECTED_FORCE
+    out[lo.O_REFL : lo.O_REFL + 6] *= c * scale
+    out[lo.O_ART : lo.O_ART + 6] *= c * scale
+    for j in range(lo.NM):
+        out[lo.O_TAU_H + j] *= scale
+    for j in range(lo.NJ):
+        if j < lo.NM:
+            k, g, qd, c_j = lo.O_TAU_M + j, out[lo.O_GRAV_M + j], out[lo.O_QDM + j], c
+        else:
+            k, g, qd, c_j = lo.O_TAU_S + j - lo.NM, out[lo.O_GRAV_S + j - lo.NM], out[lo.O_QDS + j - lo.NM], 1.0
+        law = out[k]
+        out[lo.O_LAW + j] = law
+        tau = g + c_j * scale * (law - g)
+        if scale < 1.0:
+            tau -= lim[lo.L_DAMP + j] * qd
+        qd_max = lim[lo.L_QD + j]
+        if qd > qd_max:
+            tau -= lim[lo.L_DAMP + j] * (qd - qd_max)
+            flags |= lo.LIMIT_VELOCITY
+        elif qd < -qd_max:
+            tau -= lim[lo.L_DAMP + j] * (qd + qd_max)
+            flags |= lo.LIMIT_VELOCITY
+        tau_max = lim[lo.L_TAU + j]
+        if tau > tau_max or tau < -tau_max:
+            tau = max(-tau_max, min(tau_max, tau))
+            flags |= lo.LIMIT_TORQUE_MASTER if j < lo.NM else lo.LIMIT_TORQUE_SLAVE
+        if has_previous:
+            step = lim[lo.L_RATE + j] * T
+            low, high = previous[k] - step, previous[k] + step
+            if tau > high or tau < low:
+                tau = max(low, min(high, tau))
+                flags |= lo.LIMIT_TORQUE_RATE
+        out[k] = tau
+    if out[lo.O_HAND_HELD] > 0.0:
+        flags |= lo.LIMIT_HAND
+    out[lo.O_FLAGS] = flags

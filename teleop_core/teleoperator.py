@@ -31,9 +31,12 @@ from typing import NamedTuple
 import numpy as np
 
 from teleop_core import euler_parameters as ep
-from teleop_core import kernels
-from teleop_core.controller import hand_energy, hand_wrench, law_reference, null_space_torque
-from teleop_core.fixtures import Fixture, project
+from teleop_core import layout as lo
+from teleop_core import tick
+from teleop_core.channel import Channel
+from teleop_core.controller import EULER_ANGLES, EULER_PARAMETERS, hand_energy, hand_wrench
+from teleop_core.controller import orientation_gains
+from teleop_core.fixtures import ACTIVE_SIZE, Fixture, FixtureArrays
 from teleop_core.gains import Gains
 from teleop_core.lyapunov import LyapunovTerms, lyapunov
 from teleop_core.mapping import DEFAULT_SCALE, WorkspaceMapping
@@ -49,6 +52,8 @@ MAX_PHYSICS_STEP = 0.5e-3  # s; the plant integrates at least this finely by def
 MAX_SUBSTEPS = 200
 ORIENTATIONS = ("euler_parameters", "euler_angles")
 REDUNDANCIES = ("elbow", "null_space", "off")
+ORIENTATION_CODES = {"euler_parameters": EULER_PARAMETERS, "euler_angles": EULER_ANGLES}
+REDUNDANCY_CODES = {"elbow": tick.ELBOW, "null_space": tick.NULL_SPACE, "off": tick.OFF}
 OFFSET_RATE = 0.1  # m/s: how fast a new mapping offset is ramped in, so nothing jumps
 _EYE3, _ZERO3 = np.eye(3), np.zeros(3)
 _NO_MASS = np.zeros((6, 6)), np.zeros((7, 7))
@@ -73,7 +78,7 @@ def _view(start: int, size: int):
 class _Evaluation:
     """Everything one pass of the control law computes at one instant (internal).
 
-    The vectors live in one array in ``kernels``' ``O_*`` layout (the compiled path
+    The vectors live in one array in ``layout``'s ``O_*`` (the compiled tick
     writes them in one go); the contacts are the environment kernel's buffers, read
     before the next tick.
     """
@@ -81,25 +86,27 @@ class _Evaluation:
     __slots__ = ("out", "count", "contact_walls", "contact_shapes", "contact_points",
                  "contact_forces", "contact_depth", "contact_k", "fixtures", "fixture_energy",
                  "faces", "names")  # fmt: skip
+    # ``fixtures``: (wall_id, depth, normal, surface point, force) per artificial wall the
+    # command is in; ``faces``: the faces it holds, for the next tick (``fixtures``)
 
-    tau_master, tau_slave = _view(kernels.O_TAU_M, 6), _view(kernels.O_TAU_S, 7)
-    tau_hand, tau_env = _view(kernels.O_TAU_H, 6), _view(kernels.O_TAU_ENV, 7)
-    error, error_rate = _view(kernels.O_E, 6), _view(kernels.O_EDOT, 6)
-    hand_wrench, hand_error = _view(kernels.O_FH, 6), _view(kernels.O_EH, 6)
-    reflected_wrench, artificial_wrench = _view(kernels.O_REFL, 6), _view(kernels.O_ART, 6)
-    mapped_position, mapped_wxyz = _view(kernels.O_XMAP, 3), _view(kernels.O_QMAP, 4)
-    elbow_error, commanded_position = _view(kernels.O_EELB, 3), _view(kernels.O_XCMD, 3)
-    qd_master, qd_slave = _view(kernels.O_QDM, 6), _view(kernels.O_QDS, 7)
+    tau_master, tau_slave = _view(lo.O_TAU_M, 6), _view(lo.O_TAU_S, 7)
+    tau_hand, tau_env = _view(lo.O_TAU_H, 6), _view(lo.O_TAU_ENV, 7)
+    error, error_rate = _view(lo.O_E, 6), _view(lo.O_EDOT, 6)
+    hand_wrench, hand_error = _view(lo.O_FH, 6), _view(lo.O_EH, 6)
+    reflected_wrench, artificial_wrench = _view(lo.O_REFL, 6), _view(lo.O_ART, 6)
+    mapped_position, mapped_wxyz = _view(lo.O_XMAP, 3), _view(lo.O_QMAP, 4)
+    elbow_error, commanded_position = _view(lo.O_EELB, 3), _view(lo.O_XCMD, 3)
+    qd_master, qd_slave = _view(lo.O_QDM, 6), _view(lo.O_QDS, 7)
 
-    law_master, law_slave = _view(kernels.O_LAW, 6), _view(kernels.O_LAW + 6, 7)
+    law_master, law_slave = _view(lo.O_LAW, 6), _view(lo.O_LAW + 6, 7)
 
     @property
     def limit_flags(self) -> int:
-        return int(self.out[kernels.O_FLAGS])
+        return int(self.out[lo.O_FLAGS])
 
     @property
     def port_work(self) -> float:
-        return float(self.out[kernels.O_PORT])
+        return float(self.out[lo.O_PORT])
 
     @property
     def contact_depths(self) -> tuple[float, ...]:
@@ -185,7 +192,6 @@ class Teleoperator:
             )
         self._orientation = _choice(orientation, "orientation", ORIENTATIONS)
         self._redundancy = _choice(redundancy, "redundancy", REDUNDANCIES)
-        kernels.warm_up()
         self._lock = threading.RLock()
         self._plant = Plant(scene, max_walls=max_walls)
         if (self._plant.master.n, self._plant.slave.n) != (6, 7):
@@ -210,23 +216,12 @@ class Teleoperator:
         self._geom_names = [self._plant.geom_name(g) for g in self._plant.slave.collision_geoms]
         self._shapes = self._slave_shapes()
         self._wall_ramps: dict[int, float] = {}  # wall id: when it started ramping in
-        self._slave_joints = self._plant.slave.joint_ids.astype(np.int64)
         self._rebuild_walls()
-        master, slave = self._plant.master, self._plant.slave
-        contiguous = all(np.all(np.diff(a.dof_adr) == 1) for a in (master, slave))
-        self._fast_plant = (master.aligned and slave.aligned and master.gravity_kind == "none"
-                            and slave.gravity_kind == "plain" and slave.n == 7 and contiguous)  # fmt: skip
         self._jac = np.zeros((15, self._plant.model.nv))
-        # kernels.actuate assumes the scene's motors: the master's, then the slave's seven
-        motors = np.concatenate((master.actuator_ids[master.actuated], slave.actuator_ids))
-        self._fast_actuation = contiguous and np.array_equal(
-            motors, np.arange(self._plant.model.nu)
-        )
-        self._ints = np.array([master.tool_site_id, slave.tool_site_id, slave.elbow_site_id,
-                               master.dof_adr[0], master.n, slave.dof_adr[0], slave.n,
-                               slave.elbow_joints, *slave.joint_ids, *slave.body_ids],
-                              dtype=np.int64)  # fmt: skip
-        self._limits = Limits.of(master, slave)
+        self._ints = tick.integers(self._plant)
+        self._channel = Channel()
+        self._no_mass = np.zeros((self._plant.slave.n, self._plant.slave.n))
+        self._limits = Limits.of(self._plant.master, self._plant.slave)
         self._watchdog = Watchdog()
         self._chatter: list[float] = []  # per look: the share of ticks rate-limited
         self._rate_limited = 0  # ticks since the last look on which the rate limit acted
@@ -603,15 +598,15 @@ class Teleoperator:
         self._elbow_target = self._plant.slave.elbow_position()
         self._offset_goal: np.ndarray | None = None  # an offset being ramped in
         self._hold = None
-        self._faces: dict = {}
+        self._faces: dict = {}  # wall id -> (axis, sign) of the face an artificial box holds
         self._energy_in = 0.0
         self._energy_since_tick = 0.0
         self._power_in = 0.0
         self._cache: _Evaluation | None = None
-        self._params: np.ndarray | None = None  # kernels.pack(...), rebuilt after a command
+        self._params: np.ndarray | None = None  # tick.pack(...), rebuilt after a command
         self._sensed = False
         self._previous: np.ndarray | None = None  # the last tick's out: the torques applied
-        self._port_work = 0.0  # J the virtual elements did on the arms (``kernels.limit``)
+        self._port_work = 0.0  # J the virtual elements did on the arms (``safety.enforce``)
         self._watchdog.rearm()
         self._chatter.clear()
         self._watch_at = 0.0
@@ -680,13 +675,10 @@ class Teleoperator:
             damping=np.array([[guard if w.kind == "artificial" else w.damping for _ in shapes]
                               for _, w in walls], dtype=float).reshape(-1, shapes.size),
         )  # fmt: skip
-        d, shapes, boxes = self._plant.data, self._shapes, self._wall_boxes
-        self._environment_args = (  # the arrays kernels.environment reads, around qd_slave
-            (d.geom_xpos, d.geom_xmat, shapes.geoms, shapes.half_length, shapes.radius,
-             shapes.moving, d.xaxis, d.xanchor, self._slave_joints),
-            (boxes.center, boxes.rotation, boxes.half, boxes.stiffness, boxes.damping,
-             boxes.covers, *self._contact_buffers),
-        )  # fmt: skip
+        shapes, boxes = self._shapes, self._wall_boxes
+        self._shape_args = (shapes.geoms, shapes.half_length, shapes.radius, shapes.moving)
+        self._wall_args = (boxes.center, boxes.rotation, boxes.half, boxes.stiffness,
+                           boxes.damping, boxes.covers)  # fmt: skip
         slave = self._plant.slave
         R_b, p_b = slave.base_rotation, slave.base_position
         self._fixtures = tuple(
@@ -701,6 +693,8 @@ class Teleoperator:
             for wall_id, w in self._walls.items()
             if w.kind == "artificial"
         )
+        self._fixture_arrays = (FixtureArrays.of(self._fixtures),
+                                [f.wall_id for f in self._fixtures])  # fmt: skip
 
     def _ramp(self, wall_id: int) -> float:
         """How far a wall placed into the slave has ramped its stiffness in (0 to 1)."""
@@ -730,7 +724,7 @@ class Teleoperator:
             self._rebuild_walls()
 
     def _pack_limits(self) -> None:
-        """The limits as ``kernels.limit`` reads them, with the brakes' and the safe stop's
+        """The limits as ``safety.enforce`` reads them, with the brakes' and the safe stop's
         damping (N m s/rad) kept below ``SAMPLED_DAMPING M_jj / T`` so that it is stable
         sampled."""
         lim = self._limits.pack()
@@ -738,14 +732,14 @@ class Teleoperator:
         self._plant.sense()  # the mass matrix at this instant (idempotent between ticks)
         inertia = np.concatenate((np.diag(master.mass_matrix()), np.diag(slave.mass_matrix())))
         stable = SAMPLED_DAMPING * inertia / self._control_period
-        damp = lim[kernels.L_DAMP : kernels.L_DAMP + 13]
+        damp = lim[lo.L_DAMP : lo.L_DAMP + 13]
         np.minimum(damp, stable, out=damp)
         # The law's port is every joint it computes a torque for, the passive roll's too:
         # the coupling's energy moves with that joint whether or not the plant applies the
         # torque (dropping it acts after the law, like the limits). Left out, the roll's
         # motion winding the coupling spring read as energy the law made.
-        lim[kernels.L_PORT : kernels.L_PORT + 6] = 1.0
-        lim[kernels.L_PORT + 6 : kernels.L_PORT + 13] = self._gains.alpha
+        lim[lo.L_PORT : lo.L_PORT + 6] = 1.0
+        lim[lo.L_PORT + 6 : lo.L_PORT + 13] = self._gains.alpha
         self._limit_pack = lim
         self._hand_peak = np.array([self._limits.hand_force, self._limits.hand_moment])
 
@@ -824,16 +818,7 @@ class Teleoperator:
         self._ramp_offset()
         ev = self._current()
         plant = self._plant
-        if self._fast_actuation:
-            d = plant.data
-            kernels.actuate(ev.out, d.ctrl, d.qfrc_applied, self._ints, plant.master.actuated,
-                            self._actuate_wrist_roll)  # fmt: skip
-        else:
-            plant.clear_external()
-            plant.master.apply_torque(ev.tau_master, drive_unactuated=self._actuate_wrist_roll)
-            plant.slave.apply_torque(ev.tau_slave)
-            plant.master.apply_external(ev.tau_hand)
-            plant.slave.apply_external(ev.tau_env)
+        plant.hold_torques(ev.out, self._actuate_wrist_roll)
         trouble = plant.advance(self._substeps)
         if trouble is not None:
             self._sensed = False
@@ -841,7 +826,7 @@ class Teleoperator:
                       " were a tick before, at rest. Lower the gains, the walls' stiffness or"
                       " the control period, then resume or reset")  # fmt: skip
         self._faces = ev.faces
-        self._rate_limited += ev.limit_flags & kernels.LIMIT_TORQUE_RATE > 0
+        self._rate_limited += ev.limit_flags & lo.LIMIT_TORQUE_RATE > 0
         self._previous = ev.out
         self._cache = None
         self._sensed = False
@@ -892,141 +877,55 @@ class Teleoperator:
                       " s (the loop chatters against the motors' limits); lower the gains or"
                       " the control period, then resume or reset")  # fmt: skip
 
-    def _fast(self) -> bool:
-        """Whether this instant can take the compiled path of ``kernels.evaluate``."""
-        return (self._fast_plant and self._orientation == "euler_parameters"
-                and self._hold is None and not self._fixtures)  # fmt: skip
-
-    def _evaluation(self, out: np.ndarray, fix=None) -> _Evaluation:
-        """Wrap a filled ``out`` array and this instant's contacts as an ``_Evaluation``."""
-        ev = _Evaluation()
-        ev.out = out
-        ev.fixtures, ev.fixture_energy, ev.faces = (
-            (fix.active, fix.energy, fix.faces) if fix else ((), 0.0, {})
-        )
-        self._environment(ev)
-        previous = self._previous
-        kernels.limit(out, out if previous is None else previous, previous is not None,
-                      self._limit_pack, self._control_period, self._stop_scale(),
-                      self._plant.data.qpos, self._ints)  # fmt: skip
-        return ev
-
-    def _evaluate_fast(self) -> _Evaluation:
-        """The same law as ``_evaluate``, in one compiled call (``kernels.evaluate``)."""
-        plant, d = self._plant, self._plant.data
-        plant.site_jacobians(self._jac)
+    def _parameters(self) -> np.ndarray:
+        """``tick.pack``'s parameters for the settings in force, made once per command."""
         if self._params is None:
-            g = self._gains
-            K_elb = self._K_elbow if self._redundancy != "off" else _ZERO3
-            x_des, q_des = self._target_in_master_base()
-            self._params = kernels.pack(
-                plant.master.base_position, plant.slave.base_position, self._mapping,
-                *self._K_slave, g.alpha, *self._K_hand, self._hand_peak, K_elb, g.k_damp,
-                self._elbow_target,
-                x_des, q_des, plant.slave.subtree_mass, plant.model.opt.gravity,
+            self._params = tick.pack(
+                self._plant, self._mapping, self._gains, ORIENTATION_CODES[self._orientation],
+                REDUNDANCY_CODES[self._redundancy], self._target_in_master_base(),
+                self._elbow_target, self._hand_peak, self._hold,
             )  # fmt: skip
-        out = np.empty(kernels.O_SIZE)
-        kernels.evaluate(d.site_xpos, d.site_xmat, d.qvel, self._jac, d.xaxis, d.xanchor,
-                         d.subtree_com, self._ints, self._params, out)  # fmt: skip
-        if self._redundancy == "null_space":
-            self._project_elbow(out, out[kernels.O_EELB : kernels.O_EELB + 3])
-        return self._evaluation(out)
-
-    def _project_elbow(self, out: np.ndarray, elbow_error: np.ndarray) -> None:
-        """Replace eq 15's spring in the slave torque by its null-space projection."""
-        slave = self._plant.slave
-        spring = slave.elbow_jacobian().T @ (self._K_elbow * elbow_error)
-        tau = out[kernels.O_TAU_S : kernels.O_TAU_S + 7]
-        projected = null_space_torque(spring, slave.tool_jacobian(), slave.mass_matrix())
-        tau += projected - spring
-        out[kernels.O_TAU_NS : kernels.O_TAU_NS + 7] = projected  # no potential: not watched
+        return self._params
 
     def _evaluate(self) -> _Evaluation:
-        if self._fast():
-            return self._evaluate_fast()
-        plant, g, mapping = self._plant, self._gains, self._mapping
-        master, slave = plant.master, plant.slave
-        qd_m, qd_s = master.qd, slave.qd
-        x_m, R_m = master.tool_frame()
-        x_s, R_s = slave.tool_frame()
-        q_m, q_s = kernels.quat_from_matrix(R_m), kernels.quat_from_matrix(R_s)
-        J_mfr, J_sfr = master.tool_jacobian(), slave.tool_jacobian()
-
-        # The master's tool in the slave's workspace, then out of the artificial walls.
-        x_mapped, _, q_mapped, J_mapped, v_mapped = kernels.map_master(
-            x_m, R_m, J_mfr, qd_m, mapping.offset, mapping.scaled_rotation, mapping.rotation_matrix,
-            mapping.tool_rotation_matrix,
-        )  # fmt: skip
-        hold = self._hold is not None
-        if hold:  # clutch: the slave holds, the master is let go
-            (x_cmd, q_cmd), fix = self._hold, project(self._hold[0], None, (), g.alpha)
-        else:
-            fix = project(x_mapped, v_mapped, self._fixtures, g.alpha, self._faces)
-            x_cmd, q_cmd = fix.point, q_mapped
-        G = _EYE3 if fix.G is None else fix.G
-
-        x_des, q_des = self._target_in_master_base()
-        x_elb, J_elb = slave.elbow_position(), slave.elbow_jacobian()
-        K_elb = self._K_elbow if self._redundancy != "off" else _ZERO3
-        K_p, K_v = self._K_slave
-        grav_m, grav_s = master.gravity_torque(), slave.gravity_torque()
-        args = (x_cmd, q_cmd, J_mapped, G, hold, fix.force, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v,
-                g.alpha, x_m, q_m, J_mfr, x_des, q_des, *self._K_hand, self._hand_peak, J_elb, x_elb,
-                self._elbow_target, K_elb, g.k_damp, grav_m, grav_s, mapping.scaled_rotation,
-                mapping.rotation_matrix)  # fmt: skip
-        if self._orientation == "euler_parameters":
-            law = kernels.law(*args)
-        else:
-            law = law_reference(*args, orientation=self._orientation)
-        out = np.empty(kernels.O_SIZE)
-        kernels.write_law(out, *law)
-        out[kernels.O_XMAP : kernels.O_XMAP + 3] = x_mapped
-        out[kernels.O_QMAP : kernels.O_QMAP + 4] = q_mapped
-        out[kernels.O_EELB : kernels.O_EELB + 3] = self._elbow_target - x_elb
-        out[kernels.O_QDM : kernels.O_QDM + 6] = qd_m
-        out[kernels.O_QDS : kernels.O_QDS + 7] = qd_s
-        out[kernels.O_XCMD : kernels.O_XCMD + 3] = x_cmd
-        out[kernels.O_GRAV_M : kernels.O_GRAV_M + 6] = grav_m
-        out[kernels.O_GRAV_S : kernels.O_GRAV_S + 7] = grav_s
-        out[kernels.O_TAU_NS : kernels.O_TAU_NS + 7] = 0.0
-        if self._redundancy == "null_space":
-            self._project_elbow(out, self._elbow_target - x_elb)
-        return self._evaluation(out, fix)
-
-    def _environment(self, ev: _Evaluation) -> None:
-        """Eq 28 at every slave geom inside a wall, and their joint torque through J^T (eq 25),
-        into ``ev`` (``kernels.environment``).
-
-        Environment walls act on every collision shape. Artificial walls guard the
-        slave's tool (every shape with ``covers="arm"``) with the same law, their
-        stiffness, and a damping of ``GUARD_DAMPING m / T``, with m the slave's lightest
-        Cartesian mass: the command stops at the surface, and this guard stops the
-        heavy slave there too instead of letting its momentum carry it in. The
-        sampled damping ratio ``B T / m`` of 1 (below 2) keeps the guard stable at every T.
-        """
-        tau = ev.out[kernels.O_TAU_ENV : kernels.O_TAU_ENV + 7]
+        """The whole law at this instant, in every mode: one call of ``tick.evaluate``."""
+        plant, d = self._plant, self._plant.data
+        plant.site_jacobians(self._jac)
+        null_space = self._redundancy == "null_space"
+        M_s = self._plant.slave.mass_matrix() if null_space else self._no_mass
+        fixtures, ids = self._fixture_arrays
+        k = len(ids)
+        faces = np.array([self._faces.get(i, (-1, 0.0)) for i in ids], dtype=float).reshape(k, 2)
+        held, active = np.zeros((k, 2)), np.zeros((k, ACTIVE_SIZE))
+        previous = self._previous
+        ev = _Evaluation()
+        ev.out = out = np.empty(lo.O_SIZE)
+        channel = self._channel
+        tick.evaluate(d.site_xpos, d.site_xmat, d.qvel, d.qpos, self._jac, d.xaxis, d.xanchor,
+                      d.subtree_com, d.xipos, d.geom_xpos, d.geom_xmat, M_s, self._ints,
+                      self._parameters(), fixtures, faces, held, active, self._shape_args,
+                      self._wall_args, self._contact_buffers,
+                      (channel.to_slave, channel.to_master, channel.heads),
+                      out if previous is None else previous, previous is not None,
+                      self._limit_pack, self._control_period, self._stop_scale(), out)  # fmt: skip
+        count = int(out[lo.O_FIX_COUNT])
+        ev.fixtures = tuple((ids[int(a[0])], float(a[1]), a[2:5].copy(), a[5:8].copy(),
+                             a[8:11].copy()) for a in active[:count])  # fmt: skip
+        ev.fixture_energy = float(out[lo.O_FIX_ENERGY])
+        ev.faces = {i: (int(held[r, 0]), float(held[r, 1])) for r, i in enumerate(ids)
+                    if held[r, 0] >= 0}  # fmt: skip
         boxes = self._wall_boxes
-        (
-            ev.contact_walls,
-            ev.contact_shapes,
-            ev.contact_points,
-            ev.contact_forces,
-            ev.contact_depth,
-        ) = self._contact_buffers
-        ev.contact_k, ev.names, ev.count = boxes.stiffness, (boxes.ids, self._geom_names), 0
-        if not self._walls:
-            tau[:] = 0.0
-            return
-        ev.count = kernels.environment(*self._environment_args[0], ev.qd_slave,
-                                       *self._environment_args[1], tau)  # fmt: skip
+        (ev.contact_walls, ev.contact_shapes, ev.contact_points, ev.contact_forces,
+         ev.contact_depth) = self._contact_buffers  # fmt: skip
+        ev.contact_k, ev.names = boxes.stiffness, (boxes.ids, self._geom_names)
+        ev.count = int(out[lo.O_CONTACTS])
+        return ev
 
     def _lyapunov(self, ev: _Evaluation, kinetic: bool = True) -> LyapunovTerms:
         """L at ``ev``; without the kinetic terms (left 0) when not ``kinetic``."""
         g, master, slave = self._gains, self._plant.master, self._plant.slave
         M_m, M_s = (master.mass_matrix(), slave.mass_matrix()) if kinetic else _NO_MASS
-        K_pm = g.alpha * g.stiffness_slave()
-        if self._orientation == "euler_angles":
-            K_pm[3:] *= 0.25
+        K_pm = g.alpha * orientation_gains(g.stiffness_slave(), ORIENTATION_CODES[self._orientation])
         elbow = np.asarray(g.K_pselb) if self._redundancy != "off" else np.zeros(3)
         return lyapunov(ev.qd_master, M_m, ev.qd_slave, M_s,
                         ev.error, K_pm, ev.hand_error, g.stiffness_hand(), ev.elbow_error,
@@ -1046,7 +945,7 @@ class Teleoperator:
 
         def world_pose(arm, x, q):
             p, R, aligned = frames[id(arm)]
-            wxyz = q if aligned else kernels.quat_from_matrix(R @ ep.matrix_unchecked(q))
+            wxyz = q if aligned else ep.from_matrix_unchecked(R @ ep.matrix_unchecked(q))
             return world_point(arm, x), frozen(wxyz)
 
         def world_vector(arm, v):

@@ -26,8 +26,9 @@ from typing import NamedTuple
 import numpy as np
 
 from teleop_core import euler_parameters as ep
+from teleop_core.compiled import jit, mv
 
-__all__ = ["Contact", "Wall", "contact_force", "point_in_box"]
+__all__ = ["Contact", "Wall", "box_distance", "box_normal", "contact_force", "point_in_box"]
 
 KINDS = ("environment", "artificial")
 COVERS = ("tool", "arm")
@@ -134,27 +135,56 @@ class Contact(NamedTuple):
     force: np.ndarray  # (3,) N, world, acting on the slave
 
 
-def contact_force(depth: float, normal_velocity: float, normal, stiffness: float, damping: float):
+@jit
+def contact_force(depth, normal_velocity, normal, stiffness, damping):
     """Eq 28: ``max(0, K d - B v_n) n`` (N) on the slave, pushing out along the unit normal only.
 
     ``depth`` d (m), ``normal_velocity`` v_n = n . v (m/s, positive moving out of the
-    wall), ``stiffness`` K (N/m), ``damping`` B (N s/m).
+    wall), ``normal`` (3,), ``stiffness`` K (N/m), ``damping`` B (N s/m).
     """
-    magnitude = stiffness * depth - damping * normal_velocity
-    return max(magnitude, 0.0) * np.asarray(normal)
+    return max(stiffness * depth - damping * normal_velocity, 0.0) * normal
 
 
-def point_in_box(point, center, rotation, half) -> tuple[float, np.ndarray]:
-    """Signed distance of a point to a box's surface (negative inside) and the outward face normal.
+@jit
+def box_distance(px, py, pz, center, R, half):
+    """Signed distance (m) of the point ``(px, py, pz)`` to a box's surface, negative inside
+    (``center`` (3,), axes ``R`` (3, 3), half edge lengths ``half`` (3,)); no allocation."""
+    dx, dy, dz = px - center[0], py - center[1], pz - center[2]
+    worst, s = -1e300, 0.0
+    for i in range(3):
+        q = abs(R[0, i] * dx + R[1, i] * dy + R[2, i] * dz) - half[i]
+        worst = max(worst, q)
+        if q > 0.0:
+            s += q * q
+    return worst if worst <= 0.0 else math.sqrt(s)
 
-    For a point inside, the normal is that of the nearest face: the direction in which
-    the point leaves the box soonest.
-    """
-    local = rotation.T @ (np.asarray(point) - center)
-    margin = half - np.abs(local)
-    k = int(np.argmin(margin))
-    normal = rotation[:, k] * (1.0 if local[k] >= 0 else -1.0)
-    if np.all(margin >= 0):
-        return -float(margin[k]), normal
-    outside = np.maximum(np.abs(local) - half, 0.0)
-    return float(np.linalg.norm(outside)), normal
+
+@jit
+def box_normal(p, center, R, half):
+    """The outward gradient of a box's signed distance at ``p`` (unit, (3,)): inside, the
+    nearest face's normal, the direction in which the point leaves the box soonest."""
+    local = np.empty(3)
+    for i in range(3):
+        local[i] = (
+            R[0, i] * (p[0] - center[0])
+            + R[1, i] * (p[1] - center[1])
+            + R[2, i] * (p[2] - center[2])
+        )
+    q = np.abs(local) - half
+    grad = np.zeros(3)
+    if q[0] <= 0.0 and q[1] <= 0.0 and q[2] <= 0.0:
+        k = np.argmax(q)  # inside: the nearest face
+        grad[k] = 1.0 if local[k] >= 0.0 else -1.0
+    else:
+        for i in range(3):
+            if q[i] > 0.0:
+                grad[i] = q[i] * (1.0 if local[i] >= 0.0 else -1.0)
+        grad /= math.sqrt(grad[0] ** 2 + grad[1] ** 2 + grad[2] ** 2)
+    return mv(R, grad)
+
+
+@jit
+def point_in_box(point, center, rotation, half):
+    """``(box_distance, box_normal)`` of a point (3,)."""
+    return (box_distance(point[0], point[1], point[2], center, rotation, half),
+            box_normal(point, center, rotation, half))  # fmt: skip

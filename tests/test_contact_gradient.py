@@ -1,6 +1,6 @@
 """The environment's contact force is the gradient of the energy the watchdog counts.
 
-``kernels.environment`` pushes each shape out of a box with ``K d n`` (eq 28) and the
+``contact.environment`` pushes each shape out of a box with ``K d n`` (eq 28) and the
 energy watchdog counts ``1/2 K d^2`` for it; the two agree only if the joint torque is
 ``-d(1/2 K d^2)/dq``. A capsule driven deep through a box near an edge has its deepest
 point on the plane where two faces are equally near, and there the box's signed distance
@@ -11,7 +11,7 @@ shrink with the control period).
 import numpy as np
 
 from teleop_core import euler_parameters as ep
-from teleop_core import kernels
+from teleop_core.contact import environment
 from teleop_core.plant import Plant
 
 K_WALL = 1000.0
@@ -32,7 +32,7 @@ def _energy_and_torque(plant, shapes, center, R, half):
     buffers = (np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros((n, 3)), np.zeros((n, 3)),
                np.zeros(n))  # fmt: skip
     tau = np.zeros(7)
-    count = kernels.environment(
+    count = environment(
         d.geom_xpos, d.geom_xmat, slave.collision_geoms[shapes].astype(np.int64),
         half_length[shapes], radius[shapes], moving[shapes], d.xaxis, d.xanchor,
         slave.joint_ids.astype(np.int64), np.zeros(7), center[None], R[None], half[None],

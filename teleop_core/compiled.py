@@ -1,0 +1,84 @@
+"""What the compiled tick is built from: numba's ``njit``, and arithmetic on small arrays.
+
+Each equation of the loop is written once, in its own readable module, and compiled
+from there with ``jit`` (numba's ``njit``, cached on disk); ``teleop_core.tick``
+composes them into one call per control period. numba's ``@`` and ``np.linalg`` need
+SciPy's BLAS and LAPACK; for the 3- to 7-element arrays of a tick these loops are
+quicker than a library call, and keep SciPy out of the dependencies. Called from
+Python they run compiled as well, so a test calls the very code the loop runs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["jit", "mm", "mtv", "mv", "solve"]
+
+
+def jit(function):
+    """Compile ``function`` with numba (no Python objects, cached beside the source)."""
+    return njit(cache=True)(function)
+
+
+@jit
+def mv(A, x):
+    """``A @ x``."""
+    out = np.zeros(A.shape[0])
+    for i in range(A.shape[0]):
+        for j in range(A.shape[1]):
+            out[i] += A[i, j] * x[j]
+    return out
+
+
+@jit
+def mtv(A, x):
+    """``A.T @ x``."""
+    out = np.zeros(A.shape[1])
+    for i in range(A.shape[0]):
+        for j in range(A.shape[1]):
+            out[j] += A[i, j] * x[i]
+    return out
+
+
+@jit
+def mm(A, B):
+    """``A @ B``."""
+    out = np.zeros((A.shape[0], B.shape[1]))
+    for i in range(A.shape[0]):
+        for k in range(A.shape[1]):
+            a = A[i, k]
+            for j in range(B.shape[1]):
+                out[i, j] += a * B[k, j]
+    return out
+
+
+@jit
+def solve(A, B):
+    """``A^-1 B`` for ``A`` (n, n) and ``B`` (n, k): Gaussian elimination with partial
+    pivoting (LAPACK's ``gesv``, which ``np.linalg.solve`` calls, does the same)."""
+    n = A.shape[0]
+    LU, X = A.copy(), B.copy()
+    for c in range(n):
+        p = c
+        for r in range(c + 1, n):
+            if abs(LU[r, c]) > abs(LU[p, c]):
+                p = r
+        if p != c:
+            for j in range(n):
+                LU[c, j], LU[p, j] = LU[p, j], LU[c, j]
+            for j in range(X.shape[1]):
+                X[c, j], X[p, j] = X[p, j], X[c, j]
+        for r in range(c + 1, n):
+            f = LU[r, c] / LU[c, c]
+            for j in range(c, n):
+                LU[r, j] -= f * LU[c, j]
+            for j in range(X.shape[1]):
+                X[r, j] -= f * X[c, j]
+    for j in range(X.shape[1]):
+        for r in range(n - 1, -1, -1):
+            s = X[r, j]
+            for k in range(r + 1, n):
+                s -= LU[r, k] * X[k, j]
+            X[r, j] = s / LU[r, r]
+    return X

@@ -1,0 +1,163 @@
+"""Eq 28 on the slave's own shapes: every capsule and sphere against every wall.
+
+The slave's collision geometry is a chain of capsules (and spheres); a wall is a box
+(a half-space is a large one, ``walls.PLANE_BOX``). For each shape near a wall the
+deepest point of its axis is found, the wall's force (``walls.contact_force``, eq 28)
+acts at the shape's surface there, and it reaches the joints through that point's
+Jacobian (eq 25). The torque is the gradient of ``1/2 K d^2``, so the energy argument
+of the paper holds for every contact (``tests/test_contact_gradient.py``). Compiled
+(``teleop_core.compiled``): the loop runs ``environment``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from teleop_core.compiled import jit, mtv, mv
+from teleop_core.walls import box_distance, box_normal, contact_force
+
+__all__ = ["KINK_STEP", "environment"]
+
+KINK_STEP = 1e-4  # of a capsule's axis: where ``_ridge`` looks either side of its minimum
+
+
+@jit
+def _face_distance(x, n, center, R, half):
+    """The signed distance of point ``x`` to the plane of the box face with outward unit
+    normal ``n`` (one of ``+-R[:, i]``)."""
+    h = 0.0
+    for i in range(3):
+        h += half[i] * abs(R[0, i] * n[0] + R[1, i] * n[1] + R[2, i] * n[2])
+    return (n[0] * (x[0] - center[0]) + n[1] * (x[1] - center[1]) + n[2] * (x[2] - center[2])) - h
+
+
+@jit
+def _ridge(a, ex, ey, ez, t, center, R, half):
+    """Where a capsule's axis ``a + t e`` (``e = b - a``) is deepest in a box when that point
+    lies inside on a ridge of the box's signed distance, the plane where two faces are
+    equally near; returns (found, t, normal).
+
+    Along the axis the distance is there the larger of two faces', falling on one side of
+    the minimum (slope ``s_L = n_L . e < 0``) and rising on the other (``s_R > 0``), so the
+    minimum stays on the ridge as the arm moves: it is the crossing of the two faces'
+    distances, found exactly here (the golden-section search leaves it some microns off,
+    where the V-shaped distance is already microns deeper), and the depth is a smooth
+    function of the pose whose gradient is the blend ``lam n_L + (1 - lam) n_R``,
+    ``lam = s_R / (s_R - s_L)``, the one normal to the axis (the envelope theorem with the
+    minimum kept on the ridge; its length is below 1). Either face's normal alone, which
+    ``walls.box_normal`` gives, flipping from tick to tick with the search's last digits, is
+    not that gradient: the force was not conservative there, and the sampled loop made
+    energy at each flip, however short the period.
+    """
+    lo, hi = max(t - KINK_STEP, 0.0), min(t + KINK_STEP, 1.0)
+    none = np.zeros(3)
+    p_lo = np.array([a[0] + lo * ex, a[1] + lo * ey, a[2] + lo * ez])
+    p_hi = np.array([a[0] + hi * ex, a[1] + hi * ey, a[2] + hi * ez])
+    if box_distance(p_lo[0], p_lo[1], p_lo[2], center, R, half) >= 0.0:
+        return False, t, none
+    if box_distance(p_hi[0], p_hi[1], p_hi[2], center, R, half) >= 0.0:
+        return False, t, none
+    n_lo, n_hi = box_normal(p_lo, center, R, half), box_normal(p_hi, center, R, half)
+    if n_lo[0] * n_hi[0] + n_lo[1] * n_hi[1] + n_lo[2] * n_hi[2] > 0.5:  # the same face
+        return False, t, none
+    s_lo = n_lo[0] * ex + n_lo[1] * ey + n_lo[2] * ez
+    s_hi = n_hi[0] * ex + n_hi[1] * ey + n_hi[2] * ez
+    if not (s_lo < 0.0 < s_hi):
+        return False, t, none
+    # the two faces' distances are affine in t: where they cross
+    gap = _face_distance(p_lo, n_lo, center, R, half) - _face_distance(p_lo, n_hi, center, R, half)
+    t_ridge = min(max(lo + gap / (s_hi - s_lo), lo), hi)
+    lam = s_hi / (s_hi - s_lo)
+    return True, t_ridge, lam * n_lo + (1.0 - lam) * n_hi
+
+
+@jit
+def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis, xanchor, joints, qd_s,
+                box_center, box_rotation, box_half, stiffness, damping, covers, walls, found,
+                points, forces, depths, tau):  # fmt: skip
+    """Eq 28 for every slave shape (sphere or capsule) in every wall, and its joint torque.
+
+    The deepest point of a capsule's axis in a box minimises the box's signed distance,
+    a convex function, along the segment (golden-section search); the penetration is
+    ``d = radius - sdf`` there, the normal the distance's gradient (where the deepest point
+    lies on a ridge of the distance inside the box, the blend of the two faces' normals
+    that is its gradient, ``_ridge``: not unit, and the force is ``push`` times it),
+    and the force acts at
+    the shape's surface point ``p - radius n`` through that point's Jacobian, eq 18's
+    position rows over the ``moving`` joints before the shape. This is the gradient of
+    ``1/2 K d^2`` (the envelope theorem), so the energy argument holds; MuJoCo's
+    ``mj_geomDistance`` is the test's oracle for d. World frame throughout.
+    Fills, for each contact, the wall index, shape index, point, force on the slave and
+    depth (arrays with room for every wall and shape), sets ``tau`` (n,) to the summed
+    joint torque, and returns the number of contacts.
+    """
+    n = joints.shape[0]
+    axes, anchors = xaxis[joints], xanchor[joints]
+    tau[:] = 0.0
+    count = 0
+    golden = 0.5 * (math.sqrt(5.0) - 1.0)
+    for k in range(shapes.shape[0]):
+        g = shapes[k]
+        c = geom_xpos[g]
+        axis_z = np.array([geom_xmat[g, 2], geom_xmat[g, 5], geom_xmat[g, 8]])
+        a, b = c - half_length[k] * axis_z, c + half_length[k] * axis_z
+        reach = half_length[k] + radius[k]
+        for w in range(box_center.shape[0]):
+            if not covers[w, k]:
+                continue
+            C, Rw, H = box_center[w], box_rotation[w], box_half[w]
+            if box_distance(c[0], c[1], c[2], C, Rw, H) > reach:  # no point of the shape is near
+                continue
+            lo, hi = 0.0, 1.0
+            ex, ey, ez = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+            if half_length[k] > 0.0:
+                t1, t2 = hi - golden * (hi - lo), lo + golden * (hi - lo)
+                f1 = box_distance(a[0] + t1 * ex, a[1] + t1 * ey, a[2] + t1 * ez, C, Rw, H)
+                f2 = box_distance(a[0] + t2 * ex, a[1] + t2 * ey, a[2] + t2 * ez, C, Rw, H)
+                for _ in range(26):  # the bracket shrinks to 4e-6 of the segment
+                    if f1 < f2:  # one new point per step: the other is the last one's
+                        hi, t2, f2 = t2, t1, f1
+                        t1 = hi - golden * (hi - lo)
+                        f1 = box_distance(a[0] + t1 * ex, a[1] + t1 * ey, a[2] + t1 * ez, C, Rw, H)
+                    else:
+                        lo, t1, f1 = t1, t2, f2
+                        t2 = lo + golden * (hi - lo)
+                        f2 = box_distance(a[0] + t2 * ex, a[1] + t2 * ey, a[2] + t2 * ez, C, Rw, H)
+            t = 0.5 * (lo + hi)
+            sdf = box_distance(a[0] + t * ex, a[1] + t * ey, a[2] + t * ez, C, Rw, H)
+            for end in (0.0, 1.0):  # the minimum is often an end point: take it exactly
+                f = box_distance(a[0] + end * ex, a[1] + end * ey, a[2] + end * ez, C, Rw, H)
+                if f <= sdf:
+                    t, sdf = end, f
+            p = a + t * (b - a)
+            depth = radius[k] - sdf
+            if depth <= 0.0:
+                continue
+            normal = box_normal(p, C, Rw, H)
+            if sdf < 0.0 and 0.0 < t < 1.0:  # inside: on a ridge of the distance?
+                ridge, t_ridge, n_ridge = _ridge(a, ex, ey, ez, t, C, Rw, H)
+                if ridge:
+                    p = a + t_ridge * (b - a)
+                    depth = radius[k] - box_distance(p[0], p[1], p[2], C, Rw, H)
+                    normal = n_ridge
+            size = math.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)
+            if size > 1e-12:
+                point = p - (radius[k] / size) * normal
+            else:  # through a slab between opposite faces: the depth does not change
+                point = p - radius[k] * box_normal(p, C, Rw, H)
+            J = np.zeros((3, n))
+            for j in range(moving[k]):
+                r = point - anchors[j]
+                J[0, j] = axes[j, 1] * r[2] - axes[j, 2] * r[1]
+                J[1, j] = axes[j, 2] * r[0] - axes[j, 0] * r[2]
+                J[2, j] = axes[j, 0] * r[1] - axes[j, 1] * r[0]
+            v = mv(J, qd_s)
+            v_n = normal[0] * v[0] + normal[1] * v[1] + normal[2] * v[2]  # = -d(depth)/dt
+            force = contact_force(depth, v_n, normal, stiffness[w], damping[w, k])
+            tau += mtv(J, force)
+            walls[count], found[count], depths[count] = w, k, depth
+            points[count], forces[count] = point, force
+            count += 1
+    return count

@@ -1,0 +1,52 @@
+"""The joint torque that holds a serial arm still against gravity.
+
+For joint j with unit axis ``z_j`` through ``p_j``, and ``c_j``, ``M_j`` the centre of
+mass and mass of everything it carries (the arm from joint j on),
+
+    tau_j = -z_j . ((c_j - p_j) x M_j g).
+
+What the actuators must supply: a counterbalance carries the share MuJoCo's
+``gravcomp`` gives it, so an arm is one of three kinds: ``NONE`` (counterbalanced, as
+the Kraft master: no torque), ``PLAIN`` (no counterbalance: MuJoCo's subtree centres
+of mass carry the sums) and ``MIXED`` (each body weighted by its uncompensated share).
+Compiled (``teleop_core.compiled``): the loop runs ``holding_torque``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from teleop_core.compiled import jit
+
+__all__ = ["MIXED", "NONE", "PLAIN", "holding_torque"]
+
+NONE, PLAIN, MIXED = 0, 1, 2
+
+
+@jit
+def holding_torque(kind, axes, anchors, subtree_com, subtree_mass, xipos, weight, g):
+    """``tau`` (n,) N m for an arm of ``kind``: joint ``axes`` and ``anchors`` (n, 3), its
+    bodies' subtree centres of mass (n, 3) and masses (n,) (``PLAIN``), their own centres
+    of mass (n, 3) and uncompensated masses ``weight`` (n,) (``MIXED``); ``g`` (3,) m/s^2.
+    All in the world frame."""
+    n = axes.shape[0]
+    tau = np.zeros(n)
+    if kind == NONE:
+        return tau
+    mass, moment = 0.0, np.zeros(3)
+    for j in range(n - 1, -1, -1):
+        if kind == PLAIN:
+            lx = subtree_mass[j] * (subtree_com[j, 0] - anchors[j, 0])
+            ly = subtree_mass[j] * (subtree_com[j, 1] - anchors[j, 1])
+            lz = subtree_mass[j] * (subtree_com[j, 2] - anchors[j, 2])
+        else:  # the bodies from j on, each with its share: sum w_k (c_k - p_j)
+            mass += weight[j]
+            moment += weight[j] * xipos[j]
+            lx = moment[0] - mass * anchors[j, 0]
+            ly = moment[1] - mass * anchors[j, 1]
+            lz = moment[2] - mass * anchors[j, 2]
+        cx = axes[j, 1] * lz - axes[j, 2] * ly  # z x l, then . g
+        cy = axes[j, 2] * lx - axes[j, 0] * lz
+        cz = axes[j, 0] * ly - axes[j, 1] * lx
+        tau[j] = -(cx * g[0] + cy * g[1] + cz * g[2])
+    return tau

@@ -1,0 +1,257 @@
+"""One control period of the whole loop, in every mode, as one compiled call.
+
+``evaluate`` reads the plant (MuJoCo's arrays), runs both sides of the loop and
+writes every torque and every number the snapshot needs into one output array
+(``layout.O_*``):
+
+1. the master's side: its tool in its base frame, mapped into the slave's workspace
+   (``mapping.map_pose``), moved out of the artificial walls (``fixtures.project_walls``)
+   or held by the clutch: the command, sent through the ``Channel``;
+2. the slave's side, from the command it received: the coupling (``controller.
+   slave_coupling``, eqs 17 and 20-21, Euler parameters or angles), the elbow (eq 15, or
+   its null-space projection), gravity (``gravity.holding_torque``) and the walls' contact
+   (``contact.environment``, eq 28); its wrench on the command goes back;
+3. the master's side again, from the wrench it received: its torque (``controller.
+   master_torque``, eq 16) and the operator's hand (``controller.hand``, eq 24);
+4. the limits and the safe stop (``safety.enforce``).
+
+No mode takes another path: a mode is a number in the parameters (``layout.P_*``,
+``pack``). The conventions are the readable modules': Euler parameters ``wxyz``,
+positions in m, each arm's vectors in its base frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from teleop_core import layout as lo
+from teleop_core.channel import C_HOLD, C_Q, C_V, C_W, C_X, COMMAND_SIZE, transmit
+from teleop_core.compiled import jit, mtv, mv
+from teleop_core.contact import environment
+from teleop_core.controller import hand, master_torque, null_space_torque, redundancy_torque
+from teleop_core.controller import slave_coupling
+from teleop_core.euler_parameters import from_matrix_unchecked
+from teleop_core.fixtures import project_walls
+from teleop_core.gravity import holding_torque
+from teleop_core.mapping import map_pose
+from teleop_core.safety import enforce
+
+__all__ = ["ELBOW", "NULL_SPACE", "OFF", "evaluate", "integers", "pack"]
+
+ELBOW, NULL_SPACE, OFF = 0, 1, 2  # the redundancy resolution, as ``P_REDUNDANCY`` holds it
+
+
+@jit
+def _arm_pose(site_xpos, site_xmat, jac, site, rows, dof, n, P, p_base, rot_base, aligned):
+    """An arm's tool point (3,), rotation (3, 3) and force-reflecting Jacobian (6, n) in its
+    base frame, from MuJoCo's world-frame site pose and Jacobian rows ``rows:rows + 6``."""
+    R_b = P[rot_base : rot_base + 9].reshape(3, 3)
+    x = site_xpos[site] - P[p_base : p_base + 3]
+    R = site_xmat[site].reshape(3, 3).copy()
+    J = jac[rows : rows + 6, dof : dof + n].copy()
+    if P[aligned] == 0.0:
+        x = mtv(R_b, x)
+        R = _rotate_back(R_b, R)
+        J[:3] = _rotate_back(R_b, J[:3])
+        J[3:] = _rotate_back(R_b, J[3:])
+    return x, R, J
+
+
+@jit
+def _rotate_back(R_b, A):
+    """``R_b^T A`` for A (3, k)."""
+    out = np.zeros(A.shape)
+    for i in range(3):
+        for k in range(3):
+            for j in range(A.shape[1]):
+                out[i, j] += R_b[k, i] * A[k, j]
+    return out
+
+
+@jit
+def _gravity(xaxis, xanchor, subtree_com, xipos, ints, first, n, P, kind, mass, weight):
+    joints = ints[first : first + n]
+    bodies = ints[first + n : first + 2 * n]
+    return holding_torque(int(P[kind]), xaxis[joints], xanchor[joints], subtree_com[bodies],
+                          P[mass : mass + n], xipos[bodies], P[weight : weight + n],
+                          P[lo.P_G : lo.P_G + 3])  # fmt: skip
+
+
+@jit
+def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com, xipos,
+             geom_xpos, geom_xmat, M_s, ints, P, fixtures, faces, held, active, shapes,
+             walls, contacts, channel, previous, has_previous, lim, T, stop_scale, out):  # fmt: skip
+    """One tick: every torque, wrench and error of the loop into ``out`` (``O_SIZE``).
+
+    MuJoCo's arrays as its ``MjData`` holds them (``jac`` (15, nv): the master's tool
+    Jacobian rows 0-5, the slave's 6-11, the slave's elbow 12-14); ``M_s`` the slave's
+    mass matrix (read in the null-space mode only); ``ints`` ``layout.I_*``; ``P``
+    ``pack``'s parameters; ``fixtures`` (``fixtures.FixtureArrays``), ``faces``, ``held``
+    and ``active`` as ``project_walls`` reads and fills them; ``shapes`` and ``walls``
+    the arguments of ``contact.environment`` and ``contacts`` its buffers; ``channel``
+    (rings, heads) of a ``Channel``; ``previous``, ``has_previous``, ``lim``, ``T`` and
+    ``stop_scale`` as ``safety.enforce`` reads them.
+    """
+    m0, nm, s0, ns = ints[lo.I_DOF_M], ints[lo.I_N_M], ints[lo.I_DOF_S], ints[lo.I_N_S]
+    qd_m, qd_s = qvel[m0 : m0 + nm].copy(), qvel[s0 : s0 + ns].copy()
+    sR = P[lo.P_SR : lo.P_SR + 9].reshape(3, 3)
+    R_o = P[lo.P_RO : lo.P_RO + 9].reshape(3, 3)
+    alpha = P[lo.P_ALPHA]
+
+    # 1. The master's side: its tool, mapped, out of the artificial walls, or held.
+    x_m, R_m, J_mfr = _arm_pose(site_xpos, site_xmat, jac, ints[lo.I_SITE_M], 0, m0, nm, P,
+                                lo.P_BASE_M, lo.P_ROT_M, lo.P_ALIGNED_M)  # fmt: skip
+    q_m = from_matrix_unchecked(R_m)
+    x_map, _, q_map, _, twist = map_pose(x_m, R_m, J_mfr, qd_m, P[lo.P_OFFSET : lo.P_OFFSET + 3],
+                                         sR, R_o, P[lo.P_RT : lo.P_RT + 9].reshape(3, 3))  # fmt: skip
+    command = np.zeros(COMMAND_SIZE)
+    hold = P[lo.P_HOLD] > 0.0
+    G, fix_force, fix_energy, fix_count = np.eye(3), np.zeros(3), 0.0, 0
+    if hold:
+        command[C_X : C_X + 3] = P[lo.P_XHOLD : lo.P_XHOLD + 3]
+        command[C_Q : C_Q + 4] = P[lo.P_QHOLD : lo.P_QHOLD + 4]
+        command[C_HOLD] = 1.0
+    else:
+        x_c, G, fix_force, fix_energy, fix_count = project_walls(
+            x_map, twist[:3].copy(), fixtures[0], fixtures[1], fixtures[2], fixtures[3],
+            fixtures[4], fixtures[5], alpha, faces, held, active,
+        )  # fmt: skip
+        command[C_X : C_X + 3] = x_c
+        command[C_Q : C_Q + 4] = q_map
+        command[C_V : C_V + 3] = mv(G, twist[:3].copy())
+        command[C_W : C_W + 3] = twist[3:]
+    received = transmit(channel[0], channel[2], 0, command)
+
+    # 2. The slave's side, from the command received.
+    x_s, R_s, J_sfr = _arm_pose(site_xpos, site_xmat, jac, ints[lo.I_SITE_S], 6, s0, ns, P,
+                                lo.P_BASE_S, lo.P_ROT_S, lo.P_ALIGNED_S)  # fmt: skip
+    e, e_dot, _, tau_coupling, on_command = slave_coupling(
+        received[C_X : C_X + 3], received[C_Q : C_Q + 4], received[C_V : C_V + 3],
+        received[C_W : C_W + 3], x_s, from_matrix_unchecked(R_s), J_sfr, qd_s,
+        P[lo.P_KP : lo.P_KP + 6], P[lo.P_KV : lo.P_KV + 6], int(P[lo.P_ORIENTATION]),
+    )  # fmt: skip
+    elbow = site_xpos[ints[lo.I_SITE_E]] - P[lo.P_BASE_S : lo.P_BASE_S + 3]
+    J_elb = jac[12:15, s0 : s0 + ns].copy()
+    if P[lo.P_ALIGNED_S] == 0.0:
+        elbow = mtv(P[lo.P_ROT_S : lo.P_ROT_S + 9].reshape(3, 3), elbow)
+        J_elb = _rotate_back(P[lo.P_ROT_S : lo.P_ROT_S + 9].reshape(3, 3), J_elb)
+    J_elb[:, ints[lo.I_N_ELB] :] = 0.0
+    elbow_des = P[lo.P_ELB_DES : lo.P_ELB_DES + 3]
+    K_elb = P[lo.P_KELB : lo.P_KELB + 3]
+    tau_null = np.zeros(ns)
+    if int(P[lo.P_REDUNDANCY]) == NULL_SPACE:
+        tau_null = null_space_torque(mtv(J_elb, K_elb * (elbow_des - elbow)), J_sfr, M_s)
+        tau_red = tau_null - P[lo.P_KDAMP] * qd_s
+    else:  # eq 15 (K_elb is zero when the redundancy is off)
+        tau_red = redundancy_torque(J_elb, elbow_des, elbow, K_elb, P[lo.P_KDAMP], qd_s)
+    grav_s = _gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_S, ns, P,
+                      lo.P_GRAVITY_S, lo.P_MASS_S, lo.P_WEIGHT_S)  # fmt: skip
+    tau_s = grav_s + tau_red + tau_coupling
+    wrench = transmit(channel[1], channel[2], 1, on_command)
+
+    # 3. The master's side, from the wrench received; and the operator's hand.
+    tau_law_m, reflected, artificial = master_torque(wrench, G, fix_force, alpha, sR, R_o, J_mfr,
+                                                     hold)  # fmt: skip
+    grav_m = _gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_M, nm, P,
+                      lo.P_GRAVITY_M, lo.P_MASS_M, lo.P_WEIGHT_M)  # fmt: skip
+    F_hand, e_h, hand_held = hand(P[lo.P_XDES : lo.P_XDES + 3], P[lo.P_QDES : lo.P_QDES + 4], x_m,
+                                  q_m, mv(J_mfr, qd_m), P[lo.P_KH : lo.P_KH + 6],
+                                  P[lo.P_BH : lo.P_BH + 6], P[lo.P_PEAK_H : lo.P_PEAK_H + 2])  # fmt: skip
+
+    out[lo.O_TAU_M : lo.O_TAU_M + nm] = tau_law_m + grav_m
+    out[lo.O_TAU_S : lo.O_TAU_S + ns] = tau_s
+    out[lo.O_TAU_H : lo.O_TAU_H + nm] = mtv(J_mfr, F_hand)
+    out[lo.O_E : lo.O_E + 6], out[lo.O_EDOT : lo.O_EDOT + 6] = e, e_dot
+    out[lo.O_FH : lo.O_FH + 6], out[lo.O_EH : lo.O_EH + 6] = F_hand, e_h
+    out[lo.O_REFL : lo.O_REFL + 6], out[lo.O_ART : lo.O_ART + 6] = reflected, artificial
+    out[lo.O_XMAP : lo.O_XMAP + 3], out[lo.O_QMAP : lo.O_QMAP + 4] = x_map, q_map
+    out[lo.O_EELB : lo.O_EELB + 3] = elbow_des - elbow
+    out[lo.O_QDM : lo.O_QDM + nm], out[lo.O_QDS : lo.O_QDS + ns] = qd_m, qd_s
+    out[lo.O_XCMD : lo.O_XCMD + 3] = command[C_X : C_X + 3]
+    out[lo.O_GRAV_M : lo.O_GRAV_M + nm], out[lo.O_GRAV_S : lo.O_GRAV_S + ns] = grav_m, grav_s
+    out[lo.O_TAU_NS : lo.O_TAU_NS + ns] = tau_null
+    out[lo.O_HAND_HELD] = 1.0 if hand_held else 0.0
+    out[lo.O_FIX_ENERGY], out[lo.O_FIX_COUNT] = fix_energy, fix_count
+
+    # The environment's contact on the slave (eq 28), in the world frame.
+    tau_env = out[lo.O_TAU_ENV : lo.O_TAU_ENV + ns]
+    if walls[0].shape[0] == 0:
+        tau_env[:] = 0.0
+        out[lo.O_CONTACTS] = 0
+    else:
+        out[lo.O_CONTACTS] = environment(
+            geom_xpos, geom_xmat, shapes[0], shapes[1], shapes[2], shapes[3], xaxis, xanchor,
+            ints[lo.I_JOINTS_S : lo.I_JOINTS_S + ns], qd_s, walls[0], walls[1], walls[2],
+            walls[3], walls[4], walls[5], contacts[0], contacts[1], contacts[2], contacts[3],
+            contacts[4], tau_env,
+        )  # fmt: skip
+
+    # 4. The limits and the safe stop.
+    enforce(out, previous, has_previous, lim, T, stop_scale, qpos, ints)
+
+
+def integers(plant) -> np.ndarray:
+    """``evaluate``'s integers (``layout.I_*``) for a plant's two arms."""
+    master, slave = plant.master, plant.slave
+    if (master.n, slave.n) != (lo.NM, lo.NS):
+        raise ValueError(f"the loop is built for a {lo.NM}-joint master and a {lo.NS}-joint "
+                         f"slave, got {master.n} and {slave.n}")  # fmt: skip
+    for arm in (master, slave):
+        if np.any(np.diff(arm.dof_adr) != 1):
+            raise ValueError(f"arm {arm.prefix!r}: its joints' dofs must be consecutive")
+    return np.array([master.tool_site_id, slave.tool_site_id, slave.elbow_site_id,
+                     master.dof_adr[0], master.n, slave.dof_adr[0], slave.n, slave.elbow_joints,
+                     *master.joint_ids, *master.body_ids, *slave.joint_ids, *slave.body_ids],
+                    dtype=np.int64)  # fmt: skip
+
+
+def pack(plant, mapping, gains, orientation: int, redundancy: int, target, elbow_target,
+         hand_peak, hold=None) -> np.ndarray:  # fmt: skip
+    """``evaluate``'s parameters (``layout.P_*``): the arms' bases and gravity, the mapping,
+    the gains (``controller.orientation_gains`` of the slave's), the hand's ``target``
+    (x_des, q_des in the master's base frame) and bound ``hand_peak`` (force N, moment N m),
+    the elbow's target, the modes, and the pose ``hold`` (x, q) the clutch holds, or None."""
+    from teleop_core.controller import orientation_gains
+
+    master, slave = plant.master, plant.slave
+    P = np.zeros(lo.P_SIZE)
+
+    def put(at, value):
+        value = np.ravel(np.asarray(value, dtype=float))
+        P[at : at + value.size] = value
+
+    put(lo.P_BASE_M, master.base_position)
+    put(lo.P_BASE_S, slave.base_position)
+    put(lo.P_ROT_M, master.base_rotation)
+    put(lo.P_ROT_S, slave.base_rotation)
+    put(lo.P_ALIGNED_M, float(master.aligned))
+    put(lo.P_ALIGNED_S, float(slave.aligned))
+    put(lo.P_OFFSET, mapping.offset)
+    put(lo.P_SR, mapping.scaled_rotation)
+    put(lo.P_RO, mapping.rotation_matrix)
+    put(lo.P_RT, mapping.tool_rotation_matrix)
+    put(lo.P_KP, orientation_gains(gains.stiffness_slave(), orientation))
+    put(lo.P_KV, orientation_gains(gains.damping_slave(), orientation))
+    put(lo.P_ALPHA, gains.alpha)
+    put(lo.P_KH, gains.stiffness_hand())
+    put(lo.P_BH, gains.damping_hand())
+    put(lo.P_KELB, np.zeros(3) if redundancy == OFF else gains.K_pselb)
+    put(lo.P_KDAMP, gains.k_damp)
+    put(lo.P_ELB_DES, elbow_target)
+    put(lo.P_XDES, target[0])
+    put(lo.P_QDES, target[1])
+    put(lo.P_G, plant.model.opt.gravity)
+    put(lo.P_PEAK_H, hand_peak)
+    if hold is not None:
+        put(lo.P_HOLD, 1.0)
+        put(lo.P_XHOLD, hold[0])
+        put(lo.P_QHOLD, hold[1])
+    put(lo.P_ORIENTATION, orientation)
+    put(lo.P_REDUNDANCY, redundancy)
+    put(lo.P_GRAVITY_M, master.gravity_code)
+    put(lo.P_GRAVITY_S, slave.gravity_code)
+    put(lo.P_MASS_M, master.subtree_mass)
+    put(lo.P_MASS_S, slave.subtree_mass)
+    put(lo.P_WEIGHT_M, master.gravity_weight)
+    put(lo.P_WEIGHT_S, slave.gravity_weight)
+    return P

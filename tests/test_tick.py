@@ -1,0 +1,235 @@
+"""The compiled tick computes what an independent reference of the law computes.
+
+``tests/reference.py`` is plain numpy written from the equations; the package's functions
+are the code the loop runs (``teleop_core.tick`` composes them). Checked: the law's
+pieces on random inputs, the mapping, gravity against MuJoCo's, the contact depths
+against ``mj_geomDistance``, and the whole tick of a running ``Teleoperator`` in every
+mode against the reference at the plant's state.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import reference
+from teleop_core import euler_parameters as ep
+from teleop_core.contact import environment
+from teleop_core.controller import (EULER_ANGLES, EULER_PARAMETERS, hand, master_torque,
+                                    null_space_torque, orientation_gains, redundancy_torque,
+                                    slave_coupling)  # fmt: skip
+from teleop_core.mapping import map_pose
+
+
+def unit(rng, n=4):
+    q = rng.normal(size=n)
+    return q / np.linalg.norm(q)
+
+
+def test_quaternions_from_matrices_match_the_reference(rng):
+    for _ in range(200):
+        R = ep.to_matrix(unit(rng))
+        np.testing.assert_allclose(ep.from_matrix_unchecked(R), reference.quaternion(R), atol=1e-9)
+    for axis in np.eye(3):  # 180 deg turns: Shepperd's other branches
+        R = ep.to_matrix(np.concatenate(([0.0], axis)))
+        np.testing.assert_allclose(ep.from_matrix_unchecked(R) @ [0, *axis], 1.0, atol=1e-13)
+
+
+def random_law_inputs(rng, hold=False):
+    R_o = ep.to_matrix(unit(rng))
+    s = rng.uniform(0.5, 3.0)
+    G = np.eye(3) - (lambda n: np.outer(n, n))(unit(rng, 3)) if rng.random() < 0.5 else np.eye(3)
+    return (rng.normal(size=3), unit(rng), rng.normal(size=(6, 6)), G, hold, rng.normal(size=3),
+            rng.normal(size=6), rng.normal(size=3), unit(rng), rng.normal(size=(6, 7)),
+            rng.normal(size=7), rng.uniform(10, 3000, 6), rng.uniform(0, 100, 6),
+            rng.uniform(0.1, 3.0), rng.normal(size=3), unit(rng), rng.normal(size=(6, 6)),
+            rng.normal(size=3), unit(rng), rng.uniform(0, 500, 6), rng.uniform(0, 50, 6),
+            rng.uniform(5.0, 300.0, 2) if rng.random() < 0.5 else np.full(2, np.inf),
+            rng.normal(size=(3, 7)), rng.normal(size=3), rng.normal(size=3),
+            rng.uniform(0, 1000, 3), rng.uniform(0, 5), rng.normal(size=6), rng.normal(size=7),
+            s * R_o, R_o)  # fmt: skip
+
+
+def package_law(x_c, q_c, J_c, G, hold, fix_force, qd_m, x_s, q_s, J_s, qd_s, K_p, K_v, alpha,
+                x_m, q_m, J_mfr, x_des, q_des, K_h, B_h, peak_h, J_elb, x_elb, x_elb_des, K_elb,
+                k_damp, grav_m, grav_s, sR, R_o, orientation):  # fmt: skip
+    """The package's pieces composed as ``tick.evaluate`` composes them, with no channel."""
+    mode = EULER_PARAMETERS if orientation == "euler_parameters" else EULER_ANGLES
+    twist = np.zeros(6) if hold else J_c @ qd_m
+    e, e_dot, _, tau_c, on_command = slave_coupling(
+        x_c, q_c, G @ twist[:3], twist[3:].copy(), x_s, q_s, J_s, qd_s,
+        orientation_gains(K_p, mode), orientation_gains(K_v, mode), mode,
+    )  # fmt: skip
+    tau_m, reflected, artificial = master_torque(on_command, G, fix_force, alpha, sR, R_o, J_mfr,
+                                                 hold)  # fmt: skip
+    tau_s = grav_s + redundancy_torque(J_elb, x_elb_des, x_elb, K_elb, k_damp, qd_s) + tau_c
+    F_hand, e_h, limited = hand(x_des, q_des, x_m, q_m, J_mfr @ qd_m, K_h, B_h, peak_h)
+    return (tau_m + grav_m, tau_s, J_mfr.T @ F_hand, e, e_dot, F_hand, e_h, reflected,
+            artificial, limited)  # fmt: skip
+
+
+@pytest.mark.parametrize("orientation", ["euler_parameters", "euler_angles"])
+def test_the_compiled_law_equals_the_reference(rng, orientation):
+    names = ("tau_master", "tau_slave", "tau_hand", "e", "e_dot", "F_hand", "e_h", "reflected",
+             "artificial", "hand_held")  # fmt: skip
+    held = 0
+    for k in range(100):
+        args = random_law_inputs(rng, hold=(k % 5 == 0))
+        got = package_law(*args, orientation=orientation)
+        expected = reference.law(*args, orientation=orientation)
+        for name, a, b in zip(names, got, expected):
+            np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-8, err_msg=name)
+        held += bool(got[-1])
+    assert 10 < held < 90  # the hand's bound acted in some draws, not in others
+
+
+def test_the_null_space_projection_equals_the_reference(rng):
+    for _ in range(50):
+        A = rng.normal(size=(7, 7))
+        M, J, tau0 = A @ A.T + 0.1 * np.eye(7), rng.normal(size=(6, 7)), rng.normal(size=7)
+        np.testing.assert_allclose(null_space_torque(tau0, J, M), reference.null_space(tau0, J, M),
+                                   rtol=1e-8, atol=1e-9)  # fmt: skip
+
+
+def test_the_compiled_mapping_equals_the_mapping_module(rng):
+    from teleop_core.mapping import WorkspaceMapping
+
+    for _ in range(50):
+        m = WorkspaceMapping(offset=rng.normal(size=3), scale=rng.uniform(0.5, 3), rotation=unit(rng),
+                             tool_rotation=unit(rng))  # fmt: skip
+        x, R, J, qd = (
+            rng.normal(size=3),
+            ep.to_matrix(unit(rng)),
+            rng.normal(size=(6, 6)),
+            rng.normal(size=6),
+        )
+        x2, R2, q2, J2, v2 = map_pose(x, R, J, qd, m.offset, m.scaled_rotation,
+                                      m.rotation_matrix, m.tool_rotation_matrix)  # fmt: skip
+        np.testing.assert_allclose(x2, m.position(x), atol=1e-12)
+        np.testing.assert_allclose(R2, m.orientation_matrix(R), atol=1e-12)
+        np.testing.assert_allclose(q2, ep.from_matrix(m.orientation_matrix(R)), atol=1e-12)
+        np.testing.assert_allclose(J2, m.jacobian(J), atol=1e-12)
+        np.testing.assert_allclose(v2, m.jacobian(J) @ qd, atol=1e-12)
+
+
+def test_the_compiled_gravity_equals_mujocos(rng):
+    from teleop_core.plant import Plant
+
+    plant = Plant()
+    for _ in range(20):
+        plant.data.qpos[plant.slave.qpos_adr] = rng.uniform(-1, 1, 7)
+        plant.data.qvel[:] = 0.0
+        plant.forward()
+        np.testing.assert_allclose(plant.slave.gravity_torque(),
+                                   plant.data.qfrc_bias[plant.slave.dof_adr], atol=1e-9)  # fmt: skip
+
+
+def test_the_contact_kernel_finds_mujocos_penetration_depths(rng):
+    """Our capsule and sphere against box depth equals mj_geomDistance's, for random poses.
+
+    For touching and shallow contact (up to 1 cm, what a stiff wall allows) the two
+    agree; deep inside a box, MuJoCo's box-capsule collider reports a contact of its
+    own choosing rather than a depth, so the kernel's shallow contacts are checked.
+    """
+    from teleop_core.plant import Plant
+    from teleop_core.walls import Wall
+
+    plant = Plant()
+    slave = plant.slave
+    half_length, radius, moving = slave.collision_shapes()
+    checked = 0
+    for _ in range(2000):
+        plant.data.qpos[slave.qpos_adr] = rng.uniform(-1.0, 1.0, 7)
+        plant.forward()
+        k = rng.integers(slave.collision_geoms.size)
+        g = slave.collision_geoms[k]
+        wall = Wall(plant.data.geom_xpos[g] + rng.normal(scale=0.12, size=3), rng.uniform(0.05, 0.4, 3),
+                    unit(rng))  # fmt: skip
+        plant.set_wall(0, wall.center, wall.wxyz, wall.size)
+        expected, _, _ = plant.wall_distance(0, g, 1.0)
+        d = plant.data
+        buffers = (np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros((1, 3)), np.zeros((1, 3)),
+                   np.zeros(1))  # fmt: skip
+        walls, found, points, forces, depths = buffers
+        tau = np.zeros(7)
+        count = environment(
+            d.geom_xpos, d.geom_xmat, slave.collision_geoms[k : k + 1].astype(np.int64),
+            half_length[k : k + 1], radius[k : k + 1], moving[k : k + 1], d.xaxis, d.xanchor,
+            slave.joint_ids.astype(np.int64), np.zeros(7), wall.center[None], wall.rotation[None],
+            0.5 * wall.size[None], np.array([1000.0]), np.zeros((1, 1)), np.ones((1, 1), np.bool_),
+            *buffers, tau,
+        )  # fmt: skip
+        if count and 1e-4 < depths[0] < 0.01:
+            assert depths[0] == pytest.approx(-expected, abs=1e-6)
+            # the force is K d along the normal, and acts through the point's Jacobian
+            J = slave.point_jacobian(points[0], slave.body_ids[moving[k] - 1], world=True)
+            np.testing.assert_allclose(tau, J.T @ forces[0], atol=1e-9)
+            checked += 1
+        elif expected > 1e-4:
+            assert count == 0
+    assert checked > 30
+
+
+
+
+MODES = [("euler_parameters", "elbow", False, False), ("euler_angles", "elbow", False, False),
+         ("euler_parameters", "null_space", False, False), ("euler_parameters", "off", False, False),
+         ("euler_parameters", "elbow", True, False), ("euler_parameters", "elbow", False, True),
+         ("euler_angles", "null_space", False, True)]  # fmt: skip
+
+
+@pytest.mark.parametrize(("orientation", "redundancy", "clutched", "artificial"), MODES)
+def test_the_tick_in_every_mode_equals_the_reference(rng, orientation, redundancy, clutched,
+                                                     artificial):  # fmt: skip
+    """One path for every mode: a running loop's law, at the plant's state, is the
+    reference's (the artificial walls' projection is ``fixtures.project``'s, tested there)."""
+    from teleop_core import Teleoperator
+    from teleop_core.fixtures import project
+
+    tele = Teleoperator(orientation=orientation, redundancy=redundancy)
+    s = tele.state
+    if artificial:
+        tele.add_wall(s.slave.tool_position + [0.09, 0, 0], [0.05, 0.5, 0.5], kind="artificial")
+    tele.set_hand_target(s.hand_target_position + [0.1, 0.02, 0.03],
+                         ep.multiply([np.cos(0.2), 0, np.sin(0.2), 0], s.hand_target_wxyz))  # fmt: skip
+    tele.step(300)
+    if clutched:
+        tele.clutch(True)
+        tele.step(50)
+    ev = tele._current()
+    plant, g, m = tele.plant, tele.gains, tele.mapping
+    master, slave = plant.master, plant.slave
+    x_m, R_m = master.tool_frame()
+    J_mfr, qd_m = master.tool_jacobian(), master.qd
+    J_c = m.jacobian(J_mfr)
+    G, fix_force = np.eye(3), np.zeros(3)
+    if clutched:
+        x_c, q_c = tele._hold
+    else:
+        fix = project(m.position(x_m), (J_c @ qd_m)[:3], tele._fixtures, g.alpha, tele._faces)
+        x_c, q_c = fix.point, reference.quaternion(m.orientation_matrix(R_m))
+        G = np.eye(3) if fix.G is None else fix.G
+        fix_force = fix.force
+        assert not artificial or fix.active  # the command presses on the wall
+    x_s, R_s = slave.tool_frame()
+    J_elb, x_elb = slave.elbow_jacobian(), slave.elbow_position()
+    K_elb = np.zeros(3) if redundancy == "off" else np.asarray(g.K_pselb)
+    x_des, q_des = tele._target_in_master_base()
+    expected = reference.law(
+        x_c, q_c, J_c, G, clutched, fix_force, qd_m, x_s, reference.quaternion(R_s),
+        slave.tool_jacobian(), slave.qd, g.stiffness_slave(), g.damping_slave(), g.alpha, x_m,
+        reference.quaternion(R_m), J_mfr, x_des, q_des, g.stiffness_hand(), g.damping_hand(),
+        tele._hand_peak, J_elb, x_elb, tele._elbow_target, K_elb, g.k_damp,
+        master.gravity_torque(), slave.gravity_torque(), m.scaled_rotation, m.rotation_matrix,
+        orientation=orientation,
+    )  # fmt: skip
+    tau_slave = expected[1]
+    if redundancy == "null_space":  # the elbow's spring through Khatib's projection
+        spring = J_elb.T @ (K_elb * (tele._elbow_target - x_elb))
+        tau_slave = tau_slave - spring + reference.null_space(spring, slave.tool_jacobian(),
+                                                              slave.mass_matrix())  # fmt: skip
+    for name, got, want in (("law_master", ev.law_master, expected[0]),
+                            ("law_slave", ev.law_slave, tau_slave),
+                            ("error", ev.error, expected[3]), ("error_rate", ev.error_rate, expected[4]),
+                            ("hand_wrench", ev.hand_wrench, expected[5])):  # fmt: skip
+        np.testing.assert_allclose(got, want, rtol=1e-8, atol=1e-8, err_msg=name)
