@@ -157,7 +157,7 @@ def redundancy_torque(J_elb, x_elb_des, x_elb, K_pselb, k_damp, qd_s):
     without its zero rows), ``K_pselb`` (3,) N/m the diagonal of a positive
     semi-definite stiffness, ``k_damp`` N m s/rad. Returns (n,) N m.
     """
-    return mtv(J_elb, K_pselb * (x_elb_des - x_elb)) - k_damp * qd_s
+    return mtv(J_elb, np.asarray(K_pselb) * (x_elb_des - x_elb)) - k_damp * qd_s
 
 
 @jit

@@ -18,9 +18,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from teleop_core.compiled import jit
 from teleop_core.controller import hand_energy
 
-__all__ = ["LyapunovTerms", "lyapunov"]
+__all__ = ["LyapunovTerms", "lyapunov", "potential"]
 
 
 class LyapunovTerms(NamedTuple):
@@ -35,6 +36,22 @@ class LyapunovTerms(NamedTuple):
     @property
     def total(self) -> float:
         return float(sum(self))
+
+
+@jit
+def potential(e, K_pm, e_h, K_phand, hand_peak, e_elb, K_pselb, depths, K_env, alpha):
+    """The springs' terms of L (J): coupling, hand (held to ``hand_peak``), elbow (weighted
+    by alpha) and contact (weighted by alpha); the watchdog's stored energy (with the
+    artificial walls' ``fixtures`` energy)."""
+    coupling, elbow, contact = 0.0, 0.0, 0.0
+    for i in range(6):
+        coupling += e[i] * K_pm[i] * e[i]
+    for i in range(3):
+        elbow += e_elb[i] * K_pselb[i] * e_elb[i]
+    for i in range(depths.shape[0]):
+        contact += K_env[i] * depths[i] * depths[i]
+    return (0.5 * coupling, hand_energy(e_h, K_phand, hand_peak), 0.5 * alpha * elbow,
+            0.5 * alpha * contact)  # fmt: skip
 
 
 def lyapunov(
@@ -58,13 +75,13 @@ def lyapunov(
     ``artificial`` the artificial walls' energy (J, already weighted); ``hand_peak`` the
     hand's (force N, moment N m), beyond which its springs' potential grows linearly
     (``controller.hand_energy``)."""
-    depths = np.asarray(depths, dtype=float)
-    return LyapunovTerms(
-        0.5 * float(qd_m @ M_m @ qd_m),
-        0.5 * alpha * float(qd_s @ M_s @ qd_s),
-        0.5 * float(e @ (K_pm * e)),
-        hand_energy(e_h, K_phand, hand_peak),
-        0.5 * alpha * float(e_elb @ (np.asarray(K_pselb) * e_elb)),
-        0.5 * alpha * float(np.sum(np.asarray(K_env) * depths**2)),
-        float(artificial),
-    )
+    def array(x, size=None):
+        a = np.ascontiguousarray(x, dtype=float)
+        return a if size is None else a.reshape(size)
+
+    coupling, hand, elbow, contact = potential(
+        array(e), array(K_pm), array(e_h), array(K_phand), array(hand_peak), array(e_elb),
+        array(K_pselb), array(depths, -1), array(K_env, -1), float(alpha),
+    )  # fmt: skip
+    return LyapunovTerms(0.5 * float(qd_m @ M_m @ qd_m), 0.5 * alpha * float(qd_s @ M_s @ qd_s),
+                         coupling, hand, elbow, contact, float(artificial))  # fmt: skip

@@ -22,8 +22,8 @@ import numpy as np
 from teleop_core import assets
 from teleop_core import layout as lo
 from teleop_core.compiled import jit
-from teleop_core.gravity import MIXED, NONE, PLAIN, holding_torque
 from teleop_core.euler_parameters import from_matrix_unchecked
+from teleop_core.gravity import MIXED, NONE, PLAIN, holding_torque
 
 __all__ = ["Arm", "Plant"]
 
@@ -407,6 +407,13 @@ class Plant:
         mujoco.mj_step2(self.model, d)
         if n > 1:
             mujoco.mj_step(self.model, d, n - 1)
+        return self.advanced(time)
+
+    def advanced(self, time: float) -> str | None:
+        """The end of ``advance``, after its physics (here, or in the compiled loop,
+        ``teleop_core.run``): a reset caught (``time`` where the clock should be), the
+        warnings read every ``WARNING_SCAN`` calls; None, or what went wrong in words."""
+        d = self.data
         self._check_reset(time)
         self._clock = d.time
         report, self._report = self._report, None

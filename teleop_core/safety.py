@@ -35,7 +35,7 @@ import numpy as np
 from teleop_core import layout as lo
 from teleop_core.compiled import jit
 
-__all__ = ["LIMIT_NAMES", "Limits", "Watchdog", "active_limits", "enforce"]
+__all__ = ["LIMIT_NAMES", "Limits", "Watchdog", "active_limits", "enforce", "look_for_chatter", "watch"]
 
 # The limits that can act, by the bit ``enforce`` sets, in the order they are shown.
 LIMIT_NAMES = {
@@ -143,34 +143,71 @@ class Limits:
         return out
 
 
+# The watchdog's numbers, one float64 array (``Watchdog.state``), and the limit watchdog's
+W_THRESHOLD, W_RELATIVE, W_LEAK, W_REFERENCE, W_EXCESS, W_LIMIT, W_SIZE = range(7)
+
+
+@jit
+def watch(state, X, dt, energy):
+    """One look of the energy watchdog at the excess ``X`` (J), ``dt`` s after the last,
+    with ``energy`` (J) stored in the law's springs now; True means stop. ``state``
+    (``W_SIZE``): the threshold (J), relative share and leak (W), and the reference
+    (NaN before the first look), excess and limit (J) it updates."""
+    if not math.isfinite(X):
+        state[W_EXCESS] = math.inf
+        return True
+    if math.isnan(state[W_REFERENCE]):
+        state[W_REFERENCE] = X
+    state[W_REFERENCE] = min(state[W_REFERENCE] + state[W_LEAK] * dt, X)
+    state[W_EXCESS] = X - state[W_REFERENCE]
+    state[W_LIMIT] = state[W_THRESHOLD] + state[W_RELATIVE] * max(energy, 0.0)
+    return state[W_EXCESS] > state[W_LIMIT]
+
+
+@jit
+def look_for_chatter(history, share_now, looks, share):
+    """The limit watchdog's look: ``history`` ((looks + 1,): the count of looks kept, then
+    the shares of ticks the torque-rate limit acted on at each) takes ``share_now``; True
+    when the last ``looks`` looks all exceeded ``share``."""
+    kept = int(history[0])
+    if kept == looks:
+        history[1:looks] = history[2 : looks + 1].copy()
+    else:
+        kept += 1
+        history[0] = kept
+    history[kept] = share_now
+    if kept < looks:
+        return False
+    return history[1 : looks + 1].min() > share
+
+
 class Watchdog:
-    """Notices a loop that gains energy it was not given (see the module's text)."""
+    """Notices a loop that gains energy it was not given (see the module's text); its
+    numbers live in ``state`` for the compiled loop (``watch``)."""
 
     def __init__(self, threshold: float = 0.02, relative: float = 0.02, leak: float = 0.02):
-        self.threshold = threshold  # J the loop may make before it is stopped, plus
-        self.relative = relative  # this fraction of the energy stored in the law's springs
-        self.leak = leak  # W the reference creeps up by: numerical drift, not instability
-        self.limit = threshold  # J, the limit at the last check
-        self.reference: float | None = None
-        self.excess = 0.0  # J, X above the reference at the last check
+        self.state = np.array([threshold, relative, leak, np.nan, 0.0, threshold])
+
+    threshold = property(lambda self: float(self.state[W_THRESHOLD]))  # J it may make, plus
+    relative = property(lambda self: float(self.state[W_RELATIVE]))  # this share of the stored
+    leak = property(lambda self: float(self.state[W_LEAK]))  # W: drift, not instability
+    limit = property(lambda self: float(self.state[W_LIMIT]))  # J, at the last check
+    excess = property(lambda self: float(self.state[W_EXCESS]))  # J above the reference
+
+    @property
+    def reference(self) -> float | None:
+        r = float(self.state[W_REFERENCE])
+        return None if math.isnan(r) else r
 
     def rearm(self) -> None:
         """Start afresh (after a reset, a resume or a change of timing)."""
-        self.reference = None
-        self.excess = 0.0
+        self.state[W_REFERENCE] = np.nan
+        self.state[W_EXCESS] = 0.0
 
     def check(self, X: float, dt: float, energy: float = 0.0) -> bool:
         """One look at the excess ``X`` (J) ``dt`` s after the last, with ``energy`` (J)
         stored in the law's springs now; True means stop."""
-        if not math.isfinite(X):
-            self.excess = math.inf
-            return True
-        if self.reference is None:
-            self.reference = X
-        self.reference = min(self.reference + self.leak * dt, X)
-        self.excess = X - self.reference
-        self.limit = self.threshold + self.relative * max(energy, 0.0)
-        return self.excess > self.limit
+        return bool(watch(self.state, float(X), float(dt), float(energy)))
 
 
 @jit

@@ -32,16 +32,22 @@ import numpy as np
 
 from teleop_core import euler_parameters as ep
 from teleop_core import layout as lo
+from teleop_core import run as loop
 from teleop_core import tick
 from teleop_core.channel import Channel
-from teleop_core.controller import EULER_ANGLES, EULER_PARAMETERS, hand_energy, hand_wrench
-from teleop_core.controller import orientation_gains
+from teleop_core.controller import (
+    EULER_ANGLES,
+    EULER_PARAMETERS,
+    hand_energy,
+    hand_wrench,
+    orientation_gains,
+)
 from teleop_core.fixtures import ACTIVE_SIZE, Fixture, FixtureArrays
 from teleop_core.gains import Gains
 from teleop_core.lyapunov import LyapunovTerms, lyapunov
 from teleop_core.mapping import DEFAULT_SCALE, WorkspaceMapping
-from teleop_core.plant import Plant
-from teleop_core.safety import Limits, Watchdog, active_limits
+from teleop_core.plant import WARNING_SCAN, Plant
+from teleop_core.safety import Limits, Watchdog, active_limits, look_for_chatter
 from teleop_core.state import ArmState, State, frozen
 from teleop_core.walls import Contact, Wall
 
@@ -69,6 +75,7 @@ WORKING_VOLUME = {"hand": 3.0, "wall": 5.0}
 # The limit watchdog (``_watch_chatter``): stop when the torque-rate limit acts on more
 # than this share of the ticks (here 50%) for this long (s).
 CHATTER = (0.1, 0.5)
+CHUNK = 64  # ticks ``step`` runs compiled before it lets a waiting command in
 
 
 def _view(start: int, size: int):
@@ -223,7 +230,11 @@ class Teleoperator:
         self._no_mass = np.zeros((self._plant.slave.n, self._plant.slave.n))
         self._limits = Limits.of(self._plant.master, self._plant.slave)
         self._watchdog = Watchdog()
-        self._chatter: list[float] = []  # per look: the share of ticks rate-limited
+        looks = max(1, round(CHATTER[0] / WATCH_PERIOD))
+        self._chatter = np.zeros(looks + 1)  # the looks kept, then each one's rate-limited share
+        nv = self._plant.model.nv
+        self._outs, self._keep = np.zeros((2, lo.O_SIZE)), np.zeros(loop.K_SIZE)
+        self._M_full, self._M_s = np.zeros((nv, nv)), np.zeros_like(self._no_mass)
         self._rate_limited = 0  # ticks since the last look on which the rate limit acted
         self._stop: tuple[str, float] | None = None  # (why, when) of a safe stop
         self._pack_limits()
@@ -350,7 +361,7 @@ class Teleoperator:
                 self._pack_limits()
             if "watchdog" in fields:  # its looks start afresh from here
                 self._watchdog.rearm()
-                self._chatter.clear()
+                self._chatter[:] = 0.0
                 self._watch_at = self._plant.time
             return limits
 
@@ -382,7 +393,7 @@ class Teleoperator:
             self.set_hand_target(master.base_position + R_b @ x_m,
                                  ep.from_matrix(R_b @ ep.to_matrix(q_m)))  # fmt: skip
             self._watchdog.rearm()
-            self._chatter.clear()
+            self._chatter[:] = 0.0
             self._invalidate()
 
     def set_control_period(self, control_period: float, substeps: int | None = None) -> None:
@@ -403,7 +414,7 @@ class Teleoperator:
             self._redundancy = redundancy or self._redundancy
             # What the watchdog counts as stored depends on the modes: start it afresh.
             self._watchdog.rearm()
-            self._chatter.clear()
+            self._chatter[:] = 0.0
 
     def set_mapping(self, scale: float | None = None, offset=None) -> None:
         """Change the position scale s or the offset o of the workspace mapping, without a jump.
@@ -549,9 +560,14 @@ class Teleoperator:
         """Run n control ticks (n * control_period of simulated time)."""
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
             raise ValueError(f"n must be a non-negative integer, got {n!r}")
-        for _ in range(int(n)):
+        left = int(n)
+        while left > 0:
             with self._lock:
-                self._tick()
+                if self._offset_goal is not None or self._wall_ramps:
+                    self._tick()  # a command still ramping in: a tick at a time, in Python
+                    left -= 1
+                else:
+                    left -= self._run(min(left, CHUNK))
 
     # ---------------------------------------------------------------------- state
     @property
@@ -608,7 +624,7 @@ class Teleoperator:
         self._previous: np.ndarray | None = None  # the last tick's out: the torques applied
         self._port_work = 0.0  # J the virtual elements did on the arms (``safety.enforce``)
         self._watchdog.rearm()
-        self._chatter.clear()
+        self._chatter[:] = 0.0
         self._watch_at = 0.0
 
     def _check_in_volume(self, point, arm, kind: str, name: str) -> None:
@@ -815,11 +831,80 @@ class Teleoperator:
             self._offset_goal = None
 
     def _tick(self) -> None:
+        """One tick in Python, the law compiled (``tick.evaluate``): while a command ramps in."""
         self._ramp_offset()
         ev = self._current()
         plant = self._plant
         plant.hold_torques(ev.out, self._actuate_wrist_roll)
-        trouble = plant.advance(self._substeps)
+        self._after_advance(ev, plant.advance(self._substeps))
+
+    def _run(self, n: int) -> int:
+        """Up to n ticks in one compiled call (``run.run``); returns how many were done. What
+        the compiled loop leaves to Python (a reset, a warning, a watchdog's trip) is done
+        here as ``_tick`` does it."""
+        plant, d, keep = self._plant, self._plant.data, self._keep
+        previous = int(keep[loop.K_PREVIOUS])
+        keep[loop.K_CLOCK], keep[loop.K_PORT] = d.time, self._port_work
+        keep[loop.K_RATE], keep[loop.K_WATCH_AT] = self._rate_limited, self._watch_at
+        keep[loop.K_STOP_AT] = np.nan if self._stop is None else self._stop[1]
+        keep[loop.K_ENERGY_IN], keep[loop.K_SCAN] = self._energy_in, plant._scan_countdown
+        keep[loop.K_HAS_PREVIOUS] = float(self._previous is not None)
+        keep[loop.K_EVALUATED], keep[loop.K_TRIPS] = 0.0, 0.0
+        if self._previous is not None:
+            self._outs[previous] = self._previous
+        fixtures, ids = self._fixture_arrays
+        k = len(ids)
+        faces = np.array([self._faces.get(i, (-1, 0.0)) for i in ids], dtype=float).reshape(k, 2)
+        held, active = np.zeros((k, 2)), np.zeros((k, ACTIVE_SIZE))
+        master, slave, channel = plant.master, plant.slave, self._channel
+        arrays = (d.site_xpos, d.site_xmat, d.qvel, d.qpos, d.xaxis, d.xanchor, d.subtree_com,
+                  d.xipos, d.geom_xpos, d.geom_xmat, d.ctrl, d.qfrc_applied, d.userdata,
+                  d.warning.number, plant._qpos_before, self._jac, self._M_full, self._M_s,
+                  master.dof_adr, master.actuator_ids, slave.dof_adr, slave.actuator_ids)  # fmt: skip
+        walls = (fixtures, faces, held, active, self._shape_args, self._wall_args,
+                 self._contact_buffers, (channel.to_slave, channel.to_master, channel.heads))  # fmt: skip
+        setting = np.array([self._control_period, self._substeps, plant.model.opt.timestep,
+                            float(self._limits.watchdog), WATCH_PERIOD, STOP_RAMP,
+                            self._chatter.size - 1, CHATTER[1], WARNING_SCAN,
+                            float(self._actuate_wrist_roll)])  # fmt: skip
+        done, event = loop.run(n, plant.model._address, d._address, arrays, walls, self._ints,
+                               self._parameters(), self._limit_pack, setting, keep, self._outs,
+                               self._watchdog.state, self._chatter)  # fmt: skip
+        # what the loop carried, back where Python keeps it
+        self._port_work, self._rate_limited = float(keep[loop.K_PORT]), int(keep[loop.K_RATE])
+        self._watch_at, plant._scan_countdown = float(keep[loop.K_WATCH_AT]), int(keep[loop.K_SCAN])
+        self._faces = {i: (int(faces[r, 0]), float(faces[r, 1])) for r, i in enumerate(ids)
+                       if faces[r, 0] >= 0}  # fmt: skip
+        previous = int(keep[loop.K_PREVIOUS])
+        if keep[loop.K_HAS_PREVIOUS] > 0.0:
+            self._previous = self._outs[previous].copy()
+        if done:
+            plant._clock = float(keep[loop.K_CLOCK])
+            self._power_in = self._energy_since_tick / self._control_period if done == 1 else 0.0
+            self._energy_since_tick = 0.0
+        self._cache, self._sensed = None, False
+        if keep[loop.K_EVALUATED] > 0.0:  # the next tick's law, evaluated for the watchdog
+            self._cache = self._wrap(self._outs[1 - previous].copy(), ids, held, active)
+            self._sensed = True
+        if event == loop.SENSED:  # MuJoCo reset its data as it sensed: Python's tick sees it
+            self._tick()
+            return done + 1
+        if event == loop.ADVANCED:  # MuJoCo reset or warned after the physics of a tick
+            ev = self._wrap(self._outs[1 - previous].copy(), ids, held, active)
+            self._after_advance(ev, plant.advanced(keep[loop.K_CLOCK] + self._substeps
+                                                   * plant.model.opt.timestep))  # fmt: skip
+            return done + 1
+        if event == loop.TRIPPED:
+            trips = int(keep[loop.K_TRIPS])
+            if trips & loop.TRIP_ENERGY:
+                self._stop_energy()
+            if trips & loop.TRIP_CHATTER:
+                self._stop_chatter()
+        return done
+
+    def _after_advance(self, ev: _Evaluation, trouble: str | None) -> None:
+        """The rest of a tick, after its physics: bookkeeping, the ramps, the watchdogs."""
+        plant = self._plant
         if trouble is not None:
             self._sensed = False
             self.stop(f"{trouble} at t = {plant.time:.3f} s; the arms were put back where they"
@@ -853,10 +938,19 @@ class Teleoperator:
         # the commands put in: constant for a passive law, rising if sampling makes energy.
         X = self._port_work + ev.port_work + stored - self._energy_in
         if self._watchdog.check(X, dt, terms.total):
-            why = (f"energy watchdog: the loop made {self._watchdog.excess:.3g} J it was not "
-                   f"given (limit {self._watchdog.limit:.3g} J) at t = {self._plant.time:.3f} s;"
-                   " lower the gains or the control period, then resume or reset")  # fmt: skip
-            self.stop(why)
+            self._stop_energy()
+
+    def _stop_energy(self) -> None:
+        self.stop(f"energy watchdog: the loop made {self._watchdog.excess:.3g} J it was not "
+                  f"given (limit {self._watchdog.limit:.3g} J) at t = {self._plant.time:.3f} s;"
+                  " lower the gains or the control period, then resume or reset")  # fmt: skip
+
+    def _stop_chatter(self) -> None:
+        window, share = CHATTER
+        self.stop(f"limit watchdog: the torques slewed at their rate limit on more than "
+                  f"{share:.0%} of the ticks for {window:g} s at t = {self._plant.time:.3f}"
+                  " s (the loop chatters against the motors' limits); lower the gains or"
+                  " the control period, then resume or reset")  # fmt: skip
 
     def _watch_chatter(self, dt: float) -> None:
         """The second look: a loop far past its stability bound whose torques the motors'
@@ -868,14 +962,9 @@ class Teleoperator:
         stop). Stop when the torque-rate limit has acted on more than ``CHATTER[1]`` of the
         ticks for ``CHATTER[0]`` s."""
         ticks, self._rate_limited = self._rate_limited, 0
-        window, share = CHATTER
-        self._chatter.append(ticks * self._control_period / max(dt, 1e-12))
-        del self._chatter[: -max(1, round(window / WATCH_PERIOD))]
-        if len(self._chatter) * WATCH_PERIOD >= window - 1e-9 and min(self._chatter) > share:
-            self.stop(f"limit watchdog: the torques slewed at their rate limit on more than "
-                      f"{share:.0%} of the ticks for {window:g} s at t = {self._plant.time:.3f}"
-                      " s (the loop chatters against the motors' limits); lower the gains or"
-                      " the control period, then resume or reset")  # fmt: skip
+        if look_for_chatter(self._chatter, ticks * self._control_period / max(dt, 1e-12),
+                            self._chatter.size - 1, CHATTER[1]):  # fmt: skip
+            self._stop_chatter()
 
     def _parameters(self) -> np.ndarray:
         """``tick.pack``'s parameters for the settings in force, made once per command."""
@@ -898,8 +987,7 @@ class Teleoperator:
         faces = np.array([self._faces.get(i, (-1, 0.0)) for i in ids], dtype=float).reshape(k, 2)
         held, active = np.zeros((k, 2)), np.zeros((k, ACTIVE_SIZE))
         previous = self._previous
-        ev = _Evaluation()
-        ev.out = out = np.empty(lo.O_SIZE)
+        out = np.empty(lo.O_SIZE)
         channel = self._channel
         tick.evaluate(d.site_xpos, d.site_xmat, d.qvel, d.qpos, self._jac, d.xaxis, d.xanchor,
                       d.subtree_com, d.xipos, d.geom_xpos, d.geom_xmat, M_s, self._ints,
@@ -908,6 +996,12 @@ class Teleoperator:
                       (channel.to_slave, channel.to_master, channel.heads),
                       out if previous is None else previous, previous is not None,
                       self._limit_pack, self._control_period, self._stop_scale(), out)  # fmt: skip
+        return self._wrap(out, ids, held, active)
+
+    def _wrap(self, out: np.ndarray, ids, held, active) -> _Evaluation:
+        """One evaluation's ``out``, artificial walls and contacts as an ``_Evaluation``."""
+        ev = _Evaluation()
+        ev.out = out
         count = int(out[lo.O_FIX_COUNT])
         ev.fixtures = tuple((ids[int(a[0])], float(a[1]), a[2:5].copy(), a[5:8].copy(),
                              a[8:11].copy()) for a in active[:count])  # fmt: skip

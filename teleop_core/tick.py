@@ -28,8 +28,13 @@ from teleop_core import layout as lo
 from teleop_core.channel import C_HOLD, C_Q, C_V, C_W, C_X, COMMAND_SIZE, transmit
 from teleop_core.compiled import jit, mtv, mv
 from teleop_core.contact import environment
-from teleop_core.controller import hand, master_torque, null_space_torque, redundancy_torque
-from teleop_core.controller import slave_coupling
+from teleop_core.controller import (
+    hand,
+    master_torque,
+    null_space_torque,
+    redundancy_torque,
+    slave_coupling,
+)
 from teleop_core.euler_parameters import from_matrix_unchecked
 from teleop_core.fixtures import project_walls
 from teleop_core.gravity import holding_torque

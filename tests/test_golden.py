@@ -7,10 +7,9 @@ clutch, a safe stop, command changes mid-run) and records them; the record in
 
 from __future__ import annotations
 
+import golden
 import numpy as np
 import pytest
-
-import golden
 
 RECORD = np.load(golden.DATA)
 

@@ -11,13 +11,20 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 import reference
+
 from teleop_core import euler_parameters as ep
 from teleop_core.contact import environment
-from teleop_core.controller import (EULER_ANGLES, EULER_PARAMETERS, hand, master_torque,
-                                    null_space_torque, orientation_gains, redundancy_torque,
-                                    slave_coupling)  # fmt: skip
+from teleop_core.controller import (
+    EULER_ANGLES,
+    EULER_PARAMETERS,
+    hand,
+    master_torque,
+    null_space_torque,
+    orientation_gains,
+    redundancy_torque,
+    slave_coupling,  # fmt: skip
+)
 from teleop_core.mapping import map_pose
 
 

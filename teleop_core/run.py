@@ -1,0 +1,147 @@
+"""A stretch of ticks, physics included, as one compiled call: the body of ``step(n)``.
+
+Each tick: MuJoCo's ``mj_step1`` (kinematics at the tick's start), the Jacobians (and,
+in the null-space mode, the mass matrix), the whole law (``tick.evaluate``), the torques
+held (``plant.actuate``), ``mj_step2`` and the rest of the physics substeps, and the
+bookkeeping of ``Teleoperator``: the faces the artificial walls hold, the port work, the
+torque-rate count and, every ``WATCH_PERIOD`` of simulated time, both watchdogs' looks
+(``safety.watch``, ``safety.look_for_chatter``) on the energy stored in the law's springs
+(``lyapunov.potential``). MuJoCo's functions are called through ctypes (``mjc``), so no
+tick returns to Python.
+
+``run`` returns early, with the number of ticks it finished, when Python must act:
+MuJoCo reset its data or warned (``SENSED``: before a tick's law; ``ADVANCED``: after its
+physics, before its bookkeeping), or a watchdog tripped (after the tick). The state it
+keeps between calls lives in the arrays it is given (``K_*`` of ``keep``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from teleop_core import layout as lo
+from teleop_core.compiled import jit
+from teleop_core.lyapunov import potential
+from teleop_core.mjc import mj_fullM, mj_jacSite, mj_step, mj_step1, mj_step2
+from teleop_core.plant import SENTINEL, actuate
+from teleop_core.safety import look_for_chatter, watch
+from teleop_core.tick import NULL_SPACE, evaluate
+
+__all__ = ["ADVANCED", "DONE", "SENSED", "TRIPPED", "run"]
+
+DONE, SENSED, ADVANCED, TRIPPED = 0, 1, 2, 3
+# ``keep``: what the loop carries from tick to tick (float64)
+K_CLOCK, K_PORT, K_RATE, K_WATCH_AT, K_STOP_AT, K_ENERGY_IN, K_SCAN, K_HAS_PREVIOUS = range(8)
+K_EVALUATED, K_PREVIOUS, K_TRIPS, K_SIZE = 8, 9, 10, 11
+# ``setting``: what it reads (float64)
+S_T, S_SUBSTEPS, S_TIMESTEP, S_WATCH, S_WATCH_PERIOD, S_STOP_RAMP, S_LOOKS, S_SHARE = range(8)
+S_SCAN_EVERY, S_DRIVE_PASSIVE, S_SIZE = 8, 9, 10
+TRIP_ENERGY, TRIP_CHATTER = 1, 2  # bits of ``keep[K_TRIPS]``
+
+
+@jit
+def _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space):
+    """MuJoCo's position-dependent quantities, the three site Jacobians (rows 0-5 the
+    master's tool, 6-11 the slave's tool, 12-14 the slave's elbow), and the slave's mass
+    matrix in the null-space mode."""
+    mj_step1(m, d)
+    row = nv * 8  # bytes of one Jacobian row
+    base = jac.ctypes.data
+    mj_jacSite(m, d, base, base + 3 * row, ints[lo.I_SITE_M])
+    mj_jacSite(m, d, base + 6 * row, base + 9 * row, ints[lo.I_SITE_S])
+    mj_jacSite(m, d, base + 12 * row, 0, ints[lo.I_SITE_E])
+    if null_space:
+        mj_fullM(m, d, M_full.ctypes.data)
+        M_s[:, :] = M_full[s0 : s0 + ns, s0 : s0 + ns]
+
+
+@jit
+def run(n, m, d, arrays, walls, ints, P, lim, setting, keep, outs, watchdog, chatter):
+    """Up to ``n`` ticks; returns (ticks finished, ``DONE``/``SENSED``/``ADVANCED``/``TRIPPED``).
+
+    ``m``, ``d``: the addresses of the ``MjModel`` and ``MjData``; ``arrays``: MuJoCo's
+    arrays (site_xpos, site_xmat, qvel, qpos, xaxis, xanchor, subtree_com, xipos,
+    geom_xpos, geom_xmat, ctrl, qfrc_applied, userdata, warning counts, qpos before the
+    last advance) and the loop's (jac, M_full, M_s, motors and dofs of both arms);
+    ``walls``: the fixtures, faces, held, active, shapes, walls, contacts and channel of
+    ``tick.evaluate``; ``outs`` (2, O_SIZE): this tick's and the last's output, the last
+    at ``keep[K_PREVIOUS]``; ``watchdog`` ``safety.Watchdog.state``; ``chatter`` the limit
+    watchdog's history.
+    """
+    (site_xpos, site_xmat, qvel, qpos, xaxis, xanchor, subtree_com, xipos, geom_xpos,
+     geom_xmat, ctrl, qfrc_applied, userdata, warnings, qpos_before, jac, M_full, M_s,
+     dofs_m, motors_m, dofs_s, motors_s) = arrays  # fmt: skip
+    fixtures, faces, held, active, shapes, boxes, contacts, channel = walls
+    nv, s0, ns = M_full.shape[0], ints[lo.I_DOF_S], ints[lo.I_N_S]
+    null_space = int(P[lo.P_REDUNDANCY]) == NULL_SPACE
+    T, substeps = setting[S_T], int(setting[S_SUBSTEPS])
+    for i in range(n):
+        previous = int(keep[K_PREVIOUS])
+        out, last = outs[1 - previous], outs[previous]
+        if keep[K_EVALUATED] == 0.0:
+            _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space)
+            if userdata[0] != SENTINEL:
+                return i, SENSED
+            scale = 1.0
+            if not np.isnan(keep[K_STOP_AT]):
+                scale = max(0.0, 1.0 - (keep[K_CLOCK] - keep[K_STOP_AT]) / setting[S_STOP_RAMP])
+            evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com, xipos,
+                     geom_xpos, geom_xmat, M_s, ints, P, fixtures, faces, held, active, shapes,
+                     boxes, contacts, channel, last, keep[K_HAS_PREVIOUS] > 0.0, lim, T, scale,
+                     out)  # fmt: skip
+        keep[K_EVALUATED] = 0.0
+        actuate(out, ctrl, qfrc_applied, dofs_m, motors_m, dofs_s, motors_s,
+                setting[S_DRIVE_PASSIVE] > 0.0)  # fmt: skip
+        qpos_before[:] = qpos
+        mj_step2(m, d)
+        for _ in range(substeps - 1):
+            mj_step(m, d)
+        scan = keep[K_SCAN] - 1.0
+        if userdata[0] != SENTINEL or (scan <= 0.0 and warnings.any()):
+            return i, ADVANCED  # the physics is done; Python finishes the tick
+        keep[K_SCAN] = scan if scan > 0.0 else setting[S_SCAN_EVERY]
+        for _ in range(substeps):  # MuJoCo's clock, added up as MuJoCo adds it
+            keep[K_CLOCK] += setting[S_TIMESTEP]
+        # the tick's bookkeeping
+        faces[:, :] = held
+        if int(out[lo.O_FLAGS]) & lo.LIMIT_TORQUE_RATE:
+            keep[K_RATE] += 1.0
+        keep[K_PREVIOUS] = 1 - previous
+        keep[K_HAS_PREVIOUS] = 1.0
+        keep[K_PORT] += out[lo.O_PORT]
+        clock = keep[K_CLOCK]
+        if (np.isnan(keep[K_STOP_AT]) and setting[S_WATCH] > 0.0
+                and clock - keep[K_WATCH_AT] >= setting[S_WATCH_PERIOD] - 1e-12):  # fmt: skip
+            dt = clock - keep[K_WATCH_AT]
+            keep[K_WATCH_AT] = clock
+            # the next tick's law, at the new state, is what the look reads
+            nxt = outs[previous]
+            _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space)
+            if userdata[0] != SENTINEL:
+                return i + 1, SENSED
+            evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com, xipos,
+                     geom_xpos, geom_xmat, M_s, ints, P, fixtures, faces, held, active, shapes,
+                     boxes, contacts, channel, out, True, lim, T, 1.0, nxt)  # fmt: skip
+            keep[K_EVALUATED] = 1.0
+            count = int(nxt[lo.O_CONTACTS])
+            coupling, hand, elbow, contact = potential(
+                nxt[lo.O_E : lo.O_E + 6], P[lo.P_ALPHA] * P[lo.P_KP : lo.P_KP + 6],
+                nxt[lo.O_EH : lo.O_EH + 6], P[lo.P_KH : lo.P_KH + 6],
+                P[lo.P_PEAK_H : lo.P_PEAK_H + 2], nxt[lo.O_EELB : lo.O_EELB + 3],
+                P[lo.P_KELB : lo.P_KELB + 3], contacts[4][:count], boxes[3][contacts[0][:count]],
+                P[lo.P_ALPHA],
+            )  # fmt: skip
+            total = coupling + hand + elbow + contact + nxt[lo.O_FIX_ENERGY]
+            stored = total - elbow if null_space else total
+            X = keep[K_PORT] + nxt[lo.O_PORT] + stored - keep[K_ENERGY_IN]
+            trips = 0
+            if watch(watchdog, X, dt, total):
+                trips |= TRIP_ENERGY
+            ticks, keep[K_RATE] = keep[K_RATE], 0.0
+            if look_for_chatter(chatter, ticks * T / max(dt, 1e-12), int(setting[S_LOOKS]),
+                                setting[S_SHARE]):  # fmt: skip
+                trips |= TRIP_CHATTER
+            if trips:
+                keep[K_TRIPS] = trips
+                return i + 1, TRIPPED
+    return n, DONE
