@@ -1,4 +1,5 @@
-"""The browser app: both arms in viser, the hand's target as a gizmo, walls, arrows, plots.
+"""The browser app: both arms in viser, the hand's target as a gizmo, walls, arrows;
+the plots are ``app.plots``.
 
 A thin view over ``teleop_core.Teleoperator``; no control law lives here. Data flow
 (DESIGN.md section 3): GUI callbacks only call the Teleoperator's commands; the
@@ -19,7 +20,6 @@ import json
 import logging
 import threading
 import time
-from collections import deque
 
 import numpy as np
 import viser
@@ -28,22 +28,19 @@ from viser._gui_handles import UploadedFile
 
 from app import controls as c
 from app.controls import GAIN_SLIDERS
+from app.plots import Plots
 from app.presets import PRESETS, preset
 from app.realtime import RealTimeLoop
-from app.studies import OneAtATime
 from app.tab_view import TabViews
 from app.walls_panel import WallsPanel
 from teleop_core import euler_parameters as ep
 from teleop_core.scene_file import MAX_BYTES, apply_scene, parse_scene, scene_to_json
-from teleop_core.stability import max_stable_stiffness, passivity_bound
 from teleop_core.teleoperator import ORIENTATIONS, REDUNDANCIES
 
 log = logging.getLogger(__name__)
 
 RENDER_HZ = 30.0
 CATCH_UP = 8  # late frames the render loop makes up for (a quarter of a second)
-PLOT_EVERY = 3  # frames between plot updates: 10 Hz is smooth, and a third of the traffic
-PLOT_SECONDS = 10.0
 MASTER_REACH = (0.12, 0.60)  # m from the master's shoulder: where the gizmo may go
 ABOUT = """\
 **Stiffness control of teleoperators with redundant, dissimilar kinematics**
@@ -72,10 +69,8 @@ class TeleopApp(WallsPanel):
         self.tele, self.server, self.loop = tele, server, loop
         self._stop = threading.Event()
         self.preset_name = PRESETS[0]
-        self._study = OneAtATime("stability-map")
         self._frame_errors: set[str] = set()
         self._script: tuple[float, np.ndarray, np.ndarray, float, float] | None = None
-        self._history = deque(maxlen=int(PLOT_SECONDS * RENDER_HZ))
         self._status_at = 0.0
         self.frames = 0  # scene updates published, for the real-time measurement
         self.last_notification: tuple[str, str] | None = None
@@ -156,7 +151,7 @@ class TeleopApp(WallsPanel):
         with tabs.add_tab("Walls"):
             self._build_walls_panel()
         with tabs.add_tab("Plots"):
-            self._build_plots()
+            self.plots = Plots(self, RENDER_HZ)
         with tabs.add_tab("About"):
             gui.add_markdown(ABOUT)
 
@@ -215,36 +210,6 @@ class TeleopApp(WallsPanel):
             gui.add_button("Download scene (JSON)").on_click(act(self._download_scene))
             self.upload = gui.add_upload_button("Load scene (JSON)", mime_type="application/json")
             self.upload.on_upload(act(self._load_scene_upload))
-
-    def _build_plots(self) -> None:
-        gui = self.server.gui
-        empty = (np.zeros(1), np.zeros(1), np.zeros(1))
-        self.plot_error = gui.add_uplot(
-            empty, ({"label": "t (s)"}, {"label": "|e| position (mm)", "stroke": "red"},
-                    {"label": "orientation (deg)", "stroke": "blue"}),
-            title="Tracking error, slave vs mapped master", aspect=1.6,
-        )  # fmt: skip
-        self.plot_force = gui.add_uplot(
-            empty, ({"label": "t (s)"}, {"label": "felt by operator (N)", "stroke": "red"},
-                    {"label": "force_ratio x contact (N)", "stroke": "orange"}),
-            title="Force reflection", aspect=1.6,
-        )  # fmt: skip
-        self.plot_energy = gui.add_uplot(
-            (np.zeros(1),) * 4, ({"label": "t (s)"}, {"label": "L (J)", "stroke": "green"},
-                                 {"label": "energy in (J)", "stroke": "gray"},
-                                 {"label": "power in (W)", "stroke": "purple"}),
-            title="Lyapunov function (eq 22) and the energy put in", aspect=1.6,
-        )  # fmt: skip
-        gui.add_button("Compute stability map (about 20 s)").on_click(
-            self._action(self._stability_map)
-        )
-        self.plot_stability = gui.add_uplot(
-            (np.array([1.0, 2.0]), np.zeros(2), np.zeros(2), np.zeros(2)),
-            ({"label": "T (ms)"}, {"label": "passivity bound K_ps (N/m)", "stroke": "gray"},
-             {"label": "simulated boundary (N/m)", "stroke": "red"},
-             {"label": "current K_ps (N/m)", "stroke": "blue"}),
-            title="Highest stable K_ps against the control period", aspect=1.6, visible=False,
-        )  # fmt: skip
 
     # ------------------------------------------------------------------- callbacks
     def _notify(self, event, title: str, body: str, error: bool = True) -> None:
@@ -467,24 +432,6 @@ class TeleopApp(WallsPanel):
         self._notify(event, "Scene loaded", f"{len(scene.walls or ())} walls", error=False)
         return True
 
-    def _stability_map(self, event) -> None:
-        def work() -> None:
-            gains = self.tele.gains
-            periods = np.array([1.0, 2.0, 4.0, 8.0])
-            bound = [passivity_bound(T * 1e-3, gains) for T in periods]
-            sim = [max_stable_stiffness(T * 1e-3, gains, seconds=0.8, rtol=0.2).confirmed
-                   for T in periods]  # fmt: skip
-            self.plot_stability.data = (periods, np.array(bound), np.array(sim),
-                                        np.full(periods.size, gains.K_ps))  # fmt: skip
-            self.plot_stability.visible = True
-            self._notify(event, "Stability map ready", "see the Plots tab", error=False)
-
-        if not self._study.start(
-            work, lambda err: self._refused(event, "Stability map failed", err)
-        ):
-            self._notify(event, "Stability map", "one is being computed already; it will appear "
-                         "in the Plots tab when it is ready", error=False)  # fmt: skip
-
     # ---------------------------------------------------------------------- render
     def _render_loop(self) -> None:
         period = 1.0 / RENDER_HZ
@@ -533,9 +480,7 @@ class TeleopApp(WallsPanel):
             self.ghost.position = s.hand_target_position
             self.spring.points = np.array([[handle, s.hand_target_position]], dtype=np.float32)
             self.command.position = s.commanded_position
-            self._record(s)
-            if self.frames % PLOT_EVERY == 0:
-                self._update_plots()
+            self.plots.draw(s)
             self.tabs.draw(s)
         self.frames += 1
         now = time.perf_counter()
@@ -543,21 +488,6 @@ class TeleopApp(WallsPanel):
             self._status_at = now
             self.status.content = self.status_line(s)
             self.safety.content = self.safety_line(s)
-
-    def _record(self, s) -> None:
-        ratio = self.tele.force_ratio
-        self._history.append((
-            s.time, np.linalg.norm(s.error[:3]) * 1e3,
-            np.degrees(2 * np.arcsin(min(1.0, np.linalg.norm(s.error[3:])))),
-            np.linalg.norm(s.reflected_wrench[:3]), ratio * np.linalg.norm(s.contact_force),
-            s.lyapunov, s.energy_in, s.power_in,
-        ))  # fmt: skip
-
-    def _update_plots(self) -> None:
-        h = np.array(self._history).T
-        self.plot_error.data = (h[0], h[1], h[2])
-        self.plot_force.data = (h[0], h[3], h[4])
-        self.plot_energy.data = (h[0], h[5], h[6], h[7])
 
     @staticmethod
     def safety_line(s) -> str:

@@ -18,6 +18,7 @@ import uuid
 import numpy as np
 import pytest
 
+import app.plots as plots
 import app.viewer as viewer
 from app.cli import build
 from conftest import Client, free_port
@@ -35,13 +36,13 @@ def running():
     tele, server, loop, app = build("127.0.0.1", port)
     loop.start()
     app.start()
-    real_study, viewer.max_stable_stiffness = viewer.max_stable_stiffness, study_stub
+    real_study, plots.max_stable_stiffness = plots.max_stable_stiffness, study_stub
     hostile, observer = Client(port), Client(port)
     time.sleep(2.0)  # both have had the scene
     yield tele, server, loop, app, hostile, observer
     hostile.close()
     observer.close()
-    viewer.max_stable_stiffness = real_study
+    plots.max_stable_stiffness = real_study
     app.stop()
     loop.stop()
     server.stop()
