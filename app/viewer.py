@@ -1,10 +1,10 @@
-"""The browser app: both arms in viser, the hand's target as a gizmo, walls, arrows;
-the plots are ``app.plots``.
+"""The browser app: the GUI over the scene (``app.scene``) and the plots (``app.plots``).
 
 A thin view over ``teleop_core.Teleoperator``; no control law lives here. Data flow
 (DESIGN.md section 3): GUI callbacks only call the Teleoperator's commands; the
-``RealTimeLoop`` thread steps it; ``render`` runs at 30 Hz on its own thread and, from
-the latest snapshot, moves viser nodes inside ``server.atomic()``.
+``RealTimeLoop`` thread steps it; ``render`` runs at 30 Hz on its own thread, reads the
+latest snapshot and the bodies' poses once, and ``Scene.draw`` moves every viser node
+from them inside one ``server.atomic()``.
 
 No client can corrupt what the app runs on: each callback checks the value it was sent
 (``app.controls``) and writes the value in force back into its control; the render loop
@@ -23,7 +23,6 @@ import time
 
 import numpy as np
 import viser
-from mjviser import ViserMujocoScene
 from viser._gui_handles import UploadedFile
 
 from app import controls as c
@@ -31,6 +30,7 @@ from app.controls import GAIN_SLIDERS
 from app.plots import Plots
 from app.presets import PRESETS, preset
 from app.realtime import RealTimeLoop
+from app.scene import Scene
 from app.tab_view import TabViews
 from app.walls_panel import WallsPanel
 from teleop_core import euler_parameters as ep
@@ -41,7 +41,6 @@ log = logging.getLogger(__name__)
 
 RENDER_HZ = 30.0
 CATCH_UP = 8  # late frames the render loop makes up for (a quarter of a second)
-MASTER_REACH = (0.12, 0.60)  # m from the master's shoulder: where the gizmo may go
 ABOUT = """\
 **Stiffness control of teleoperators with redundant, dissimilar kinematics**
 
@@ -76,10 +75,10 @@ class TeleopApp(WallsPanel):
         self.last_notification: tuple[str, str] | None = None
         home = tele.state
         self._home = home
-        self._master_base = tele.plant.master.base_position
-        self._shoulder = self._master_base + [0.0, 0.0, 0.15]
-        self._build_scene(home)
-        self._build_gui(home)
+        self.scene = Scene(server, tele, home)
+        self.gizmo = self.scene.gizmo  # the hand's target: a control of the Control tab
+        self.gizmo.on_update(self._on_gizmo)
+        self._build_gui()
         self._thread = threading.Thread(target=self._render_loop, name="render", daemon=True)
 
     # ------------------------------------------------------------------ life cycle
@@ -90,59 +89,8 @@ class TeleopApp(WallsPanel):
         self._stop.set()
         self._thread.join(2.0)
 
-    # ----------------------------------------------------------------------- scene
-    def _build_scene(self, home) -> None:
-        s = self.server.scene
-        self.mj_scene = ViserMujocoScene(self.server, self.tele.plant.model, num_envs=1)
-        self.mj_scene.camera_tracking_enabled = False
-        s.add_grid("/grid", width=8.0, height=8.0, cell_size=0.25, section_size=1.0,
-                   position=(0.0, 0.0, 0.001))  # fmt: skip
-        master_base = self.tele.plant.master.base_position
-        slave_base = self.tele.plant.slave.base_position
-        s.add_label("/labels/master", "Master (Kraft-style, approximate)",
-                    position=master_base + [0.0, 0.0, 0.75])  # fmt: skip
-        s.add_label("/labels/slave", "Slave (CESARm-style, approximate)",
-                    position=slave_base + [0.0, 0.0, 1.45])  # fmt: skip
-        self.gizmo = s.add_transform_controls(
-            "/hand_target", scale=0.3, position=np.array(home.hand_target_position),
-            wxyz=np.array(home.hand_target_wxyz), depth_test=False,  # copies: viser writes into them
-        )  # fmt: skip
-        self.gizmo.on_update(self._on_gizmo)
-        self.ghost = s.add_icosphere("/hand_ghost", radius=0.025, color=(40, 110, 230),
-                                     opacity=0.35, position=home.hand_target_position)  # fmt: skip
-        self.spring = s.add_line_segments("/hand_spring", np.zeros((1, 2, 3)), (40, 110, 230),
-                                          thickness=0.004)  # fmt: skip
-        self.command = s.add_icosphere("/commanded", radius=0.02, color=(120, 90, 230),
-                                       opacity=0.4, position=home.commanded_position)  # fmt: skip
-        # From in front of both arms, the operator's station on the left, aimed a little
-        # right of centre so the control panel does not cover the slave.
-        self.server.initial_camera.position = (2.9, 0.8, 1.7)
-        self.server.initial_camera.look_at = (0.25, 0.8, 0.75)
-
-    def _workspace_outline(self) -> np.ndarray:
-        """The master's reach (a sphere about its shoulder) mapped to the slave site: 3 circles."""
-        tele = self.tele
-        mapping, master, slave = tele.mapping, tele.plant.master, tele.plant.slave
-        centre_base = mapping.position(
-            master.base_rotation.T @ (self._shoulder - master.base_position)
-        )
-        centre = slave.base_position + slave.base_rotation @ centre_base
-        radius = MASTER_REACH[1] * mapping.scale
-        t = np.linspace(0, 2 * np.pi, 65)
-        c, s_ = np.cos(t), np.sin(t)
-        zero = np.zeros_like(t)
-        segments = []
-        for ring in (
-            np.stack([c, s_, zero], 1),
-            np.stack([c, zero, s_], 1),
-            np.stack([zero, c, s_], 1),
-        ):
-            pts = centre + radius * ring
-            segments.append(np.stack([pts[:-1], pts[1:]], 1))
-        return np.concatenate(segments)
-
     # ------------------------------------------------------------------------- GUI
-    def _build_gui(self, home) -> None:
+    def _build_gui(self) -> None:
         gui = self.server.gui
         self.status = gui.add_markdown("Starting...")
         tabs = gui.add_tab_group()
@@ -205,7 +153,7 @@ class TeleopApp(WallsPanel):
             self.scale.on_update(self._input(self._set_scale))
         # each tab's own View controls go in here as it connects (app.tab_view)
         self.tabs = TabViews(self.server, gui.add_folder("View (this tab only)"),
-                             self._workspace_outline, self._input)  # fmt: skip
+                             self.scene.workspace_outline, self._input)  # fmt: skip
         with gui.add_folder("Scene file"):
             gui.add_button("Download scene (JSON)").on_click(act(self._download_scene))
             self.upload = gui.add_upload_button("Load scene (JSON)", mime_type="application/json")
@@ -262,18 +210,8 @@ class TeleopApp(WallsPanel):
         return callback
 
     def clamp_target(self, position) -> np.ndarray:
-        """Keep the hand target inside the master's reach: a shell about its shoulder,
-        above its desk."""
-        p = np.array(position, dtype=float)
-        offset = p - self._shoulder
-        r = float(np.linalg.norm(offset))
-        lo, hi = MASTER_REACH
-        if r > hi:
-            p = self._shoulder + offset * (hi / r)
-        elif 1e-9 < r < lo:
-            p = self._shoulder + offset * (lo / r)
-        p[2] = max(p[2], self._master_base[2] + 0.02)
-        return p
+        """The hand target kept inside the master's reach (``Scene.clamp_target``)."""
+        return self.scene.clamp_target(position)
 
     def _on_gizmo(self, event) -> None:
         self._script = None
@@ -470,18 +408,12 @@ class TeleopApp(WallsPanel):
             self._script = None
 
     def render(self) -> None:
-        """One frame: move every node to the latest snapshot."""
+        """One frame: the latest snapshot and the bodies' poses, read once, and every node
+        moved to them (``Scene.draw``)."""
         self._run_script()
         s = self.tele.state
-        xpos, xmat, mocap_pos, mocap_quat = self.tele.body_poses()
-        self.mj_scene.update_from_arrays(xpos[None], xmat[None], mocap_pos[None], mocap_quat[None])
-        handle = s.master.tool_position
-        with self.server.atomic():
-            self.ghost.position = s.hand_target_position
-            self.spring.points = np.array([[handle, s.hand_target_position]], dtype=np.float32)
-            self.command.position = s.commanded_position
-            self.plots.draw(s)
-            self.tabs.draw(s)
+        poses = self.tele.body_poses()  # read at once after it (the loop may step between)
+        self.scene.draw(s, poses, self.plots, self.tabs)
         self.frames += 1
         now = time.perf_counter()
         if now - self._status_at > 0.5:

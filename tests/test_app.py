@@ -98,7 +98,7 @@ def test_the_gizmo_is_clamped_to_the_masters_workspace(running):
     far = tele.state.hand_target_position + [3.0, 0.0, 0.0]
     drag(app.gizmo, far)
     target = tele.state.hand_target_position
-    assert np.linalg.norm(target - app._shoulder) <= 0.6 + 1e-9
+    assert np.linalg.norm(target - app.scene.shoulder) <= 0.6 + 1e-9
     np.testing.assert_allclose(app.gizmo.position, target)
     app._home_target()
 
