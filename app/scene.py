@@ -4,8 +4,8 @@ outline at the slave).
 
 ``Scene.draw`` moves every node from one snapshot and the bodies' poses of the same
 tick, inside one ``server.atomic()``: a client never shows the arms of one tick with
-the arrows or the ghost of another. The gizmo's callback is ``TeleopApp``'s: the scene
-only shows where the target is.
+the arrows or the ghost of another. The gizmo's callback is the Control tab's
+(``app.control_panel``): the scene only shows where the target is.
 """
 
 from __future__ import annotations

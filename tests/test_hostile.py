@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 
 import app.plots as plots
-import app.viewer as viewer
 from app.cli import build
 from conftest import Client, free_port
+from teleop_core.scene_file import scene_to_json
 
 
 def study_stub(*_args, **_kwargs):
@@ -128,7 +128,7 @@ def test_a_scene_file_that_half_applies_is_all_or_nothing(running):
     tele, server, loop, app, hostile, observer = running
     tele.add_wall(tele.state.slave.tool_position + [1.0, 0, 0], [0.1, 0.1, 0.1])
     app._sync_walls()
-    before, scene_before = snapshot(tele), viewer.scene_to_json(tele)
+    before, scene_before = snapshot(tele), scene_to_json(tele)
     wall = {"center": [1.0, 0.0, 0.3], "size": [0.1, 0.1, 0.1], "wxyz": [1e200, 0, 0, 0]}
     content = json.dumps({"gains": {"K_ps": 3210.0}, "walls": [wall]}).encode()
     told = len(hostile.notifications())
