@@ -1,50 +1,47 @@
-"""The browser app: both arms in viser, the hand's target as a gizmo, walls, arrows, plots.
+"""The browser app: ``TeleopApp``, which puts the scene, the panels and the plots over one
+``Teleoperator`` and draws them; it keeps the callbacks they share, the render loop, the
+status lines and the About tab.
 
 A thin view over ``teleop_core.Teleoperator``; no control law lives here. Data flow
 (DESIGN.md section 3): GUI callbacks only call the Teleoperator's commands; the
-``RealTimeLoop`` thread steps it; ``render`` runs at 30 Hz on its own thread and, from
-the latest snapshot, moves viser nodes inside ``server.atomic()``.
+``RealTimeLoop`` thread steps it; ``render`` runs at 30 Hz on its own thread, reads the
+latest snapshot and the bodies' poses once, and ``Scene.draw`` moves every viser node
+from them inside one ``server.atomic()``. What each part shows is in its own module:
+``app.scene`` (the arms, the hand's gizmo, ghost and spring, the command, the master's
+reach), ``app.control_panel`` (the Control tab and its commands), ``app.walls_panel``
+(the Walls tab), ``app.plots`` (the Plots tab and the stability map) and
+``app.tab_view`` (what each browser tab draws its own way).
 
 No client can corrupt what the app runs on: each callback checks the value it was sent
 (``app.controls``) and writes the value in force back into its control; the render loop
-reads the app's own state, never a control (view settings are per tab: ``app.tab_view``); any error in a command, an upload
-or a frame is reported and the simulation runs on. ``app.guard`` refuses, before viser
-acts on them, the messages the browser never sends.
+reads the app's own state, never a control (view settings are per tab:
+``app.tab_view``); any error in a command, an upload or a frame is reported and the
+simulation runs on. ``app.guard`` refuses, before viser acts on them, the messages the
+browser never sends.
 """
 
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
 import threading
 import time
-from collections import deque
 
 import numpy as np
 import viser
-from mjviser import ViserMujocoScene
-from viser._gui_handles import UploadedFile
 
 from app import controls as c
-from app.controls import GAIN_SLIDERS
-from app.presets import PRESETS, preset
+from app.control_panel import ControlPanel
+from app.plots import Plots
+from app.presets import PRESETS
 from app.realtime import RealTimeLoop
-from app.studies import OneAtATime
-from app.tab_view import TabViews
+from app.scene import Scene
 from app.walls_panel import WallsPanel
-from teleop_core import euler_parameters as ep
-from teleop_core.scene_file import MAX_BYTES, apply_scene, parse_scene, scene_to_json
-from teleop_core.stability import max_stable_stiffness, passivity_bound
-from teleop_core.teleoperator import ORIENTATIONS, REDUNDANCIES
 
 log = logging.getLogger(__name__)
 
 RENDER_HZ = 30.0
 CATCH_UP = 8  # late frames the render loop makes up for (a quarter of a second)
-PLOT_EVERY = 3  # frames between plot updates: 10 Hz is smooth, and a third of the traffic
-PLOT_SECONDS = 10.0
-MASTER_REACH = (0.12, 0.60)  # m from the master's shoulder: where the gizmo may go
 ABOUT = """\
 **Stiffness control of teleoperators with redundant, dissimilar kinematics**
 
@@ -60,31 +57,24 @@ KMC 9100-MC and the CESARm are not public; see `assets/README.md`.
 """
 
 
-def _quat_y(degrees: float) -> np.ndarray:
-    half = np.radians(degrees) / 2
-    return np.array([np.cos(half), 0.0, np.sin(half), 0.0])
-
-
-class TeleopApp(WallsPanel):
+class TeleopApp(ControlPanel, WallsPanel):
     """The viser scene and GUI over one ``Teleoperator`` and its real-time loop."""
 
     def __init__(self, tele, server: viser.ViserServer, loop: RealTimeLoop):
         self.tele, self.server, self.loop = tele, server, loop
         self._stop = threading.Event()
         self.preset_name = PRESETS[0]
-        self._study = OneAtATime("stability-map")
         self._frame_errors: set[str] = set()
         self._script: tuple[float, np.ndarray, np.ndarray, float, float] | None = None
-        self._history = deque(maxlen=int(PLOT_SECONDS * RENDER_HZ))
         self._status_at = 0.0
         self.frames = 0  # scene updates published, for the real-time measurement
         self.last_notification: tuple[str, str] | None = None
         home = tele.state
         self._home = home
-        self._master_base = tele.plant.master.base_position
-        self._shoulder = self._master_base + [0.0, 0.0, 0.15]
-        self._build_scene(home)
-        self._build_gui(home)
+        self.scene = Scene(server, tele, home)
+        self.gizmo = self.scene.gizmo  # the hand's target: a control of the Control tab
+        self.gizmo.on_update(self._on_gizmo)
+        self._build_gui()
         self._thread = threading.Thread(target=self._render_loop, name="render", daemon=True)
 
     # ------------------------------------------------------------------ life cycle
@@ -95,59 +85,8 @@ class TeleopApp(WallsPanel):
         self._stop.set()
         self._thread.join(2.0)
 
-    # ----------------------------------------------------------------------- scene
-    def _build_scene(self, home) -> None:
-        s = self.server.scene
-        self.mj_scene = ViserMujocoScene(self.server, self.tele.plant.model, num_envs=1)
-        self.mj_scene.camera_tracking_enabled = False
-        s.add_grid("/grid", width=8.0, height=8.0, cell_size=0.25, section_size=1.0,
-                   position=(0.0, 0.0, 0.001))  # fmt: skip
-        master_base = self.tele.plant.master.base_position
-        slave_base = self.tele.plant.slave.base_position
-        s.add_label("/labels/master", "Master (Kraft-style, approximate)",
-                    position=master_base + [0.0, 0.0, 0.75])  # fmt: skip
-        s.add_label("/labels/slave", "Slave (CESARm-style, approximate)",
-                    position=slave_base + [0.0, 0.0, 1.45])  # fmt: skip
-        self.gizmo = s.add_transform_controls(
-            "/hand_target", scale=0.3, position=np.array(home.hand_target_position),
-            wxyz=np.array(home.hand_target_wxyz), depth_test=False,  # copies: viser writes into them
-        )  # fmt: skip
-        self.gizmo.on_update(self._on_gizmo)
-        self.ghost = s.add_icosphere("/hand_ghost", radius=0.025, color=(40, 110, 230),
-                                     opacity=0.35, position=home.hand_target_position)  # fmt: skip
-        self.spring = s.add_line_segments("/hand_spring", np.zeros((1, 2, 3)), (40, 110, 230),
-                                          thickness=0.004)  # fmt: skip
-        self.command = s.add_icosphere("/commanded", radius=0.02, color=(120, 90, 230),
-                                       opacity=0.4, position=home.commanded_position)  # fmt: skip
-        # From in front of both arms, the operator's station on the left, aimed a little
-        # right of centre so the control panel does not cover the slave.
-        self.server.initial_camera.position = (2.9, 0.8, 1.7)
-        self.server.initial_camera.look_at = (0.25, 0.8, 0.75)
-
-    def _workspace_outline(self) -> np.ndarray:
-        """The master's reach (a sphere about its shoulder) mapped to the slave site: 3 circles."""
-        tele = self.tele
-        mapping, master, slave = tele.mapping, tele.plant.master, tele.plant.slave
-        centre_base = mapping.position(
-            master.base_rotation.T @ (self._shoulder - master.base_position)
-        )
-        centre = slave.base_position + slave.base_rotation @ centre_base
-        radius = MASTER_REACH[1] * mapping.scale
-        t = np.linspace(0, 2 * np.pi, 65)
-        c, s_ = np.cos(t), np.sin(t)
-        zero = np.zeros_like(t)
-        segments = []
-        for ring in (
-            np.stack([c, s_, zero], 1),
-            np.stack([c, zero, s_], 1),
-            np.stack([zero, c, s_], 1),
-        ):
-            pts = centre + radius * ring
-            segments.append(np.stack([pts[:-1], pts[1:]], 1))
-        return np.concatenate(segments)
-
     # ------------------------------------------------------------------------- GUI
-    def _build_gui(self, home) -> None:
+    def _build_gui(self) -> None:
         gui = self.server.gui
         self.status = gui.add_markdown("Starting...")
         tabs = gui.add_tab_group()
@@ -156,95 +95,13 @@ class TeleopApp(WallsPanel):
         with tabs.add_tab("Walls"):
             self._build_walls_panel()
         with tabs.add_tab("Plots"):
-            self._build_plots()
+            self.plots = Plots(self, RENDER_HZ)
         with tabs.add_tab("About"):
             gui.add_markdown(ABOUT)
 
-    def _build_control_panel(self) -> None:
-        gui, act = self.server.gui, self._action
-        with gui.add_folder("Run"):
-            self.pause_button = gui.add_button("Pause")
-            self.pause_button.on_click(act(lambda _: self._toggle_pause()))
-            gui.add_button("Reset").on_click(act(lambda _: self._reset()))
-            gui.add_button("Home (hand back to start)").on_click(act(lambda _: self._home_target()))
-            self.clutch = gui.add_checkbox("Clutch (hold the slave, free the master)", False)
-            self.clutch.on_update(self._input(
-                lambda v: self.tele.clutch(c.flag(v, "engaged"))))  # fmt: skip
-        with gui.add_folder("Safety"):
-            self.safety = gui.add_markdown("Running; no limit acting.")
-            self.stop_button = gui.add_button("Safe stop", color="red")
-            self.stop_button.on_click(act(lambda _: self.tele.stop("stopped from the browser")))
-            self.resume_button = gui.add_button("Resume from the safe stop")
-            self.resume_button.on_click(act(lambda _: self._resume()))
-            lim = self.tele.limits
-            self.force_limit = gui.add_slider("Reflected force limit (N)", 1.0, 100.0, 1.0,
-                                              lim.reflected_force)  # fmt: skip
-            self.force_limit.on_update(self._input(lambda v: self.tele.set_limits(
-                reflected_force=c.number(v, "reflected_force"))))  # fmt: skip
-        with gui.add_folder("Presets"):
-            self.preset = gui.add_dropdown("Preset", PRESETS, initial_value=PRESETS[0])
-            self.preset.on_update(self._input(
-                lambda v: setattr(self, "preset_name", c.choice(v, "preset", PRESETS))))  # fmt: skip
-            gui.add_button("Apply preset").on_click(
-                act(lambda _: self._apply_preset(self.preset_name))
-            )
-            self.preset_note = gui.add_markdown("")
-        with gui.add_folder("Gains"):
-            g = self.tele.gains
-            self.gain_inputs = {}
-            for name, (label, lo, hi, step) in GAIN_SLIDERS.items():
-                value = g.K_pselb[2] if name == "K_pselb" else getattr(g, name)
-                self.gain_inputs[name] = handle = gui.add_slider(label, lo, hi, step, value)
-                handle.on_update(self._input(lambda v, n=name: self._set_gain(n, v)))
-        with gui.add_folder("Loop and modes"):
-            self.period = gui.add_number("Control period (ms)", 1.0, min=0.2, max=20.0, step=0.1)
-            self.period.on_update(self._input(lambda v: self.tele.set_control_period(
-                c.number(v, "control_period_ms") * 1e-3)))  # fmt: skip
-            self.orientation = gui.add_dropdown("Orientation", ("euler_parameters", "euler_angles"))
-            self.redundancy = gui.add_dropdown("Redundancy", ("elbow", "null_space", "off"))
-            self.orientation.on_update(self._input(
-                lambda v: self.tele.set_mode(orientation=c.choice(v, "orientation", ORIENTATIONS))))  # fmt: skip
-            self.redundancy.on_update(self._input(
-                lambda v: self.tele.set_mode(redundancy=c.choice(v, "redundancy", REDUNDANCIES))))  # fmt: skip
-            self.scale = gui.add_slider("Position scale s", 0.5, 4.0, 0.1, self.tele.mapping.scale)
-            self.scale.on_update(self._input(self._set_scale))
-        # each tab's own View controls go in here as it connects (app.tab_view)
-        self.tabs = TabViews(self.server, gui.add_folder("View (this tab only)"),
-                             self._workspace_outline, self._input)  # fmt: skip
-        with gui.add_folder("Scene file"):
-            gui.add_button("Download scene (JSON)").on_click(act(self._download_scene))
-            self.upload = gui.add_upload_button("Load scene (JSON)", mime_type="application/json")
-            self.upload.on_upload(act(self._load_scene_upload))
-
-    def _build_plots(self) -> None:
-        gui = self.server.gui
-        empty = (np.zeros(1), np.zeros(1), np.zeros(1))
-        self.plot_error = gui.add_uplot(
-            empty, ({"label": "t (s)"}, {"label": "|e| position (mm)", "stroke": "red"},
-                    {"label": "orientation (deg)", "stroke": "blue"}),
-            title="Tracking error, slave vs mapped master", aspect=1.6,
-        )  # fmt: skip
-        self.plot_force = gui.add_uplot(
-            empty, ({"label": "t (s)"}, {"label": "felt by operator (N)", "stroke": "red"},
-                    {"label": "force_ratio x contact (N)", "stroke": "orange"}),
-            title="Force reflection", aspect=1.6,
-        )  # fmt: skip
-        self.plot_energy = gui.add_uplot(
-            (np.zeros(1),) * 4, ({"label": "t (s)"}, {"label": "L (J)", "stroke": "green"},
-                                 {"label": "energy in (J)", "stroke": "gray"},
-                                 {"label": "power in (W)", "stroke": "purple"}),
-            title="Lyapunov function (eq 22) and the energy put in", aspect=1.6,
-        )  # fmt: skip
-        gui.add_button("Compute stability map (about 20 s)").on_click(
-            self._action(self._stability_map)
-        )
-        self.plot_stability = gui.add_uplot(
-            (np.array([1.0, 2.0]), np.zeros(2), np.zeros(2), np.zeros(2)),
-            ({"label": "T (ms)"}, {"label": "passivity bound K_ps (N/m)", "stroke": "gray"},
-             {"label": "simulated boundary (N/m)", "stroke": "red"},
-             {"label": "current K_ps (N/m)", "stroke": "blue"}),
-            title="Highest stable K_ps against the control period", aspect=1.6, visible=False,
-        )  # fmt: skip
+    def clamp_target(self, position) -> np.ndarray:
+        """The hand target kept inside the master's reach (``Scene.clamp_target``)."""
+        return self.scene.clamp_target(position)
 
     # ------------------------------------------------------------------- callbacks
     def _notify(self, event, title: str, body: str, error: bool = True) -> None:
@@ -296,195 +153,6 @@ class TeleopApp(WallsPanel):
 
         return callback
 
-    def clamp_target(self, position) -> np.ndarray:
-        """Keep the hand target inside the master's reach: a shell about its shoulder,
-        above its desk."""
-        p = np.array(position, dtype=float)
-        offset = p - self._shoulder
-        r = float(np.linalg.norm(offset))
-        lo, hi = MASTER_REACH
-        if r > hi:
-            p = self._shoulder + offset * (hi / r)
-        elif 1e-9 < r < lo:
-            p = self._shoulder + offset * (lo / r)
-        p[2] = max(p[2], self._master_base[2] + 0.02)
-        return p
-
-    def _on_gizmo(self, event) -> None:
-        self._script = None
-        target = event.target
-        try:
-            p = self.clamp_target(c.numbers(tuple(target.position), "position", 3))
-            q = c.unit_wxyz(target.wxyz)
-            self.tele.set_hand_target(p, q)
-        except Exception as err:  # noqa: BLE001
-            self._refused(event, "Not applied", err)
-            self._show_target()
-            return
-        if not (np.allclose(p, target.position) and np.allclose(q, target.wxyz)):
-            self.gizmo.position, self.gizmo.wxyz = p, q  # clamped or normalised: show it
-
-    def _show_target(self) -> None:
-        """Put the gizmo where the hand's target is (unless it is there already)."""
-        s = self.tele.state
-        p, q = s.hand_target_position, s.hand_target_wxyz
-        g_p, g_q = np.asarray(self.gizmo.position), np.asarray(self.gizmo.wxyz)
-        if not (np.allclose(g_p, p) and (np.allclose(g_q, q) or np.allclose(g_q, -q))):
-            self.gizmo.position, self.gizmo.wxyz = p, q
-
-    def set_hand_target(self, position, wxyz) -> None:
-        """Move the target and the gizmo together (presets, home, scripts)."""
-        self.tele.set_hand_target(self.clamp_target(position), wxyz)
-        self._show_target()
-
-    def _toggle_pause(self) -> None:
-        if self.loop.paused:
-            self.loop.resume()
-            self.pause_button.label = "Pause"
-        else:
-            self.loop.pause()
-            self.pause_button.label = "Resume"
-
-    @contextlib.contextmanager
-    def _loop_held(self, resume: bool):
-        """Hold the loop while the block changes the simulation, so that the time it takes
-        is not counted as lag; then run it (``resume``) or leave it as it was."""
-        was_paused = self.loop.paused
-        self.loop.pause()
-        try:
-            yield
-        finally:
-            if resume or not was_paused:
-                self.loop.resume()  # its clock restarts at the simulation's time
-                self.pause_button.label = "Pause"
-
-    def _restart(self) -> None:
-        """After a reset: no script, the clutch off, the gizmo on the target."""
-        self._script = None
-        if self.tele.clutched:
-            self.tele.clutch(False)
-        self._show_target()
-
-    def _reset(self) -> None:
-        with self._loop_held(resume=True):
-            self.tele.reset()
-            self._restart()
-            self._show_in_force()
-
-    def _resume(self) -> None:
-        """Leave a safe stop where the arms are; the gizmo goes to the hand's new target."""
-        self._script = None
-        self.tele.resume()
-        self._show_target()
-
-    def _home_target(self) -> None:
-        self._script = None
-        self.set_hand_target(self._home.hand_target_position, self._home.hand_target_wxyz)
-
-    def _set_gain(self, name: str, value) -> None:
-        _, lo, hi, _ = GAIN_SLIDERS[name]
-        value = c.number(value, name, lo, hi)
-        self.tele.set_gains(**{name: (0.0, 0.0, value) if name == "K_pselb" else value})
-
-    def _set_scale(self, value) -> None:
-        self.tele.set_mapping(scale=c.number(value, "scale"))
-        self.tabs.move_outline()
-
-    def _show_in_force(self, only=None) -> None:
-        """Write the settings in force into every control, or ``only`` that one (a no-op
-        where they agree)."""
-        tele, g = self.tele, self.tele.gains
-        gains = [(handle, float(g.K_pselb[2] if name == "K_pselb" else getattr(g, name)))
-                 for name, handle in self.gain_inputs.items()]  # fmt: skip
-        c.show_in_force(gains + [
-            (self.force_limit, float(tele.limits.reflected_force)),
-            (self.period, round(tele.control_period * 1e3, 3)),
-            (self.orientation, tele.orientation),
-            (self.redundancy, tele.redundancy),
-            (self.scale, float(tele.mapping.scale)),
-            (self.clutch, bool(tele.clutched)),
-            (self.preset, self.preset_name),
-        ], only)  # fmt: skip
-
-    def _sync_controls(self) -> None:
-        """Show the Teleoperator's settings in the GUI (after a preset or a scene file)."""
-        self._show_in_force()
-        self.tabs.move_outline()
-        self._sync_walls()
-
-    def _apply_scene(self, scene) -> None:
-        """``apply_scene``, all or nothing: if it fails part-way, the scene before is restored."""
-        before = scene_to_json(self.tele)
-        try:
-            apply_scene(self.tele, scene)
-        except Exception:
-            if scene_to_json(self.tele) != before:
-                apply_scene(self.tele, parse_scene(before, max_walls=self.tele.plant.max_walls))
-            raise
-        finally:
-            self._sync_controls()
-
-    def _apply_preset(self, name: str, event=None) -> None:
-        p = preset(name, self._home.slave.tool_position)
-        scene = parse_scene(json.dumps(p.scene))
-        home = self._home
-        start_wxyz = home.hand_target_wxyz
-        with self._loop_held(resume=True):
-            self.tele.reset()
-            self._apply_scene(scene)
-            self._restart()
-            self.set_hand_target(home.hand_target_position + p.target, start_wxyz)
-        if p.sweep > 0:
-            self._script = (time.perf_counter(), home.hand_target_position + p.target, start_wxyz,
-                            p.pitch, p.sweep)  # fmt: skip
-        self.preset_note.content = p.note
-
-    def _download_scene(self, event) -> None:
-        content = scene_to_json(self.tele).encode()
-        target = event.client if event.client is not None else self.server
-        target.send_file_download("teleop_scene.json", content)
-
-    def _load_scene_upload(self, event) -> None:
-        uploaded = event.target.value
-        if not isinstance(uploaded, UploadedFile) or not isinstance(uploaded.content, bytes):
-            raise ValueError("the upload is not a file")
-        self.load_scene_bytes(uploaded.content, event)
-
-    def load_scene_bytes(self, content: bytes, event=None) -> bool:
-        """Parse and apply a scene file; a bad one is refused with a message, changing nothing."""
-        if len(content) > MAX_BYTES:
-            self._notify(
-                event, "Scene not loaded", f"file of {len(content)} bytes is over the limit"
-            )
-            return False
-        try:
-            scene = parse_scene(content, max_walls=self.tele.plant.max_walls)
-            with self._loop_held(resume=False):
-                self._apply_scene(scene)
-        except Exception as err:  # noqa: BLE001 - any failure leaves the scene as it was
-            self._refused(event, "Scene not loaded", err)
-            return False
-        self._notify(event, "Scene loaded", f"{len(scene.walls or ())} walls", error=False)
-        return True
-
-    def _stability_map(self, event) -> None:
-        def work() -> None:
-            gains = self.tele.gains
-            periods = np.array([1.0, 2.0, 4.0, 8.0])
-            bound = [passivity_bound(T * 1e-3, gains) for T in periods]
-            sim = [max_stable_stiffness(T * 1e-3, gains, seconds=0.8, rtol=0.2).confirmed
-                   for T in periods]  # fmt: skip
-            self.plot_stability.data = (periods, np.array(bound), np.array(sim),
-                                        np.full(periods.size, gains.K_ps))  # fmt: skip
-            self.plot_stability.visible = True
-            self._notify(event, "Stability map ready", "see the Plots tab", error=False)
-
-        if not self._study.start(
-            work, lambda err: self._refused(event, "Stability map failed", err)
-        ):
-            self._notify(event, "Stability map", "one is being computed already; it will appear "
-                         "in the Plots tab when it is ready", error=False)  # fmt: skip
-
     # ---------------------------------------------------------------------- render
     def _render_loop(self) -> None:
         period = 1.0 / RENDER_HZ
@@ -513,51 +181,19 @@ class TeleopApp(WallsPanel):
                     self.status.content = f"**display error: {kind}** (the simulation runs on)"
             return False
 
-    def _run_script(self) -> None:
-        if self._script is None:
-            return
-        start, position, wxyz, pitch, sweep = self._script
-        fraction = min(1.0, (time.perf_counter() - start) / sweep)
-        self.tele.set_hand_target(position, ep.multiply(_quat_y(pitch * fraction), wxyz))
-        if fraction >= 1.0:
-            self._script = None
-
     def render(self) -> None:
-        """One frame: move every node to the latest snapshot."""
+        """One frame: the latest snapshot and the bodies' poses, read once, and every node
+        moved to them (``Scene.draw``)."""
         self._run_script()
         s = self.tele.state
-        xpos, xmat, mocap_pos, mocap_quat = self.tele.body_poses()
-        self.mj_scene.update_from_arrays(xpos[None], xmat[None], mocap_pos[None], mocap_quat[None])
-        handle = s.master.tool_position
-        with self.server.atomic():
-            self.ghost.position = s.hand_target_position
-            self.spring.points = np.array([[handle, s.hand_target_position]], dtype=np.float32)
-            self.command.position = s.commanded_position
-            self._record(s)
-            if self.frames % PLOT_EVERY == 0:
-                self._update_plots()
-            self.tabs.draw(s)
+        poses = self.tele.body_poses()  # read at once after it (the loop may step between)
+        self.scene.draw(s, poses, self.plots, self.tabs)
         self.frames += 1
         now = time.perf_counter()
         if now - self._status_at > 0.5:
             self._status_at = now
             self.status.content = self.status_line(s)
             self.safety.content = self.safety_line(s)
-
-    def _record(self, s) -> None:
-        ratio = self.tele.force_ratio
-        self._history.append((
-            s.time, np.linalg.norm(s.error[:3]) * 1e3,
-            np.degrees(2 * np.arcsin(min(1.0, np.linalg.norm(s.error[3:])))),
-            np.linalg.norm(s.reflected_wrench[:3]), ratio * np.linalg.norm(s.contact_force),
-            s.lyapunov, s.energy_in, s.power_in,
-        ))  # fmt: skip
-
-    def _update_plots(self) -> None:
-        h = np.array(self._history).T
-        self.plot_error.data = (h[0], h[1], h[2])
-        self.plot_force.data = (h[0], h[3], h[4])
-        self.plot_energy.data = (h[0], h[5], h[6], h[7])
 
     @staticmethod
     def safety_line(s) -> str:
