@@ -1,155 +1,310 @@
-"""``python -m teleop_core.bench``: what one closed-loop tick costs against the bare physics.
+"""``python -m teleop_core.bench``: what the public ``Teleoperator.step()`` costs against the bare physics.
 
-Measured in one run, on the same scene and state:
+Each mode (row) has its own scene: the defaults at T = 1 ms with 4 walls, the slave
+resting on one (a table under its tool) except in free space, settled for 1 s. A row
+times, tick by tick, what a user runs: ``step()``, plus the ``state`` a 30 Hz display
+reads every 33rd tick (so the p99 is a tick that builds a snapshot); the limits and the
+watchdog are on, as always. Against it, in blocks taking turns with it in the same run
+(a busy machine slows both alike): that scene's bare plant, ``mujoco.mj_step`` on the
+same model and walls with one control period's substeps, from the loop's state and
+torques, no control.
 
-  (a) bare plant: ``mj_step`` with as many substeps as one control period uses, no control;
-  (b) one closed-loop tick at the defaults (both controllers, hand, redundancy, 4 walls
-      with the slave pressing on one, the Lyapunov monitor and the snapshot at the 30 Hz
-      a display reads them);
-  (c) the same tick with 1 and with 8 walls.
+  default free      Euler parameters, elbow redundancy, in free space (no contact)
+  default contact   the same, on the table
+  artificial wall   on the table, the command pressing on an artificial wall ahead
+  euler angles      orientation="euler_angles", on the table
+  null space        redundancy="null_space", on the table
+  redundancy off    redundancy="off", on the table
+  clutch            clutch(True) after settling on the table
 
-It prints microseconds per tick (median and 99th percentile), ticks per second and the
-ratio b/a, and last a summary line ``tick/bare ratio: X.XX``. ``--realtime S`` also
-runs S seconds at T = 0.2 ms (5 kHz) as fast as it can and reports the real-time
-factor. The timings are of this machine, now: run it, do not assert it.
+A row: median and p99 us per tick, the bare step's median, x bare (the medians' ratio),
+the slave's environment contacts, the artificial walls' force on the command (N); a scene
+not as described stops the run. Then the default's ratio and p99 against the period, and
+last ``tick/bare ratio (worst mode): X.XX``. ``--plant``: what the bare step spends on
+what the scene never uses (MuJoCo's collision detection: no geom has contype or
+conaffinity, the walls are the controller's; the 12 wall slots of 16 left parked).
+``--check``: the same scenes timed again with ``timeit`` (median of short means).
+``--realtime S``: S s at T = 0.2 ms (5 kHz), headless, through ``step(n)`` as fast as it
+goes: the real-time factor. ``--json``: everything, with the machine and versions.
+The timings are of this machine, now: run it, do not assert it.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
+import functools
 import json
+import os
 import platform
 import sys
 import time
+import timeit
 
 import mujoco
+import numba
 import numpy as np
 
-from teleop_core.teleoperator import Teleoperator
+from teleop_core import Teleoperator
 
-SNAPSHOT_EVERY = 33  # ticks between two snapshots at 1 kHz: a 30 Hz display
+SNAPSHOT_EVERY = 33  # ticks between two state reads at 1 kHz: a 30 Hz display
+BLOCK = 200  # ticks per interleaved block of one mode's loop, then of its bare step
+RESYNC = 100  # bare steps between two copies of the loop's state (held torques drift)
+DEFAULT = "default contact"
+MODES = {  # name: (Teleoperator options, on the table, artificial wall, clutch)
+    "default free": ({}, False, False, False),
+    "default contact": ({}, True, False, False),
+    "artificial wall": ({}, True, True, False),
+    "euler angles": ({"orientation": "euler_angles"}, True, False, False),
+    "null space": ({"redundancy": "null_space"}, True, False, False),
+    "redundancy off": ({"redundancy": "off"}, True, False, False),
+    "clutch": ({}, True, False, True),
+}
+# walls around the slave that it never reaches, m from the tool: ahead, left, right
+AROUND = ([0.5, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, -0.5, 0.0])
+CONTACT = mujoco.mjtDisableBit.mjDSBL_CONTACT
 
 
-def scenario(walls: int, control_period: float = 1e-3) -> Teleoperator:
-    """The defaults with ``walls`` walls, the slave pressing on the first (a table under it)."""
-    tele = Teleoperator(control_period=control_period)
+def build(mode: str, control_period: float = 1e-3, **options) -> Teleoperator:
+    """``mode``'s scene with 4 walls, settled for 1 s: a table 1 cm under the tool that the
+    hand presses the slave onto (10 cm under, untouched, in free space), an artificial
+    wall 5 cm ahead of the tool that the command presses on (artificial wall only), and
+    walls around the slave that it never reaches."""
+    kwargs, table, artificial, clutch = MODES[mode]
+    tele = Teleoperator(control_period=control_period, **kwargs, **options)
     s = tele.state
-    tool = s.slave.tool_position
-    for i in range(walls):  # the first under the tool, the others around the slave
-        offset = (
-            np.array([0.0, 0.0, -0.045])
-            if i == 0
-            else np.array([0.6 * np.cos(i), 0.6 * np.sin(i), 0.3])
-        )
-        tele.add_wall(tool + offset, [0.3, 0.3, 0.1])
-    tele.set_hand_target(s.hand_target_position + [0.0, 0.0, -0.03], s.hand_target_wxyz)
-    tele.step(int(round(1.0 / control_period)))  # settle into contact
+    tool = s.slave.tool_position  # world, m
+    tele.add_wall(tool + [0.0, 0.0, -0.06 if table else -0.15], [0.4, 0.4, 0.1])
+    push = np.array([0.0, 0.0, -0.03 if table else 0.0])
+    if artificial:
+        tele.add_wall(tool + [0.075, 0.0, 0.0], [0.05, 0.5, 0.5], kind="artificial")
+        push[0] = 0.1  # the hand 10 cm ahead: the mapped master 5 cm into the wall
+    for offset in AROUND[1 if artificial else 0 :]:
+        tele.add_wall(tool + offset, [0.2, 0.2, 0.2])
+    tele.set_hand_target(s.hand_target_position + push, s.hand_target_wxyz)
+    tele.step(int(round(1.0 / control_period)))
+    if clutch:
+        tele.clutch(True)
+        tele.step(int(round(0.2 / control_period)))
+    facts = scene_facts(tele)
+    if (facts["contacts"] > 0) != table or (facts["artificial_force_N"] > 0) != artificial:
+        raise RuntimeError(f"the {mode!r} scene is not as meant: {facts}")
     return tele
 
 
-def time_ticks(tele: Teleoperator, ticks: int) -> np.ndarray:
-    """Wall time (s) of each of ``ticks`` ticks, a snapshot every SNAPSHOT_EVERY."""
-    out = np.empty(ticks)
+def scene_facts(tele: Teleoperator) -> dict:
+    s, walls = tele.state, tele.walls
+    return {"contacts": sum(walls[c.wall_id].kind == "environment" for c in s.contacts),
+            "contact_force_N": float(np.linalg.norm(s.contact_force)),
+            "artificial_force_N": float(np.linalg.norm(s.artificial_wrench[:3])),
+            "walls": len(walls), "mujoco_contacts": int(tele.plant.data.ncon)}  # fmt: skip
+
+
+def time_ticks(tele: Teleoperator, out: np.ndarray, first: int) -> None:
+    """Wall time (s) of each tick into ``out``; the state read on every SNAPSHOT_EVERY-th,
+    counted from tick ``first``."""
     clock = time.perf_counter
-    for k in range(ticks):
+    for i in range(out.size):
         t0 = clock()
-        tele.step(1)
-        if k % SNAPSHOT_EVERY == 0:
-            tele.state  # noqa: B018 - the display's read, L included
-        out[k] = clock() - t0
-    return out
+        tele.step()
+        if (first + i) % SNAPSHOT_EVERY == 0:
+            tele.state  # noqa: B018 - the display's read
+        out[i] = clock() - t0
 
 
-def time_bare(tele: Teleoperator, ticks: int) -> np.ndarray:
-    """Wall time (s) of ``mj_step`` for one control period's substeps, no control."""
-    m = tele.plant.model
-    d = mujoco.MjData(m)
-    source = tele.plant.data
-    qpos, qvel = source.qpos.copy(), source.qvel.copy()
-    d.ctrl[:], d.qfrc_applied[:] = source.ctrl, source.qfrc_applied
-    d.mocap_pos[:], d.mocap_quat[:] = source.mocap_pos, source.mocap_quat
-    out = np.empty(ticks)
-    clock, step, n = time.perf_counter, mujoco.mj_step, tele.substeps
-    for k in range(ticks):
-        if k % 200 == 0:  # keep it near the closed loop's state (held torques drift)
-            d.qpos[:], d.qvel[:] = qpos, qvel
+def time_bare(tele: Teleoperator, d: mujoco.MjData, out: np.ndarray) -> None:
+    """Wall time (s) of ``mj_step`` over one control period's substeps into ``out``, on
+    ``d`` started at the loop's state and torques."""
+    m, src, n = tele.plant.model, tele.plant.data, tele.substeps
+    clock, step = time.perf_counter, mujoco.mj_step
+    for i in range(out.size):
+        if i % RESYNC == 0:
+            mujoco.mj_copyData(d, m, src)
         t0 = clock()
         step(m, d, n)
-        out[k] = clock() - t0
+        out[i] = clock() - t0
+
+
+def stats(samples: np.ndarray) -> tuple[float, float]:
+    return float(np.median(samples) * 1e6), float(np.percentile(samples, 99) * 1e6)
+
+
+def measure(teles: dict[str, Teleoperator], ticks: int) -> dict:
+    """Every mode's ticks and bare steps, in blocks taking turns."""
+    tick = {name: np.empty(ticks) for name in teles}
+    bare = {name: np.empty(ticks) for name in teles}
+    datas = {name: copy.copy(tele.plant.data) for name, tele in teles.items()}
+    for name, tele in teles.items():  # compile, fill caches
+        time_ticks(tele, np.empty(300), 0)
+        time_bare(tele, datas[name], np.empty(300))
+    for start in range(0, ticks, BLOCK):
+        part = slice(start, min(start + BLOCK, ticks))
+        for name, tele in teles.items():
+            time_ticks(tele, tick[name][part], start)
+            time_bare(tele, datas[name], bare[name][part])
+    rows = {}
+    for name, tele in teles.items():
+        (med, p99), (bare_med, bare_p99) = stats(tick[name]), stats(bare[name])
+        rows[name] = {"median_us": med, "p99_us": p99, "bare_median_us": bare_med,
+                      "bare_p99_us": bare_p99, "ratio": med / bare_med, **scene_facts(tele)}  # fmt: skip
+    return rows
+
+
+def _no_restart() -> None:
+    """Nothing to restart: the loop carries on from where it is."""
+
+
+def timeit_each(calls: dict, number: int, repeat: int, pick=min) -> dict:
+    """``timeit``: for each ``(call, restart)``, ``pick`` (the best, or the median) of
+    ``repeat`` means of ``number`` calls (us), the calls taking turns and ``restart`` run
+    before each mean."""
+    means: dict = {k: [] for k in calls}
+    for _ in range(repeat):
+        for k, (call, restart) in calls.items():
+            restart()
+            means[k].append(timeit.timeit(call, number=number) / number)
+    return {k: float(pick(v)) * 1e6 for k, v in means.items()}
+
+
+def bare_call(tele: Teleoperator, model=None) -> tuple:
+    """One control period's ``mj_step`` on a copy of the loop's data, and its restart."""
+    src = tele.plant.data
+    d = copy.copy(src)
+    return (functools.partial(mujoco.mj_step, model or tele.plant.model, d, tele.substeps),
+            functools.partial(mujoco.mj_copyData, d, tele.plant.model, src))  # fmt: skip
+
+
+def plant_features(tele: Teleoperator, repeat: int = 40) -> dict:
+    """What the bare step spends on what this scene never uses: collision detection (no
+    geom has contype or conaffinity, so no pair passes MuJoCo's filter; the walls are the
+    controller's) and the 12 wall slots parked unused (``max_walls=16``). The step as built,
+    with ``mjDSBL_CONTACT`` (on a copy of the model), with ``max_walls=4`` and with both;
+    ``mj_collision`` alone, on and off; and whether collision off changes the motion."""
+    m = tele.plant.model
+    ct, ca, body = m.geom_contype, m.geom_conaffinity, m.geom_bodyid
+    pairs = sum(1 for i in range(m.ngeom) for j in range(i + 1, m.ngeom)
+                if body[i] != body[j] and (ct[i] & ca[j] or ct[j] & ca[i]))  # fmt: skip
+    off, slim = copy.copy(m), build(DEFAULT, max_walls=4)
+    off.opt.disableflags |= CONTACT
+    slim_off = copy.copy(slim.plant.model)
+    slim_off.opt.disableflags |= CONTACT
+    steps = {"as built": bare_call(tele), "collision off": bare_call(tele, off),
+             "4 wall slots": bare_call(slim), "both": bare_call(slim, slim_off)}  # fmt: skip
+    step = timeit_each(steps, number=100, repeat=repeat)
+    d = copy.copy(tele.plant.data)
+    collide = timeit_each({k: (functools.partial(mujoco.mj_collision, model, d), _no_restart)
+                           for k, model in (("on", m), ("off", off))}, 1000, repeat)  # fmt: skip
+    a, b = copy.copy(tele.plant.data), copy.copy(tele.plant.data)
+    differ, ncon = 0.0, 0
+    for _ in range(2000):  # 2 s with the torques held, collision on and off
+        mujoco.mj_step(m, a, tele.substeps)
+        mujoco.mj_step(off, b, tele.substeps)
+        differ, ncon = max(differ, float(np.max(np.abs(a.qpos - b.qpos)))), max(ncon, a.ncon)
+    base = step["as built"]
+    groups = np.unique(m.geom_group, return_counts=True)
+    return {"geoms": int(m.ngeom), "geoms_per_group": dict(zip(*(g.tolist() for g in groups))),
+            "colliding_geoms": int(np.count_nonzero(ct | ca)), "pairs_passing_filter": pairs,
+            "step_us": step, "share_saved": {k: 1 - v / base for k, v in step.items()},
+            "mj_collision_us": collide, "collision_share":
+                (collide["on"] - collide["off"]) * tele.substeps / base,
+            "max_qpos_difference_off": differ, "max_ncon": int(ncon)}  # fmt: skip
+
+
+def check(teles: dict[str, Teleoperator], number: int = 10, repeat: int = 300) -> dict:
+    """``timeit``'s view of the same scenes, for an independent figure: the median of
+    ``repeat`` means of ``number`` calls of ``step()`` (no state reads: compare with the
+    median tick) and of the bare ``mj_step``, taking turns (a median of short means, as a
+    busy machine's preemptions of milliseconds would swamp any long one)."""
+    out = {}
+    for name, tele in teles.items():
+        calls = {"tick_us": (tele.step, _no_restart), "bare_us": bare_call(tele)}
+        r = timeit_each(calls, number, repeat, np.median)
+        out[name] = {**r, "ratio": r["tick_us"] / r["bare_us"]}
     return out
-
-
-def summary(samples: np.ndarray) -> dict:
-    return {
-        "median_us": float(np.median(samples) * 1e6),
-        "p99_us": float(np.percentile(samples, 99) * 1e6),
-        "ticks_per_s": float(1.0 / np.mean(samples)),
-    }
 
 
 def realtime_factor(seconds: float, control_period: float = 0.2e-3) -> float:
-    """Simulated seconds per wall second, running as fast as possible at ``control_period``."""
-    tele = scenario(4, control_period)
+    """Simulated seconds per wall second of ``step(n)`` at ``control_period`` (5 kHz)."""
+    tele = build(DEFAULT, control_period)
     t0, s0 = time.perf_counter(), tele.time
     tele.step(int(round(seconds / control_period)))
     return (tele.time - s0) / (time.perf_counter() - t0)
 
 
-def run(ticks: int = 20_000, walls: int = 4, realtime: float = 0.0) -> dict:
-    results: dict = {"machine": f"{platform.machine()}, {platform.python_implementation()} "
-                                f"{platform.python_version()}, mujoco {mujoco.__version__}",  # fmt: skip
-                     "ticks": ticks, "control_period_s": 1e-3}  # fmt: skip
-    tele = scenario(walls)
-    for warm in (time_ticks, time_bare):  # compile, fill caches
-        warm(tele, 500)
-    results["substeps"] = tele.substeps
-    results["bare"] = summary(time_bare(tele, ticks))
-    results["tick"] = summary(time_ticks(tele, ticks))
-    results["contacts"] = len(tele.state.contacts)
-    results["walls"] = walls
-    for n in (1, 8):
-        other = scenario(n)
-        time_ticks(other, 500)
-        results[f"tick_{n}_walls"] = summary(time_ticks(other, ticks))
-    results["ratio"] = results["tick"]["median_us"] / results["bare"]["median_us"]
+def run(ticks: int = 20_000, realtime: float = 0.0, plant: bool = False,
+        timeit_check: bool = False) -> dict:  # fmt: skip
+    teles = {name: build(name) for name in MODES}
+    rows = measure(teles, ticks)
+    worst = max(rows, key=lambda k: rows[k]["ratio"])
+    r = {"machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}",
+         "python": f"{platform.python_implementation()} {platform.python_version()}",
+         "mujoco": mujoco.__version__, "numba": numba.__version__, "ticks": ticks,
+         "control_period_s": teles[DEFAULT].control_period, "substeps": teles[DEFAULT].substeps,
+         "snapshot_every": SNAPSHOT_EVERY, "modes": rows, "default_mode": DEFAULT,
+         "worst_mode": worst, "worst_ratio": rows[worst]["ratio"]}  # fmt: skip
+    if plant:
+        r["plant"] = plant_features(teles[DEFAULT])
+    if timeit_check:
+        r["check"] = check(teles)
     if realtime > 0:
-        results["realtime_factor_5khz"] = realtime_factor(realtime)
-    return results
+        r["realtime_s"], r["realtime_factor_5khz"] = realtime, realtime_factor(realtime)
+    return r
+
+
+def report(r: dict) -> None:
+    print(f"machine: {r['machine']}; {r['python']}, mujoco {r['mujoco']}, numba {r['numba']}")
+    print(f"T = 1 ms, {r['substeps']} physics substeps per tick, 4 walls, the state read every "
+          f"{r['snapshot_every']} ticks; {r['ticks']} ticks per mode")  # fmt: skip
+    print(f"{'mode':16} {'median us':>9} {'p99 us':>8} {'bare us':>8} {'x bare':>7} "
+          f"{'contacts':>8} {'artificial N':>12}")  # fmt: skip
+    for name, row in r["modes"].items():
+        print(f"{name:16} {row['median_us']:9.1f} {row['p99_us']:8.1f} {row['bare_median_us']:8.1f} "
+              f"{row['ratio']:7.2f} {row['contacts']:8d} {row['artificial_force_N']:12.1f}")  # fmt: skip
+    d = r["modes"][r["default_mode"]]
+    print(f"{r['default_mode']}: x{d['ratio']:.2f} bare; median {d['median_us'] / 10:.1f}%, "
+          f"p99 {d['p99_us'] / 10:.1f}% of the 1 ms control period")  # fmt: skip
+    if "plant" in r:
+        p = r["plant"]
+        print(f"plant: {p['geoms']} geoms (per group {p['geoms_per_group']}), "
+              f"{p['colliding_geoms']} with contype or conaffinity, "
+              f"{p['pairs_passing_filter']} pairs MuJoCo's filter lets through")  # fmt: skip
+        for k, us in p["step_us"].items():
+            print(f"  bare step, {k:14} {us:6.1f} us ({p['share_saved'][k]:+.1%} saved)")
+        c = p["mj_collision_us"]
+        print(f"  mj_collision alone {c['on']:.2f} us a call ({c['off']:.2f} off): "
+              f"{p['collision_share']:.1%} of the step; collision off: qpos differs by "
+              f"{p['max_qpos_difference_off']:g} over 2 s, MuJoCo contacts {p['max_ncon']}")  # fmt: skip
+    if "check" in r:
+        print("timeit check (the median of 300 means of 10 calls, taking turns; no state reads):")
+        for name, c in r["check"].items():
+            med = r["modes"][name]["median_us"]
+            print(f"  {name:16} {c['tick_us']:7.1f} us ({c['tick_us'] / med - 1:+.0%} vs the "
+                  f"median), bare {c['bare_us']:5.1f} us, x bare {c['ratio']:.2f}")  # fmt: skip
+    if "realtime_factor_5khz" in r:
+        print(f"real-time factor at T = 0.2 ms (5 kHz), {r['realtime_s']:g} s: "
+              f"{r['realtime_factor_5khz']:.2f}")  # fmt: skip
+    print(f"tick/bare ratio (worst mode): {r['worst_ratio']:.2f}")
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(
-        prog="python -m teleop_core.bench", description=__doc__.split("\n")[0]
-    )
-    p.add_argument(
-        "--ticks", type=int, default=20_000, help="ticks per measurement (default 20000)"
-    )
-    p.add_argument("--walls", type=int, default=4, help="walls in the main measurement (default 4)")
+    p = argparse.ArgumentParser(prog="python -m teleop_core.bench",
+                                description=__doc__.split("\n")[0])  # fmt: skip
+    p.add_argument("--ticks", type=int, default=20_000, help="ticks per mode (default 20000)")
     p.add_argument("--realtime", type=float, default=0.0, metavar="SECONDS",
                    help="also run this long at T = 0.2 ms and report the real-time factor")  # fmt: skip
+    p.add_argument("--plant", action="store_true",
+                   help="also measure what the bare step spends on features the scene never uses")  # fmt: skip
+    p.add_argument("--check", action="store_true",
+                   help="also time every mode with timeit, independently")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     args = p.parse_args(argv)
-    if args.ticks < 100 or not 1 <= args.walls <= 16:
-        p.error("--ticks must be at least 100 and --walls in 1..16")
-    r = run(args.ticks, args.walls, args.realtime)
+    if args.ticks < 100:
+        p.error("--ticks must be at least 100")
+    r = run(args.ticks, args.realtime, args.plant, args.check)
     if args.json:
         print(json.dumps(r, indent=2))
     else:
-        print(f"machine: {r['machine']}; T = 1 ms, {r['substeps']} physics substeps per tick")
-        rows = [("(a) bare mj_step", r["bare"]), (f"(b) tick, {r['walls']} walls", r["tick"]),
-                ("(c) tick, 1 wall", r["tick_1_walls"]), ("(c) tick, 8 walls", r["tick_8_walls"])]  # fmt: skip
-        print(f"{'':24} {'median us':>10} {'p99 us':>10} {'ticks/s':>10}")
-        for name, row in rows:
-            print(
-                f"{name:24} {row['median_us']:10.1f} {row['p99_us']:10.1f} {row['ticks_per_s']:10.0f}"
-            )
-        print(f"slave contacts in (b): {r['contacts']}; p99 tick = "
-              f"{r['tick']['p99_us'] / 10:.1f}% of the 1 ms control period")  # fmt: skip
-        if "realtime_factor_5khz" in r:
-            print(
-                f"real-time factor at T = 0.2 ms (5 kHz), {args.realtime:g} s: {r['realtime_factor_5khz']:.2f}"
-            )
-        print(f"tick/bare ratio: {r['ratio']:.2f}")
+        report(r)
     return 0
 
 

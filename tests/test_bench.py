@@ -3,32 +3,62 @@
 from __future__ import annotations
 
 import json
+import platform
 import re
 import subprocess
 import sys
 
+import mujoco
 import numpy as np
 
 from teleop_core import Teleoperator
 
-
-def test_the_benchmark_prints_its_table_and_summary():
-    out = subprocess.run([sys.executable, "-m", "teleop_core.bench", "--ticks", "300"],
-                         capture_output=True, text=True, check=True, timeout=300).stdout  # fmt: skip
-    for row in ("(a) bare mj_step", "(b) tick, 4 walls", "(c) tick, 1 wall", "(c) tick, 8 walls"):
-        assert row in out
-    ratio = re.search(r"^tick/bare ratio: (\d+\.\d\d)$", out, re.M)
-    assert ratio and float(ratio.group(1)) > 0
+MODES = ("default free", "default contact", "artificial wall", "euler angles", "null space",
+         "redundancy off", "clutch")  # fmt: skip
 
 
-def test_the_benchmark_speaks_json_and_puts_the_slave_in_contact():
-    out = subprocess.run([sys.executable, "-m", "teleop_core.bench", "--ticks", "200", "--json"],
-                         capture_output=True, text=True, check=True, timeout=300).stdout  # fmt: skip
-    results = json.loads(out)
-    assert results["contacts"] >= 1 and results["walls"] == 4
-    for key in ("bare", "tick", "tick_1_walls", "tick_8_walls"):
-        assert results[key]["median_us"] > 0 and results[key]["p99_us"] >= results[key]["median_us"]
-    assert results["ratio"] == results["tick"]["median_us"] / results["bare"]["median_us"]
+def bench(*args: str) -> str:
+    return subprocess.run([sys.executable, "-m", "teleop_core.bench", *args],
+                          capture_output=True, text=True, check=True, timeout=600).stdout  # fmt: skip
+
+
+def test_the_benchmark_prints_a_row_per_mode_and_the_worst_ratio_last():
+    lines = bench("--ticks", "150").strip().splitlines()
+    for mode in MODES:
+        row = [line for line in lines if line.startswith(f"{mode} ")]
+        assert len(row) == 1, mode
+        median, p99, bare, ratio, contacts, artificial = row[0][len(mode) :].split()
+        assert float(median) > 0 and float(p99) >= float(median) and float(bare) > 0
+        assert (int(contacts) >= 1) == (mode != "default free")  # the slave on the table
+        assert (float(artificial) > 0) == (mode == "artificial wall")
+    assert any(re.fullmatch(r"default contact: x\d+\.\d\d bare; median [\d.]+%, p99 [\d.]+% "
+                            r"of the 1 ms control period", line) for line in lines)  # fmt: skip
+    assert re.fullmatch(r"tick/bare ratio \(worst mode\): \d+\.\d\d", lines[-1])
+
+
+def test_the_benchmark_speaks_json_and_its_scenes_are_as_described():
+    r = json.loads(bench("--ticks", "150", "--json", "--plant", "--check", "--realtime", "0.02"))
+    assert r["mujoco"] == mujoco.__version__ and platform.python_version() in r["python"]
+    assert platform.machine() in r["machine"] and r["substeps"] == 2 and r["ticks"] == 150
+    assert list(r["modes"]) == list(MODES) and r["default_mode"] == "default contact"
+    for name, row in r["modes"].items():
+        assert row["median_us"] > 0 and row["p99_us"] >= row["median_us"] > 0
+        assert row["bare_median_us"] > 0 and row["bare_p99_us"] >= row["bare_median_us"]
+        assert row["ratio"] == row["median_us"] / row["bare_median_us"]
+        assert row["walls"] == 4 and row["mujoco_contacts"] == 0  # walls are the controller's
+        in_contact = name != "default free"  # the slave on the table
+        assert (row["contacts"] >= 1 and row["contact_force_N"] > 0) == in_contact, name
+        assert (row["artificial_force_N"] > 0) == (name == "artificial wall"), name
+    assert r["worst_ratio"] == max(row["ratio"] for row in r["modes"].values())
+    assert r["modes"][r["worst_mode"]]["ratio"] == r["worst_ratio"]
+    p = r["plant"]  # no geom can make a MuJoCo contact: collision off changes nothing
+    assert p["colliding_geoms"] == 0 and p["pairs_passing_filter"] == 0 and p["max_ncon"] == 0
+    assert p["max_qpos_difference_off"] == 0.0 and p["geoms"] == sum(p["geoms_per_group"].values())
+    assert set(p["step_us"]) == {"as built", "collision off", "4 wall slots", "both"}
+    assert all(v > 0 for v in p["step_us"].values())
+    assert list(r["check"]) == list(MODES)
+    assert all(c["tick_us"] > 0 and c["bare_us"] > 0 for c in r["check"].values())
+    assert r["realtime_s"] == 0.02 and r["realtime_factor_5khz"] > 0
 
 
 def test_a_target_command_takes_effect_at_the_next_tick():
