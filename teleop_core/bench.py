@@ -150,18 +150,15 @@ def measure(teles: dict[str, Teleoperator], ticks: int) -> dict:
     return rows
 
 
-def _no_restart() -> None:
-    """Nothing to restart: the loop carries on from where it is."""
-
-
 def timeit_each(calls: dict, number: int, repeat: int, pick=min) -> dict:
     """``timeit``: for each ``(call, restart)``, ``pick`` (the best, or the median) of
-    ``repeat`` means of ``number`` calls (us), the calls taking turns and ``restart`` run
-    before each mean."""
+    ``repeat`` means of ``number`` calls (us), the calls taking turns and ``restart`` (if
+    not None) run before each mean."""
     means: dict = {k: [] for k in calls}
     for _ in range(repeat):
         for k, (call, restart) in calls.items():
-            restart()
+            if restart is not None:
+                restart()
             means[k].append(timeit.timeit(call, number=number) / number)
     return {k: float(pick(v)) * 1e6 for k, v in means.items()}
 
@@ -182,8 +179,8 @@ def plant_features(tele: Teleoperator, repeat: int = 40) -> dict:
     ``mj_collision`` alone, on and off; and whether collision off changes the motion."""
     m = tele.plant.model
     ct, ca, body = m.geom_contype, m.geom_conaffinity, m.geom_bodyid
-    pairs = sum(1 for i in range(m.ngeom) for j in range(i + 1, m.ngeom)
-                if body[i] != body[j] and (ct[i] & ca[j] or ct[j] & ca[i]))  # fmt: skip
+    can_touch = ((ct[:, None] & ca) | (ca[:, None] & ct)) & (body[:, None] != body)
+    pairs = int(np.count_nonzero(np.triu(can_touch, 1)))  # pairs contype/conaffinity let through
     off, slim = copy.copy(m), build(DEFAULT, max_walls=4)
     off.opt.disableflags |= CONTACT
     slim_off = copy.copy(slim.plant.model)
@@ -192,7 +189,7 @@ def plant_features(tele: Teleoperator, repeat: int = 40) -> dict:
              "4 wall slots": bare_call(slim), "both": bare_call(slim, slim_off)}  # fmt: skip
     step = timeit_each(steps, number=100, repeat=repeat)
     d = copy.copy(tele.plant.data)
-    collide = timeit_each({k: (functools.partial(mujoco.mj_collision, model, d), _no_restart)
+    collide = timeit_each({k: (functools.partial(mujoco.mj_collision, model, d), None)
                            for k, model in (("on", m), ("off", off))}, 1000, repeat)  # fmt: skip
     a, b = copy.copy(tele.plant.data), copy.copy(tele.plant.data)
     differ, ncon = 0.0, 0
@@ -217,7 +214,7 @@ def check(teles: dict[str, Teleoperator], number: int = 10, repeat: int = 300) -
     busy machine's preemptions of milliseconds would swamp any long one)."""
     out = {}
     for name, tele in teles.items():
-        calls = {"tick_us": (tele.step, _no_restart), "bare_us": bare_call(tele)}
+        calls = {"tick_us": (tele.step, None), "bare_us": bare_call(tele)}
         r = timeit_each(calls, number, repeat, np.median)
         out[name] = {**r, "ratio": r["tick_us"] / r["bare_us"]}
     return out
@@ -294,8 +291,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="also run this long at T = 0.2 ms and report the real-time factor")  # fmt: skip
     p.add_argument("--plant", action="store_true",
                    help="also measure what the bare step spends on features the scene never uses")  # fmt: skip
-    p.add_argument("--check", action="store_true",
-                   help="also time every mode with timeit, independently")  # fmt: skip
+    p.add_argument("--check", action="store_true", help="also time every mode with timeit")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     args = p.parse_args(argv)
     if args.ticks < 100:
