@@ -34,6 +34,7 @@ from __future__ import annotations
 import argparse
 import copy
 import functools
+import gc
 import json
 import os
 import platform
@@ -159,7 +160,8 @@ def timeit_each(calls: dict, number: int, repeat: int, pick=min) -> dict:
         for k, (call, restart) in calls.items():
             if restart is not None:
                 restart()
-            means[k].append(timeit.timeit(call, number=number) / number)
+            # setup=gc.enable: timeit turns the collector off, the loop runs with it on
+            means[k].append(timeit.timeit(call, gc.enable, number=number) / number)
     return {k: float(pick(v)) * 1e6 for k, v in means.items()}
 
 
