@@ -23,7 +23,7 @@ not as described stops the run. Then the default's ratio and p99 against the per
 last ``tick/bare ratio (worst mode): X.XX``. ``--plant``: what the bare step spends on
 what the scene never uses (MuJoCo's collision detection: no geom has contype or
 conaffinity, the walls are the controller's; the 12 wall slots of 16 left parked).
-``--check``: the same scenes timed again with ``timeit`` (median of short means).
+``--check``: the same scenes timed again with ``timeit`` in CPU time (median of means).
 ``--realtime S``: S s at T = 0.2 ms (5 kHz), headless, through ``step(n)`` as fast as it
 goes: the real-time factor. ``--json``: everything, with the machine and versions.
 The timings are of this machine, now: run it, do not assert it.
@@ -152,16 +152,17 @@ def measure(teles: dict[str, Teleoperator], ticks: int) -> dict:
 
 
 def timeit_each(calls: dict, number: int, repeat: int, pick=min) -> dict:
-    """``timeit``: for each ``(call, restart)``, ``pick`` (the best, or the median) of
-    ``repeat`` means of ``number`` calls (us), the calls taking turns and ``restart`` (if
-    not None) run before each mean."""
+    """``timeit`` on this thread's CPU clock (other processes taking the cores do not
+    count): for each ``(call, restart)``, ``pick`` (the best, or the median) of ``repeat``
+    means of ``number`` calls (us), the calls taking turns, ``restart`` (if not None)
+    before each mean."""
     means: dict = {k: [] for k in calls}
     for _ in range(repeat):
         for k, (call, restart) in calls.items():
             if restart is not None:
                 restart()
             # setup=gc.enable: timeit turns the collector off, the loop runs with it on
-            means[k].append(timeit.timeit(call, gc.enable, number=number) / number)
+            means[k].append(timeit.timeit(call, gc.enable, time.thread_time, number) / number)
     return {k: float(pick(v)) * 1e6 for k, v in means.items()}
 
 
@@ -209,11 +210,11 @@ def plant_features(tele: Teleoperator, repeat: int = 40) -> dict:
             "max_qpos_difference_off": differ, "max_ncon": int(ncon)}  # fmt: skip
 
 
-def check(teles: dict[str, Teleoperator], number: int = 10, repeat: int = 300) -> dict:
+def check(teles: dict[str, Teleoperator], number: int = 100, repeat: int = 30) -> dict:
     """``timeit``'s view of the same scenes, for an independent figure: the median of
     ``repeat`` means of ``number`` calls of ``step()`` (no state reads: compare with the
-    median tick) and of the bare ``mj_step``, taking turns (a median of short means, as a
-    busy machine's preemptions of milliseconds would swamp any long one)."""
+    median tick) and of the bare ``mj_step``, taking turns, in CPU time (the wall clock's
+    means would carry a busy machine's preemptions of milliseconds)."""
     out = {}
     for name, tele in teles.items():
         calls = {"tick_us": (tele.step, None), "bare_us": bare_call(tele)}
@@ -264,7 +265,8 @@ def report(r: dict) -> None:
           f"p99 {d['p99_us'] / 10:.1f}% of the 1 ms control period")  # fmt: skip
     if "plant" in r:
         p = r["plant"]
-        print(f"plant: {p['geoms']} geoms (per group {p['geoms_per_group']}), "
+        print("plant (CPU time, the best of 40 means of 100 bare steps, taking turns):")
+        print(f"  {p['geoms']} geoms (per group {p['geoms_per_group']}), "
               f"{p['colliding_geoms']} with contype or conaffinity, "
               f"{p['pairs_passing_filter']} pairs MuJoCo's filter lets through")  # fmt: skip
         for k, us in p["step_us"].items():
@@ -274,7 +276,7 @@ def report(r: dict) -> None:
               f"{p['collision_share']:.1%} of the step; collision off: qpos differs by "
               f"{p['max_qpos_difference_off']:g} over 2 s, MuJoCo contacts {p['max_ncon']}")  # fmt: skip
     if "check" in r:
-        print("timeit check (the median of 300 means of 10 calls, taking turns; no state reads):")
+        print("timeit check (CPU time, median of 30 means of 100 calls; no state reads):")
         for name, c in r["check"].items():
             med = r["modes"][name]["median_us"]
             print(f"  {name:16} {c['tick_us']:7.1f} us ({c['tick_us'] / med - 1:+.0%} vs the "
