@@ -213,14 +213,14 @@ def plant_features(tele: Teleoperator, repeat: int = 40) -> dict:
 def check(teles: dict[str, Teleoperator], number: int = 100, repeat: int = 30) -> dict:
     """``timeit``'s view of the same scenes, for an independent figure: the median of
     ``repeat`` means of ``number`` calls of ``step()`` (no state reads: compare with the
-    median tick) and of the bare ``mj_step``, taking turns, in CPU time (the wall clock's
-    means would carry a busy machine's preemptions of milliseconds)."""
-    out = {}
+    median tick) and of the bare ``mj_step``, every mode taking turns, in CPU time (the
+    wall clock's means would carry a busy machine's preemptions of milliseconds)."""
+    calls = {}
     for name, tele in teles.items():
-        calls = {"tick_us": (tele.step, None), "bare_us": bare_call(tele)}
-        r = timeit_each(calls, number, repeat, np.median)
-        out[name] = {**r, "ratio": r["tick_us"] / r["bare_us"]}
-    return out
+        calls[name, "tick_us"], calls[name, "bare_us"] = (tele.step, None), bare_call(tele)
+    r = timeit_each(calls, number, repeat, np.median)
+    return {name: {"tick_us": r[name, "tick_us"], "bare_us": r[name, "bare_us"],
+                   "ratio": r[name, "tick_us"] / r[name, "bare_us"]} for name in teles}  # fmt: skip
 
 
 def realtime_factor(seconds: float, control_period: float = 0.2e-3) -> float:
@@ -276,7 +276,7 @@ def report(r: dict) -> None:
               f"{p['collision_share']:.1%} of the step; collision off: qpos differs by "
               f"{p['max_qpos_difference_off']:g} over 2 s, MuJoCo contacts {p['max_ncon']}")  # fmt: skip
     if "check" in r:
-        print("timeit check (CPU time, median of 30 means of 100 calls; no state reads):")
+        print("timeit check (CPU time, median of 30 means of 100 calls, modes in turn):")
         for name, c in r["check"].items():
             med = r["modes"][name]["median_us"]
             print(f"  {name:16} {c['tick_us']:7.1f} us ({c['tick_us'] / med - 1:+.0%} vs the "
