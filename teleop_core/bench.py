@@ -7,15 +7,10 @@ reads every 33rd tick (so the p99 is a tick that builds a snapshot); the limits 
 watchdog are on, as always. Against it, in blocks taking turns with it in the same run
 (a busy machine slows both alike): that scene's bare plant, ``mujoco.mj_step`` on the
 same model and walls with one control period's substeps, from the loop's state and
-torques, no control.
-
-  default free      Euler parameters, elbow redundancy, in free space (no contact)
-  default contact   the same, on the table
-  artificial wall   on the table, the command pressing on an artificial wall ahead
-  euler angles      orientation="euler_angles", on the table
-  null space        redundancy="null_space", on the table
-  redundancy off    redundancy="off", on the table
-  clutch            clutch(True) after settling on the table
+torques, no control. Rows (``MODES``): the defaults (Euler parameters, elbow
+redundancy) in free space and on the table; an artificial wall ahead that the command
+presses on; ``orientation="euler_angles"``; ``redundancy="null_space"``; redundancy off;
+``clutch(True)``; all but the first on the table.
 
 A row: median and p99 us per tick, the bare step's median, x bare (the medians' ratio),
 the slave's environment contacts, the artificial walls' force on the command (N); a scene
