@@ -223,10 +223,10 @@ class Teleoperator:
         self._geom_names = [self._plant.geom_name(g) for g in self._plant.slave.collision_geoms]
         self._shapes = self._slave_shapes()
         self._wall_ramps: dict[int, float] = {}  # wall id: when it started ramping in
+        self._channel = Channel()
         self._rebuild_walls()
         self._jac = np.zeros((15, self._plant.model.nv))
         self._ints = tick.integers(self._plant)
-        self._channel = Channel()
         self._no_mass = np.zeros((self._plant.slave.n, self._plant.slave.n))
         self._limits = Limits.of(self._plant.master, self._plant.slave)
         self._watchdog = Watchdog()
@@ -235,6 +235,13 @@ class Teleoperator:
         nv = self._plant.model.nv
         self._outs, self._keep = np.zeros((2, lo.O_SIZE)), np.zeros(loop.K_SIZE)
         self._M_full, self._M_s = np.zeros((nv, nv)), np.zeros_like(self._no_mass)
+        d, master, slave = self._plant.data, self._plant.master, self._plant.slave
+        self._loop_arrays = (  # what ``run.run`` reads and writes of MuJoCo's, and its own
+            d.site_xpos, d.site_xmat, d.qvel, d.qpos, d.xaxis, d.xanchor, d.subtree_com, d.xipos,
+            d.geom_xpos, d.geom_xmat, d.ctrl, d.qfrc_applied, d.userdata, d.warning.number,
+            self._plant._qpos_before, self._jac, self._M_full, self._M_s, master.dof_adr,
+            master.actuator_ids, slave.dof_adr, slave.actuator_ids,
+        )  # fmt: skip
         self._rate_limited = 0  # ticks since the last look on which the rate limit acted
         self._stop: tuple[str, float] | None = None  # (why, when) of a safe stop
         self._pack_limits()
@@ -711,6 +718,12 @@ class Teleoperator:
         )
         self._fixture_arrays = (FixtureArrays.of(self._fixtures),
                                 [f.wall_id for f in self._fixtures])  # fmt: skip
+        k, channel = len(self._fixtures), self._channel
+        self._faces_now = np.zeros((k, 2))  # the faces held, the compiled loop's copy
+        self._loop_walls = (self._fixture_arrays[0], self._faces_now, np.zeros((k, 2)),
+                            np.zeros((k, ACTIVE_SIZE)), self._shape_args, self._wall_args,
+                            self._contact_buffers,
+                            (channel.to_slave, channel.to_master, channel.heads))  # fmt: skip
 
     def _ramp(self, wall_id: int) -> float:
         """How far a wall placed into the slave has ramped its stiffness in (0 to 1)."""
@@ -850,34 +863,30 @@ class Teleoperator:
         keep[loop.K_ENERGY_IN], keep[loop.K_SCAN] = self._energy_in, plant._scan_countdown
         keep[loop.K_HAS_PREVIOUS] = float(self._previous is not None)
         keep[loop.K_EVALUATED], keep[loop.K_TRIPS] = 0.0, 0.0
-        if self._previous is not None:
+        if self._previous is not None and self._previous is not self._outs[previous]:
             self._outs[previous] = self._previous
-        fixtures, ids = self._fixture_arrays
-        k = len(ids)
-        faces = np.array([self._faces.get(i, (-1, 0.0)) for i in ids], dtype=float).reshape(k, 2)
-        held, active = np.zeros((k, 2)), np.zeros((k, ACTIVE_SIZE))
-        master, slave, channel = plant.master, plant.slave, self._channel
-        arrays = (d.site_xpos, d.site_xmat, d.qvel, d.qpos, d.xaxis, d.xanchor, d.subtree_com,
-                  d.xipos, d.geom_xpos, d.geom_xmat, d.ctrl, d.qfrc_applied, d.userdata,
-                  d.warning.number, plant._qpos_before, self._jac, self._M_full, self._M_s,
-                  master.dof_adr, master.actuator_ids, slave.dof_adr, slave.actuator_ids)  # fmt: skip
-        walls = (fixtures, faces, held, active, self._shape_args, self._wall_args,
-                 self._contact_buffers, (channel.to_slave, channel.to_master, channel.heads))  # fmt: skip
+        ids = self._fixture_arrays[1]
+        walls = self._loop_walls
+        faces, held, active = walls[1], walls[2], walls[3]
+        for r, i in enumerate(ids):
+            faces[r] = self._faces.get(i, (-1, 0.0))
         setting = np.array([self._control_period, self._substeps, plant.model.opt.timestep,
                             float(self._limits.watchdog), WATCH_PERIOD, STOP_RAMP,
                             self._chatter.size - 1, CHATTER[1], WARNING_SCAN,
                             float(self._actuate_wrist_roll)])  # fmt: skip
-        done, event = loop.run(n, plant.model._address, d._address, arrays, walls, self._ints,
+        done, event = loop.run(n, plant.model._address, d._address, self._loop_arrays, walls,
+                               self._ints,
                                self._parameters(), self._limit_pack, setting, keep, self._outs,
                                self._watchdog.state, self._chatter)  # fmt: skip
         # what the loop carried, back where Python keeps it
         self._port_work, self._rate_limited = float(keep[loop.K_PORT]), int(keep[loop.K_RATE])
         self._watch_at, plant._scan_countdown = float(keep[loop.K_WATCH_AT]), int(keep[loop.K_SCAN])
-        self._faces = {i: (int(faces[r, 0]), float(faces[r, 1])) for r, i in enumerate(ids)
-                       if faces[r, 0] >= 0}  # fmt: skip
+        if ids:
+            self._faces = {i: (int(faces[r, 0]), float(faces[r, 1])) for r, i in enumerate(ids)
+                           if faces[r, 0] >= 0}  # fmt: skip
         previous = int(keep[loop.K_PREVIOUS])
         if keep[loop.K_HAS_PREVIOUS] > 0.0:
-            self._previous = self._outs[previous].copy()
+            self._previous = self._outs[previous]  # the loop's own: written again next call
         if done:
             plant._clock = float(keep[loop.K_CLOCK])
             self._power_in = self._energy_since_tick / self._control_period if done == 1 else 0.0
