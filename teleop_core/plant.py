@@ -424,6 +424,11 @@ class Plant:
                 report = "; ".join(self.warnings())
         return report
 
+    @property
+    def troubled(self) -> bool:
+        """Whether a reset of MuJoCo's, caught as it sensed, waits for ``advance`` to report it."""
+        return self._report is not None
+
     def warnings(self) -> list[str]:
         """MuJoCo's warnings since the last call, in words (``mjtWarning``); clears them."""
         found = []

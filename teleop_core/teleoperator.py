@@ -236,6 +236,12 @@ class Teleoperator:
         self._outs, self._keep = np.zeros((2, lo.O_SIZE)), np.zeros(loop.K_SIZE)
         self._M_full, self._M_s = np.zeros((nv, nv)), np.zeros_like(self._no_mass)
         d, master, slave = self._plant.data, self._plant.master, self._plant.slave
+        self._addresses = self._plant.model._address, d._address
+        self._setting = np.zeros(loop.S_SIZE)  # ``run.run``'s settings (``S_*``)
+        self._setting[loop.S_WATCH_PERIOD], self._setting[loop.S_STOP_RAMP] = WATCH_PERIOD, STOP_RAMP
+        self._setting[loop.S_LOOKS], self._setting[loop.S_SHARE] = looks, CHATTER[1]
+        self._setting[loop.S_SCAN_EVERY] = WARNING_SCAN
+        self._setting[loop.S_DRIVE_PASSIVE] = float(actuate_wrist_roll)
         self._loop_arrays = (  # what ``run.run`` reads and writes of MuJoCo's, and its own
             d.site_xpos, d.site_xmat, d.qvel, d.qpos, d.xaxis, d.xanchor, d.subtree_com, d.xipos,
             d.geom_xpos, d.geom_xmat, d.ctrl, d.qfrc_applied, d.userdata, d.warning.number,
@@ -570,8 +576,9 @@ class Teleoperator:
         left = int(n)
         while left > 0:
             with self._lock:
-                if self._offset_goal is not None or self._wall_ramps:
-                    self._tick()  # a command still ramping in: a tick at a time, in Python
+                if self._offset_goal is not None or self._wall_ramps or self._plant.troubled:
+                    # a command still ramping in, or MuJoCo's trouble to report: in Python
+                    self._tick()
                     left -= 1
                 else:
                     left -= self._run(min(left, CHUNK))
@@ -629,6 +636,7 @@ class Teleoperator:
         self._params: np.ndarray | None = None  # tick.pack(...), rebuilt after a command
         self._sensed = False
         self._previous: np.ndarray | None = None  # the last tick's out: the torques applied
+        self._previous_in_loop = False  # whether it is the compiled loop's own buffer
         self._port_work = 0.0  # J the virtual elements did on the arms (``safety.enforce``)
         self._watchdog.rearm()
         self._chatter[:] = 0.0
@@ -863,19 +871,24 @@ class Teleoperator:
         keep[loop.K_ENERGY_IN], keep[loop.K_SCAN] = self._energy_in, plant._scan_countdown
         keep[loop.K_HAS_PREVIOUS] = float(self._previous is not None)
         keep[loop.K_EVALUATED], keep[loop.K_TRIPS] = 0.0, 0.0
-        if self._previous is not None and self._previous is not self._outs[previous]:
+        if self._previous is not None and not self._previous_in_loop:
             self._outs[previous] = self._previous
         ids = self._fixture_arrays[1]
         walls = self._loop_walls
         faces, held, active = walls[1], walls[2], walls[3]
         for r, i in enumerate(ids):
             faces[r] = self._faces.get(i, (-1, 0.0))
-        setting = np.array([self._control_period, self._substeps, plant.model.opt.timestep,
-                            float(self._limits.watchdog), WATCH_PERIOD, STOP_RAMP,
-                            self._chatter.size - 1, CHATTER[1], WARNING_SCAN,
-                            float(self._actuate_wrist_roll)])  # fmt: skip
-        done, event = loop.run(n, plant.model._address, d._address, self._loop_arrays, walls,
-                               self._ints,
+        ev = self._cache
+        if ev is not None and self._sensed:  # this instant's law, evaluated already: as is
+            self._outs[1 - previous] = ev.out
+            for r, i in enumerate(ids):
+                held[r] = ev.faces.get(i, (-1, 0.0))
+            keep[loop.K_EVALUATED] = 1.0
+        setting = self._setting
+        setting[loop.S_T], setting[loop.S_SUBSTEPS] = self._control_period, self._substeps
+        setting[loop.S_TIMESTEP] = plant.model.opt.timestep
+        setting[loop.S_WATCH] = float(self._limits.watchdog)
+        done, event = loop.run(n, *self._addresses, self._loop_arrays, walls, self._ints,
                                self._parameters(), self._limit_pack, setting, keep, self._outs,
                                self._watchdog.state, self._chatter)  # fmt: skip
         # what the loop carried, back where Python keeps it
@@ -887,6 +900,7 @@ class Teleoperator:
         previous = int(keep[loop.K_PREVIOUS])
         if keep[loop.K_HAS_PREVIOUS] > 0.0:
             self._previous = self._outs[previous]  # the loop's own: written again next call
+            self._previous_in_loop = True
         if done:
             plant._clock = float(keep[loop.K_CLOCK])
             self._power_in = self._energy_since_tick / self._control_period if done == 1 else 0.0
@@ -921,7 +935,7 @@ class Teleoperator:
                       " the control period, then resume or reset")  # fmt: skip
         self._faces = ev.faces
         self._rate_limited += ev.limit_flags & lo.LIMIT_TORQUE_RATE > 0
-        self._previous = ev.out
+        self._previous, self._previous_in_loop = ev.out, False
         self._cache = None
         self._sensed = False
         self._port_work += ev.port_work  # the tick before's, now that its motion is known
