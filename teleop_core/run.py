@@ -18,6 +18,8 @@ keeps between calls lives in the arrays it is given (``K_*`` of ``keep``).
 from __future__ import annotations
 
 import numpy as np
+from numba import types
+from numba.experimental import structref
 
 from teleop_core import layout as lo
 from teleop_core.compiled import jit
@@ -27,7 +29,7 @@ from teleop_core.plant import SENTINEL, actuate
 from teleop_core.safety import look_for_chatter, watch
 from teleop_core.tick import NULL_SPACE, evaluate
 
-__all__ = ["ADVANCED", "DONE", "SENSED", "TRIPPED", "run"]
+__all__ = ["ADVANCED", "DONE", "SENSED", "TRIPPED", "Loop", "run"]
 
 DONE, SENSED, ADVANCED, TRIPPED = 0, 1, 2, 3
 # ``keep``: what the loop carries from tick to tick (float64)
@@ -37,6 +39,23 @@ K_EVALUATED, K_PREVIOUS, K_TRIPS, K_SIZE = 8, 9, 10, 11
 S_T, S_SUBSTEPS, S_TIMESTEP, S_WATCH, S_WATCH_PERIOD, S_STOP_RAMP, S_LOOKS, S_SHARE = range(8)
 S_SCAN_EVERY, S_DRIVE_PASSIVE, S_SIZE = 8, 9, 10
 TRIP_ENERGY, TRIP_CHATTER = 1, 2  # bits of ``keep[K_TRIPS]``
+
+
+@structref.register
+class LoopType(types.StructRef):
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(kind)) for name, kind in fields)
+
+
+class Loop(structref.StructRefProxy):
+    """Everything ``run`` reads and writes, in one object, so that a call of ``run`` hands
+    numba one argument to unbox rather than some forty arrays (3 us, not 25):
+    ``Loop(arrays, walls, ints, P, lim, setting, keep, outs, watchdog, chatter)``, as
+    ``run`` describes them."""
+
+
+structref.define_proxy(Loop, LoopType, ["arrays", "walls", "ints", "P", "lim", "setting", "keep",
+                                        "outs", "watchdog", "chatter"])  # fmt: skip
 
 
 @jit
@@ -56,18 +75,22 @@ def _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space):
 
 
 @jit
-def run(n, m, d, arrays, walls, ints, P, lim, setting, keep, outs, watchdog, chatter):
+def run(n, m, d, bag):
     """Up to ``n`` ticks; returns (ticks finished, ``DONE``/``SENSED``/``ADVANCED``/``TRIPPED``).
 
-    ``m``, ``d``: the addresses of the ``MjModel`` and ``MjData``; ``arrays``: MuJoCo's
+    ``m``, ``d``: the addresses of the ``MjModel`` and ``MjData``; ``bag`` a ``Loop`` of:
+    ``arrays``: MuJoCo's
     arrays (site_xpos, site_xmat, qvel, qpos, xaxis, xanchor, subtree_com, xipos,
     geom_xpos, geom_xmat, ctrl, qfrc_applied, userdata, warning counts, qpos before the
     last advance) and the loop's (jac, M_full, M_s, motors and dofs of both arms);
     ``walls``: the fixtures, faces, held, active, shapes, walls, contacts and channel of
     ``tick.evaluate``; ``outs`` (2, O_SIZE): this tick's and the last's output, the last
     at ``keep[K_PREVIOUS]``; ``watchdog`` ``safety.Watchdog.state``; ``chatter`` the limit
-    watchdog's history.
+    watchdog's history; ``ints``, ``P``, ``lim`` as ``tick.evaluate`` reads them;
+    ``setting`` (``S_*``) and ``keep`` (``K_*``).
     """
+    arrays, walls, ints, P, lim = bag.arrays, bag.walls, bag.ints, bag.P, bag.lim
+    setting, keep, outs, watchdog, chatter = bag.setting, bag.keep, bag.outs, bag.watchdog, bag.chatter
     (site_xpos, site_xmat, qvel, qpos, xaxis, xanchor, subtree_com, xipos, geom_xpos,
      geom_xmat, ctrl, qfrc_applied, userdata, warnings, qpos_before, jac, M_full, M_s,
      dofs_m, motors_m, dofs_s, motors_s) = arrays  # fmt: skip

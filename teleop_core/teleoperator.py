@@ -237,6 +237,7 @@ class Teleoperator:
         self._M_full, self._M_s = np.zeros((nv, nv)), np.zeros_like(self._no_mass)
         d, master, slave = self._plant.data, self._plant.master, self._plant.slave
         self._addresses = self._plant.model._address, d._address
+        self._bag, self._bag_parts = None, ()  # the ``run.Loop`` of the last call, and its parts
         self._setting = np.zeros(loop.S_SIZE)  # ``run.run``'s settings (``S_*``)
         self._setting[loop.S_WATCH_PERIOD], self._setting[loop.S_STOP_RAMP] = WATCH_PERIOD, STOP_RAMP
         self._setting[loop.S_LOOKS], self._setting[loop.S_SHARE] = looks, CHATTER[1]
@@ -252,6 +253,7 @@ class Teleoperator:
         self._stop: tuple[str, float] | None = None  # (why, when) of a safe stop
         self._pack_limits()
         self._reset_operator()
+        self._run(0)  # compile the loop now (or load it from numba's cache), not mid-run
 
     # ----------------------------------------------------------------- properties
     @property
@@ -888,9 +890,11 @@ class Teleoperator:
         setting[loop.S_T], setting[loop.S_SUBSTEPS] = self._control_period, self._substeps
         setting[loop.S_TIMESTEP] = plant.model.opt.timestep
         setting[loop.S_WATCH] = float(self._limits.watchdog)
-        done, event = loop.run(n, *self._addresses, self._loop_arrays, walls, self._ints,
-                               self._parameters(), self._limit_pack, setting, keep, self._outs,
-                               self._watchdog.state, self._chatter)  # fmt: skip
+        parts = (self._loop_arrays, walls, self._ints, self._parameters(), self._limit_pack,
+                 setting, keep, self._outs, self._watchdog.state, self._chatter)
+        if self._bag is None or any(a is not b for a, b in zip(parts, self._bag_parts)):
+            self._bag, self._bag_parts = loop.Loop(*parts), parts  # after a command: anew
+        done, event = loop.run(n, *self._addresses, self._bag)
         # what the loop carried, back where Python keeps it
         self._port_work, self._rate_limited = float(keep[loop.K_PORT]), int(keep[loop.K_RATE])
         self._watch_at, plant._scan_countdown = float(keep[loop.K_WATCH_AT]), int(keep[loop.K_SCAN])
