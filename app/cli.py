@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
-COMPILING = ("compiling the control loop with numba (a minute or two on an idle machine, more on a "
+COMPILING = ("compiling the control law with numba (a minute or two on an idle machine, more on a "
              "busy one; once: it is cached afterwards)...")  # fmt: skip
 
 
