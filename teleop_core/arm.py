@@ -1,0 +1,311 @@
+"""One serial arm of the MuJoCo scene, as the paper's equations read it.
+
+An ``Arm`` is a view that reads, at the current state of ``data``: joint axes and
+anchors (for eq 18), the tool pose, the slave's elbow point (eq 15), the mass matrix
+(eq 22) and the gravity torque (eqs 13-14). Every Cartesian quantity it returns is in
+that arm's own base frame (DESIGN.md section 1); ``Arm.base_position`` and
+``Arm.base_rotation`` place that frame in the world. ``actuate`` holds one tick's
+torques on both arms (compiled: the loop runs it).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from teleop_core import layout as lo
+from teleop_core.compiled import jit
+from teleop_core.euler_parameters import from_matrix_unchecked
+from teleop_core.gravity import MIXED, NONE, PLAIN, holding_torque
+
+__all__ = ["COLLISION_GROUP", "Arm", "actuate"]
+
+COLLISION_GROUP = 3  # the geom group of the arms' collision shapes (assets/README.md)
+
+
+def _as_slice(indices: np.ndarray):
+    """A slice for consecutive indices (a view when indexing), else the indices themselves."""
+    if indices.size and np.all(np.diff(indices) == 1):
+        return slice(int(indices[0]), int(indices[-1]) + 1)
+    return indices
+
+
+class Arm:
+    """One serial arm of a loaded scene, found by the name prefix of its joints and sites.
+
+    The arm's joints, in model order, must form one chain of hinge joints whose
+    bodies follow each other; ``<prefix>base`` is the fixed body it stands on.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        prefix: str,
+        tool_site: str = "tool",
+        elbow_site: str | None = None,
+    ):
+        self.model, self.data, self.prefix = model, data, prefix
+        names = [model.joint(j).name for j in range(model.njnt)]
+        self.joint_ids = np.array([j for j, n in enumerate(names) if n.startswith(prefix)])
+        if self.joint_ids.size == 0:
+            raise ValueError(f"the model has no joint named {prefix}*; joints: {names}")
+        if np.any(model.jnt_type[self.joint_ids] != mujoco.mjtJoint.mjJNT_HINGE):
+            raise ValueError(f"arm {prefix!r}: every joint must be a hinge")
+        self.joint_names = tuple(names[j][len(prefix) :] for j in self.joint_ids)
+        self.qpos_adr = model.jnt_qposadr[self.joint_ids].copy()
+        self.dof_adr = model.jnt_dofadr[self.joint_ids].copy()
+        self.body_ids = model.jnt_bodyid[self.joint_ids].copy()
+        self.base_id = model.body(f"{prefix}base").id
+        self.tool_site_id = model.site(f"{prefix}{tool_site}").id
+        self.elbow_site_id = model.site(f"{prefix}{elbow_site}").id if elbow_site else None
+        self.elbow_joints = self._joints_moving_site(self.elbow_site_id) if elbow_site else 0
+        acts = {
+            int(model.actuator_trnid[a, 0]): a
+            for a in range(model.nu)
+            if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
+        }
+        self.actuator_ids = np.array([acts.get(int(j), -1) for j in self.joint_ids])
+        self.actuated = self.actuator_ids >= 0
+        self.torque_limit = np.array(
+            [
+                model.actuator_ctrlrange[a, 1] * abs(model.actuator_gear[a, 0]) if a >= 0 else 0.0
+                for a in self.actuator_ids
+            ]
+        )
+        self._gravity_weight = model.body_mass[self.body_ids] * (
+            1.0 - model.body_gravcomp[self.body_ids]
+        )
+        gravcomp = model.body_gravcomp[self.body_ids]
+        self._gravity = (
+            "none" if np.all(gravcomp == 1.0) else "plain" if np.all(gravcomp == 0.0) else "mixed"
+        )
+        # The arm's bodies form one chain, so body j's subtree is the arm from joint j on.
+        self._subtree_mass = model.body_subtreemass[self.body_ids].copy()
+        # Arms have contiguous joints: slices give views instead of copies.
+        self._q = _as_slice(self.qpos_adr)
+        self._dofs = _as_slice(self.dof_adr)
+        # The base is fixed in the world (the Plant runs kinematics before making arms).
+        self._p_base = data.xpos[self.base_id].copy()
+        self._R_base = data.xmat[self.base_id].reshape(3, 3).copy()
+        self._aligned = bool(np.allclose(self._R_base, np.eye(3), atol=1e-12))
+        self._ctrl = _as_slice(self.actuator_ids[self.actuated])
+        self._passive = self.dof_adr[~self.actuated]
+        self._M = np.zeros((model.nv, model.nv))
+        self._jacp = np.zeros((3, model.nv))
+        self._jacr = np.zeros((3, model.nv))
+        self.collision_geoms = np.array([
+            g for g in range(model.ngeom)
+            if model.geom_group[g] == COLLISION_GROUP and model.geom_bodyid[g] in set(self.body_ids)
+        ])  # fmt: skip
+
+    def _joints_moving_site(self, site_id: int) -> int:
+        """How many of the arm's joints, counted from the base, move a site.
+
+        Those of the bodies before the site's body, and the joint of its own body
+        unless the site lies on that joint's axis (as the elbow lies on joint 4's).
+        """
+        m = self.model
+        body = m.site_bodyid[site_id]
+        n = int(np.searchsorted(self.body_ids, body, "left"))
+        if n < self.n and self.body_ids[n] == body:
+            j = self.joint_ids[n]
+            r = m.site_pos[site_id] - m.jnt_pos[j]
+            if np.linalg.norm(np.cross(m.jnt_axis[j], r)) > 1e-12:
+                n += 1
+        return n
+
+    @property
+    def n(self) -> int:
+        return self.joint_ids.size
+
+    @property
+    def reach(self) -> float:
+        """How far the tool can be from the base at most (m): the lengths of the chain's
+        links (each body's offset from its parent, from the base out) and the tool's offset
+        on the last, added up."""
+        m = self.model
+        links = m.body_pos[self.body_ids]
+        tool = m.site_pos[self.tool_site_id]
+        return float(np.linalg.norm(links, axis=1).sum() + np.linalg.norm(tool))
+
+    def frame(self) -> tuple[np.ndarray, np.ndarray, bool]:
+        """The base's world position, rotation and whether its axes are the world's."""
+        return self._p_base, self._R_base, self._aligned
+
+    @property
+    def aligned(self) -> bool:
+        """Whether the base's axes are the world's (then base-frame vectors are world vectors)."""
+        return self._aligned
+
+    @property
+    def gravity_kind(self) -> str:
+        """``"none"`` (counterbalanced), ``"plain"`` (carried by the actuators) or ``"mixed"``."""
+        return self._gravity
+
+    @property
+    def subtree_mass(self) -> np.ndarray:
+        return self._subtree_mass.copy()
+
+    @property
+    def base_position(self) -> np.ndarray:
+        return self._p_base.copy()
+
+    @property
+    def base_rotation(self) -> np.ndarray:
+        return self._R_base.copy()
+
+    def _to_base(self, p_world: np.ndarray) -> np.ndarray:
+        d = np.asarray(p_world) - self._p_base
+        return d if self._aligned else d @ self._R_base
+
+    def _rotate_to_base(self, R_world: np.ndarray) -> np.ndarray:
+        return R_world if self._aligned else self._R_base.T @ R_world
+
+    @property
+    def q(self) -> np.ndarray:
+        """Joint angles (rad), (n,)."""
+        return self.data.qpos[self._q].copy()
+
+    @property
+    def qd(self) -> np.ndarray:
+        """Joint rates (rad/s), (n,)."""
+        return self.data.qvel[self._dofs].copy()
+
+    def joint_axes(self) -> np.ndarray:
+        """Unit joint axes ``z_{i-1}`` in the base frame, (n, 3)."""
+        return self.data.xaxis[self.joint_ids] @ self._R_base
+
+    def joint_anchors(self) -> np.ndarray:
+        """A point on each joint axis (the DH frame origin) in the base frame, m, (n, 3)."""
+        return self._to_base(self.data.xanchor[self.joint_ids])
+
+    def tool_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Tool point (m, (3,)) and canonical orientation (wxyz, (4,)) in the base frame."""
+        p, R = self.tool_frame()
+        return p, from_matrix_unchecked(R)
+
+    def tool_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        """Tool point (m, (3,)) and rotation matrix (3, 3) in the base frame."""
+        R = self._rotate_to_base(self.data.site_xmat[self.tool_site_id].reshape(3, 3))
+        return self._to_base(self.data.site_xpos[self.tool_site_id]), R
+
+    def elbow_position(self) -> np.ndarray:
+        """The elbow point (origin of joint 4's frame) in the base frame, m, (3,)."""
+        if self.elbow_site_id is None:
+            raise ValueError(f"arm {self.prefix!r} has no elbow site")
+        return self._to_base(self.data.site_xpos[self.elbow_site_id])
+
+    def tool_jacobian(self) -> np.ndarray:
+        """The force-reflecting Jacobian of eq 18 at the tool, base frame, (6, n).
+
+        MuJoCo's ``mj_jacSite`` computes this very quantity; the tests check it
+        against ``jacobians.force_reflecting_jacobian`` (the paper's formula).
+        """
+        return self._site_jacobian(self.tool_site_id)
+
+    def elbow_jacobian(self) -> np.ndarray:
+        """Position Jacobian of the elbow point, base frame, (3, n): ``J_red`` of eq 15."""
+        J = self._site_jacobian(self.elbow_site_id)[:3]
+        J[:, self.elbow_joints :] = 0.0
+        return J
+
+    def point_jacobian(self, point_world, body_id: int, world: bool = False) -> np.ndarray:
+        """Position Jacobian ((3, n), base frame or ``world`` axes) of a point (world, m)
+        fixed to a body."""
+        mujoco.mj_jac(self.model, self.data, self._jacp, None, point_world, body_id)
+        J = self._jacp[:, self._dofs]
+        return J.copy() if self._aligned or world else self._R_base.T @ J
+
+    def _site_jacobian(self, site_id: int) -> np.ndarray:
+        mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, site_id)
+        J = np.empty((6, self.n))
+        if self._aligned:
+            J[:3], J[3:] = self._jacp[:, self._dofs], self._jacr[:, self._dofs]
+        else:
+            J[:3] = self._R_base.T @ self._jacp[:, self._dofs]
+            J[3:] = self._R_base.T @ self._jacr[:, self._dofs]
+        return J
+
+    def apply_torque(self, tau, drive_unactuated: bool = False) -> None:
+        """Command joint torques (N m, (n,)), held until the next call.
+
+        Actuated joints go through their MuJoCo motors (``ctrl``, clamped to
+        ``ctrlrange``); unactuated ones receive their torque only when
+        ``drive_unactuated`` (an idealised actuator, as the stability proof assumes).
+        """
+        self.data.ctrl[self._ctrl] = tau[self.actuated]
+        if self._passive.size:
+            self.data.qfrc_applied[self._passive] = tau[~self.actuated] if drive_unactuated else 0.0
+
+    def apply_external(self, tau) -> None:
+        """Add joint torques (N m, (n,)) from forces the world exerts on the arm (hand, walls).
+
+        They go in ``qfrc_applied`` next to any idealised-actuator torque and are not
+        clamped. Call ``Plant.clear_external()`` first each tick.
+        """
+        self.data.qfrc_applied[self._dofs] += tau
+
+    def collision_shapes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each collision geom as (half length, radius, joints moving it): capsules along
+        their local z, spheres with half length 0. Other shapes are refused."""
+        m, geoms = self.model, self.collision_geoms
+        types = m.geom_type[geoms]
+        capsule, sphere = mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_SPHERE
+        if np.any((types != capsule) & (types != sphere)):
+            raise ValueError(f"arm {self.prefix!r}: collision shapes must be capsules or spheres")
+        half_length = np.where(types == capsule, m.geom_size[geoms, 1], 0.0)
+        moving = np.searchsorted(self.body_ids, m.geom_bodyid[geoms]) + 1
+        return half_length, m.geom_size[geoms, 0].copy(), moving.astype(np.int64)
+
+    def lightest_cartesian_mass(self) -> float:
+        """The smallest eigenvalue (kg) of the tool's translational inertia ``(J M^-1 J^T)^-1``."""
+        J = self.tool_jacobian()[:3]
+        inverse = J @ np.linalg.solve(self.mass_matrix(), J.T)
+        return float(1.0 / np.linalg.eigvalsh(inverse).max())
+
+    def mass_matrix(self) -> np.ndarray:
+        """Joint-space mass matrix including rotor armature, kg m^2, (n, n)."""
+        mujoco.mj_fullM(self.model, self.data, self._M)
+        if isinstance(self._dofs, slice):
+            return self._M[self._dofs, self._dofs].copy()
+        return self._M[np.ix_(self._dofs, self._dofs)]
+
+    def gravity_torque(self) -> np.ndarray:
+        """Joint torque (N m) that holds the arm still against gravity, (n,)
+        (``gravity.holding_torque``): zero for the counterbalanced master."""
+        d, j, b = self.data, self.joint_ids, self.body_ids
+        return holding_torque(self.gravity_code, d.xaxis[j], d.xanchor[j], d.subtree_com[b],
+                              self._subtree_mass, d.xipos[b], self._gravity_weight,
+                              self.model.opt.gravity)  # fmt: skip
+
+    @property
+    def gravity_weight(self) -> np.ndarray:
+        """Each body's mass less the share its counterbalance carries (kg), (n,)."""
+        return self._gravity_weight.copy()
+
+    @property
+    def gravity_code(self) -> int:
+        """``gravity_kind`` as ``gravity`` numbers it (``NONE``, ``PLAIN``, ``MIXED``)."""
+        return {"none": NONE, "plain": PLAIN, "mixed": MIXED}[self._gravity]
+
+
+@jit
+def actuate(out, ctrl, qfrc_applied, dofs_m, motors_m, dofs_s, motors_s, drive_passive):
+    """Hold one tick's torques: the controllers' through the motors (``ctrl``, clamped by
+    MuJoCo to their ranges; ``motors_*`` each joint's actuator, -1 for none), the hand's
+    (master) and the walls' (slave) as external joint torques (``qfrc_applied``), and a
+    passive master joint's law torque only when ``drive_passive`` (an idealised actuator,
+    as the stability proof assumes)."""
+    qfrc_applied[:] = 0.0
+    for j in range(dofs_m.shape[0]):
+        tau = out[lo.O_TAU_M + j]
+        if motors_m[j] >= 0:
+            ctrl[motors_m[j]] = tau
+        elif drive_passive:
+            qfrc_applied[dofs_m[j]] = tau
+        qfrc_applied[dofs_m[j]] += out[lo.O_TAU_H + j]
+    for j in range(dofs_s.shape[0]):
+        if motors_s[j] >= 0:
+            ctrl[motors_s[j]] = out[lo.O_TAU_S + j]
+        qfrc_applied[dofs_s[j]] += out[lo.O_TAU_ENV + j]
