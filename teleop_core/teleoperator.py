@@ -26,7 +26,6 @@ import dataclasses
 import math
 import threading
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 
@@ -42,6 +41,9 @@ from teleop_core.controller import (
     hand_wrench,
     orientation_gains,
 )
+from teleop_core.evaluation import Evaluation as _Evaluation
+from teleop_core.evaluation import Shapes as _Shapes
+from teleop_core.evaluation import WallBoxes as _WallBoxes
 from teleop_core.fixtures import ACTIVE_SIZE, Fixture, FixtureArrays
 from teleop_core.gains import Gains
 from teleop_core.lyapunov import LyapunovTerms, lyapunov
@@ -76,86 +78,6 @@ WORKING_VOLUME = {"hand": 3.0, "wall": 5.0}
 # than this share of the ticks (here 50%) for this long (s).
 CHATTER = (0.1, 0.5)
 CHUNK = 64  # ticks ``step`` runs compiled before it lets a waiting command in
-
-
-def _view(start: int, size: int):
-    return property(lambda self: self.out[start : start + size])
-
-
-class _Evaluation:
-    """Everything one pass of the control law computes at one instant (internal).
-
-    The vectors live in one array in ``layout``'s ``O_*`` (the compiled tick
-    writes them in one go); the contacts are the environment kernel's buffers, read
-    before the next tick.
-    """
-
-    __slots__ = ("out", "count", "contact_walls", "contact_shapes", "contact_points",
-                 "contact_forces", "contact_depth", "contact_k", "fixtures", "fixture_energy",
-                 "faces", "names")  # fmt: skip
-    # ``fixtures``: (wall_id, depth, normal, surface point, force) per artificial wall the
-    # command is in; ``faces``: the faces it holds, for the next tick (``fixtures``)
-
-    tau_master, tau_slave = _view(lo.O_TAU_M, 6), _view(lo.O_TAU_S, 7)
-    tau_hand, tau_env = _view(lo.O_TAU_H, 6), _view(lo.O_TAU_ENV, 7)
-    error, error_rate = _view(lo.O_E, 6), _view(lo.O_EDOT, 6)
-    hand_wrench, hand_error = _view(lo.O_FH, 6), _view(lo.O_EH, 6)
-    reflected_wrench, artificial_wrench = _view(lo.O_REFL, 6), _view(lo.O_ART, 6)
-    mapped_position, mapped_wxyz = _view(lo.O_XMAP, 3), _view(lo.O_QMAP, 4)
-    elbow_error, commanded_position = _view(lo.O_EELB, 3), _view(lo.O_XCMD, 3)
-    qd_master, qd_slave = _view(lo.O_QDM, 6), _view(lo.O_QDS, 7)
-
-    law_master, law_slave = _view(lo.O_LAW, 6), _view(lo.O_LAW + 6, 7)
-
-    @property
-    def limit_flags(self) -> int:
-        return int(self.out[lo.O_FLAGS])
-
-    @property
-    def port_work(self) -> float:
-        return float(self.out[lo.O_PORT])
-
-    @property
-    def contact_depths(self) -> tuple[float, ...]:
-        return tuple(self.contact_depth[: self.count].tolist())
-
-    @property
-    def contact_stiffness(self) -> np.ndarray:
-        return self.contact_k[self.contact_walls[: self.count]]
-
-    @property
-    def contacts(self) -> tuple[Contact, ...]:
-        return tuple(
-            Contact(
-                self.names[0][w], frozen(self.contact_points[i]), frozen(self.contact_forces[i])
-            )
-            for i, w in enumerate(self.contact_walls[: self.count])
-        )
-
-    @property
-    def contact_geoms(self) -> tuple[str, ...]:
-        return tuple(self.names[1][k] for k in self.contact_shapes[: self.count])
-
-
-class _WallBoxes(NamedTuple):
-    """Every wall as a box, stacked for the vectorised broad phase (internal)."""
-
-    ids: list  # wall ids, in row order
-    center: np.ndarray  # (k, 3) m, world
-    rotation: np.ndarray  # (k, 3, 3)
-    half: np.ndarray  # (k, 3) m
-    covers: np.ndarray  # (k, n_shapes) bool: which slave shapes each wall acts on
-    stiffness: np.ndarray  # (k,) N/m
-    damping: np.ndarray  # (k, n_shapes) N s/m: the wall's, or an artificial wall's guard
-
-
-class _Shapes(NamedTuple):
-    """The slave's collision shapes as the contact kernel reads them (internal)."""
-
-    geoms: np.ndarray  # (n,) geom ids
-    half_length: np.ndarray  # (n,) m, 0 for a sphere
-    radius: np.ndarray  # (n,) m
-    moving: np.ndarray  # (n,) how many joints, from the base, move each shape
 
 
 def _finite_vector(value, name: str, size: int) -> np.ndarray:
