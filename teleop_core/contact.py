@@ -94,15 +94,12 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis
     joint torque, and returns the number of contacts.
     """
     n = joints.shape[0]
-    axes, anchors = xaxis[joints], xanchor[joints]
     tau[:] = 0.0
     count = 0
     golden = 0.5 * (math.sqrt(5.0) - 1.0)
     for k in range(shapes.shape[0]):
         g = shapes[k]
         c = geom_xpos[g]
-        axis_z = np.array([geom_xmat[g, 2], geom_xmat[g, 5], geom_xmat[g, 8]])
-        a, b = c - half_length[k] * axis_z, c + half_length[k] * axis_z
         reach = half_length[k] + radius[k]
         for w in range(box_center.shape[0]):
             if not covers[w, k]:
@@ -110,6 +107,8 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis
             C, Rw, H = box_center[w], box_rotation[w], box_half[w]
             if box_distance(c[0], c[1], c[2], C, Rw, H) > reach:  # no point of the shape is near
                 continue
+            axis_z = np.array([geom_xmat[g, 2], geom_xmat[g, 5], geom_xmat[g, 8]])
+            a, b = c - half_length[k] * axis_z, c + half_length[k] * axis_z
             lo, hi = 0.0, 1.0
             ex, ey, ez = b[0] - a[0], b[1] - a[1], b[2] - a[2]
             if half_length[k] > 0.0:
@@ -149,10 +148,10 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis
                 point = p - radius[k] * box_normal(p, C, Rw, H)
             J = np.zeros((3, n))
             for j in range(moving[k]):
-                r = point - anchors[j]
-                J[0, j] = axes[j, 1] * r[2] - axes[j, 2] * r[1]
-                J[1, j] = axes[j, 2] * r[0] - axes[j, 0] * r[2]
-                J[2, j] = axes[j, 0] * r[1] - axes[j, 1] * r[0]
+                axis, r = xaxis[joints[j]], point - xanchor[joints[j]]
+                J[0, j] = axis[1] * r[2] - axis[2] * r[1]
+                J[1, j] = axis[2] * r[0] - axis[0] * r[2]
+                J[2, j] = axis[0] * r[1] - axis[1] * r[0]
             v = mv(J, qd_s)
             v_n = normal[0] * v[0] + normal[1] * v[1] + normal[2] * v[2]  # = -d(depth)/dt
             force = contact_force(depth, v_n, normal, stiffness[w], damping[w, k])

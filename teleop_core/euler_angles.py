@@ -44,7 +44,7 @@ def rate_matrix(phi) -> np.ndarray:
     """``E(phi)`` with ``omega = E phi_dot`` (base frame)."""
     yaw, pitch = phi[0], phi[1]
     cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
-    return np.array([[0.0, -sy, cy * cp], [0.0, cy, sy * cp], [1.0, 0.0, -sp]])
+    return np.array(((0.0, -sy, cy * cp), (0.0, cy, sy * cp), (1.0, 0.0, -sp)))
 
 
 @jit
@@ -53,7 +53,7 @@ def rate_matrix_inverse(phi) -> np.ndarray:
     yaw, pitch = phi[0], phi[1]
     cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
     cp = math.copysign(max(abs(cp), COS_PITCH_MIN), cp)
-    return np.array([[cy * sp / cp, sy * sp / cp, 1.0], [-sy, cy, 0.0], [cy / cp, sy / cp, 0.0]])
+    return np.array(((cy * sp / cp, sy * sp / cp, 1.0), (-sy, cy, 0.0), (cy / cp, sy / cp, 0.0)))
 
 
 @jit

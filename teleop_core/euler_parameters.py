@@ -160,12 +160,12 @@ def w_matrix(q_m, q_s) -> np.ndarray:
 def matrix_unchecked(q) -> np.ndarray:
     """Eq 5 written out entry by entry (as printed in the paper); q must be unit."""
     w, x, y, z = q[0], q[1], q[2], q[3]
-    return np.array(
-        [
-            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
-            [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
-            [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
-        ]
+    return np.array(  # rows as tuples: numba builds a nested list literal on the heap
+        (
+            (1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)),
+            (2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)),
+            (2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)),
+        )
     )
 
 
@@ -218,6 +218,6 @@ def w_matrix_unchecked(q_m, q_s) -> np.ndarray:
     """Eq 21 (corrected) on trusted unit quaternions, without the short-way flip."""
     m4, m1, m2, m3 = q_m[0], q_m[1], q_m[2], q_m[3]
     s4, s1, s2, s3 = q_s[0], q_s[1], q_s[2], q_s[3]
-    A = np.array([[s4, s3, -s2], [-s3, s4, s1], [s2, -s1, s4]])  # eS4 I - skew(eS)
-    B = np.array([[m4, m3, -m2], [-m3, m4, m1], [m2, -m1, m4]])  # eM4 I - skew(eM)
+    A = np.array(((s4, s3, -s2), (-s3, s4, s1), (s2, -s1, s4)))  # eS4 I - skew(eS)
+    B = np.array(((m4, m3, -m2), (-m3, m4, m1), (m2, -m1, m4)))  # eM4 I - skew(eM)
     return 0.5 * (np.outer(np.array([s1, s2, s3]), np.array([m1, m2, m3])) + mm(A, B))

@@ -9,6 +9,8 @@ torque-rate count and, every ``WATCH_PERIOD`` of simulated time, both watchdogs'
 (``lyapunov.potential``). MuJoCo's functions are called through ctypes (``mjc``), so no
 tick returns to Python.
 
+It ends with the next tick's law evaluated (``keep[K_EVALUATED]``), at the state it
+reached: the next call starts from it, and a snapshot taken between the two reads it.
 ``run`` returns early, with the number of ticks it finished, when Python must act:
 MuJoCo reset its data or warned (``SENSED``: before a tick's law; ``ADVANCED``: after its
 physics, before its bookkeeping), or a watchdog tripped (after the tick). The state it
@@ -167,4 +169,19 @@ def run(n, m, d, bag):
             if trips:
                 keep[K_TRIPS] = trips
                 return i + 1, TRIPPED
+    if n > 0 and keep[K_EVALUATED] == 0.0:
+        # the next tick's law at the state reached: where the next call starts, and what
+        # a snapshot between the two calls reads (a reset MuJoCo made here is left for
+        # the next call's first tick, which senses again and finds it)
+        previous = int(keep[K_PREVIOUS])
+        _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space)
+        if userdata[0] == SENTINEL:
+            scale = 1.0
+            if not np.isnan(keep[K_STOP_AT]):
+                scale = max(0.0, 1.0 - (keep[K_CLOCK] - keep[K_STOP_AT]) / setting[S_STOP_RAMP])
+            evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com, xipos,
+                     geom_xpos, geom_xmat, M_s, ints, P, fixtures, faces, held, active, shapes,
+                     boxes, contacts, channel, outs[previous], True, lim, T, scale,
+                     outs[1 - previous])  # fmt: skip
+            keep[K_EVALUATED] = 1.0
     return n, DONE

@@ -505,6 +505,7 @@ class Teleoperator(WallCommands):
         self._energy_since_tick = 0.0
         self._power_in = 0.0
         self._cache: _Evaluation | None = None
+        self._ready = False  # the compiled loop left this instant's law in its buffers
         self._params: np.ndarray | None = None  # tick.pack(...), rebuilt after a command
         self._sensed = False
         self._previous: np.ndarray | None = None  # the last tick's out: the torques applied
@@ -542,6 +543,7 @@ class Teleoperator(WallCommands):
 
     def _invalidate(self) -> None:
         self._cache = None
+        self._ready = False
         self._params = None
 
     def _cache_gains(self) -> None:
@@ -567,8 +569,13 @@ class Teleoperator(WallCommands):
     def _current(self) -> _Evaluation:
         """The control law evaluated at the current state, computed at most once per tick."""
         if self._cache is None:
-            self._ensure_sensed()
-            self._cache = self._evaluate()
+            if self._ready:  # the loop's own, evaluated at the end of its last call
+                out = self._outs[1 - int(self._keep[loop.K_PREVIOUS])].copy()
+                walls = self._loop_walls
+                self._cache = self._wrap(out, self._fixture_arrays[1], walls[2], walls[3])
+            else:
+                self._ensure_sensed()
+                self._cache = self._evaluate()
         return self._cache
 
     def _target_in_master_base(self) -> tuple[np.ndarray, np.ndarray]:
@@ -633,7 +640,9 @@ class Teleoperator(WallCommands):
         for r, i in enumerate(ids):
             faces[r] = self._faces.get(i, (-1, 0.0))
         ev = self._cache
-        if ev is not None and self._sensed:  # this instant's law, evaluated already: as is
+        if self._ready:  # the last call's own evaluation of this instant, in its buffers
+            keep[loop.K_EVALUATED] = 1.0
+        elif ev is not None and self._sensed:  # this instant's law, evaluated already: as is
             self._outs[1 - previous] = ev.out
             for r, i in enumerate(ids):
                 held[r] = ev.faces.get(i, (-1, 0.0))
@@ -661,10 +670,10 @@ class Teleoperator(WallCommands):
             plant._clock = float(keep[loop.K_CLOCK])
             self._power_in = self._energy_since_tick / self._control_period if done == 1 else 0.0
             self._energy_since_tick = 0.0
-        self._cache, self._sensed = None, False
-        if keep[loop.K_EVALUATED] > 0.0:  # the next tick's law, evaluated for the watchdog
-            self._cache = self._wrap(self._outs[1 - previous].copy(), ids, held, active)
-            self._sensed = True
+        self._cache = None
+        # the next tick's law, evaluated by the loop at its end (or for the watchdog's look):
+        # wrapped when read (``_current``)
+        self._ready = self._sensed = keep[loop.K_EVALUATED] > 0.0
         if event == loop.SENSED:  # MuJoCo reset its data as it sensed: Python's tick sees it
             self._tick()
             return done + 1
@@ -693,7 +702,7 @@ class Teleoperator(WallCommands):
         self._rate_limited += ev.limit_flags & lo.LIMIT_TORQUE_RATE > 0
         self._previous, self._previous_in_loop = ev.out, False
         self._cache = None
-        self._sensed = False
+        self._ready = self._sensed = False
         self._port_work += ev.port_work  # the tick before's, now that its motion is known
         self._power_in = self._energy_since_tick / self._control_period
         self._energy_since_tick = 0.0
