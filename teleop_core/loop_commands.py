@@ -1,0 +1,264 @@
+"""The settings commands of a ``Teleoperator``: the hand's target, gains, limits, the safe
+stop, the timing, the modes, the mapping, the elbow's target and the clutch.
+
+A mixin of ``Teleoperator`` (``teleop_core.teleoperator``), which owns the state these
+methods read and write. Each validates its input in full before it changes anything
+(bad input raises ``ValueError``), holds the loop's lock, and counts the jump of the
+Lyapunov function it causes as energy put in (``_accounting``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import math
+
+import numpy as np
+
+from teleop_core import euler_parameters as ep
+from teleop_core import layout as lo
+from teleop_core.gains import Gains
+from teleop_core.safety import Limits
+
+__all__ = ["CONTROL_PERIOD_RANGE", "ORIENTATIONS", "REDUNDANCIES", "SettingCommands"]
+
+CONTROL_PERIOD_RANGE = (0.2e-3, 20e-3)  # s
+MAX_PHYSICS_STEP = 0.5e-3  # s; the plant integrates at least this finely by default
+MAX_SUBSTEPS = 200
+SAMPLED_DAMPING = 0.5  # the largest B T / M of the limits' damping (stable below 2)
+ORIENTATIONS = ("euler_parameters", "euler_angles")
+REDUNDANCIES = ("elbow", "null_space", "off")
+
+
+def _finite_vector(value, name: str, size: int) -> np.ndarray:
+    a = np.asarray(value, dtype=float) if not isinstance(value, str) else None
+    if a is None or a.shape != (size,):
+        raise ValueError(f"{name} must be {size} numbers, got {value!r}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite, got {a.tolist()}")
+    return a
+
+
+def _choice(value, name: str, options: tuple[str, ...]) -> str:
+    if value not in options:
+        raise ValueError(f"{name} must be one of {list(options)}, got {value!r}")
+    return value
+
+
+class SettingCommands:
+    """``Teleoperator``'s settings commands (a mixin)."""
+
+    def set_hand_target(self, position, wxyz) -> None:
+        """Move the hand's target pose ``x_des`` (world m, wxyz); effective at the next tick.
+
+        The target must lie in the master's working volume: within 3 times the master's
+        reach of its base (``WORKING_VOLUME``)."""
+        p = _finite_vector(position, "position", 3)
+        q = _finite_vector(wxyz, "wxyz", 4)
+        if not np.any(q):
+            raise ValueError(f"wxyz must have nonzero norm (a unit quaternion), got {q.tolist()}")
+        q = ep.canonical(q)  # overflow-safe; checked in full before anything is stored
+        self._check_in_volume(p, self._plant.master, "hand", "position")
+        with self._lock:
+            before = self._hand_potential()
+            self._target_position, self._target_wxyz = p, q
+            # Moving x_des does work on the hand's spring: exactly this jump of L.
+            added = self._hand_potential() - before
+            self._energy_in += added
+            self._energy_since_tick += added
+            self._invalidate()
+
+    @contextlib.contextmanager
+    def batch(self):
+        """``with tele.batch():`` the commands given inside take effect together, at the
+        same tick boundary (no tick runs between them)."""
+        with self._lock:
+            yield
+
+    def set_gains(self, **fields) -> Gains:
+        """Change any gains by name (e.g. ``alpha=1.0, K_ps=3000``); returns the new ``Gains``."""
+        unknown = sorted(set(fields) - set(Gains.field_names()))
+        if unknown:
+            raise ValueError(f"unknown gain(s) {unknown}; valid: {list(Gains.field_names())}")
+        with self._lock:
+            gains = dataclasses.replace(self._gains, **fields)
+            with self._accounting():
+                self._gains = gains
+                self._cache_gains()
+                self._pack_limits()
+            return gains
+
+    def set_limits(self, **fields) -> Limits:
+        """Change any limits by name (``teleop_core.safety.Limits``, e.g.
+        ``reflected_force=15.0``); returns the new ``Limits``."""
+        unknown = sorted(set(fields) - set(Limits.field_names()))
+        if unknown:
+            raise ValueError(f"unknown limit(s) {unknown}; valid: {list(Limits.field_names())}")
+        with self._lock:
+            limits = dataclasses.replace(self._limits, **fields)
+            with self._accounting():  # the hand's peak shapes its springs' potential
+                self._limits = limits
+                self._pack_limits()
+            if "watchdog" in fields:  # its looks start afresh from here
+                self._watchdog.rearm()
+                self._chatter[:] = 0.0
+                self._watch_at = self._plant.time
+            return limits
+
+    def stop(self, why: str = "stopped by the user") -> None:
+        """Safe-stop: damp both arms, ramp every stiffness to zero over ``STOP_RAMP`` and
+        hold; ``resume`` or ``reset`` recovers."""
+        if not isinstance(why, str):
+            raise ValueError(f"why must be text, got {why!r}")
+        with self._lock:
+            if self._stop is None:
+                self._stop = (why, self._plant.time)
+                self._pack_limits()
+                self._invalidate()
+
+    def resume(self) -> None:
+        """Leave a safe stop where the arms are: the mapping is re-indexed onto the slave's
+        pose and the hand's target put on the master's, so nothing jumps."""
+        with self._lock:
+            if self._stop is None:
+                return
+            self._stop = None
+            self._hold = None
+            self._ensure_sensed()
+            master, slave = self._plant.master, self._plant.slave
+            x_s, q_s = slave.tool_pose()
+            self._index_onto(x_s, q_s)
+            x_m, q_m = master.tool_pose()
+            R_b = master.base_rotation
+            self.set_hand_target(master.base_position + R_b @ x_m,
+                                 ep.from_matrix(R_b @ ep.to_matrix(q_m)))  # fmt: skip
+            self._watchdog.rearm()
+            self._chatter[:] = 0.0
+            self._invalidate()
+
+    def set_control_period(self, control_period: float, substeps: int | None = None) -> None:
+        """Set T (s, 0.2 to 20 ms) and optionally the physics substeps per tick."""
+        with self._lock:
+            self._set_timing(control_period, substeps)
+            self._rebuild_walls()  # the artificial walls' guard damping depends on T
+            self._pack_limits()  # and so does the largest stable damping
+
+    def set_mode(self, orientation: str | None = None, redundancy: str | None = None) -> None:
+        """Switch the orientation error or the redundancy resolution at run time."""
+        if orientation is not None:
+            _choice(orientation, "orientation", ORIENTATIONS)
+        if redundancy is not None:
+            _choice(redundancy, "redundancy", REDUNDANCIES)
+        with self._lock, self._accounting():
+            self._orientation = orientation or self._orientation
+            self._redundancy = redundancy or self._redundancy
+            # What the watchdog counts as stored depends on the modes: start it afresh.
+            self._watchdog.rearm()
+            self._chatter[:] = 0.0
+
+    def set_mapping(self, scale: float | None = None, offset=None) -> None:
+        """Change the position scale s or the offset o of the workspace mapping, without a jump.
+
+        A new ``scale`` re-indexes the offset so that the mapped master stays where it is;
+        a new ``offset`` (m, in the slave's base frame) is ramped in at 0.1 m/s.
+        """
+        with self._lock:
+            mapping = self._mapping
+            if scale is not None:
+                x_m, _ = self._plant.master.tool_pose()
+                here = mapping.position(x_m)
+                trial = dataclasses.replace(mapping, scale=scale)  # validates scale
+                R = ep.to_matrix(trial.rotation)
+                mapping = dataclasses.replace(trial, offset=here - trial.scale * R @ x_m)
+            if offset is not None:
+                goal = _finite_vector(offset, "offset", 3)
+                if np.linalg.norm(goal - mapping.offset) > 10.0:
+                    raise ValueError(
+                        f"offset must move by at most 10 m at once, got {goal.tolist()}"
+                    )
+            with self._accounting():
+                self._mapping = mapping
+            if offset is not None:
+                self._offset_goal = goal
+            elif scale is not None:
+                self._offset_goal = None
+
+    def set_elbow_target(self, position) -> None:
+        """Set the desired elbow position ``x_elb_des`` of eq 15 (m, world).
+
+        Only the components that ``K_pselb`` weights matter (by default the height).
+        """
+        p = _finite_vector(position, "position", 3)
+        slave = self._plant.slave
+        with self._lock, self._accounting():
+            self._elbow_target = slave.base_rotation.T @ (p - slave.base_position)
+
+    def clutch(self, engaged: bool) -> None:
+        """Index the master (Jansen et al.'s position-position systems call it a clutch).
+
+        Engaged: the slave holds its commanded pose and the master moves freely, feeling
+        nothing. Released: the mapping is re-indexed so that the master's new pose maps
+        onto the pose the slave holds, and nothing jumps.
+        """
+        if not isinstance(engaged, bool):
+            raise ValueError(f"engaged must be True or False, got {engaged!r}")
+        with self._lock:
+            if engaged == self.clutched:
+                return
+            ev = self._current()
+            if engaged:
+                with self._accounting():
+                    self._hold = (ev.commanded_position.copy(), ev.mapped_wxyz.copy())
+                return
+            self._index_onto(*self._hold)
+
+    def _index_onto(self, x_hold, q_hold) -> None:
+        """Re-index the mapping so that the master's pose maps onto ``x_hold, q_hold`` (the
+        slave's base frame), and let go of any hold."""
+        x_m, q_m = self._plant.master.tool_pose()
+        R_o = ep.to_matrix(self._mapping.rotation)
+        tool = ep.from_matrix(ep.to_matrix(q_m).T @ R_o.T @ ep.to_matrix(q_hold))
+        offset = x_hold - self._mapping.scale * R_o @ x_m
+        with self._accounting():
+            self._mapping = dataclasses.replace(self._mapping, offset=offset, tool_rotation=tool)
+            self._offset_goal = None
+            self._hold = None
+            self._faces = {}
+
+    def _set_timing(self, control_period, substeps) -> None:
+        lo, hi = CONTROL_PERIOD_RANGE
+        if isinstance(control_period, bool) or not isinstance(control_period, (int, float)):
+            raise ValueError(f"control_period must be a number of seconds, got {control_period!r}")
+        if not math.isfinite(control_period) or not lo <= control_period <= hi:
+            raise ValueError(
+                f"control_period must be in [{lo * 1e3:g}, {hi * 1e3:g}] ms, "
+                f"got {control_period!r} s"
+            )
+        if substeps is None:
+            substeps = max(1, math.ceil(control_period / MAX_PHYSICS_STEP - 1e-9))
+        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)):
+            raise ValueError(f"substeps must be an integer, got {substeps!r}")
+        if not 1 <= substeps <= MAX_SUBSTEPS:
+            raise ValueError(f"substeps must be in [1, {MAX_SUBSTEPS}], got {substeps}")
+        self._control_period, self._substeps = float(control_period), int(substeps)
+        self._plant.model.opt.timestep = self._control_period / self._substeps
+
+    def _pack_limits(self) -> None:
+        """The limits as ``safety.enforce`` reads them, with the brakes' and the safe stop's
+        damping (N m s/rad) kept below ``SAMPLED_DAMPING M_jj / T`` so that it is stable
+        sampled."""
+        lim = self._limits.pack()
+        master, slave = self._plant.master, self._plant.slave
+        self._plant.sense()  # the mass matrix at this instant (idempotent between ticks)
+        inertia = np.concatenate((np.diag(master.mass_matrix()), np.diag(slave.mass_matrix())))
+        stable = SAMPLED_DAMPING * inertia / self._control_period
+        damp = lim[lo.L_DAMP : lo.L_DAMP + 13]
+        np.minimum(damp, stable, out=damp)
+        # The law's port is every joint it computes a torque for, the passive roll's too:
+        # the coupling's energy moves with that joint whether or not the plant applies the
+        # torque (dropping it acts after the law, like the limits). Left out, the roll's
+        # motion winding the coupling spring read as energy the law made.
+        lim[lo.L_PORT : lo.L_PORT + 6] = 1.0
+        lim[lo.L_PORT + 6 : lo.L_PORT + 13] = self._gains.alpha
+        self._limit_pack = lim
+        self._hand_peak = np.array([self._limits.hand_force, self._limits.hand_moment])

@@ -1,0 +1,213 @@
+"""How a ``Teleoperator`` steps: stretches of ticks in the compiled loop (``run.run``),
+one tick in Python while a command ramps in or MuJoCo's trouble is to be reported, and
+what a tick leaves to Python (the watchdogs' stops, a reset MuJoCo made).
+
+A mixin of ``Teleoperator`` (``teleop_core.teleoperator``), which owns the state.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from teleop_core import layout as lo
+from teleop_core import run as loop
+from teleop_core import tick
+from teleop_core.evaluation import Evaluation as _Evaluation
+from teleop_core.plant import WARNING_SCAN
+from teleop_core.safety import look_for_chatter
+
+__all__ = ["CHATTER", "OFFSET_RATE", "STOP_RAMP", "Stepping", "WATCH_PERIOD"]
+
+STOP_RAMP = 0.25  # s over which a safe stop ramps the stiffnesses to zero
+WATCH_PERIOD = 0.01  # s of simulated time between two looks of the energy watchdog
+# The limit watchdog (``_watch_chatter``): stop when the torque-rate limit acts on more
+# than this share of the ticks (here 50%) for this long (s).
+CHATTER = (0.1, 0.5)
+OFFSET_RATE = 0.1  # m/s: how fast a new mapping offset is ramped in, so nothing jumps
+
+
+class Stepping:
+    """``Teleoperator``'s ticks (a mixin)."""
+
+    def _build_loop(self, actuate_wrist_roll: bool) -> None:
+        """The buffers and settings of the compiled loop (``run.run``) for this plant."""
+        self._jac = np.zeros((15, self._plant.model.nv))
+        self._ints = tick.integers(self._plant)
+        self._no_mass = np.zeros((self._plant.slave.n, self._plant.slave.n))
+        looks = max(1, round(CHATTER[0] / WATCH_PERIOD))
+        self._chatter = np.zeros(looks + 1)  # the looks kept, then each one's rate-limited share
+        nv = self._plant.model.nv
+        self._outs, self._keep = np.zeros((2, lo.O_SIZE)), np.zeros(loop.K_SIZE)
+        self._M_full, self._M_s = np.zeros((nv, nv)), np.zeros_like(self._no_mass)
+        d, master, slave = self._plant.data, self._plant.master, self._plant.slave
+        self._addresses = self._plant.model._address, d._address
+        self._bag, self._bag_parts = None, ()  # the ``run.Loop`` of the last call, and its parts
+        self._setting = np.zeros(loop.S_SIZE)  # ``run.run``'s settings (``S_*``)
+        self._setting[loop.S_WATCH_PERIOD], self._setting[loop.S_STOP_RAMP] = WATCH_PERIOD, STOP_RAMP
+        self._setting[loop.S_LOOKS], self._setting[loop.S_SHARE] = looks, CHATTER[1]
+        self._setting[loop.S_SCAN_EVERY] = WARNING_SCAN
+        self._setting[loop.S_DRIVE_PASSIVE] = float(actuate_wrist_roll)
+        self._loop_arrays = (  # what ``run.run`` reads and writes of MuJoCo's, and its own
+            d.site_xpos, d.site_xmat, d.qvel, d.qpos, d.xaxis, d.xanchor, d.subtree_com, d.xipos,
+            d.geom_xpos, d.geom_xmat, d.ctrl, d.qfrc_applied, d.userdata, d.warning.number,
+            self._plant._qpos_before, self._jac, self._M_full, self._M_s, master.dof_adr,
+            master.actuator_ids, slave.dof_adr, slave.actuator_ids,
+        )  # fmt: skip
+
+    def _ramp_offset(self) -> None:
+        """Move the mapping's offset one tick's worth toward a requested one."""
+        if self._offset_goal is None:
+            return
+        gap = self._offset_goal - self._mapping.offset
+        distance = float(np.linalg.norm(gap))
+        stride = OFFSET_RATE * self._control_period
+        arrived = distance <= stride
+        offset = self._offset_goal if arrived else self._mapping.offset + gap * (stride / distance)
+        with self._accounting():
+            self._mapping = dataclasses.replace(self._mapping, offset=offset)
+        if arrived:
+            self._offset_goal = None
+
+    def _tick(self) -> None:
+        """One tick in Python, the law compiled (``tick.evaluate``): while a command ramps in."""
+        self._ramp_offset()
+        ev = self._current()
+        plant = self._plant
+        plant.hold_torques(ev.out, self._actuate_wrist_roll)
+        self._after_advance(ev, plant.advance(self._substeps))
+
+    def _run(self, n: int) -> int:
+        """Up to n ticks in one compiled call (``run.run``); returns how many were done. What
+        the compiled loop leaves to Python (a reset, a warning, a watchdog's trip) is done
+        here as ``_tick`` does it."""
+        plant, d, keep = self._plant, self._plant.data, self._keep
+        previous = int(keep[loop.K_PREVIOUS])
+        keep[loop.K_CLOCK], keep[loop.K_PORT] = d.time, self._port_work
+        keep[loop.K_RATE], keep[loop.K_WATCH_AT] = self._rate_limited, self._watch_at
+        keep[loop.K_STOP_AT] = np.nan if self._stop is None else self._stop[1]
+        keep[loop.K_ENERGY_IN], keep[loop.K_SCAN] = self._energy_in, plant._scan_countdown
+        keep[loop.K_HAS_PREVIOUS] = float(self._previous is not None)
+        keep[loop.K_EVALUATED], keep[loop.K_TRIPS] = 0.0, 0.0
+        if self._previous is not None and not self._previous_in_loop:
+            self._outs[previous] = self._previous
+        ids = self._fixture_arrays[1]
+        walls = self._loop_walls
+        faces, held, active = walls[1], walls[2], walls[3]
+        for r, i in enumerate(ids):
+            faces[r] = self._faces.get(i, (-1, 0.0))
+        ev = self._cache
+        if self._ready:  # the last call's own evaluation of this instant, in its buffers
+            keep[loop.K_EVALUATED] = 1.0
+        elif ev is not None and self._sensed:  # this instant's law, evaluated already: as is
+            self._outs[1 - previous] = ev.out
+            for r, i in enumerate(ids):
+                held[r] = ev.faces.get(i, (-1, 0.0))
+            keep[loop.K_EVALUATED] = 1.0
+        setting = self._setting
+        setting[loop.S_T], setting[loop.S_SUBSTEPS] = self._control_period, self._substeps
+        setting[loop.S_TIMESTEP] = plant.model.opt.timestep
+        setting[loop.S_WATCH] = float(self._limits.watchdog)
+        parts = (self._loop_arrays, walls, self._ints, self._parameters(), self._limit_pack,
+                 setting, keep, self._outs, self._watchdog.state, self._chatter)
+        if self._bag is None or any(a is not b for a, b in zip(parts, self._bag_parts)):
+            self._bag, self._bag_parts = loop.Loop(*parts), parts  # after a command: anew
+        done, event = loop.run(n, *self._addresses, self._bag)
+        # what the loop carried, back where Python keeps it
+        self._port_work, self._rate_limited = float(keep[loop.K_PORT]), int(keep[loop.K_RATE])
+        self._watch_at, plant._scan_countdown = float(keep[loop.K_WATCH_AT]), int(keep[loop.K_SCAN])
+        if ids:
+            self._faces = {i: (int(faces[r, 0]), float(faces[r, 1])) for r, i in enumerate(ids)
+                           if faces[r, 0] >= 0}  # fmt: skip
+        previous = int(keep[loop.K_PREVIOUS])
+        if keep[loop.K_HAS_PREVIOUS] > 0.0:
+            self._previous = self._outs[previous]  # the loop's own: written again next call
+            self._previous_in_loop = True
+        if done:
+            plant._clock = float(keep[loop.K_CLOCK])
+            self._power_in = self._energy_since_tick / self._control_period if done == 1 else 0.0
+            self._energy_since_tick = 0.0
+        self._cache = None
+        # the next tick's law, evaluated by the loop at its end (or for the watchdog's look):
+        # wrapped when read (``_current``)
+        self._ready = self._sensed = keep[loop.K_EVALUATED] > 0.0
+        if event == loop.SENSED:  # MuJoCo reset its data as it sensed: Python's tick sees it
+            self._tick()
+            return done + 1
+        if event == loop.ADVANCED:  # MuJoCo reset or warned after the physics of a tick
+            ev = self._wrap(self._outs[1 - previous].copy(), ids, held, active)
+            self._after_advance(ev, plant.advanced(keep[loop.K_CLOCK] + self._substeps
+                                                   * plant.model.opt.timestep))  # fmt: skip
+            return done + 1
+        if event == loop.TRIPPED:
+            trips = int(keep[loop.K_TRIPS])
+            if trips & loop.TRIP_ENERGY:
+                self._stop_energy()
+            if trips & loop.TRIP_CHATTER:
+                self._stop_chatter()
+        return done
+
+    def _after_advance(self, ev: _Evaluation, trouble: str | None) -> None:
+        """The rest of a tick, after its physics: bookkeeping, the ramps, the watchdogs."""
+        plant = self._plant
+        if trouble is not None:
+            self._sensed = False
+            self.stop(f"{trouble} at t = {plant.time:.3f} s; the arms were put back where they"
+                      " were a tick before, at rest. Lower the gains, the walls' stiffness or"
+                      " the control period, then resume or reset")  # fmt: skip
+        self._faces = ev.faces
+        self._rate_limited += ev.limit_flags & lo.LIMIT_TORQUE_RATE > 0
+        self._previous, self._previous_in_loop = ev.out, False
+        self._cache = None
+        self._ready = self._sensed = False
+        self._port_work += ev.port_work  # the tick before's, now that its motion is known
+        self._power_in = self._energy_since_tick / self._control_period
+        self._energy_since_tick = 0.0
+        if self._wall_ramps:
+            self._advance_ramps()
+        if (self._stop is None and self._limits.watchdog
+                and plant.time - self._watch_at >= WATCH_PERIOD - 1e-12):  # fmt: skip
+            dt = plant.time - self._watch_at
+            self._watch()
+            self._watch_chatter(dt)
+
+    def _watch(self) -> None:
+        """The energy watchdog's look: safe-stop if the loop made energy it was not given."""
+        dt, self._watch_at = self._plant.time - self._watch_at, self._plant.time
+        ev = self._current()
+        terms = self._lyapunov(ev, kinetic=False)
+        stored = terms.total
+        if self._redundancy == "null_space":  # its projected elbow torque has no potential
+            stored -= terms.elbow
+        # The virtual elements' stored energy plus what they did on the arms, less what
+        # the commands put in: constant for a passive law, rising if sampling makes energy.
+        X = self._port_work + ev.port_work + stored - self._energy_in
+        if self._watchdog.check(X, dt, terms.total):
+            self._stop_energy()
+
+    def _stop_energy(self) -> None:
+        self.stop(f"energy watchdog: the loop made {self._watchdog.excess:.3g} J it was not "
+                  f"given (limit {self._watchdog.limit:.3g} J) at t = {self._plant.time:.3f} s;"
+                  " lower the gains or the control period, then resume or reset")  # fmt: skip
+
+    def _stop_chatter(self) -> None:
+        window, share = CHATTER
+        self.stop(f"limit watchdog: the torques slewed at their rate limit on more than "
+                  f"{share:.0%} of the ticks for {window:g} s at t = {self._plant.time:.3f}"
+                  " s (the loop chatters against the motors' limits); lower the gains or"
+                  " the control period, then resume or reset")  # fmt: skip
+
+    def _watch_chatter(self, dt: float) -> None:
+        """The second look: a loop far past its stability bound whose torques the motors'
+        limits hold back. The port check above watches the law alone, and the limits hide
+        such a loop from it (they, not the law, then put the energy in); but its torques
+        then slew at their rate limit back and forth on nearly every tick (every gain at its
+        maximum: on all of them), where ordinary motion meets that limit only now and then
+        (``tests/test_safety.py`` and ``tests/test_watchdog.py`` run minutes of it without a
+        stop). Stop when the torque-rate limit has acted on more than ``CHATTER[1]`` of the
+        ticks for ``CHATTER[0]`` s."""
+        ticks, self._rate_limited = self._rate_limited, 0
+        if look_for_chatter(self._chatter, ticks * self._control_period / max(dt, 1e-12),
+                            self._chatter.size - 1, CHATTER[1]):  # fmt: skip
+            self._stop_chatter()
