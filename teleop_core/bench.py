@@ -12,7 +12,9 @@ redundancy) in free space and on the table; an artificial wall ahead that the co
 presses on; ``orientation="euler_angles"``; ``redundancy="null_space"``; redundancy off;
 ``clutch(True)``; all but the first on the table.
 
-A row: median and p99 us per tick, the bare step's median, x bare (the medians' ratio),
+Between those blocks, one ``step(BLOCK)`` (200 ticks, no state read: a headless
+script's call) timed whole, per tick. A row: median and p99 us per tick of ``step()``, the
+median per tick inside ``step(200)``, the bare step's median, x bare (the medians' ratios),
 the slave's environment contacts, the artificial walls' force on the command (N); a scene
 not as described stops the run. Then the default's ratio and p99 against the period, and
 last ``tick/bare ratio (worst mode): X.XX``. ``--plant``: what the bare step spends on
@@ -121,6 +123,14 @@ def time_bare(tele: Teleoperator, d: mujoco.MjData, out: np.ndarray) -> None:
         out[i] = clock() - t0
 
 
+def time_batch(tele: Teleoperator, out: np.ndarray, at: int) -> None:
+    """Wall time (s) per tick of one ``step(BLOCK)``, as a headless script runs the loop,
+    into ``out[at]``."""
+    t0 = time.perf_counter()
+    tele.step(BLOCK)
+    out[at] = (time.perf_counter() - t0) / BLOCK
+
+
 def stats(samples: np.ndarray) -> tuple[float, float]:
     return float(np.median(samples) * 1e6), float(np.percentile(samples, 99) * 1e6)
 
@@ -129,20 +139,27 @@ def measure(teles: dict[str, Teleoperator], ticks: int) -> dict:
     """Every mode's ticks and bare steps, in blocks taking turns."""
     tick = {name: np.empty(ticks) for name in teles}
     bare = {name: np.empty(ticks) for name in teles}
+    blocks = -(-ticks // BLOCK)
+    batch = {name: np.empty(blocks) for name in teles}
     datas = {name: copy.copy(tele.plant.data) for name, tele in teles.items()}
     for name, tele in teles.items():  # compile, fill caches
         time_ticks(tele, np.empty(300), 0)
         time_bare(tele, datas[name], np.empty(300))
-    for start in range(0, ticks, BLOCK):
+        time_batch(tele, np.empty(1), 0)
+    for block, start in enumerate(range(0, ticks, BLOCK)):
         part = slice(start, min(start + BLOCK, ticks))
         for name, tele in teles.items():
             time_ticks(tele, tick[name][part], start)
+            time_batch(tele, batch[name], block)
             time_bare(tele, datas[name], bare[name][part])
     rows = {}
     for name, tele in teles.items():
         (med, p99), (bare_med, bare_p99) = stats(tick[name]), stats(bare[name])
+        in_batch = float(np.median(batch[name]) * 1e6)
         rows[name] = {"median_us": med, "p99_us": p99, "bare_median_us": bare_med,
-                      "bare_p99_us": bare_p99, "ratio": med / bare_med, **scene_facts(tele)}  # fmt: skip
+                      "bare_p99_us": bare_p99, "ratio": med / bare_med,
+                      "batch_us": in_batch, "batch_ratio": in_batch / bare_med,
+                      **scene_facts(tele)}  # fmt: skip
     return rows
 
 
@@ -231,12 +248,15 @@ def run(ticks: int = 20_000, realtime: float = 0.0, plant: bool = False,
     teles = {name: build(name) for name in MODES}
     rows = measure(teles, ticks)
     worst = max(rows, key=lambda k: rows[k]["ratio"])
+    worst_batch = max(rows, key=lambda k: rows[k]["batch_ratio"])
     r = {"machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}",
          "python": f"{platform.python_implementation()} {platform.python_version()}",
          "mujoco": mujoco.__version__, "numba": numba.__version__, "ticks": ticks,
          "control_period_s": teles[DEFAULT].control_period, "substeps": teles[DEFAULT].substeps,
          "snapshot_every": SNAPSHOT_EVERY, "modes": rows, "default_mode": DEFAULT,
-         "worst_mode": worst, "worst_ratio": rows[worst]["ratio"]}  # fmt: skip
+         "worst_mode": worst, "worst_ratio": rows[worst]["ratio"], "batch": BLOCK,
+         "worst_batch_mode": worst_batch,
+         "worst_batch_ratio": rows[worst_batch]["batch_ratio"]}  # fmt: skip
     if plant:
         r["plant"] = plant_features(teles[DEFAULT])
     if timeit_check:
@@ -250,14 +270,19 @@ def report(r: dict) -> None:
     print(f"machine: {r['machine']}; {r['python']}, mujoco {r['mujoco']}, numba {r['numba']}")
     print(f"T = 1 ms, {r['substeps']} physics substeps per tick, 4 walls, the state read every "
           f"{r['snapshot_every']} ticks; {r['ticks']} ticks per mode")  # fmt: skip
-    print(f"{'mode':16} {'median us':>9} {'p99 us':>8} {'bare us':>8} {'x bare':>7} "
-          f"{'contacts':>8} {'artificial N':>12}")  # fmt: skip
+    n = r["batch"]
+    print(f"step() per tick; step({n}) per tick, no state read; the bare step; their ratios")
+    print(f"{'mode':16} {'median us':>9} {'p99 us':>8} {f'step({n})':>9} {'bare us':>8} "
+          f"{'x bare':>7} {f'x ({n})':>7} {'contacts':>8} {'artificial N':>12}")  # fmt: skip
     for name, row in r["modes"].items():
-        print(f"{name:16} {row['median_us']:9.1f} {row['p99_us']:8.1f} {row['bare_median_us']:8.1f} "
-              f"{row['ratio']:7.2f} {row['contacts']:8d} {row['artificial_force_N']:12.1f}")  # fmt: skip
+        print(f"{name:16} {row['median_us']:9.1f} {row['p99_us']:8.1f} {row['batch_us']:9.1f} "
+              f"{row['bare_median_us']:8.1f} {row['ratio']:7.2f} {row['batch_ratio']:7.2f} "
+              f"{row['contacts']:8d} {row['artificial_force_N']:12.1f}")  # fmt: skip
     d = r["modes"][r["default_mode"]]
     print(f"{r['default_mode']}: x{d['ratio']:.2f} bare; median {d['median_us'] / 10:.1f}%, "
           f"p99 {d['p99_us'] / 10:.1f}% of the 1 ms control period")  # fmt: skip
+    print(f"inside step({n}): x{d['batch_ratio']:.2f} bare ({r['default_mode']}), "
+          f"worst x{r['worst_batch_ratio']:.2f} ({r['worst_batch_mode']})")  # fmt: skip
     if "plant" in r:
         p = r["plant"]
         print("plant (CPU time, the best of 40 means of 100 bare steps, taking turns):")

@@ -21,7 +21,10 @@ O_FLAGS, O_PORT, O_LAW, O_Q = 101, 102, 103, 116  # ``safety.enforce``'s: see th
 O_TAU_NS = 129  # 7: the null-space elbow torque inside O_TAU_S, left out of the port work
 O_HAND_HELD = 136  # 1.0 when the hand's bound acted
 O_FIX_ENERGY, O_FIX_COUNT, O_CONTACTS = 137, 138, 139  # artificial walls' energy, counts
-O_SIZE = 140
+# each arm's tool (m; wxyz) and the slave's elbow point (m), in its base frame
+O_XM, O_QM, O_XS, O_QS, O_XELB = 140, 143, 147, 150, 154
+O_V = 157  # 4: eq 22's potential terms (J): coupling, hand, elbow, contact (``lyapunov.potential``)
+O_SIZE = 161
 
 # The packed limits of ``safety.enforce`` (13 = the master's 6 joints, then the slave's 7).
 L_TAU, L_RATE, L_QD, L_DAMP, L_FORCE = 0, 13, 26, 39, 52

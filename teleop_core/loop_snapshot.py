@@ -20,11 +20,10 @@ from teleop_core.controller import (
     EULER_PARAMETERS,
     hand_energy,
     hand_wrench,
-    orientation_gains,
 )
 from teleop_core.evaluation import Evaluation as _Evaluation
 from teleop_core.fixtures import ACTIVE_SIZE
-from teleop_core.lyapunov import LyapunovTerms, lyapunov
+from teleop_core.lyapunov import LyapunovTerms
 from teleop_core.safety import active_limits
 from teleop_core.state import ArmState, State, frozen
 from teleop_core.walls import Contact
@@ -33,7 +32,12 @@ __all__ = ["ORIENTATION_CODES", "REDUNDANCY_CODES", "Snapshots"]
 
 ORIENTATION_CODES = {"euler_parameters": EULER_PARAMETERS, "euler_angles": EULER_ANGLES}
 REDUNDANCY_CODES = {"elbow": tick.ELBOW, "null_space": tick.NULL_SPACE, "off": tick.OFF}
-_NO_MASS = np.zeros((6, 6)), np.zeros((7, 7))
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """``a``, a fresh array, made read-only in place (no copy)."""
+    a.setflags(write=False)
+    return a
 
 
 class Snapshots:
@@ -139,15 +143,18 @@ class Snapshots:
         return ev
 
     def _lyapunov(self, ev: _Evaluation, kinetic: bool = True) -> LyapunovTerms:
-        """L at ``ev``; without the kinetic terms (left 0) when not ``kinetic``."""
-        g, master, slave = self._gains, self._plant.master, self._plant.slave
-        M_m, M_s = (master.mass_matrix(), slave.mass_matrix()) if kinetic else _NO_MASS
-        K_pm = g.alpha * orientation_gains(g.stiffness_slave(), ORIENTATION_CODES[self._orientation])
-        elbow = np.asarray(g.K_pselb) if self._redundancy != "off" else np.zeros(3)
-        return lyapunov(ev.qd_master, M_m, ev.qd_slave, M_s,
-                        ev.error, K_pm, ev.hand_error, g.stiffness_hand(), ev.elbow_error,
-                        elbow, ev.contact_depths, ev.contact_stiffness, g.alpha,
-                        ev.fixture_energy, self._hand_peak)  # fmt: skip
+        """L at ``ev`` (eq 22): the springs' terms as the tick computed them
+        (``lyapunov.potential``), the kinetic ones from the arms' mass matrices now (left 0
+        when not ``kinetic``)."""
+        kinetic_m = kinetic_s = 0.0
+        if kinetic:
+            master, slave = self._plant.master, self._plant.slave
+            qd_m, qd_s = ev.qd_master, ev.qd_slave
+            kinetic_m = 0.5 * float(qd_m @ master.mass_matrix() @ qd_m)
+            kinetic_s = 0.5 * self._gains.alpha * float(qd_s @ slave.mass_matrix() @ qd_s)
+        coupling, hand, elbow, contact = ev.out[lo.O_V : lo.O_V + 4].tolist()
+        return LyapunovTerms(kinetic_m, kinetic_s, coupling, hand, elbow, contact,
+                             ev.fixture_energy)  # fmt: skip
 
     def _snapshot(self, ev: _Evaluation) -> State:
         plant = self._plant
@@ -156,31 +163,36 @@ class Snapshots:
         # Bases fixed in the world: their poses, and whether their axes are the world's.
         frames = {id(master): master.frame(), id(slave): slave.frame()}
 
+        out = frozen(ev.out)  # the snapshot's own copy: its views below are read-only too
+
         def world_point(arm, x):
             p, R, aligned = frames[id(arm)]
-            return frozen(p + (x if aligned else R @ x))
+            return _read_only(p + (x if aligned else R @ x))
 
         def world_pose(arm, x, q):
             p, R, aligned = frames[id(arm)]
             wxyz = q if aligned else ep.from_matrix_unchecked(R @ ep.matrix_unchecked(q))
-            return world_point(arm, x), frozen(wxyz)
+            return world_point(arm, x), _read_only(wxyz) if not aligned else wxyz
 
         def world_vector(arm, v):
             _, R, aligned = frames[id(arm)]
-            return frozen(v if aligned else R @ v)
+            return frozen(v) if aligned else _read_only(R @ v)
 
         def world_wrench(arm, w):
             _, R, aligned = frames[id(arm)]
-            return frozen(w if aligned else np.concatenate((R @ w[:3], R @ w[3:])))
+            return w if aligned else _read_only(np.concatenate((R @ w[:3], R @ w[3:])))
 
-        def arm_state(arm, law, applied, elbow=None):
-            p, q = world_pose(arm, *arm.tool_pose())
-            return ArmState(frozen(arm.q), frozen(arm.qd), p, q, frozen(law), elbow,
-                            frozen(applied))  # fmt: skip
+        def arm_state(arm, first, qd, x, law, tau, elbow=None):
+            p, q = world_pose(arm, out[x : x + 3], out[x + 3 : x + 7])
+            q_arm = out[lo.O_Q + first : lo.O_Q + first + arm.n]
+            return ArmState(q_arm, out[qd : qd + arm.n], p, q, out[law : law + arm.n], elbow,
+                            out[tau : tau + arm.n])  # fmt: skip
 
-        mapped_p, mapped_q = world_pose(slave, ev.mapped_position, ev.mapped_wxyz)
+        mapped_p, mapped_q = world_pose(slave, out[lo.O_XMAP : lo.O_XMAP + 3],
+                                       out[lo.O_QMAP : lo.O_QMAP + 4])  # fmt: skip
         terms = self._lyapunov(ev)
-        environment = [c.force for c in ev.contacts if self._walls[c.wall_id].kind == "environment"]
+        contacts = ev.contacts
+        environment = [c.force for c in contacts if self._walls[c.wall_id].kind == "environment"]
         total = sum(environment, np.zeros(3))  # (np.sum of a list walks its items' attributes)
         fixtures = tuple(
             Contact(wall_id, world_point(slave, surface), world_vector(slave, force))
@@ -188,26 +200,25 @@ class Snapshots:
         )
         return State(
             time=plant.time,
-            master=arm_state(master, ev.law_master, ev.tau_master),
-            slave=arm_state(
-                slave, ev.law_slave, ev.tau_slave, world_point(slave, slave.elbow_position())
-            ),  # fmt: skip
-            error=frozen(ev.error),
-            error_rate=frozen(ev.error_rate),
+            master=arm_state(master, 0, lo.O_QDM, lo.O_XM, lo.O_LAW, lo.O_TAU_M),
+            slave=arm_state(slave, master.n, lo.O_QDS, lo.O_XS, lo.O_LAW + master.n, lo.O_TAU_S,
+                            world_point(slave, out[lo.O_XELB : lo.O_XELB + 3])),  # fmt: skip
+            error=out[lo.O_E : lo.O_E + 6],
+            error_rate=out[lo.O_EDOT : lo.O_EDOT + 6],
             mapped_master_position=mapped_p,
             mapped_master_wxyz=mapped_q,
-            commanded_position=world_point(slave, ev.commanded_position),
+            commanded_position=world_point(slave, out[lo.O_XCMD : lo.O_XCMD + 3]),
             hand_target_position=frozen(self._target_position),
             hand_target_wxyz=frozen(self._target_wxyz),
-            hand_wrench=world_wrench(master, ev.hand_wrench),
-            reflected_wrench=world_wrench(master, ev.reflected_wrench),
-            artificial_wrench=world_wrench(master, ev.artificial_wrench),
-            contacts=ev.contacts,
+            hand_wrench=world_wrench(master, out[lo.O_FH : lo.O_FH + 6]),
+            reflected_wrench=world_wrench(master, out[lo.O_REFL : lo.O_REFL + 6]),
+            artificial_wrench=world_wrench(master, out[lo.O_ART : lo.O_ART + 6]),
+            contacts=contacts,
             contact_depths=ev.contact_depths,
             contact_geoms=ev.contact_geoms,
             contact_force=frozen(total),
             artificial_contacts=fixtures,
-            elbow_error=world_vector(slave, ev.elbow_error),
+            elbow_error=world_vector(slave, out[lo.O_EELB : lo.O_EELB + 3]),
             lyapunov=terms.total,
             lyapunov_terms=terms,
             power_in=self._power_in,

@@ -6,8 +6,8 @@ held (``plant.actuate``), ``mj_step2`` and the rest of the physics substeps, and
 bookkeeping of ``Teleoperator``: the faces the artificial walls hold, the port work, the
 torque-rate count and, every ``WATCH_PERIOD`` of simulated time, both watchdogs' looks
 (``safety.watch``, ``safety.look_for_chatter``) on the energy stored in the law's springs
-(``lyapunov.potential``). MuJoCo's functions are called through ctypes (``mjc``), so no
-tick returns to Python.
+(``lyapunov.potential``, in the tick's output). MuJoCo's functions are called through
+ctypes (``mjc``), so no tick returns to Python.
 
 It ends with the next tick's law evaluated (``keep[K_EVALUATED]``), at the state it
 reached: the next call starts from it, and a snapshot taken between the two reads it.
@@ -25,7 +25,6 @@ from numba.experimental import structref
 
 from teleop_core import layout as lo
 from teleop_core.compiled import jit
-from teleop_core.lyapunov import potential
 from teleop_core.mjc import mj_fullM, mj_jacSite, mj_step, mj_step1, mj_step2
 from teleop_core.plant import SENTINEL, actuate
 from teleop_core.safety import look_for_chatter, watch
@@ -148,15 +147,9 @@ def run(n, m, d, bag):
                      geom_xpos, geom_xmat, M_s, ints, P, fixtures, faces, held, active, shapes,
                      boxes, contacts, channel, out, True, lim, T, 1.0, nxt)  # fmt: skip
             keep[K_EVALUATED] = 1.0
-            count = int(nxt[lo.O_CONTACTS])
-            coupling, hand, elbow, contact = potential(
-                nxt[lo.O_E : lo.O_E + 6], P[lo.P_ALPHA] * P[lo.P_KP : lo.P_KP + 6],
-                nxt[lo.O_EH : lo.O_EH + 6], P[lo.P_KH : lo.P_KH + 6],
-                P[lo.P_PEAK_H : lo.P_PEAK_H + 2], nxt[lo.O_EELB : lo.O_EELB + 3],
-                P[lo.P_KELB : lo.P_KELB + 3], contacts[4][:count], boxes[3][contacts[0][:count]],
-                P[lo.P_ALPHA],
-            )  # fmt: skip
-            total = coupling + hand + elbow + contact + nxt[lo.O_FIX_ENERGY]
+            v = lo.O_V  # the springs' energy at that state (eq 22's potential terms)
+            elbow = nxt[v + 2]
+            total = nxt[v] + nxt[v + 1] + elbow + nxt[v + 3] + nxt[lo.O_FIX_ENERGY]
             stored = total - elbow if null_space else total
             X = keep[K_PORT] + nxt[lo.O_PORT] + stored - keep[K_ENERGY_IN]
             trips = 0

@@ -19,8 +19,9 @@ __all__ = ["ArmState", "State", "frozen"]
 
 
 def frozen(a) -> np.ndarray:
+    """A read-only float copy of ``a``."""
     out = np.array(a, dtype=float)
-    out.flags.writeable = False
+    out.setflags(write=False)
     return out
 
 

@@ -38,6 +38,7 @@ from teleop_core.controller import (
 from teleop_core.euler_parameters import from_matrix_unchecked
 from teleop_core.fixtures import project_walls
 from teleop_core.gravity import holding_torque
+from teleop_core.lyapunov import potential
 from teleop_core.mapping import map_pose
 from teleop_core.safety import enforce
 
@@ -130,9 +131,10 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     # 2. The slave's side, from the command received.
     x_s, R_s, J_sfr = _arm_pose(site_xpos, site_xmat, jac, ints[lo.I_SITE_S], 6, s0, ns, P,
                                 lo.P_BASE_S, lo.P_ROT_S, lo.P_ALIGNED_S)  # fmt: skip
+    q_s = from_matrix_unchecked(R_s)
     e, e_dot, _, tau_coupling, on_command = slave_coupling(
         received[C_X : C_X + 3], received[C_Q : C_Q + 4], received[C_V : C_V + 3],
-        received[C_W : C_W + 3], x_s, from_matrix_unchecked(R_s), J_sfr, qd_s,
+        received[C_W : C_W + 3], x_s, q_s, J_sfr, qd_s,
         P[lo.P_KP : lo.P_KP + 6], P[lo.P_KV : lo.P_KV + 6], int(P[lo.P_ORIENTATION]),
     )  # fmt: skip
     elbow = site_xpos[ints[lo.I_SITE_E]] - P[lo.P_BASE_S : lo.P_BASE_S + 3]
@@ -177,6 +179,9 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     out[lo.O_TAU_NS : lo.O_TAU_NS + ns] = tau_null
     out[lo.O_HAND_HELD] = 1.0 if hand_held else 0.0
     out[lo.O_FIX_ENERGY], out[lo.O_FIX_COUNT] = fix_energy, fix_count
+    out[lo.O_XM : lo.O_XM + 3], out[lo.O_QM : lo.O_QM + 4] = x_m, q_m
+    out[lo.O_XS : lo.O_XS + 3], out[lo.O_QS : lo.O_QS + 4] = x_s, q_s
+    out[lo.O_XELB : lo.O_XELB + 3] = elbow
 
     # The environment's contact on the slave (eq 28), in the world frame.
     tau_env = out[lo.O_TAU_ENV : lo.O_TAU_ENV + ns]
@@ -190,6 +195,14 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
             walls[3], walls[4], walls[5], contacts[0], contacts[1], contacts[2], contacts[3],
             contacts[4], tau_env,
         )  # fmt: skip
+
+    # The springs' energy (eq 22's potential terms), for the watchdog and the snapshot.
+    count = int(out[lo.O_CONTACTS])
+    out[lo.O_V], out[lo.O_V + 1], out[lo.O_V + 2], out[lo.O_V + 3] = potential(
+        e, P[lo.P_ALPHA] * P[lo.P_KP : lo.P_KP + 6], e_h, P[lo.P_KH : lo.P_KH + 6],
+        P[lo.P_PEAK_H : lo.P_PEAK_H + 2], elbow_des - elbow, K_elb, contacts[4][:count],
+        walls[3][contacts[0][:count]], alpha,
+    )  # fmt: skip
 
     # 4. The limits and the safe stop.
     enforce(out, previous, has_previous, lim, T, stop_scale, qpos, ints)

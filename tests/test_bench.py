@@ -27,8 +27,10 @@ def test_the_benchmark_prints_a_row_per_mode_and_the_worst_ratio_last():
     for mode in MODES:
         row = [line for line in lines if line.startswith(f"{mode} ")]
         assert len(row) == 1, mode
-        median, p99, bare, ratio, contacts, artificial = row[0][len(mode) :].split()
+        median, p99, batch, bare, ratio, batch_ratio, contacts, artificial = row[0][len(mode) :].split()
         assert float(median) > 0 and float(p99) >= float(median) and float(bare) > 0
+        assert float(batch) > 0 and float(ratio) > 0
+        assert float(batch_ratio) > 0
         assert (int(contacts) >= 1) == (mode != "default free")  # the slave on the table
         assert (float(artificial) > 0) == (mode == "artificial wall")
     assert any(re.fullmatch(r"default contact: x\d+\.\d\d bare; median [\d.]+%, p99 [\d.]+% "
@@ -45,12 +47,14 @@ def test_the_benchmark_speaks_json_and_its_scenes_are_as_described():
         assert row["median_us"] > 0 and row["p99_us"] >= row["median_us"] > 0
         assert row["bare_median_us"] > 0 and row["bare_p99_us"] >= row["bare_median_us"]
         assert row["ratio"] == row["median_us"] / row["bare_median_us"]
+        assert row["batch_ratio"] == row["batch_us"] / row["bare_median_us"] > 0
         assert row["walls"] == 4 and row["mujoco_contacts"] == 0  # walls are the controller's
         in_contact = name != "default free"  # the slave on the table
         assert (row["contacts"] >= 1 and row["contact_force_N"] > 0) == in_contact, name
         assert (row["artificial_force_N"] > 0) == (name == "artificial wall"), name
     assert r["worst_ratio"] == max(row["ratio"] for row in r["modes"].values())
     assert r["modes"][r["worst_mode"]]["ratio"] == r["worst_ratio"]
+    assert r["worst_batch_ratio"] == max(row["batch_ratio"] for row in r["modes"].values())
     p = r["plant"]  # no geom can make a MuJoCo contact: collision off changes nothing
     assert p["colliding_geoms"] == 0 and p["pairs_passing_filter"] == 0 and p["max_ncon"] == 0
     assert p["max_qpos_difference_off"] == 0.0 and p["geoms"] == sum(p["geoms_per_group"].values())
