@@ -107,8 +107,10 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis
             C, Rw, H = box_center[w], box_rotation[w], box_half[w]
             if box_distance(c[0], c[1], c[2], C, Rw, H) > reach:  # no point of the shape is near
                 continue
-            axis_z = np.array([geom_xmat[g, 2], geom_xmat[g, 5], geom_xmat[g, 8]])
-            a, b = c - half_length[k] * axis_z, c + half_length[k] * axis_z
+            # the axis's end points (scalars while searching: no allocation per pair)
+            h, zx, zy, zz = half_length[k], geom_xmat[g, 2], geom_xmat[g, 5], geom_xmat[g, 8]
+            a = (c[0] - h * zx, c[1] - h * zy, c[2] - h * zz)
+            b = (c[0] + h * zx, c[1] + h * zy, c[2] + h * zz)
             lo, hi = 0.0, 1.0
             ex, ey, ez = b[0] - a[0], b[1] - a[1], b[2] - a[2]
             if half_length[k] > 0.0:
@@ -130,15 +132,16 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis
                 f = box_distance(a[0] + end * ex, a[1] + end * ey, a[2] + end * ez, C, Rw, H)
                 if f <= sdf:
                     t, sdf = end, f
-            p = a + t * (b - a)
             depth = radius[k] - sdf
             if depth <= 0.0:
                 continue
+            a_, b_ = np.array(a), np.array(b)
+            p = a_ + t * (b_ - a_)
             normal = box_normal(p, C, Rw, H)
             if sdf < 0.0 and 0.0 < t < 1.0:  # inside: on a ridge of the distance?
                 ridge, t_ridge, n_ridge = _ridge(a, ex, ey, ez, t, C, Rw, H)
                 if ridge:
-                    p = a + t_ridge * (b - a)
+                    p = a_ + t_ridge * (b_ - a_)
                     depth = radius[k] - box_distance(p[0], p[1], p[2], C, Rw, H)
                     normal = n_ridge
             size = math.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)

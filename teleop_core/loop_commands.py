@@ -241,7 +241,8 @@ class SettingCommands:
         if not 1 <= substeps <= MAX_SUBSTEPS:
             raise ValueError(f"substeps must be in [1, {MAX_SUBSTEPS}], got {substeps}")
         self._control_period, self._substeps = float(control_period), int(substeps)
-        self._plant.model.opt.timestep = self._control_period / self._substeps
+        self._timestep = self._control_period / self._substeps  # s, one physics step
+        self._plant.model.opt.timestep = self._timestep
 
     def _pack_limits(self) -> None:
         """The limits as ``safety.enforce`` reads them, with the brakes' and the safe stop's

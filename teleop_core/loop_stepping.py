@@ -8,6 +8,7 @@ A mixin of ``Teleoperator`` (``teleop_core.teleoperator``), which owns the state
 from __future__ import annotations
 
 import dataclasses
+import operator
 
 import numpy as np
 
@@ -107,11 +108,11 @@ class Stepping:
             keep[loop.K_EVALUATED] = 1.0
         setting = self._setting
         setting[loop.S_T], setting[loop.S_SUBSTEPS] = self._control_period, self._substeps
-        setting[loop.S_TIMESTEP] = plant.model.opt.timestep
+        setting[loop.S_TIMESTEP] = self._timestep
         setting[loop.S_WATCH] = float(self._limits.watchdog)
         parts = (self._loop_arrays, walls, self._ints, self._parameters(), self._limit_pack,
                  setting, keep, self._outs, self._watchdog.state, self._chatter)
-        if self._bag is None or any(a is not b for a, b in zip(parts, self._bag_parts)):
+        if self._bag is None or not all(map(operator.is_, parts, self._bag_parts)):
             self._bag, self._bag_parts = loop.Loop(*parts), parts  # after a command: anew
         done, event = loop.run(n, *self._addresses, self._bag)
         # what the loop carried, back where Python keeps it
