@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 
+import mujoco
 import numpy as np
 
 from teleop_core import euler_parameters as ep
@@ -147,11 +148,14 @@ class Snapshots:
         (``lyapunov.potential``), the kinetic ones from the arms' mass matrices now (left 0
         when not ``kinetic``)."""
         kinetic_m = kinetic_s = 0.0
-        if kinetic:
-            master, slave = self._plant.master, self._plant.slave
-            qd_m, qd_s = ev.qd_master, ev.qd_slave
-            kinetic_m = 0.5 * float(qd_m @ master.mass_matrix() @ qd_m)
-            kinetic_s = 0.5 * self._gains.alpha * float(qd_s @ slave.mass_matrix() @ qd_s)
+        if kinetic:  # M qd in one call: the arms are separate trees, M is block-diagonal
+            plant, qd = self._plant, self._qd_full
+            m, s = self._dof_slices  # each arm's dofs (consecutive: ``tick.integers``)
+            qd[m], qd[s] = ev.qd_master, ev.qd_slave
+            M_qd = self._M_qd
+            mujoco.mj_mulM(plant.model, plant.data, M_qd, qd)
+            kinetic_m = 0.5 * float(ev.qd_master @ M_qd[m])
+            kinetic_s = 0.5 * self._gains.alpha * float(ev.qd_slave @ M_qd[s])
         coupling, hand, elbow, contact = ev.out[lo.O_V : lo.O_V + 4].tolist()
         return LyapunovTerms(kinetic_m, kinetic_s, coupling, hand, elbow, contact,
                              ev.fixture_energy)  # fmt: skip

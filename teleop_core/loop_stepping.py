@@ -42,6 +42,9 @@ class Stepping:
         nv = self._plant.model.nv
         self._outs, self._keep = np.zeros((2, lo.O_SIZE)), np.zeros(loop.K_SIZE)
         self._M_full, self._M_s = np.zeros((nv, nv)), np.zeros_like(self._no_mass)
+        self._qd_full, self._M_qd = np.zeros(nv), np.zeros(nv)  # the snapshot's kinetic energy
+        self._dof_slices = tuple(slice(arm.dof_adr[0], arm.dof_adr[0] + arm.n)
+                                 for arm in (self._plant.master, self._plant.slave))  # fmt: skip
         d, master, slave = self._plant.data, self._plant.master, self._plant.slave
         self._addresses = self._plant.model._address, d._address
         self._bag, self._bag_parts = None, ()  # the ``run.Loop`` of the last call, and its parts

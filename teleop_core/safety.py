@@ -26,6 +26,7 @@ after the law, on the torques applied, so they do not enter this check.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from dataclasses import dataclass, fields
@@ -48,6 +49,7 @@ LIMIT_NAMES = {
 }
 
 
+@functools.lru_cache(maxsize=256)
 def active_limits(flags: int) -> tuple[str, ...]:
     """The names of the limits whose bits are set in ``flags``."""
     return tuple(name for bit, name in LIMIT_NAMES.items() if int(flags) & bit)
