@@ -2,7 +2,9 @@
 
 It steps the ``Teleoperator`` in small batches whenever the simulation has fallen
 behind the wall clock, and sleeps otherwise. It measures the real-time factor, the
-control rate achieved and how far behind it is, for the status line. If it ever falls
+control rate achieved and how far behind it is, for the status line. It owns the loop
+(``Teleoperator.own``): the commands the browser's callbacks give run here, between two
+batches or while it waits, and the renderer reads the snapshot it publishes. If it ever falls
 more than ``MAX_LAG`` behind (the machine was busy), it lets that time go and says so,
 rather than racing to catch up. An exception in a tick pauses the loop and is kept
 for the UI; the server stays up. No control law lives here.
@@ -116,12 +118,20 @@ class RealTimeLoop:
 
     def _run(self) -> None:
         self._raise_priority()
+        self.tele.own()  # commands from other threads run here, at a tick boundary
+        try:
+            self._loop()
+        finally:
+            self.tele.disown()
+
+    def _loop(self) -> None:
         wall0 = sim0 = expected = 0.0
         while not self._stop.is_set():
             if self._paused.is_set():
                 self._reanchor = True
                 self._samples.clear()
-                time.sleep(0.01)
+                self.tele.serve()
+                time.sleep(0.002)
                 continue
             T = self.tele.control_period
             sim = self.tele.time
@@ -141,6 +151,7 @@ class RealTimeLoop:
                 wall0, sim0 = now, sim
                 continue
             if lag < T:
+                self.tele.serve()
                 time.sleep(min(T - lag, 0.002))
                 continue
             self._max_lag = max(self._max_lag, lag)

@@ -185,8 +185,7 @@ class TeleopApp(ControlPanel, WallsPanel):
         """One frame: the latest snapshot and the bodies' poses, read once, and every node
         moved to them (``Scene.draw``)."""
         self._run_script()
-        s = self.tele.state
-        poses = self.tele.body_poses()  # read at once after it (the loop may step between)
+        s, poses = self.tele.latest()  # one instant's, as the simulation thread published it
         self.scene.draw(s, poses, self.plots, self.tabs)
         self.frames += 1
         now = time.perf_counter()

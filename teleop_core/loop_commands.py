@@ -18,6 +18,7 @@ import numpy as np
 from teleop_core import euler_parameters as ep
 from teleop_core import layout as lo
 from teleop_core.gains import Gains
+from teleop_core.owner import command
 from teleop_core.safety import Limits
 
 __all__ = ["CONTROL_PERIOD_RANGE", "ORIENTATIONS", "REDUNDANCIES", "SettingCommands"]
@@ -48,6 +49,7 @@ def _choice(value, name: str, options: tuple[str, ...]) -> str:
 class SettingCommands:
     """``Teleoperator``'s settings commands (a mixin)."""
 
+    @command
     def set_hand_target(self, position, wxyz) -> None:
         """Move the hand's target pose ``x_des`` (world m, wxyz); effective at the next tick.
 
@@ -71,10 +73,16 @@ class SettingCommands:
     @contextlib.contextmanager
     def batch(self):
         """``with tele.batch():`` the commands given inside take effect together, at the
-        same tick boundary (no tick runs between them)."""
+        same tick boundary (no tick runs between them): they run at once on this thread,
+        the loop held meanwhile (``teleop_core.owner``)."""
         with self._lock:
-            yield
+            self._held.depth = getattr(self._held, "depth", 0) + 1
+            try:
+                yield
+            finally:
+                self._held.depth -= 1
 
+    @command
     def set_gains(self, **fields) -> Gains:
         """Change any gains by name (e.g. ``alpha=1.0, K_ps=3000``); returns the new ``Gains``."""
         unknown = sorted(set(fields) - set(Gains.field_names()))
@@ -88,6 +96,7 @@ class SettingCommands:
                 self._pack_limits()
             return gains
 
+    @command
     def set_limits(self, **fields) -> Limits:
         """Change any limits by name (``teleop_core.safety.Limits``, e.g.
         ``reflected_force=15.0``); returns the new ``Limits``."""
@@ -105,6 +114,7 @@ class SettingCommands:
                 self._watch_at = self._plant.time
             return limits
 
+    @command
     def stop(self, why: str = "stopped by the user") -> None:
         """Safe-stop: damp both arms, ramp every stiffness to zero over ``STOP_RAMP`` and
         hold; ``resume`` or ``reset`` recovers."""
@@ -116,6 +126,7 @@ class SettingCommands:
                 self._pack_limits()
                 self._invalidate()
 
+    @command
     def resume(self) -> None:
         """Leave a safe stop where the arms are: the mapping is re-indexed onto the slave's
         pose and the hand's target put on the master's, so nothing jumps."""
@@ -136,6 +147,7 @@ class SettingCommands:
             self._chatter[:] = 0.0
             self._invalidate()
 
+    @command
     def set_control_period(self, control_period: float, substeps: int | None = None) -> None:
         """Set T (s, 0.2 to 20 ms) and optionally the physics substeps per tick."""
         with self._lock:
@@ -143,6 +155,7 @@ class SettingCommands:
             self._rebuild_walls()  # the artificial walls' guard damping depends on T
             self._pack_limits()  # and so does the largest stable damping
 
+    @command
     def set_mode(self, orientation: str | None = None, redundancy: str | None = None) -> None:
         """Switch the orientation error or the redundancy resolution at run time."""
         if orientation is not None:
@@ -156,6 +169,7 @@ class SettingCommands:
             self._watchdog.rearm()
             self._chatter[:] = 0.0
 
+    @command
     def set_mapping(self, scale: float | None = None, offset=None) -> None:
         """Change the position scale s or the offset o of the workspace mapping, without a jump.
 
@@ -183,6 +197,7 @@ class SettingCommands:
             elif scale is not None:
                 self._offset_goal = None
 
+    @command
     def set_elbow_target(self, position) -> None:
         """Set the desired elbow position ``x_elb_des`` of eq 15 (m, world).
 
@@ -193,6 +208,7 @@ class SettingCommands:
         with self._lock, self._accounting():
             self._elbow_target = slave.base_rotation.T @ (p - slave.base_position)
 
+    @command
     def clutch(self, engaged: bool) -> None:
         """Index the master (Jansen et al.'s position-position systems call it a clutch).
 

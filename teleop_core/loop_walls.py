@@ -13,6 +13,7 @@ import numpy as np
 
 from teleop_core.evaluation import Shapes, WallBoxes
 from teleop_core.fixtures import ACTIVE_SIZE, Fixture, FixtureArrays
+from teleop_core.owner import command
 from teleop_core.walls import Wall
 
 __all__ = ["GUARD_DAMPING", "WALL_RAMP", "WORKING_VOLUME", "WallCommands"]
@@ -28,6 +29,7 @@ WORKING_VOLUME = {"hand": 3.0, "wall": 5.0}
 class WallCommands:
     """``Teleoperator``'s wall commands and their bookkeeping (a mixin)."""
 
+    @command
     def add_wall(self, center, size, wxyz=(1.0, 0.0, 0.0, 0.0), stiffness: float = 5000.0,
                  damping: float = 200.0, kind: str = "environment",
                  covers: str = "tool") -> int:  # fmt: skip
@@ -37,6 +39,7 @@ class WallCommands:
         out too). Returns its id."""
         return self._add(Wall(center, size, wxyz, stiffness, damping, kind, covers))
 
+    @command
     def add_plane(self, point, normal, stiffness: float = 5000.0, damping: float = 200.0,
                   kind: str = "environment", covers: str = "tool") -> int:  # fmt: skip
         """Add a half-space wall: everything behind the plane through ``point`` (m, world)
@@ -44,6 +47,7 @@ class WallCommands:
         return self._add(Wall.plane(point, normal, stiffness=stiffness, damping=damping,
                                     kind=kind, covers=covers))  # fmt: skip
 
+    @command
     def set_wall(self, wall_id: int, **fields) -> Wall:
         """Move, resize or retune a wall: any of ``center``, ``size``, ``wxyz``,
         ``stiffness``, ``damping``, ``covers`` (a half-space keeps ``size=None``)."""
@@ -66,6 +70,7 @@ class WallCommands:
                 self._ramp_if_inside(wall_id)
             return wall
 
+    @command
     def remove_wall(self, wall_id: int) -> None:
         with self._lock:
             if wall_id not in self._walls:

@@ -43,6 +43,7 @@ from teleop_core.loop_walls import WALL_RAMP as WALL_RAMP  # re-exported
 from teleop_core.loop_walls import WORKING_VOLUME as WORKING_VOLUME  # re-exported
 from teleop_core.loop_walls import WallCommands
 from teleop_core.mapping import DEFAULT_SCALE, WorkspaceMapping
+from teleop_core.owner import Ownership, command
 from teleop_core.plant import Plant
 from teleop_core.safety import Limits, Watchdog
 from teleop_core.state import State, frozen
@@ -53,7 +54,7 @@ __all__ = ["ORIENTATIONS", "REDUNDANCIES", "Teleoperator"]
 CHUNK = 64  # ticks ``step`` runs compiled before it lets a waiting command in
 
 
-class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots):
+class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership):
     """The bilateral loop: Kraft-style master, CESARm-style slave, hand, walls, monitors.
 
     Options: ``scene`` (an MJCF path, default ``assets/scene.xml``), ``gains``
@@ -80,6 +81,7 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots):
         self._orientation = _choice(orientation, "orientation", ORIENTATIONS)
         self._redundancy = _choice(redundancy, "redundancy", REDUNDANCIES)
         self._lock = threading.RLock()
+        self._init_ownership()
         self._plant = Plant(scene, max_walls=max_walls)
         if (self._plant.master.n, self._plant.slave.n) != (6, 7):
             raise ValueError("scene: the loop is built for a 6-joint master and a 7-joint slave, "
@@ -183,6 +185,7 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots):
 
     # ------------------------------------------------------------------- commands
 
+    @command
     def reset(self) -> None:
         """Return both arms to home at rest, the target to the master's home pose, time to 0.
 
@@ -209,20 +212,29 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots):
         """Run n control ticks (n * control_period of simulated time)."""
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
             raise ValueError(f"n must be a non-negative integer, got {n!r}")
-        left = int(n)
+        left, mine = int(n), self._owner == threading.get_ident()
         while left > 0:
             with self._lock:
+                if mine and self._queue:  # a tick boundary: the commands waiting, now
+                    self._serve()
                 if self._offset_goal is not None or self._wall_ramps or self._plant.troubled:
                     # a command still ramping in, or MuJoCo's trouble to report: in Python
                     self._tick()
                     left -= 1
                 else:
                     left -= self._run(min(left, CHUNK))
+        if mine:
+            self._publish_if_due()
 
     # ---------------------------------------------------------------------- state
     @property
     def state(self) -> State:
-        """An immutable snapshot at the current instant (see ``teleop_core.state``)."""
+        """An immutable snapshot at the current instant (see ``teleop_core.state``); read from
+        a thread that does not own the loop, the one its owner published last
+        (``teleop_core.owner``)."""
+        published = self._published
+        if published is not None and not self._runs_here():
+            return published[0]
         with self._lock:
             return self._snapshot(self._current())
 
