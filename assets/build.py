@@ -209,7 +209,11 @@ def build_scene(specs: dict) -> str:
     """The scene MJCF: both arms, attached with per-arm name prefixes."""
     qpos = scene_home(specs)
     nu = sum(sum(s["dh"].get("actuated", [True] * len(s["dh"]["joints"]))) for s in specs.values())
-    return SCENE.format(home=_fmt(qpos), ctrl=_fmt(np.zeros(nu)))
+    speeds = {prefix: specs[arm]["dh"].get("qd_max", specs[arm]["model"].get("qd_max"))
+              for prefix, arm in (("master_", "kraft"), ("slave_", "cesarm"))}  # fmt: skip
+    custom = "\n".join(f'    <numeric name="{prefix}qd_max" data="{_fmt(qd)}"/>'
+                       for prefix, qd in speeds.items())  # fmt: skip
+    return SCENE.format(home=_fmt(qpos), ctrl=_fmt(np.zeros(nu)), custom=custom)
 
 
 SCENE = """<mujoco model="teleoperation">
@@ -258,6 +262,12 @@ SCENE = """<mujoco model="teleoperation">
       <attach model="cesarm" body="base" prefix="slave_"/>
     </frame>
   </worldbody>
+
+  <custom>
+    <!-- Each arm's joint speed limits (rad/s), from its JSON table: the loop's limits
+         (teleop_core.safety.Limits.of) read them from the model. -->
+{custom}
+  </custom>
 
   <keyframe>
     <!-- The master at q_neutral; the slave with its flange where q_home puts it, and its

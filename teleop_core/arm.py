@@ -73,6 +73,7 @@ class Arm:
                 for a in self.actuator_ids
             ]
         )
+        self.velocity_limit = self._numeric("qd_max", "its joint speed limits, rad/s")
         self._gravity_weight = model.body_mass[self.body_ids] * (
             1.0 - model.body_gravcomp[self.body_ids]
         )
@@ -128,6 +129,19 @@ class Arm:
         links = m.body_pos[self.body_ids]
         tool = m.site_pos[self.tool_site_id]
         return float(np.linalg.norm(links, axis=1).sum() + np.linalg.norm(tool))
+
+    def _numeric(self, name: str, what: str) -> np.ndarray:
+        """The model's custom numeric ``{prefix}{name}``: one number per joint."""
+        key = f"{self.prefix}{name}"
+        try:
+            data = np.array(self.model.numeric(key).data, dtype=float)
+        except KeyError:
+            raise ValueError(f"the model has no <numeric name={key!r}> ({what}, one per "
+                             f"joint of arm {self.prefix!r}); assets/build.py writes it") from None  # fmt: skip
+        if data.shape != (self.n,) or not np.all(np.isfinite(data)) or np.any(data <= 0.0):
+            raise ValueError(f"<numeric name={key!r}> must be {self.n} positive numbers ({what}),"
+                             f" got {data.tolist()}")  # fmt: skip
+        return data
 
     def frame(self) -> tuple[np.ndarray, np.ndarray, bool]:
         """The base's world position, rotation and whether its axes are the world's."""

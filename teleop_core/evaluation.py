@@ -36,16 +36,16 @@ class Evaluation:
     # ``fixtures``: (wall_id, depth, normal, surface point, force) per artificial wall the
     # command is in; ``faces``: the faces it holds, for the next tick (``fixtures``)
 
-    tau_master, tau_slave = _view(lo.O_TAU_M, 6), _view(lo.O_TAU_S, 7)
-    tau_hand, tau_env = _view(lo.O_TAU_H, 6), _view(lo.O_TAU_ENV, 7)
+    tau_master, tau_slave = _view(lo.O_TAU_M, lo.NM), _view(lo.O_TAU_S, lo.NS)
+    tau_hand, tau_env = _view(lo.O_TAU_H, lo.NM), _view(lo.O_TAU_ENV, lo.NS)
     error, error_rate = _view(lo.O_E, 6), _view(lo.O_EDOT, 6)
     hand_wrench, hand_error = _view(lo.O_FH, 6), _view(lo.O_EH, 6)
     reflected_wrench, artificial_wrench = _view(lo.O_REFL, 6), _view(lo.O_ART, 6)
     mapped_position, mapped_wxyz = _view(lo.O_XMAP, 3), _view(lo.O_QMAP, 4)
     elbow_error, commanded_position = _view(lo.O_EELB, 3), _view(lo.O_XCMD, 3)
-    qd_master, qd_slave = _view(lo.O_QDM, 6), _view(lo.O_QDS, 7)
+    qd_master, qd_slave = _view(lo.O_QDM, lo.NM), _view(lo.O_QDS, lo.NS)
 
-    law_master, law_slave = _view(lo.O_LAW, 6), _view(lo.O_LAW + 6, 7)
+    law_master, law_slave = _view(lo.O_LAW, lo.NM), _view(lo.O_LAW + lo.NM, lo.NS)
 
     @property
     def limit_flags(self) -> int:

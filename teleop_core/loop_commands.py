@@ -269,13 +269,13 @@ class SettingCommands:
         self._plant.sense()  # the mass matrix at this instant (idempotent between ticks)
         inertia = np.concatenate((np.diag(master.mass_matrix()), np.diag(slave.mass_matrix())))
         stable = SAMPLED_DAMPING * inertia / self._control_period
-        damp = lim[lo.L_DAMP : lo.L_DAMP + 13]
+        damp = lim[lo.L_DAMP : lo.L_DAMP + lo.NJ]
         np.minimum(damp, stable, out=damp)
         # The law's port is every joint it computes a torque for, the passive roll's too:
         # the coupling's energy moves with that joint whether or not the plant applies the
         # torque (dropping it acts after the law, like the limits). Left out, the roll's
         # motion winding the coupling spring read as energy the law made.
-        lim[lo.L_PORT : lo.L_PORT + 6] = 1.0
-        lim[lo.L_PORT + 6 : lo.L_PORT + 13] = self._gains.alpha
+        lim[lo.L_PORT : lo.L_PORT + lo.NM] = 1.0
+        lim[lo.L_PORT + lo.NM : lo.L_PORT + lo.NJ] = self._gains.alpha
         self._limit_pack = lim
         self._hand_peak = np.array([self._limits.hand_force, self._limits.hand_moment])

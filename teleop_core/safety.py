@@ -6,7 +6,8 @@ the CESARm-style slave), how fast a torque may change (from zero to full in
 ``torque_rise_time``; Franka allows 1 N m/ms), the force reflected to the operator's
 hand (25 N, a Kraft-class peak), and joint speeds (the slave's ``qd_max`` from
 ROBOTS.md; the master's, which ROBOTS.md does not give, are an assumption in
-``assets/kraft.json``).
+``assets/kraft.json``; the scene carries both as ``<numeric name="{prefix}qd_max">``, which
+``Arm.velocity_limit`` reads).
 
 ``Watchdog`` is a passivity observer in the style of Hannaford and Ryu (2002) on the
 control law's port, built from the potential terms of the Lyapunov function of the
@@ -27,7 +28,6 @@ after the law, on the torques applied, so they do not enter this check.
 from __future__ import annotations
 
 import functools
-import json
 import math
 from dataclasses import dataclass, fields
 
@@ -64,12 +64,6 @@ def _positive_vector(value, name: str, size: int) -> tuple[float, ...]:
     return tuple(float(v) for v in a)
 
 
-def _model_table(name: str) -> dict:
-    from teleop_core.assets import path
-
-    return json.loads(path(f"{name}.json").read_text())
-
-
 @dataclass(frozen=True)
 class Limits:
     """Joint torques (N m) and speeds (rad/s) per joint, master then slave; the time a
@@ -98,8 +92,8 @@ class Limits:
         if not isinstance(self.watchdog, (bool, np.bool_)):
             raise ValueError(f"watchdog must be True or False, got {self.watchdog!r}")
         object.__setattr__(self, "watchdog", bool(self.watchdog))
-        for name, size in (("torque_master", 6), ("torque_slave", 7), ("velocity_master", 6),
-                           ("velocity_slave", 7)):  # fmt: skip
+        for name, size in (("torque_master", lo.NM), ("torque_slave", lo.NS),
+                           ("velocity_master", lo.NM), ("velocity_slave", lo.NS)):  # fmt: skip
             object.__setattr__(self, name, _positive_vector(getattr(self, name), name, size))
         for name, (low, high, unit) in (("torque_rise_time", (1e-4, 10.0, "s")),
                                         ("reflected_force", (0.1, 1000.0, "N")),
@@ -115,16 +109,16 @@ class Limits:
     @classmethod
     def of(cls, master, slave, **fields) -> Limits:
         """The defaults for the plant's arms: their motors' torque limits (a passive joint
-        gets its arm's smallest), the speeds of the model tables."""
+        gets its arm's smallest), their joints' speed limits (``Arm.velocity_limit``, from
+        the model)."""
 
         def torques(arm):
             tau = np.array(arm.torque_limit, dtype=float)
             tau[tau <= 0.0] = tau[tau > 0.0].min()
             return tau
 
-        speeds_m = _model_table("kraft")["model"]["qd_max"]
-        speeds_s = _model_table("cesarm")["dh"]["qd_max"]
-        return cls(torques(master), torques(slave), speeds_m, speeds_s, **fields)
+        return cls(torques(master), torques(slave), master.velocity_limit, slave.velocity_limit,
+                   **fields)  # fmt: skip
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
@@ -135,12 +129,12 @@ class Limits:
         tau = np.concatenate((self.torque_master, self.torque_slave))
         qd = np.concatenate((self.velocity_master, self.velocity_slave))
         out = np.empty(lo.L_SIZE)
-        out[lo.L_TAU : lo.L_TAU + 13] = tau
-        out[lo.L_RATE : lo.L_RATE + 13] = tau / self.torque_rise_time
-        out[lo.L_QD : lo.L_QD + 13] = qd
+        out[lo.L_TAU : lo.L_TAU + lo.NJ] = tau
+        out[lo.L_RATE : lo.L_RATE + lo.NJ] = tau / self.torque_rise_time
+        out[lo.L_QD : lo.L_QD + lo.NJ] = qd
         # N m s/rad: the safe stop's damping meets the torque limit at the speed limit, a
         # speed brake (acting on the speed above the limit) at twice it
-        out[lo.L_DAMP : lo.L_DAMP + 13] = tau / qd
+        out[lo.L_DAMP : lo.L_DAMP + lo.NJ] = tau / qd
         out[lo.L_FORCE] = self.reflected_force
         return out
 

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from teleop_core import euler_parameters as ep
+from teleop_core import tick
 from teleop_core.channel import Channel
 from teleop_core.evaluation import Evaluation as _Evaluation
 from teleop_core.evaluation import WallBoxes as _WallBoxes
@@ -83,9 +84,7 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership
         self._lock = threading.RLock()
         self._init_ownership()
         self._plant = Plant(scene, max_walls=max_walls)
-        if (self._plant.master.n, self._plant.slave.n) != (6, 7):
-            raise ValueError("scene: the loop is built for a 6-joint master and a 7-joint slave, "
-                             f"got {self._plant.master.n} and {self._plant.slave.n}")  # fmt: skip
+        tick.integers(self._plant)  # refuses arms the loop's layout is not built for
         self._gains = gains or Gains()
         self._cache_gains()
         self._actuate_wrist_roll = actuate_wrist_roll
