@@ -85,3 +85,29 @@ def test_a_missing_arm_is_named(tmp_path):
 
     with pytest.raises(ValueError, match="no joint named nobody_"):
         Plant(assets.SCENE, master_prefix="nobody_")
+
+
+def test_the_speed_limits_come_from_the_scene_and_a_scene_without_them_is_refused(tmp_path):
+    """The loop's joint speed limits are the scene's ``{prefix}qd_max`` numerics (written
+    from the arms' JSON tables); a scene that lacks or garbles one is refused by name."""
+    import json
+    import shutil
+
+    from teleop_core import assets
+
+    plant = Plant(assets.SCENE)
+    for arm, table in ((plant.master, "kraft"), (plant.slave, "cesarm")):
+        spec = json.loads(assets.path(f"{table}.json").read_text())
+        expected = spec["dh"].get("qd_max", spec["model"].get("qd_max"))
+        np.testing.assert_array_equal(arm.velocity_limit, expected)
+    for name in ("kraft.xml", "cesarm.xml"):
+        shutil.copy(assets.path(name), tmp_path / name)
+    text = assets.SCENE.read_text()
+    start, end = text.index("  <custom>"), text.index("</custom>") + len("</custom>")
+    (tmp_path / "missing.xml").write_text(text[:start] + text[end:])
+    with pytest.raises(ValueError, match="no <numeric name='master_qd_max'>"):
+        Plant(tmp_path / "missing.xml")
+    (tmp_path / "short.xml").write_text(text.replace('name="slave_qd_max" data="1 1 1 1 1.5 1.5 2"',
+                                                     'name="slave_qd_max" data="1 1 -1"'))  # fmt: skip
+    with pytest.raises(ValueError, match="'slave_qd_max'> must be 7 positive numbers"):
+        Plant(tmp_path / "short.xml")
