@@ -4,8 +4,7 @@ An ``Arm`` is a view that reads, at the current state of ``data``: joint axes an
 anchors (for eq 18), the tool pose, the slave's elbow point (eq 15), the mass matrix
 (eq 22) and the gravity torque (eqs 13-14). Every Cartesian quantity it returns is in
 that arm's own base frame (DESIGN.md section 1); ``Arm.base_position`` and
-``Arm.base_rotation`` place that frame in the world. ``actuate`` holds one tick's
-torques on both arms (compiled: the loop runs it).
+``Arm.base_rotation`` place that frame in the world.
 """
 
 from __future__ import annotations
@@ -13,12 +12,10 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from teleop_core import layout as lo
-from teleop_core.compiled import jit
 from teleop_core.euler_parameters import from_matrix_unchecked
 from teleop_core.gravity import MIXED, NONE, PLAIN, holding_torque
 
-__all__ = ["COLLISION_GROUP", "Arm", "actuate"]
+__all__ = ["COLLISION_GROUP", "Arm"]
 
 COLLISION_GROUP = 3  # the geom group of the arms' collision shapes (assets/README.md)
 
@@ -302,24 +299,3 @@ class Arm:
     def gravity_code(self) -> int:
         """``gravity_kind`` as ``gravity`` numbers it (``NONE``, ``PLAIN``, ``MIXED``)."""
         return {"none": NONE, "plain": PLAIN, "mixed": MIXED}[self._gravity]
-
-
-@jit
-def actuate(out, ctrl, qfrc_applied, dofs_m, motors_m, dofs_s, motors_s, drive_passive):
-    """Hold one tick's torques: the controllers' through the motors (``ctrl``, clamped by
-    MuJoCo to their ranges; ``motors_*`` each joint's actuator, -1 for none), the hand's
-    (master) and the walls' (slave) as external joint torques (``qfrc_applied``), and a
-    passive master joint's law torque only when ``drive_passive`` (an idealised actuator,
-    as the stability proof assumes)."""
-    qfrc_applied[:] = 0.0
-    for j in range(dofs_m.shape[0]):
-        tau = out[lo.O_TAU_M + j]
-        if motors_m[j] >= 0:
-            ctrl[motors_m[j]] = tau
-        elif drive_passive:
-            qfrc_applied[dofs_m[j]] = tau
-        qfrc_applied[dofs_m[j]] += out[lo.O_TAU_H + j]
-    for j in range(dofs_s.shape[0]):
-        if motors_s[j] >= 0:
-            ctrl[motors_s[j]] = out[lo.O_TAU_S + j]
-        qfrc_applied[dofs_s[j]] += out[lo.O_TAU_ENV + j]

@@ -30,20 +30,18 @@ from __future__ import annotations
 
 import argparse
 import copy
-import functools
-import gc
 import json
 import os
 import platform
 import sys
 import time
-import timeit
 
 import mujoco
 import numba
 import numpy as np
 
 from teleop_core import Teleoperator
+from teleop_core.bench_checks import check, plant_features, realtime_factor
 
 SNAPSHOT_EVERY = 33  # ticks between two state reads at 1 kHz: a 30 Hz display
 BLOCK = 200  # ticks per interleaved block of one mode's loop, then of its bare step
@@ -60,7 +58,6 @@ MODES = {  # name: (Teleoperator options, on the table, artificial wall, clutch)
 }
 # walls around the slave that it never reaches, m from the tool: ahead, left, right
 AROUND = ([0.5, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, -0.5, 0.0])
-CONTACT = mujoco.mjtDisableBit.mjDSBL_CONTACT
 
 
 def build(mode: str, control_period: float = 1e-3, **options) -> Teleoperator:
@@ -163,86 +160,6 @@ def measure(teles: dict[str, Teleoperator], ticks: int) -> dict:
     return rows
 
 
-def timeit_each(calls: dict, number: int, repeat: int, pick=min) -> dict:
-    """``timeit`` on this thread's CPU clock (other processes taking the cores do not
-    count): for each ``(call, restart)``, ``pick`` (the best, or the median) of ``repeat``
-    means of ``number`` calls (us), the calls taking turns, ``restart`` (if not None)
-    before each mean."""
-    means: dict = {k: [] for k in calls}
-    for _ in range(repeat):
-        for k, (call, restart) in calls.items():
-            if restart is not None:
-                restart()
-            # setup=gc.enable: timeit turns the collector off, the loop runs with it on
-            means[k].append(timeit.timeit(call, gc.enable, time.thread_time, number) / number)
-    return {k: float(pick(v)) * 1e6 for k, v in means.items()}
-
-
-def bare_call(tele: Teleoperator, model=None) -> tuple:
-    """One control period's ``mj_step`` on a copy of the loop's data, and its restart."""
-    src = tele.plant.data
-    d = copy.copy(src)
-    return (functools.partial(mujoco.mj_step, model or tele.plant.model, d, tele.substeps),
-            functools.partial(mujoco.mj_copyData, d, tele.plant.model, src))  # fmt: skip
-
-
-def plant_features(tele: Teleoperator, repeat: int = 40) -> dict:
-    """What the bare step spends on what this scene never uses: collision detection (no
-    geom has contype or conaffinity, so no pair passes MuJoCo's filter; the walls are the
-    controller's) and the 12 wall slots parked unused (``max_walls=16``). The step as built,
-    with ``mjDSBL_CONTACT`` (on a copy of the model), with ``max_walls=4`` and with both;
-    ``mj_collision`` alone, on and off; and whether collision off changes the motion."""
-    m = tele.plant.model
-    ct, ca, body = m.geom_contype, m.geom_conaffinity, m.geom_bodyid
-    can_touch = ((ct[:, None] & ca) | (ca[:, None] & ct)) & (body[:, None] != body)
-    pairs = int(np.count_nonzero(np.triu(can_touch, 1)))  # pairs contype/conaffinity let through
-    off, slim = copy.copy(m), build(DEFAULT, max_walls=4)
-    off.opt.disableflags |= CONTACT
-    slim_off = copy.copy(slim.plant.model)
-    slim_off.opt.disableflags |= CONTACT
-    steps = {"as built": bare_call(tele), "collision off": bare_call(tele, off),
-             "4 wall slots": bare_call(slim), "both": bare_call(slim, slim_off)}  # fmt: skip
-    step = timeit_each(steps, number=100, repeat=repeat)
-    d = copy.copy(tele.plant.data)
-    collide = timeit_each({k: (functools.partial(mujoco.mj_collision, model, d), None)
-                           for k, model in (("on", m), ("off", off))}, 1000, repeat)  # fmt: skip
-    a, b = copy.copy(tele.plant.data), copy.copy(tele.plant.data)
-    differ, ncon = 0.0, 0
-    for _ in range(2000):  # 2 s with the torques held, collision on and off
-        mujoco.mj_step(m, a, tele.substeps)
-        mujoco.mj_step(off, b, tele.substeps)
-        differ, ncon = max(differ, float(np.max(np.abs(a.qpos - b.qpos)))), max(ncon, a.ncon)
-    base = step["as built"]
-    groups = np.unique(m.geom_group, return_counts=True)
-    return {"geoms": int(m.ngeom), "geoms_per_group": dict(zip(*(g.tolist() for g in groups))),
-            "colliding_geoms": int(np.count_nonzero(ct | ca)), "pairs_passing_filter": pairs,
-            "step_us": step, "share_saved": {k: 1 - v / base for k, v in step.items()},
-            "mj_collision_us": collide, "collision_share":
-                (collide["on"] - collide["off"]) * tele.substeps / base,
-            "max_qpos_difference_off": differ, "max_ncon": int(ncon)}  # fmt: skip
-
-
-def check(teles: dict[str, Teleoperator], number: int = 100, repeat: int = 30) -> dict:
-    """``timeit``'s view of the same scenes, for an independent figure: the median of
-    ``repeat`` means of ``number`` calls of ``step()`` (no state reads: compare with the
-    median tick) and of the bare ``mj_step``, every mode taking turns, in CPU time (the
-    wall clock's means would carry a busy machine's preemptions of milliseconds)."""
-    calls = {}
-    for name, tele in teles.items():
-        calls[name, "tick_us"], calls[name, "bare_us"] = (tele.step, None), bare_call(tele)
-    r = timeit_each(calls, number, repeat, np.median)
-    return {name: {"tick_us": r[name, "tick_us"], "bare_us": r[name, "bare_us"],
-                   "ratio": r[name, "tick_us"] / r[name, "bare_us"]} for name in teles}  # fmt: skip
-
-
-def realtime_factor(seconds: float, control_period: float = 0.2e-3) -> float:
-    """Simulated seconds per wall second of ``step(n)`` at ``control_period`` (5 kHz)."""
-    tele = build(DEFAULT, control_period)
-    t0, s0 = time.perf_counter(), tele.time
-    tele.step(int(round(seconds / control_period)))
-    return (tele.time - s0) / (time.perf_counter() - t0)
-
-
 def run(ticks: int = 20_000, realtime: float = 0.0, plant: bool = False,
         timeit_check: bool = False) -> dict:  # fmt: skip
     teles = {name: build(name) for name in MODES}
@@ -258,11 +175,12 @@ def run(ticks: int = 20_000, realtime: float = 0.0, plant: bool = False,
          "worst_batch_mode": worst_batch,
          "worst_batch_ratio": rows[worst_batch]["batch_ratio"]}  # fmt: skip
     if plant:
-        r["plant"] = plant_features(teles[DEFAULT])
+        r["plant"] = plant_features(teles[DEFAULT], build(DEFAULT, max_walls=4))
     if timeit_check:
         r["check"] = check(teles)
     if realtime > 0:
-        r["realtime_s"], r["realtime_factor_5khz"] = realtime, realtime_factor(realtime)
+        factor = realtime_factor(build(DEFAULT, 0.2e-3), realtime)  # 5 kHz
+        r["realtime_s"], r["realtime_factor_5khz"] = realtime, factor
     return r
 
 

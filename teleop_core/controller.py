@@ -20,14 +20,12 @@ The master's side sends its command: the mapped tool's pose ``(x_c, q_c)`` and v
 (``slave_coupling``: eqs 17 and 20) and sends back the coupling's wrench on the
 command, ``[F_pos; W^T F_rot]``; the master's side turns that into its torque
 (``master_torque``: eq 16, ``J_c^T`` of that wrench times alpha). Composed with no
-delay, they are eqs 16-17 exactly (``coupling``).
+delay, they are eqs 16-17 exactly (``composed.coupling``).
 
 Compiled with numba (``teleop_core.compiled``): the loop runs these functions.
 """
 
 from __future__ import annotations
-
-from typing import NamedTuple
 
 import numpy as np
 
@@ -39,14 +37,10 @@ from teleop_core.compiled import jit, mm, mtv, mv, solve
 __all__ = [
     "EULER_ANGLES",
     "EULER_PARAMETERS",
-    "Coupling",
-    "coupling",
-    "coupling_euler_angles",
     "damper_share",
     "error_and_W",
     "hand",
     "hand_energy",
-    "hand_wrench",
     "held_spring",
     "master_torque",
     "null_space_torque",
@@ -61,14 +55,6 @@ EULER_PARAMETERS, EULER_ANGLES = 0, 1  # the orientation error, as the compiled 
 ANGLE_GAIN = 0.25  # Euler angles: per rad of angle error, a quarter of the per-de gain
 
 
-class Coupling(NamedTuple):
-    error: np.ndarray  # (6,) e = [x_s - x_m' (m); de]
-    error_rate: np.ndarray  # (6,) e_dot (m/s; 1/s)
-    wrench: np.ndarray  # (6,) K_ps e + K_vs e_dot, task coordinates (N; N m)
-    tau_master: np.ndarray  # (n_m,) N m, eq 16
-    tau_slave: np.ndarray  # (n_s,) N m, eq 17 without gravity and redundancy terms
-    W: np.ndarray  # (3, 3) eq 21
-    master_wrench: np.ndarray  # (6,) the wrench tau_master exerts at the master's tool point
 
 
 @jit
@@ -264,60 +250,13 @@ def orientation_gains(K, orientation: int) -> np.ndarray:
     return K
 
 
-# ------------------------------------------------------------ composed, for scripts and tests
-def _array(x, shape=None) -> np.ndarray:
-    a = np.ascontiguousarray(x, dtype=float)
-    return a if shape is None else a.reshape(shape)
+def __getattr__(name: str):
+    """The composed forms for scripts and tests live in ``teleop_core.composed``."""
+    if name in _COMPOSED:
+        from teleop_core import composed
+
+        return getattr(composed, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def _coupling(x_m, q_m, J_mfr, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v, alpha, G, orientation):
-    x_m, q_m, J_mfr, qd_m = _array(x_m), _array(q_m), _array(J_mfr), _array(qd_m)
-    G = np.eye(3) if G is None else _array(G)
-    twist = mv(J_mfr, qd_m)
-    e, e_dot, F, tau_s, on_command = slave_coupling(
-        x_m, q_m, mv(G, twist[:3]), twist[3:].copy(), _array(x_s), _array(q_s), _array(J_sfr),
-        _array(qd_s), _array(K_p), _array(K_v), orientation,
-    )  # fmt: skip
-    identity = np.eye(3)  # the pose is already mapped: no scale, no rotation back
-    tau_m, wrench, _ = master_torque(on_command, G, np.zeros(3), float(alpha), identity, identity,
-                                     J_mfr, False)  # fmt: skip
-    W = orientation_error(q_m, _array(q_s), orientation)[1]
-    return Coupling(e, e_dot, F, tau_m, tau_s, W, wrench)
-
-
-def coupling(x_m, q_m, J_mfr, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v, alpha: float,
-             G=None) -> Coupling:  # fmt: skip
-    """Master and slave stiffness-control torques (eqs 16-17, 20-21): both sides with no
-    channel between them.
-
-    ``x_m`` (3,) m, ``q_m`` (4,) wxyz, ``J_mfr`` (6, n_m): the master's mapped tool pose
-    and force-reflecting Jacobian; likewise the slave's. ``K_p``, ``K_v``: (6,) slave
-    gains (N/m, N m; N s/m, N m s); the master's are ``alpha`` times these. ``G``
-    (3, 3): when the commanded point ``x_m`` has been moved out of artificial walls
-    (``fixtures.project``), the Jacobian of that move; the master's position rows
-    become ``G J_mfr[:3]`` so the torque stays the gradient of the potential.
-    """
-    return _coupling(x_m, q_m, J_mfr, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v, alpha, G,
-                     EULER_PARAMETERS)  # fmt: skip
-
-
-def coupling_euler_angles(x_m, R_m, J_mfr, qd_m, x_s, R_s, J_sfr, qd_s, K_p, K_v, alpha: float,
-                          G=None) -> Coupling:  # fmt: skip
-    """The same stiffness controllers with a ZYX Euler-angle orientation error, for comparison.
-
-    ``e = [x_s - x_m; phi_s - phi_m]`` and each arm's orientation rows are its own
-    analytic Jacobian ``E(phi)^-1 J_omega``, singular at pitch +-90 deg (see
-    ``euler_angles``). ``R_m``, ``R_s``: (3, 3) rotations; otherwise as ``coupling``,
-    with the gains used as given (the loop passes them through ``orientation_gains``).
-    The ``W`` field holds the master's ``E^-1``.
-    """
-    return _coupling(x_m, ep.from_matrix(R_m), J_mfr, qd_m, x_s, ep.from_matrix(R_s), J_sfr,
-                     qd_s, K_p, K_v, alpha, G, EULER_ANGLES)  # fmt: skip
-
-
-def hand_wrench(x_des, q_des, x_m, q_m, twist_m, K, B,
-                peak=(np.inf, np.inf)) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """``hand`` for any array-likes (unit quaternions): the hand's wrench and its error."""
-    wrench, e_h, _ = hand(_array(x_des), _array(q_des), _array(x_m), _array(q_m),
-                          _array(twist_m), _array(K), _array(B), _array(peak))  # fmt: skip
-    return wrench, e_h
+_COMPOSED = ("Coupling", "coupling", "coupling_euler_angles", "hand_wrench")

@@ -1,9 +1,11 @@
 """The simulated plant, the MuJoCo scene of both arms.
 
 ``Plant`` loads a scene (by default ``assets/scene.xml``: the master at its operator
-station, the slave at its remote site) and exposes each arm as an ``Arm`` (``teleop_core.arm``); it steps the physics, catches
-MuJoCo's resets and warnings, and holds the walls' boxes for distance queries. Call
-``Plant.forward()`` (or step) before reading, as with any MuJoCo data.
+station, the slave at its remote site) and exposes each arm as an ``Arm``
+(``teleop_core.arm``); it steps the physics, catches MuJoCo's resets and warnings, and
+holds the walls' boxes for distance queries. Call ``Plant.forward()`` (or step) before
+reading, as with any MuJoCo data. ``actuate`` holds one tick's torques on both arms
+(compiled: the loop runs it).
 """
 
 from __future__ import annotations
@@ -14,7 +16,9 @@ import mujoco
 import numpy as np
 
 from teleop_core import assets
-from teleop_core.arm import Arm, actuate
+from teleop_core import layout as lo
+from teleop_core.arm import Arm
+from teleop_core.compiled import jit
 
 __all__ = ["Arm", "Plant", "actuate"]
 
@@ -232,3 +236,23 @@ class Plant:
 
 
 PARKED = [0.0, 0.0, -100.0]  # where unused wall boxes wait, far below the floor
+
+@jit
+def actuate(out, ctrl, qfrc_applied, dofs_m, motors_m, dofs_s, motors_s, drive_passive):
+    """Hold one tick's torques: the controllers' through the motors (``ctrl``, clamped by
+    MuJoCo to their ranges; ``motors_*`` each joint's actuator, -1 for none), the hand's
+    (master) and the walls' (slave) as external joint torques (``qfrc_applied``), and a
+    passive master joint's law torque only when ``drive_passive`` (an idealised actuator,
+    as the stability proof assumes)."""
+    qfrc_applied[:] = 0.0
+    for j in range(dofs_m.shape[0]):
+        tau = out[lo.O_TAU_M + j]
+        if motors_m[j] >= 0:
+            ctrl[motors_m[j]] = tau
+        elif drive_passive:
+            qfrc_applied[dofs_m[j]] = tau
+        qfrc_applied[dofs_m[j]] += out[lo.O_TAU_H + j]
+    for j in range(dofs_s.shape[0]):
+        if motors_s[j] >= 0:
+            ctrl[motors_s[j]] = out[lo.O_TAU_S + j]
+        qfrc_applied[dofs_s[j]] += out[lo.O_TAU_ENV + j]
