@@ -10,10 +10,46 @@ Python they run compiled as well, so a test calls the very code the loop runs.
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 from numba import njit
 
-__all__ = ["jit", "mm", "mtv", "mv", "solve"]
+__all__ = ["drop_stale_caches", "jit", "mm", "mtv", "mv", "solve"]
+
+FINGERPRINT = "numba-sources.txt"  # in the package's __pycache__: the sources cached from
+
+
+def drop_stale_caches(package: Path = Path(__file__).parent) -> bool:
+    """Drop numba's cached code of ``package`` if any of its sources changed since it was
+    cached; returns whether it did.
+
+    numba keys a function's cache on its own file only: ``tick.evaluate``, cached, would
+    go on running the ``contact.environment`` it was compiled with after contact.py is
+    edited. So every source's size and time are written beside the cache, and when they
+    differ every cached function of the package is compiled afresh. A cache elsewhere
+    (``NUMBA_CACHE_DIR``), or one that cannot be written, is left alone.
+    """
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return False
+    cache, sources = package / "__pycache__", sorted(package.glob("*.py"))
+    stamp = "\n".join(f"{p.name} {p.stat().st_size} {p.stat().st_mtime_ns}" for p in sources)
+    marker = cache / FINGERPRINT
+    try:
+        cache.mkdir(exist_ok=True)
+        if marker.is_file() and marker.read_text() == stamp:
+            return False
+        stale = [f for f in cache.iterdir() if f.suffix in (".nbi", ".nbc")]
+        for f in stale:
+            f.unlink(missing_ok=True)
+        marker.write_text(stamp)
+    except OSError:  # a read-only install: numba caches elsewhere, or not at all
+        return False
+    return bool(stale)
+
+
+drop_stale_caches()
 
 
 def jit(function):

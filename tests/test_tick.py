@@ -240,3 +240,27 @@ def test_the_tick_in_every_mode_equals_the_reference(rng, orientation, redundanc
                             ("error", ev.error, expected[3]), ("error_rate", ev.error_rate, expected[4]),
                             ("hand_wrench", ev.hand_wrench, expected[5])):  # fmt: skip
         np.testing.assert_allclose(got, want, rtol=1e-8, atol=1e-8, err_msg=name)
+
+
+def test_an_edited_source_drops_the_packages_compiled_caches(tmp_path):
+    """numba keys a cache on its own file only, so a cached tick would keep running an
+    edited callee: ``compiled.drop_stale_caches`` drops the package's caches when any of its
+    sources changed, and only then."""
+    import os
+
+    from teleop_core.compiled import FINGERPRINT, drop_stale_caches
+
+    (tmp_path / "a.py").write_text("x = 1\n")
+    (tmp_path / "b.py").write_text("y = 1\n")
+    cache = tmp_path / "__pycache__"
+    assert not drop_stale_caches(tmp_path)  # first sight: nothing cached yet, fingerprinted
+    assert (cache / FINGERPRINT).is_file()
+    cached = [cache / "a.f-2.py311.nbi", cache / "a.f-2.py311.1.nbc"]
+    for f in cached:
+        f.write_bytes(b"cached")
+    assert not drop_stale_caches(tmp_path) and all(f.exists() for f in cached)  # unchanged
+    b = tmp_path / "b.py"
+    b.write_text("y = 2\n")  # the callee edited (same size, a later time)
+    os.utime(b, ns=(b.stat().st_atime_ns, b.stat().st_mtime_ns + 1_000_000))
+    assert drop_stale_caches(tmp_path) and not any(f.exists() for f in cached)
+    assert not drop_stale_caches(tmp_path)  # and fingerprinted afresh
