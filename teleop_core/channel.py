@@ -48,9 +48,10 @@ class Channel:
 @jit
 def transmit(ring, heads, direction, message):
     """Send ``message`` into ``ring`` (direction 0: to the slave, 1: to the master) and
-    return what arrives now: the message sent ``len(ring) - 1`` ticks ago."""
+    return what arrives now: the message sent ``len(ring) - 1`` ticks ago (a view of its
+    slot, which the next ``transmit`` in that direction overwrites)."""
     slots = ring.shape[0]
     head = heads[direction]
     ring[head] = message
     heads[direction] = (head + 1) % slots
-    return ring[heads[direction]].copy()
+    return ring[heads[direction]]

@@ -150,11 +150,12 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis
             else:  # through a slab between opposite faces: the depth does not change
                 point = p - radius[k] * box_normal(p, C, Rw, H)
             J = np.zeros((3, n))
-            for j in range(moving[k]):
-                axis, r = xaxis[joints[j]], point - xanchor[joints[j]]
-                J[0, j] = axis[1] * r[2] - axis[2] * r[1]
-                J[1, j] = axis[2] * r[0] - axis[0] * r[2]
-                J[2, j] = axis[0] * r[1] - axis[1] * r[0]
+            for j in range(moving[k]):  # axis x (point - anchor), column by column
+                axis, anchor = xaxis[joints[j]], xanchor[joints[j]]
+                rx, ry, rz = point[0] - anchor[0], point[1] - anchor[1], point[2] - anchor[2]
+                J[0, j] = axis[1] * rz - axis[2] * ry
+                J[1, j] = axis[2] * rx - axis[0] * rz
+                J[2, j] = axis[0] * ry - axis[1] * rx
             v = mv(J, qd_s)
             v_n = normal[0] * v[0] + normal[1] * v[1] + normal[2] * v[2]  # = -d(depth)/dt
             force = contact_force(depth, v_n, normal, stiffness[w], damping[w, k])

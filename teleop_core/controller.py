@@ -67,8 +67,8 @@ def error_and_W(q_m, q_s):
     de, sign = ep.relative_unchecked(q_m, q_s)
     W = ep.w_matrix_unchecked(q_m, q_s)
     if sign < 0.0:
-        W = -W
-    return de[1:].copy(), W
+        W *= -1.0
+    return de[1:], W
 
 
 @jit
@@ -99,19 +99,23 @@ def slave_coupling(x_c, q_c, v_c, w_c, x_s, q_s, J_sfr, qd_s, K_p, K_v, orientat
     """
     de, W_c, W_s = orientation_error(q_c, q_s, orientation)
     e = np.empty(6)
-    e[:3] = x_s - x_c
-    e[3:] = de
+    for i in range(3):
+        e[i], e[3 + i] = x_s[i] - x_c[i], de[i]
     J_s = np.empty(J_sfr.shape)
     J_s[:3] = J_sfr[:3]
     J_s[3:] = mm(W_s, J_sfr[3:])
     e_dot = mv(J_s, qd_s)
     e_dot[:3] -= v_c
     e_dot[3:] -= mv(W_c, w_c)
-    F = K_p * e + K_v * e_dot
+    F = np.empty(6)  # K_p e + K_v e_dot
+    for i in range(6):
+        F[i] = K_p[i] * e[i] + K_v[i] * e_dot[i]
     on_command = np.empty(6)
     on_command[:3] = F[:3]
     on_command[3:] = mtv(W_c, F[3:])
-    return e, e_dot, F, -mtv(J_s, F), on_command
+    tau = mtv(J_s, F)
+    tau *= -1.0  # -J_s^T F
+    return e, e_dot, F, tau, on_command
 
 
 @jit
@@ -125,11 +129,13 @@ def master_torque(on_command, G, fix_force, alpha, sR, R_o, J_mfr, hold):
     the reflected wrench and the artificial walls' part of it, both (6,) on the
     master's tool in its base frame.
     """
-    on_master = np.zeros(6)
+    on_master = np.zeros(6)  # [alpha G^T f + fix_force; alpha m]
     artificial = np.zeros(6)
     if not hold:
-        on_master[:3] = alpha * mtv(G, on_command[:3]) + fix_force
-        on_master[3:] = alpha * on_command[3:]
+        f = mtv(G, on_command[:3])
+        for i in range(3):
+            on_master[i] = alpha * f[i] + fix_force[i]
+            on_master[3 + i] = alpha * on_command[3 + i]
         artificial[:3] = mtv(sR, fix_force)
     reflected = mapping.unmap_wrench(on_master, sR, R_o)
     return mtv(J_mfr, reflected), reflected, artificial
@@ -191,9 +197,9 @@ def damper_share(spring, damper, peak):
     """The largest ``c`` in [0, 1] with ``|spring + c damper| <= peak`` (given
     ``|spring| <= peak``): how much of a damper's force fits under the bound. A damper
     scaled by any such ``c`` still only dissipates."""
-    total = spring + damper
+    t0, t1, t2 = spring[0] + damper[0], spring[1] + damper[1], spring[2] + damper[2]
     a = damper[0] * damper[0] + damper[1] * damper[1] + damper[2] * damper[2]
-    if total[0] * total[0] + total[1] * total[1] + total[2] * total[2] <= peak * peak or a == 0.0:
+    if t0 * t0 + t1 * t1 + t2 * t2 <= peak * peak or a == 0.0:
         return 1.0
     b = spring[0] * damper[0] + spring[1] * damper[1] + spring[2] * damper[2]
     c = spring[0] * spring[0] + spring[1] * spring[1] + spring[2] * spring[2] - peak * peak
@@ -227,9 +233,10 @@ def hand(x_des, q_des, x_m, q_m, twist_m, K, B, peak):
     damper = -B * twist_m
     share_f = damper_share(force, damper[:3], peak[0])
     share_m = damper_share(moment, damper[3:], peak[1])
-    wrench = np.empty(6)
-    wrench[:3] = force + share_f * damper[:3]
-    wrench[3:] = moment + share_m * damper[3:]
+    wrench = np.empty(6)  # [force + share_f damper_f; moment + share_m damper_m]
+    for i in range(3):
+        wrench[i] = force[i] + share_f * damper[i]
+        wrench[3 + i] = moment[i] + share_m * damper[3 + i]
     return wrench, e_h, held_f or held_m or share_f < 1.0 or share_m < 1.0
 
 

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from teleop_core.compiled import jit, mm
+from teleop_core.compiled import jit
 
 __all__ = [
     "canonical",
@@ -218,6 +218,12 @@ def w_matrix_unchecked(q_m, q_s) -> np.ndarray:
     """Eq 21 (corrected) on trusted unit quaternions, without the short-way flip."""
     m4, m1, m2, m3 = q_m[0], q_m[1], q_m[2], q_m[3]
     s4, s1, s2, s3 = q_s[0], q_s[1], q_s[2], q_s[3]
-    A = np.array(((s4, s3, -s2), (-s3, s4, s1), (s2, -s1, s4)))  # eS4 I - skew(eS)
-    B = np.array(((m4, m3, -m2), (-m3, m4, m1), (m2, -m1, m4)))  # eM4 I - skew(eM)
-    return 0.5 * (np.outer(np.array([s1, s2, s3]), np.array([m1, m2, m3])) + mm(A, B))
+    A = ((s4, s3, -s2), (-s3, s4, s1), (s2, -s1, s4))  # eS4 I - skew(eS)
+    B = ((m4, m3, -m2), (-m3, m4, m1), (m2, -m1, m4))  # eM4 I - skew(eM)
+    e_s, e_m = (s1, s2, s3), (m1, m2, m3)
+    W = np.empty((3, 3))  # 1/2 (eS eM^T + A B), entry by entry: one array, not eight
+    for i in range(3):
+        for j in range(3):
+            AB = A[i][0] * B[0][j] + A[i][1] * B[1][j] + A[i][2] * B[2][j]
+            W[i, j] = 0.5 * (e_s[i] * e_m[j] + AB)
+    return W

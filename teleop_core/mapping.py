@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from teleop_core import euler_parameters as ep
-from teleop_core.compiled import jit, mm, mtv, mv
+from teleop_core.compiled import jit, mm, mv
 
 __all__ = ["DEFAULT_SCALE", "WorkspaceMapping", "map_pose", "unmap_wrench"]
 
@@ -117,7 +117,9 @@ def map_pose(x_m, R_m, J_mfr, qd_m, offset, sR, R_o, R_tool):
 def unmap_wrench(wrench, sR, R_o):
     """A wrench (6,) on the mapped tool as the same on the master's own tool,
     ``[s R_o^T F; R_o^T M]``: the transpose of ``map_pose``'s Jacobian rows, so power is kept."""
-    out = np.empty(6)
-    out[:3] = mtv(sR, wrench[:3])
-    out[3:] = mtv(R_o, wrench[3:])
+    out = np.zeros(6)  # [sR^T F; R_o^T M], summed in place
+    for i in range(3):
+        for j in range(3):
+            out[j] += sR[i, j] * wrench[i]
+            out[3 + j] += R_o[i, j] * wrench[3 + i]
     return out

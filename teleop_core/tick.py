@@ -76,11 +76,11 @@ def _rotate_back(R_b, A):
 
 @jit
 def _gravity(xaxis, xanchor, subtree_com, xipos, ints, first, n, P, kind, mass, weight):
-    joints = ints[first : first + n]
-    bodies = ints[first + n : first + 2 * n]
-    return holding_torque(int(P[kind]), xaxis[joints], xanchor[joints], subtree_com[bodies],
-                          P[mass : mass + n], xipos[bodies], P[weight : weight + n],
-                          P[lo.P_G : lo.P_G + 3])  # fmt: skip
+    """An arm's holding torque; its joints and bodies are consecutive (``integers``)."""
+    j, b = ints[first], ints[first + n]  # the first joint's and body's ids
+    return holding_torque(int(P[kind]), xaxis[j : j + n], xanchor[j : j + n],
+                          subtree_com[b : b + n], P[mass : mass + n], xipos[b : b + n],
+                          P[weight : weight + n], P[lo.P_G : lo.P_G + 3])  # fmt: skip
 
 
 @jit
@@ -99,7 +99,7 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     ``stop_scale`` as ``safety.enforce`` reads them.
     """
     m0, nm, s0, ns = ints[lo.I_DOF_M], ints[lo.I_N_M], ints[lo.I_DOF_S], ints[lo.I_N_S]
-    qd_m, qd_s = qvel[m0 : m0 + nm].copy(), qvel[s0 : s0 + ns].copy()
+    qd_m, qd_s = qvel[m0 : m0 + nm], qvel[s0 : s0 + ns]  # views: the tick writes no qvel
     sR = P[lo.P_SR : lo.P_SR + 9].reshape(3, 3)
     R_o = P[lo.P_RO : lo.P_RO + 9].reshape(3, 3)
     alpha = P[lo.P_ALPHA]
@@ -112,8 +112,8 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
                                          sR, R_o, P[lo.P_RT : lo.P_RT + 9].reshape(3, 3))  # fmt: skip
     command = np.zeros(COMMAND_SIZE)
     hold = P[lo.P_HOLD] > 0.0
-    G, fix_force, fix_energy, fix_count = np.eye(3), np.zeros(3), 0.0, 0
     if hold:
+        G, fix_force, fix_energy, fix_count = np.eye(3), np.zeros(3), 0.0, 0
         command[C_X : C_X + 3] = P[lo.P_XHOLD : lo.P_XHOLD + 3]
         command[C_Q : C_Q + 4] = P[lo.P_QHOLD : lo.P_QHOLD + 4]
         command[C_HOLD] = 1.0
@@ -124,7 +124,7 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
         )  # fmt: skip
         command[C_X : C_X + 3] = x_c
         command[C_Q : C_Q + 4] = q_map
-        command[C_V : C_V + 3] = mv(G, twist[:3].copy())
+        command[C_V : C_V + 3] = mv(G, twist[:3])
         command[C_W : C_W + 3] = twist[3:]
     received = transmit(channel[0], channel[2], 0, command)
 
@@ -215,8 +215,10 @@ def integers(plant) -> np.ndarray:
         raise ValueError(f"the loop is built for a {lo.NM}-joint master and a {lo.NS}-joint "
                          f"slave, got {master.n} and {slave.n}")  # fmt: skip
     for arm in (master, slave):
-        if np.any(np.diff(arm.dof_adr) != 1):
-            raise ValueError(f"arm {arm.prefix!r}: its joints' dofs must be consecutive")
+        for ids, what in ((arm.dof_adr, "dofs"), (arm.joint_ids, "joint ids"),
+                          (arm.body_ids, "body ids")):  # fmt: skip
+            if np.any(np.diff(ids) != 1):
+                raise ValueError(f"arm {arm.prefix!r}: its joints' {what} must be consecutive")
     return np.array([master.tool_site_id, slave.tool_site_id, slave.elbow_site_id,
                      master.dof_adr[0], master.n, slave.dof_adr[0], slave.n, slave.elbow_joints,
                      *master.joint_ids, *master.body_ids, *slave.joint_ids, *slave.body_ids],
