@@ -163,17 +163,14 @@ def box_distance(px, py, pz, center, R, half):
 def box_normal(p, center, R, half):
     """The outward gradient of a box's signed distance at ``p`` (unit, (3,)): inside, the
     nearest face's normal, the direction in which the point leaves the box soonest."""
-    local = np.empty(3)
-    for i in range(3):
-        local[i] = (
-            R[0, i] * (p[0] - center[0])
-            + R[1, i] * (p[1] - center[1])
-            + R[2, i] * (p[2] - center[2])
-        )
-    q = np.abs(local) - half
+    d = (p[0] - center[0], p[1] - center[1], p[2] - center[2])
+    local = (R[0, 0] * d[0] + R[1, 0] * d[1] + R[2, 0] * d[2],  # p in the box's axes
+             R[0, 1] * d[0] + R[1, 1] * d[1] + R[2, 1] * d[2],
+             R[0, 2] * d[0] + R[1, 2] * d[1] + R[2, 2] * d[2])  # fmt: skip
+    q = (abs(local[0]) - half[0], abs(local[1]) - half[1], abs(local[2]) - half[2])
     grad = np.zeros(3)
-    if q[0] <= 0.0 and q[1] <= 0.0 and q[2] <= 0.0:
-        k = np.argmax(q)  # inside: the nearest face
+    if q[0] <= 0.0 and q[1] <= 0.0 and q[2] <= 0.0:  # inside: the nearest face (the first)
+        k = 0 if q[0] >= q[1] and q[0] >= q[2] else 1 if q[1] >= q[2] else 2
         grad[k] = 1.0 if local[k] >= 0.0 else -1.0
     else:
         for i in range(3):
