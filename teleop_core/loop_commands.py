@@ -17,6 +17,7 @@ import numpy as np
 
 from teleop_core import euler_parameters as ep
 from teleop_core import layout as lo
+from teleop_core import run as loop
 from teleop_core.gains import Gains
 from teleop_core.owner import command
 from teleop_core.safety import Limits
@@ -263,7 +264,7 @@ class SettingCommands:
     def _pack_limits(self) -> None:
         """The limits as ``safety.enforce`` reads them, with the brakes' and the safe stop's
         damping (N m s/rad) kept below ``SAMPLED_DAMPING M_jj / T`` so that it is stable
-        sampled."""
+        sampled; and the compiled loop's settings that follow the timing and the limits."""
         lim = self._limits.pack()
         master, slave = self._plant.master, self._plant.slave
         self._plant.sense()  # the mass matrix at this instant (idempotent between ticks)
@@ -279,3 +280,7 @@ class SettingCommands:
         lim[lo.L_PORT + lo.NM : lo.L_PORT + lo.NJ] = self._gains.alpha
         self._limit_pack = lim
         self._hand_peak = np.array([self._limits.hand_force, self._limits.hand_moment])
+        setting = self._setting  # and the compiled loop's timing and watchdog settings
+        setting[loop.S_T], setting[loop.S_SUBSTEPS] = self._control_period, self._substeps
+        setting[loop.S_TIMESTEP] = self._timestep
+        setting[loop.S_WATCH] = float(self._limits.watchdog)

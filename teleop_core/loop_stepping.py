@@ -29,8 +29,20 @@ CHATTER = (0.1, 0.5)
 OFFSET_RATE = 0.1  # m/s: how fast a new mapping offset is ramped in, so nothing jumps
 
 
+def _kept(index: int, kind=float):
+    """A number the compiled loop carries from call to call (``run.K_*``), kept only in its
+    array, so that a call of ``step`` copies nothing in or out."""
+    return property(lambda self: kind(self._keep[index]),
+                    lambda self, value: self._keep.__setitem__(index, value))  # fmt: skip
+
+
 class Stepping:
     """``Teleoperator``'s ticks (a mixin)."""
+
+    _port_work = _kept(loop.K_PORT)  # J the virtual elements did on the arms (``enforce``)
+    _rate_limited = _kept(loop.K_RATE, int)  # ticks since the last look the rate limit acted
+    _watch_at = _kept(loop.K_WATCH_AT)  # s: the energy watchdog's last look
+    _energy_in = _kept(loop.K_ENERGY_IN)  # J the commands put in
 
     def _build_loop(self, actuate_wrist_roll: bool) -> None:
         """The buffers and settings of the compiled loop (``run.run``) for this plant."""
@@ -88,10 +100,8 @@ class Stepping:
         here as ``_tick`` does it."""
         plant, d, keep = self._plant, self._plant.data, self._keep
         previous = int(keep[loop.K_PREVIOUS])
-        keep[loop.K_CLOCK], keep[loop.K_PORT] = d.time, self._port_work
-        keep[loop.K_RATE], keep[loop.K_WATCH_AT] = self._rate_limited, self._watch_at
+        keep[loop.K_CLOCK], keep[loop.K_SCAN] = d.time, plant._scan_countdown
         keep[loop.K_STOP_AT] = np.nan if self._stop is None else self._stop[1]
-        keep[loop.K_ENERGY_IN], keep[loop.K_SCAN] = self._energy_in, plant._scan_countdown
         keep[loop.K_HAS_PREVIOUS] = float(self._previous is not None)
         keep[loop.K_EVALUATED], keep[loop.K_TRIPS] = 0.0, 0.0
         if self._previous is not None and not self._previous_in_loop:
@@ -109,18 +119,12 @@ class Stepping:
             for r, i in enumerate(ids):
                 held[r] = ev.faces.get(i, (-1, 0.0))
             keep[loop.K_EVALUATED] = 1.0
-        setting = self._setting
-        setting[loop.S_T], setting[loop.S_SUBSTEPS] = self._control_period, self._substeps
-        setting[loop.S_TIMESTEP] = self._timestep
-        setting[loop.S_WATCH] = float(self._limits.watchdog)
         parts = (self._loop_arrays, walls, self._ints, self._parameters(), self._limit_pack,
-                 setting, keep, self._outs, self._watchdog.state, self._chatter)
+                 self._setting, keep, self._outs, self._watchdog.state, self._chatter)
         if self._bag is None or not all(map(operator.is_, parts, self._bag_parts)):
             self._bag, self._bag_parts = loop.Loop(*parts), parts  # after a command: anew
         done, event = loop.run(n, *self._addresses, self._bag)
-        # what the loop carried, back where Python keeps it
-        self._port_work, self._rate_limited = float(keep[loop.K_PORT]), int(keep[loop.K_RATE])
-        self._watch_at, plant._scan_countdown = float(keep[loop.K_WATCH_AT]), int(keep[loop.K_SCAN])
+        plant._scan_countdown = int(keep[loop.K_SCAN])
         if ids:
             self._faces = {i: (int(faces[r, 0]), float(faces[r, 1])) for r, i in enumerate(ids)
                            if faces[r, 0] >= 0}  # fmt: skip
