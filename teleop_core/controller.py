@@ -149,7 +149,13 @@ def redundancy_torque(J_elb, x_elb_des, x_elb, K_pselb, k_damp, qd_s):
     without its zero rows), ``K_pselb`` (3,) N/m the diagonal of a positive
     semi-definite stiffness, ``k_damp`` N m s/rad. Returns (n,) N m.
     """
-    return mtv(J_elb, np.asarray(K_pselb) * (x_elb_des - x_elb)) - k_damp * qd_s
+    force = np.empty(3)  # K_pselb (x_elb_des - x_elb), N
+    for i in range(3):
+        force[i] = K_pselb[i] * (x_elb_des[i] - x_elb[i])
+    tau = mtv(J_elb, force)
+    for j in range(tau.shape[0]):
+        tau[j] -= k_damp * qd_s[j]
+    return tau
 
 
 @jit
