@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-__all__ = ["drop_stale_caches", "jit", "mm", "mtv", "mv", "solve"]
+__all__ = ["drop_stale_caches", "jit", "mm", "mm_into", "mtv", "mv", "solve"]
 
 FINGERPRINT = "numba-sources.txt"  # in the package's __pycache__: the sources cached from
 
@@ -80,7 +80,13 @@ def mtv(A, x):
 @jit
 def mm(A, B):
     """``A @ B``."""
-    out = np.zeros((A.shape[0], B.shape[1]))
+    return mm_into(A, B, np.empty((A.shape[0], B.shape[1])))
+
+
+@jit
+def mm_into(A, B, out):
+    """``out[:] = A @ B`` (no new array); returns ``out``."""
+    out[:, :] = 0.0
     for i in range(A.shape[0]):
         for k in range(A.shape[1]):
             a = A[i, k]

@@ -32,7 +32,7 @@ import numpy as np
 from teleop_core import euler_angles as ea
 from teleop_core import euler_parameters as ep
 from teleop_core import mapping
-from teleop_core.compiled import jit, mm, mtv, mv, solve
+from teleop_core.compiled import jit, mm, mm_into, mtv, mv, solve
 
 __all__ = [
     "EULER_ANGLES",
@@ -103,7 +103,7 @@ def slave_coupling(x_c, q_c, v_c, w_c, x_s, q_s, J_sfr, qd_s, K_p, K_v, orientat
         e[i], e[3 + i] = x_s[i] - x_c[i], de[i]
     J_s = np.empty(J_sfr.shape)
     J_s[:3] = J_sfr[:3]
-    J_s[3:] = mm(W_s, J_sfr[3:])
+    mm_into(W_s, J_sfr[3:], J_s[3:])
     e_dot = mv(J_s, qd_s)
     e_dot[:3] -= v_c
     e_dot[3:] -= mv(W_c, w_c)

@@ -140,13 +140,17 @@ def project_walls(x, velocity, center, rotation, half, plane, stiffness, damping
         v = mv(G, velocity)
         v_n = n[0] * v[0] + n[1] * v[1] + n[2] * v[2]
         push = max(0.0, stiffness[w] * depth - damping[w] * v_n)  # N, in the slave's workspace
-        force += alpha * push * mtv(G, n)
+        Gn = mtv(G, n)
         energy += 0.5 * alpha * stiffness[w] * depth * depth
-        point = point + depth * n
-        G = G - np.outer(n, mtv(G, n))
         held[w, 0], held[w, 1] = axis, sign
         active[count, 0], active[count, 1] = w, depth
-        active[count, 2:5], active[count, 5:8], active[count, 8:11] = n, point, push * n
+        for i in range(3):  # in place: force += alpha push G^T n, x += depth n, G -= n (G^T n)^T
+            force[i] += alpha * push * Gn[i]
+            point[i] += depth * n[i]
+            for j in range(3):
+                G[i, j] -= n[i] * Gn[j]
+            active[count, 2 + i], active[count, 5 + i] = n[i], point[i]
+            active[count, 8 + i] = push * n[i]
         count += 1
     return point, G, force, energy, count
 

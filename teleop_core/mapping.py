@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from teleop_core import euler_parameters as ep
-from teleop_core.compiled import jit, mm, mv
+from teleop_core.compiled import jit, mm, mm_into, mv
 
 __all__ = ["DEFAULT_SCALE", "WorkspaceMapping", "map_pose", "unmap_wrench"]
 
@@ -105,11 +105,12 @@ def map_pose(x_m, R_m, J_mfr, qd_m, offset, sR, R_o, R_tool):
     """The master's tool in the slave's workspace: ``x' = o + s R_o x``, ``R' = R_o R R_t``,
     the Jacobian's rows ``s R_o`` and ``R_o``; returns ``(x', R', q', J', twist' = J' qd)``
     (``q'`` the canonical Euler parameters of ``R'``)."""
-    x = offset + mv(sR, x_m)
+    x = mv(sR, x_m)
+    x += offset
     R = mm(mm(R_o, R_m), R_tool)
     J = np.empty(J_mfr.shape)
-    J[:3] = mm(sR, J_mfr[:3])
-    J[3:] = mm(R_o, J_mfr[3:])
+    mm_into(sR, J_mfr[:3], J[:3])
+    mm_into(R_o, J_mfr[3:], J[3:])
     return x, R, ep.from_matrix_unchecked(R), J, mv(J, qd_m)
 
 

@@ -153,7 +153,8 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
         tau_red = redundancy_torque(J_elb, elbow_des, elbow, K_elb, P[lo.P_KDAMP], qd_s)
     grav_s = _gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_S, ns, P,
                       lo.P_GRAVITY_S, lo.P_MASS_S, lo.P_WEIGHT_S)  # fmt: skip
-    tau_s = grav_s + tau_red + tau_coupling
+    tau_s = grav_s + tau_red
+    tau_s += tau_coupling
     wrench = transmit(channel[1], channel[2], 1, on_command)
 
     # 3. The master's side, from the wrench received; and the operator's hand.
@@ -200,7 +201,7 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     count = int(out[lo.O_CONTACTS])
     out[lo.O_V], out[lo.O_V + 1], out[lo.O_V + 2], out[lo.O_V + 3] = potential(
         e, P[lo.P_ALPHA] * P[lo.P_KP : lo.P_KP + 6], e_h, P[lo.P_KH : lo.P_KH + 6],
-        P[lo.P_PEAK_H : lo.P_PEAK_H + 2], elbow_des - elbow, K_elb, contacts[4][:count],
+        P[lo.P_PEAK_H : lo.P_PEAK_H + 2], out[lo.O_EELB : lo.O_EELB + 3], K_elb, contacts[4][:count],
         walls[3][contacts[0][:count]], alpha,
     )  # fmt: skip
 
