@@ -135,13 +135,12 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis
             depth = radius[k] - sdf
             if depth <= 0.0:
                 continue
-            a_, b_ = np.array(a), np.array(b)
-            p = a_ + t * (b_ - a_)
+            p = np.array((a[0] + t * ex, a[1] + t * ey, a[2] + t * ez))  # a + t (b - a)
             normal = box_normal(p, C, Rw, H)
             if sdf < 0.0 and 0.0 < t < 1.0:  # inside: on a ridge of the distance?
                 ridge, t_ridge, n_ridge = _ridge(a, ex, ey, ez, t, C, Rw, H)
                 if ridge:
-                    p = a_ + t_ridge * (b_ - a_)
+                    p = np.array((a[0] + t_ridge * ex, a[1] + t_ridge * ey, a[2] + t_ridge * ez))
                     depth = radius[k] - box_distance(p[0], p[1], p[2], C, Rw, H)
                     normal = n_ridge
             size = math.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)

@@ -14,7 +14,6 @@ import numpy as np
 
 from teleop_core import layout as lo
 from teleop_core import run as loop
-from teleop_core import tick
 from teleop_core.evaluation import Evaluation as _Evaluation
 from teleop_core.plant import WARNING_SCAN
 from teleop_core.safety import look_for_chatter
@@ -47,7 +46,6 @@ class Stepping:
     def _build_loop(self, actuate_wrist_roll: bool) -> None:
         """The buffers and settings of the compiled loop (``run.run``) for this plant."""
         self._jac = np.zeros((15, self._plant.model.nv))
-        self._ints = tick.integers(self._plant)
         self._no_mass = np.zeros((self._plant.slave.n, self._plant.slave.n))
         looks = max(1, round(CHATTER[0] / WATCH_PERIOD))
         self._chatter = np.zeros(looks + 1)  # the looks kept, then each one's rate-limited share

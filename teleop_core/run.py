@@ -27,7 +27,7 @@ from teleop_core import layout as lo
 from teleop_core.compiled import jit
 from teleop_core.mjc import mj_fullM, mj_jacSite, mj_step, mj_step1, mj_step2
 from teleop_core.plant import SENTINEL, actuate
-from teleop_core.safety import look_for_chatter, watch
+from teleop_core.safety import look_for_chatter, stop_scale, watch
 from teleop_core.tick import NULL_SPACE, evaluate
 
 __all__ = ["ADVANCED", "DONE", "SENSED", "TRIPPED", "Loop", "run"]
@@ -76,6 +76,20 @@ def _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space):
 
 
 @jit
+def _law(bag, last, has_previous, scale, out):
+    """``tick.evaluate`` on the loop's arrays, at the state MuJoCo's data holds (sensed):
+    the law against the last tick's output ``last``, the safe stop at ``scale``, into
+    ``out``."""
+    (site_xpos, site_xmat, qvel, qpos, xaxis, xanchor, subtree_com, xipos, geom_xpos,
+     geom_xmat, _, _, _, _, _, jac, _, M_s, _, _, _, _) = bag.arrays  # fmt: skip
+    fixtures, faces, held, active, shapes, boxes, contacts, channel = bag.walls
+    evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com, xipos,
+             geom_xpos, geom_xmat, M_s, bag.ints, bag.P, fixtures, faces, held, active, shapes,
+             boxes, contacts, channel, last, has_previous, bag.lim, bag.setting[S_T], scale,
+             out)  # fmt: skip
+
+
+@jit
 def run(n, m, d, bag):
     """Up to ``n`` ticks; returns (ticks finished, ``DONE``/``SENSED``/``ADVANCED``/``TRIPPED``).
 
@@ -90,12 +104,11 @@ def run(n, m, d, bag):
     watchdog's history; ``ints``, ``P``, ``lim`` as ``tick.evaluate`` reads them;
     ``setting`` (``S_*``) and ``keep`` (``K_*``).
     """
-    arrays, walls, ints, P, lim = bag.arrays, bag.walls, bag.ints, bag.P, bag.lim
-    setting, keep, outs, watchdog, chatter = bag.setting, bag.keep, bag.outs, bag.watchdog, bag.chatter
-    (site_xpos, site_xmat, qvel, qpos, xaxis, xanchor, subtree_com, xipos, geom_xpos,
-     geom_xmat, ctrl, qfrc_applied, userdata, warnings, qpos_before, jac, M_full, M_s,
-     dofs_m, motors_m, dofs_s, motors_s) = arrays  # fmt: skip
-    fixtures, faces, held, active, shapes, boxes, contacts, channel = walls
+    ints, P, setting, keep, outs = bag.ints, bag.P, bag.setting, bag.keep, bag.outs
+    watchdog, chatter = bag.watchdog, bag.chatter
+    (_, _, _, qpos, _, _, _, _, _, _, ctrl, qfrc_applied, userdata, warnings, qpos_before, jac,
+     M_full, M_s, dofs_m, motors_m, dofs_s, motors_s) = bag.arrays  # fmt: skip
+    _, faces, held, _, _, _, _, _ = bag.walls  # the rest is the law's (``_law``)
     nv, s0, ns = M_full.shape[0], ints[lo.I_DOF_S], ints[lo.I_N_S]
     null_space = int(P[lo.P_REDUNDANCY]) == NULL_SPACE
     T, substeps = setting[S_T], int(setting[S_SUBSTEPS])
@@ -106,13 +119,8 @@ def run(n, m, d, bag):
             _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space)
             if userdata[0] != SENTINEL:
                 return i, SENSED
-            scale = 1.0
-            if not np.isnan(keep[K_STOP_AT]):
-                scale = max(0.0, 1.0 - (keep[K_CLOCK] - keep[K_STOP_AT]) / setting[S_STOP_RAMP])
-            evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com, xipos,
-                     geom_xpos, geom_xmat, M_s, ints, P, fixtures, faces, held, active, shapes,
-                     boxes, contacts, channel, last, keep[K_HAS_PREVIOUS] > 0.0, lim, T, scale,
-                     out)  # fmt: skip
+            scale = stop_scale(keep[K_CLOCK], keep[K_STOP_AT], setting[S_STOP_RAMP])
+            _law(bag, last, keep[K_HAS_PREVIOUS] > 0.0, scale, out)
         keep[K_EVALUATED] = 0.0
         actuate(out, ctrl, qfrc_applied, dofs_m, motors_m, dofs_s, motors_s,
                 setting[S_DRIVE_PASSIVE] > 0.0)  # fmt: skip
@@ -143,9 +151,7 @@ def run(n, m, d, bag):
             _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space)
             if userdata[0] != SENTINEL:
                 return i + 1, SENSED
-            evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com, xipos,
-                     geom_xpos, geom_xmat, M_s, ints, P, fixtures, faces, held, active, shapes,
-                     boxes, contacts, channel, out, True, lim, T, 1.0, nxt)  # fmt: skip
+            _law(bag, out, True, 1.0, nxt)
             keep[K_EVALUATED] = 1.0
             v = lo.O_V  # the springs' energy at that state (eq 22's potential terms)
             elbow = nxt[v + 2]
@@ -169,12 +175,7 @@ def run(n, m, d, bag):
         previous = int(keep[K_PREVIOUS])
         _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space)
         if userdata[0] == SENTINEL:
-            scale = 1.0
-            if not np.isnan(keep[K_STOP_AT]):
-                scale = max(0.0, 1.0 - (keep[K_CLOCK] - keep[K_STOP_AT]) / setting[S_STOP_RAMP])
-            evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com, xipos,
-                     geom_xpos, geom_xmat, M_s, ints, P, fixtures, faces, held, active, shapes,
-                     boxes, contacts, channel, outs[previous], True, lim, T, scale,
-                     outs[1 - previous])  # fmt: skip
+            scale = stop_scale(keep[K_CLOCK], keep[K_STOP_AT], setting[S_STOP_RAMP])
+            _law(bag, outs[previous], True, scale, outs[1 - previous])
             keep[K_EVALUATED] = 1.0
     return n, DONE

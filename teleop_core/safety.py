@@ -207,6 +207,15 @@ class Watchdog:
 
 
 @jit
+def stop_scale(time, stopped_at, ramp):
+    """The safe stop's ramp, ``enforce``'s ``scale``: 1 while running (``stopped_at`` NaN),
+    then from 1 down to 0 over ``ramp`` s after ``stopped_at`` (s, simulated time)."""
+    if np.isnan(stopped_at):
+        return 1.0
+    return max(0.0, 1.0 - (time - stopped_at) / ramp)
+
+
+@jit
 def enforce(out, previous, has_previous, lim, T, scale, qpos, ints):
     """The actuator and operator limits, and the safe stop, on one tick's torques in ``out``.
 

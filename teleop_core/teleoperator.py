@@ -21,6 +21,7 @@ adds that change to ``energy_in``, so ``L - L(0) <= energy_in`` is the passivity
 
 from __future__ import annotations
 
+import math
 import threading
 from pathlib import Path
 
@@ -46,7 +47,7 @@ from teleop_core.loop_walls import WallCommands
 from teleop_core.mapping import DEFAULT_SCALE, WorkspaceMapping
 from teleop_core.owner import Ownership, command
 from teleop_core.plant import Plant
-from teleop_core.safety import Limits, Watchdog
+from teleop_core.safety import Limits, Watchdog, stop_scale
 from teleop_core.state import State, frozen
 from teleop_core.walls import Wall
 
@@ -84,7 +85,7 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership
         self._lock = threading.RLock()
         self._init_ownership()
         self._plant = Plant(scene, max_walls=max_walls)
-        tick.integers(self._plant)  # refuses arms the loop's layout is not built for
+        self._ints = tick.integers(self._plant)  # refuses arms the layout is not built for
         self._gains = gains or Gains()
         self._cache_gains()
         self._actuate_wrist_roll = actuate_wrist_roll
@@ -274,9 +275,8 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership
 
     def _stop_scale(self) -> float:
         """1 while running; during a safe stop, ramping from 1 to 0 over STOP_RAMP."""
-        if self._stop is None:
-            return 1.0
-        return max(0.0, 1.0 - (self._plant.time - self._stop[1]) / STOP_RAMP)
+        stopped_at = math.nan if self._stop is None else self._stop[1]
+        return float(stop_scale(self._plant.time, stopped_at, STOP_RAMP))
 
     def _cache_gains(self) -> None:
         """The gains as the arrays the control law multiplies by, made once per change."""
