@@ -20,7 +20,7 @@ keeps between calls lives in the arrays it is given (``K_*`` of ``keep``).
 from __future__ import annotations
 
 import numpy as np
-from numba import types
+from numba import njit, types
 from numba.experimental import structref
 
 from teleop_core import layout as lo
@@ -75,18 +75,17 @@ def _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space):
         M_s[:, :] = M_full[s0 : s0 + ns, s0 : s0 + ns]
 
 
-@jit
-def _law(bag, last, has_previous, scale, out):
-    """``tick.evaluate`` on the loop's arrays, at the state MuJoCo's data holds (sensed):
-    the law against the last tick's output ``last``, the safe stop at ``scale``, into
-    ``out``."""
+@njit(cache=True, inline="always")  # inlined at numba's level: no call, no unpacking per tick
+def _law(arrays, walls, ints, P, lim, T, last, has_previous, scale, out):
+    """``tick.evaluate`` on the loop's ``arrays`` and ``walls`` (as ``run`` holds them), at
+    the state MuJoCo's data holds (sensed): the law against the last tick's output
+    ``last``, the safe stop at ``scale``, into ``out``."""
     (site_xpos, site_xmat, qvel, qpos, xaxis, xanchor, subtree_com, xipos, geom_xpos,
-     geom_xmat, _, _, _, _, _, jac, _, M_s, _, _, _, _) = bag.arrays  # fmt: skip
-    fixtures, faces, held, active, shapes, boxes, contacts, channel = bag.walls
+     geom_xmat, _, _, _, _, _, jac, _, M_s, _, _, _, _) = arrays  # fmt: skip
+    fixtures, faces, held, active, shapes, boxes, contacts, channel = walls
     evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com, xipos,
-             geom_xpos, geom_xmat, M_s, bag.ints, bag.P, fixtures, faces, held, active, shapes,
-             boxes, contacts, channel, last, has_previous, bag.lim, bag.setting[S_T], scale,
-             out)  # fmt: skip
+             geom_xpos, geom_xmat, M_s, ints, P, fixtures, faces, held, active, shapes,
+             boxes, contacts, channel, last, has_previous, lim, T, scale, out)  # fmt: skip
 
 
 @jit
@@ -104,11 +103,11 @@ def run(n, m, d, bag):
     watchdog's history; ``ints``, ``P``, ``lim`` as ``tick.evaluate`` reads them;
     ``setting`` (``S_*``) and ``keep`` (``K_*``).
     """
-    ints, P, setting, keep, outs = bag.ints, bag.P, bag.setting, bag.keep, bag.outs
-    watchdog, chatter = bag.watchdog, bag.chatter
+    arrays, walls, ints, P, lim = bag.arrays, bag.walls, bag.ints, bag.P, bag.lim
+    setting, keep, outs, watchdog, chatter = bag.setting, bag.keep, bag.outs, bag.watchdog, bag.chatter
     (_, _, _, qpos, _, _, _, _, _, _, ctrl, qfrc_applied, userdata, warnings, qpos_before, jac,
-     M_full, M_s, dofs_m, motors_m, dofs_s, motors_s) = bag.arrays  # fmt: skip
-    _, faces, held, _, _, _, _, _ = bag.walls  # the rest is the law's (``_law``)
+     M_full, M_s, dofs_m, motors_m, dofs_s, motors_s) = arrays  # fmt: skip
+    _, faces, held, _, _, _, _, _ = walls  # the rest is the law's (``_law``)
     nv, s0, ns = M_full.shape[0], ints[lo.I_DOF_S], ints[lo.I_N_S]
     null_space = int(P[lo.P_REDUNDANCY]) == NULL_SPACE
     T, substeps = setting[S_T], int(setting[S_SUBSTEPS])
@@ -120,7 +119,7 @@ def run(n, m, d, bag):
             if userdata[0] != SENTINEL:
                 return i, SENSED
             scale = stop_scale(keep[K_CLOCK], keep[K_STOP_AT], setting[S_STOP_RAMP])
-            _law(bag, last, keep[K_HAS_PREVIOUS] > 0.0, scale, out)
+            _law(arrays, walls, ints, P, lim, T, last, keep[K_HAS_PREVIOUS] > 0.0, scale, out)
         keep[K_EVALUATED] = 0.0
         actuate(out, ctrl, qfrc_applied, dofs_m, motors_m, dofs_s, motors_s,
                 setting[S_DRIVE_PASSIVE] > 0.0)  # fmt: skip
@@ -151,7 +150,7 @@ def run(n, m, d, bag):
             _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space)
             if userdata[0] != SENTINEL:
                 return i + 1, SENSED
-            _law(bag, out, True, 1.0, nxt)
+            _law(arrays, walls, ints, P, lim, T, out, True, 1.0, nxt)
             keep[K_EVALUATED] = 1.0
             v = lo.O_V  # the springs' energy at that state (eq 22's potential terms)
             elbow = nxt[v + 2]
@@ -176,6 +175,6 @@ def run(n, m, d, bag):
         _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space)
         if userdata[0] == SENTINEL:
             scale = stop_scale(keep[K_CLOCK], keep[K_STOP_AT], setting[S_STOP_RAMP])
-            _law(bag, outs[previous], True, scale, outs[1 - previous])
+            _law(arrays, walls, ints, P, lim, T, outs[previous], True, scale, outs[1 - previous])
             keep[K_EVALUATED] = 1.0
     return n, DONE
