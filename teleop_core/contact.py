@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from teleop_core.compiled import jit, mtv, mv
-from teleop_core.walls import box_distance, box_normal, contact_force
+from teleop_core.walls import box_distance, box_distance_local, box_normal, contact_force
 
 __all__ = ["KINK_STEP", "environment"]
 
@@ -31,6 +31,56 @@ def _face_distance(x, n, center, R, half):
     for i in range(3):
         h += half[i] * abs(R[0, i] * n[0] + R[1, i] * n[1] + R[2, i] * n[2])
     return (n[0] * (x[0] - center[0]) + n[1] * (x[1] - center[1]) + n[2] * (x[2] - center[2])) - h
+
+
+@jit
+def _beyond(geom_xpos, g, box_center, box_half, w, reach):
+    """Whether geom ``g``'s centre is farther than ``reach`` from the ball around box ``w``:
+    then no point of the shape is near the box. It reads the stacked arrays in place, as
+    the many pairs far apart are rejected on every tick (a view per pair cost a
+    microsecond a tick)."""
+    d, r = 0.0, 0.0
+    for i in range(3):
+        d += (geom_xpos[g, i] - box_center[w, i]) ** 2
+        r += box_half[w, i] ** 2
+    return math.sqrt(d) - math.sqrt(r) > reach
+
+
+@jit
+def _deepest(a, ex, ey, ez, center, R, half):
+    """Where on a capsule's axis ``a + t e`` (t in [0, 1]) a box's signed distance is least:
+    the middle of the golden-section search's last bracket, 4e-6 of the axis wide (the
+    distance is convex along a line). The axis in the box's axes is affine in t,
+    ``A + t B``, so each look costs three products, not a rotation."""
+    d0, d1, d2 = a[0] - center[0], a[1] - center[1], a[2] - center[2]
+    A0 = R[0, 0] * d0 + R[1, 0] * d1 + R[2, 0] * d2
+    A1 = R[0, 1] * d0 + R[1, 1] * d1 + R[2, 1] * d2
+    A2 = R[0, 2] * d0 + R[1, 2] * d1 + R[2, 2] * d2
+    B0 = R[0, 0] * ex + R[1, 0] * ey + R[2, 0] * ez
+    B1 = R[0, 1] * ex + R[1, 1] * ey + R[2, 1] * ez
+    B2 = R[0, 2] * ex + R[1, 2] * ey + R[2, 2] * ez
+    h0, h1, h2 = half[0], half[1], half[2]
+    golden = 0.5 * (math.sqrt(5.0) - 1.0)
+    lo, hi = 0.0, 1.0
+    t1, t2 = hi - golden * (hi - lo), lo + golden * (hi - lo)
+    f1 = _along(t1, A0, A1, A2, B0, B1, B2, h0, h1, h2)
+    f2 = _along(t2, A0, A1, A2, B0, B1, B2, h0, h1, h2)
+    for _ in range(26):  # the bracket shrinks to 4e-6 of the segment
+        if f1 < f2:  # one new point per step: the other is the last one's
+            hi, t2, f2 = t2, t1, f1
+            t1 = hi - golden * (hi - lo)
+            f1 = _along(t1, A0, A1, A2, B0, B1, B2, h0, h1, h2)
+        else:
+            lo, t1, f1 = t1, t2, f2
+            t2 = lo + golden * (hi - lo)
+            f2 = _along(t2, A0, A1, A2, B0, B1, B2, h0, h1, h2)
+    return 0.5 * (lo + hi)
+
+
+@jit
+def _along(t, A0, A1, A2, B0, B1, B2, h0, h1, h2):
+    """``walls.box_distance`` at the point ``A + t B`` given in the box's own axes."""
+    return box_distance_local(A0 + t * B0, A1 + t * B1, A2 + t * B2, h0, h1, h2)
 
 
 @jit
@@ -96,14 +146,13 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis
     n = joints.shape[0]
     tau[:] = 0.0
     count = 0
-    golden = 0.5 * (math.sqrt(5.0) - 1.0)
     for k in range(shapes.shape[0]):
         g = shapes[k]
-        c = geom_xpos[g]
         reach = half_length[k] + radius[k]
         for w in range(box_center.shape[0]):
-            if not covers[w, k]:
+            if not covers[w, k] or _beyond(geom_xpos, g, box_center, box_half, w, reach):
                 continue
+            c = geom_xpos[g]
             C, Rw, H = box_center[w], box_rotation[w], box_half[w]
             if box_distance(c[0], c[1], c[2], C, Rw, H) > reach:  # no point of the shape is near
                 continue
@@ -111,27 +160,24 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis
             h, zx, zy, zz = half_length[k], geom_xmat[g, 2], geom_xmat[g, 5], geom_xmat[g, 8]
             a = (c[0] - h * zx, c[1] - h * zy, c[2] - h * zz)
             b = (c[0] + h * zx, c[1] + h * zy, c[2] + h * zz)
-            lo, hi = 0.0, 1.0
             ex, ey, ez = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+            f_a = box_distance(a[0] + 0.0 * ex, a[1] + 0.0 * ey, a[2] + 0.0 * ez, C, Rw, H)
+            f_b = box_distance(a[0] + 1.0 * ex, a[1] + 1.0 * ey, a[2] + 1.0 * ez, C, Rw, H)
+            # the distance changes at most as fast as the point moves, so no point of the
+            # axis is nearer than this: a shape whose ends are far enough has no contact
+            if 0.5 * (f_a + f_b - math.sqrt(ex * ex + ey * ey + ez * ez)) > radius[k] + 1e-9:
+                continue
+            t, sdf = 0.0, 0.0
             if half_length[k] > 0.0:
-                t1, t2 = hi - golden * (hi - lo), lo + golden * (hi - lo)
-                f1 = box_distance(a[0] + t1 * ex, a[1] + t1 * ey, a[2] + t1 * ez, C, Rw, H)
-                f2 = box_distance(a[0] + t2 * ex, a[1] + t2 * ey, a[2] + t2 * ez, C, Rw, H)
-                for _ in range(26):  # the bracket shrinks to 4e-6 of the segment
-                    if f1 < f2:  # one new point per step: the other is the last one's
-                        hi, t2, f2 = t2, t1, f1
-                        t1 = hi - golden * (hi - lo)
-                        f1 = box_distance(a[0] + t1 * ex, a[1] + t1 * ey, a[2] + t1 * ez, C, Rw, H)
-                    else:
-                        lo, t1, f1 = t1, t2, f2
-                        t2 = lo + golden * (hi - lo)
-                        f2 = box_distance(a[0] + t2 * ex, a[1] + t2 * ey, a[2] + t2 * ez, C, Rw, H)
-            t = 0.5 * (lo + hi)
-            sdf = box_distance(a[0] + t * ex, a[1] + t * ey, a[2] + t * ez, C, Rw, H)
-            for end in (0.0, 1.0):  # the minimum is often an end point: take it exactly
-                f = box_distance(a[0] + end * ex, a[1] + end * ey, a[2] + end * ez, C, Rw, H)
-                if f <= sdf:
-                    t, sdf = end, f
+                t = _deepest(a, ex, ey, ez, C, Rw, H)
+                sdf = box_distance(a[0] + t * ex, a[1] + t * ey, a[2] + t * ez, C, Rw, H)
+            else:
+                t, sdf = 0.5, box_distance(a[0] + 0.5 * ex, a[1] + 0.5 * ey, a[2] + 0.5 * ez,
+                                           C, Rw, H)  # fmt: skip
+            if f_a <= sdf:  # the minimum is often an end point: take it exactly
+                t, sdf = 0.0, f_a
+            if f_b <= sdf:
+                t, sdf = 1.0, f_b
             depth = radius[k] - sdf
             if depth <= 0.0:
                 continue

@@ -28,7 +28,7 @@ import numpy as np
 from teleop_core import euler_parameters as ep
 from teleop_core.compiled import jit, mv
 
-__all__ = ["Contact", "Wall", "box_distance", "box_normal", "contact_force", "point_in_box"]
+__all__ = ["Contact", "Wall", "box_distance", "box_distance_local", "box_normal", "contact_force", "point_in_box"]
 
 KINDS = ("environment", "artificial")
 COVERS = ("tool", "arm")
@@ -150,13 +150,22 @@ def box_distance(px, py, pz, center, R, half):
     """Signed distance (m) of the point ``(px, py, pz)`` to a box's surface, negative inside
     (``center`` (3,), axes ``R`` (3, 3), half edge lengths ``half`` (3,)); no allocation."""
     dx, dy, dz = px - center[0], py - center[1], pz - center[2]
-    worst, s = -1e300, 0.0
-    for i in range(3):
-        q = abs(R[0, i] * dx + R[1, i] * dy + R[2, i] * dz) - half[i]
-        worst = max(worst, q)
-        if q > 0.0:
-            s += q * q
-    return worst if worst <= 0.0 else math.sqrt(s)
+    return box_distance_local(R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz,
+                              R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz,
+                              R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz,
+                              half[0], half[1], half[2])  # fmt: skip
+
+
+@jit
+def box_distance_local(x, y, z, h0, h1, h2):
+    """``box_distance`` of a point ``(x, y, z)`` given in the box's own axes, from its centre,
+    for half edge lengths ``(h0, h1, h2)``."""
+    q0, q1, q2 = abs(x) - h0, abs(y) - h1, abs(z) - h2
+    worst = max(max(max(-1e300, q0), q1), q2)
+    if worst <= 0.0:
+        return worst
+    return math.sqrt(max(q0, 0.0) * max(q0, 0.0) + max(q1, 0.0) * max(q1, 0.0)
+                     + max(q2, 0.0) * max(q2, 0.0))  # fmt: skip
 
 
 @jit
