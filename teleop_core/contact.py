@@ -16,7 +16,13 @@ import math
 import numpy as np
 
 from teleop_core.compiled import jit, mtv, mv
-from teleop_core.walls import box_distance, box_distance_local, box_normal, contact_force
+from teleop_core.walls import (
+    box_distance,
+    box_distance_local,
+    box_normal,
+    contact_force,
+    in_box_axes,
+)
 
 __all__ = ["KINK_STEP", "environment"]
 
@@ -52,13 +58,8 @@ def _deepest(a, ex, ey, ez, center, R, half):
     the middle of the golden-section search's last bracket, 4e-6 of the axis wide (the
     distance is convex along a line). The axis in the box's axes is affine in t,
     ``A + t B``, so each look costs three products, not a rotation."""
-    d0, d1, d2 = a[0] - center[0], a[1] - center[1], a[2] - center[2]
-    A0 = R[0, 0] * d0 + R[1, 0] * d1 + R[2, 0] * d2
-    A1 = R[0, 1] * d0 + R[1, 1] * d1 + R[2, 1] * d2
-    A2 = R[0, 2] * d0 + R[1, 2] * d1 + R[2, 2] * d2
-    B0 = R[0, 0] * ex + R[1, 0] * ey + R[2, 0] * ez
-    B1 = R[0, 1] * ex + R[1, 1] * ey + R[2, 1] * ez
-    B2 = R[0, 2] * ex + R[1, 2] * ey + R[2, 2] * ez
+    A0, A1, A2 = in_box_axes(R, a[0] - center[0], a[1] - center[1], a[2] - center[2])
+    B0, B1, B2 = in_box_axes(R, ex, ey, ez)
     h0, h1, h2 = half[0], half[1], half[2]
     golden = 0.5 * (math.sqrt(5.0) - 1.0)
     lo, hi = 0.0, 1.0
@@ -161,19 +162,17 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis
             a = (c[0] - h * zx, c[1] - h * zy, c[2] - h * zz)
             b = (c[0] + h * zx, c[1] + h * zy, c[2] + h * zz)
             ex, ey, ez = b[0] - a[0], b[1] - a[1], b[2] - a[2]
-            f_a = box_distance(a[0] + 0.0 * ex, a[1] + 0.0 * ey, a[2] + 0.0 * ez, C, Rw, H)
-            f_b = box_distance(a[0] + 1.0 * ex, a[1] + 1.0 * ey, a[2] + 1.0 * ez, C, Rw, H)
+            f_a = box_distance(a[0], a[1], a[2], C, Rw, H)  # m, at the axis's ends
+            f_b = box_distance(a[0] + ex, a[1] + ey, a[2] + ez, C, Rw, H)
             # the distance changes at most as fast as the point moves, so no point of the
-            # axis is nearer than this: a shape whose ends are far enough has no contact
+            # axis is nearer than this: a shape whose ends are far enough (by more than
+            # 1 nm, for rounding) has no contact
             if 0.5 * (f_a + f_b - math.sqrt(ex * ex + ey * ey + ez * ez)) > radius[k] + 1e-9:
                 continue
-            t, sdf = 0.0, 0.0
+            t, sdf = 0.0, f_a  # a sphere's axis is a point
             if half_length[k] > 0.0:
                 t = _deepest(a, ex, ey, ez, C, Rw, H)
                 sdf = box_distance(a[0] + t * ex, a[1] + t * ey, a[2] + t * ez, C, Rw, H)
-            else:
-                t, sdf = 0.5, box_distance(a[0] + 0.5 * ex, a[1] + 0.5 * ey, a[2] + 0.5 * ez,
-                                           C, Rw, H)  # fmt: skip
             if f_a <= sdf:  # the minimum is often an end point: take it exactly
                 t, sdf = 0.0, f_a
             if f_b <= sdf:

@@ -55,8 +55,6 @@ EULER_PARAMETERS, EULER_ANGLES = 0, 1  # the orientation error, as the compiled 
 ANGLE_GAIN = 0.25  # Euler angles: per rad of angle error, a quarter of the per-de gain
 
 
-
-
 @jit
 def error_and_W(q_m, q_s):
     """The orientation error ``de`` (3,) (eqs 11-12, short way round) and its W (eq 21).

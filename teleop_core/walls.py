@@ -28,7 +28,8 @@ import numpy as np
 from teleop_core import euler_parameters as ep
 from teleop_core.compiled import jit, mv
 
-__all__ = ["Contact", "Wall", "box_distance", "box_distance_local", "box_normal", "contact_force", "point_in_box"]
+__all__ = ["Contact", "Wall", "box_distance", "box_distance_local", "box_normal",
+           "in_box_axes", "contact_force", "point_in_box"]
 
 KINDS = ("environment", "artificial")
 COVERS = ("tool", "arm")
@@ -146,14 +147,20 @@ def contact_force(depth, normal_velocity, normal, stiffness, damping):
 
 
 @jit
+def in_box_axes(R, x, y, z):
+    """The vector ``(x, y, z)`` (world) in the axes ``R`` (3, 3) of a box: ``R^T v``, as a
+    tuple (no allocation)."""
+    return (R[0, 0] * x + R[1, 0] * y + R[2, 0] * z,
+            R[0, 1] * x + R[1, 1] * y + R[2, 1] * z,
+            R[0, 2] * x + R[1, 2] * y + R[2, 2] * z)  # fmt: skip
+
+
+@jit
 def box_distance(px, py, pz, center, R, half):
     """Signed distance (m) of the point ``(px, py, pz)`` to a box's surface, negative inside
     (``center`` (3,), axes ``R`` (3, 3), half edge lengths ``half`` (3,)); no allocation."""
-    dx, dy, dz = px - center[0], py - center[1], pz - center[2]
-    return box_distance_local(R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz,
-                              R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz,
-                              R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz,
-                              half[0], half[1], half[2])  # fmt: skip
+    x, y, z = in_box_axes(R, px - center[0], py - center[1], pz - center[2])
+    return box_distance_local(x, y, z, half[0], half[1], half[2])
 
 
 @jit
@@ -172,10 +179,7 @@ def box_distance_local(x, y, z, h0, h1, h2):
 def box_normal(p, center, R, half):
     """The outward gradient of a box's signed distance at ``p`` (unit, (3,)): inside, the
     nearest face's normal, the direction in which the point leaves the box soonest."""
-    d = (p[0] - center[0], p[1] - center[1], p[2] - center[2])
-    local = (R[0, 0] * d[0] + R[1, 0] * d[1] + R[2, 0] * d[2],  # p in the box's axes
-             R[0, 1] * d[0] + R[1, 1] * d[1] + R[2, 1] * d[2],
-             R[0, 2] * d[0] + R[1, 2] * d[1] + R[2, 2] * d[2])  # fmt: skip
+    local = in_box_axes(R, p[0] - center[0], p[1] - center[1], p[2] - center[2])
     q = (abs(local[0]) - half[0], abs(local[1]) - half[1], abs(local[2]) - half[2])
     grad = np.zeros(3)
     if q[0] <= 0.0 and q[1] <= 0.0 and q[2] <= 0.0:  # inside: the nearest face (the first)
