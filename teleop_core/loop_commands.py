@@ -62,14 +62,13 @@ class SettingCommands:
             raise ValueError(f"wxyz must have nonzero norm (a unit quaternion), got {q.tolist()}")
         q = ep.canonical(q)  # overflow-safe; checked in full before anything is stored
         self._check_in_volume(p, self._plant.master, "hand", "position")
-        with self._lock:
-            before = self._hand_potential()
-            self._target_position, self._target_wxyz = p, q
-            # Moving x_des does work on the hand's spring: exactly this jump of L.
-            added = self._hand_potential() - before
-            self._energy_in += added
-            self._energy_since_tick += added
-            self._invalidate()
+        before = self._hand_potential()
+        self._target_position, self._target_wxyz = p, q
+        # Moving x_des does work on the hand's spring: exactly this jump of L.
+        added = self._hand_potential() - before
+        self._energy_in += added
+        self._energy_since_tick += added
+        self._invalidate()
 
     @contextlib.contextmanager
     def batch(self):
@@ -89,13 +88,12 @@ class SettingCommands:
         unknown = sorted(set(fields) - set(Gains.field_names()))
         if unknown:
             raise ValueError(f"unknown gain(s) {unknown}; valid: {list(Gains.field_names())}")
-        with self._lock:
-            gains = dataclasses.replace(self._gains, **fields)
-            with self._accounting():
-                self._gains = gains
-                self._cache_gains()
-                self._pack_limits()
-            return gains
+        gains = dataclasses.replace(self._gains, **fields)
+        with self._accounting():
+            self._gains = gains
+            self._cache_gains()
+            self._pack_limits()
+        return gains
 
     @command
     def set_limits(self, **fields) -> Limits:
@@ -104,16 +102,15 @@ class SettingCommands:
         unknown = sorted(set(fields) - set(Limits.field_names()))
         if unknown:
             raise ValueError(f"unknown limit(s) {unknown}; valid: {list(Limits.field_names())}")
-        with self._lock:
-            limits = dataclasses.replace(self._limits, **fields)
-            with self._accounting():  # the hand's peak shapes its springs' potential
-                self._limits = limits
-                self._pack_limits()
-            if "watchdog" in fields:  # its looks start afresh from here
-                self._watchdog.rearm()
-                self._chatter[:] = 0.0
-                self._watch_at = self._plant.time
-            return limits
+        limits = dataclasses.replace(self._limits, **fields)
+        with self._accounting():  # the hand's peak shapes its springs' potential
+            self._limits = limits
+            self._pack_limits()
+        if "watchdog" in fields:  # its looks start afresh from here
+            self._watchdog.rearm()
+            self._chatter[:] = 0.0
+            self._watch_at = self._plant.time
+        return limits
 
     @command
     def stop(self, why: str = "stopped by the user") -> None:
@@ -121,40 +118,37 @@ class SettingCommands:
         hold; ``resume`` or ``reset`` recovers."""
         if not isinstance(why, str):
             raise ValueError(f"why must be text, got {why!r}")
-        with self._lock:
-            if self._stop is None:
-                self._stop = (why, self._plant.time)
-                self._pack_limits()
-                self._invalidate()
+        if self._stop is None:
+            self._stop = (why, self._plant.time)
+            self._pack_limits()
+            self._invalidate()
 
     @command
     def resume(self) -> None:
         """Leave a safe stop where the arms are: the mapping is re-indexed onto the slave's
         pose and the hand's target put on the master's, so nothing jumps."""
-        with self._lock:
-            if self._stop is None:
-                return
-            self._stop = None
-            self._hold = None
-            self._ensure_sensed()
-            master, slave = self._plant.master, self._plant.slave
-            x_s, q_s = slave.tool_pose()
-            self._index_onto(x_s, q_s)
-            x_m, q_m = master.tool_pose()
-            R_b = master.base_rotation
-            self.set_hand_target(master.base_position + R_b @ x_m,
-                                 ep.from_matrix(R_b @ ep.to_matrix(q_m)))  # fmt: skip
-            self._watchdog.rearm()
-            self._chatter[:] = 0.0
-            self._invalidate()
+        if self._stop is None:
+            return
+        self._stop = None
+        self._hold = None
+        self._ensure_sensed()
+        master, slave = self._plant.master, self._plant.slave
+        x_s, q_s = slave.tool_pose()
+        self._index_onto(x_s, q_s)
+        x_m, q_m = master.tool_pose()
+        R_b = master.base_rotation
+        self.set_hand_target(master.base_position + R_b @ x_m,
+                             ep.from_matrix(R_b @ ep.to_matrix(q_m)))  # fmt: skip
+        self._watchdog.rearm()
+        self._chatter[:] = 0.0
+        self._invalidate()
 
     @command
     def set_control_period(self, control_period: float, substeps: int | None = None) -> None:
         """Set T (s, 0.2 to 20 ms) and optionally the physics substeps per tick."""
-        with self._lock:
-            self._set_timing(control_period, substeps)
-            self._rebuild_walls()  # the artificial walls' guard damping depends on T
-            self._pack_limits()  # and so does the largest stable damping
+        self._set_timing(control_period, substeps)
+        self._rebuild_walls()  # the artificial walls' guard damping depends on T
+        self._pack_limits()  # and so does the largest stable damping
 
     @command
     def set_mode(self, orientation: str | None = None, redundancy: str | None = None) -> None:
@@ -163,7 +157,7 @@ class SettingCommands:
             _choice(orientation, "orientation", ORIENTATIONS)
         if redundancy is not None:
             _choice(redundancy, "redundancy", REDUNDANCIES)
-        with self._lock, self._accounting():
+        with self._accounting():
             self._orientation = orientation or self._orientation
             self._redundancy = redundancy or self._redundancy
             # What the watchdog counts as stored depends on the modes: start it afresh.
@@ -177,26 +171,23 @@ class SettingCommands:
         A new ``scale`` re-indexes the offset so that the mapped master stays where it is;
         a new ``offset`` (m, in the slave's base frame) is ramped in at 0.1 m/s.
         """
-        with self._lock:
-            mapping = self._mapping
-            if scale is not None:
-                x_m, _ = self._plant.master.tool_pose()
-                here = mapping.position(x_m)
-                trial = dataclasses.replace(mapping, scale=scale)  # validates scale
-                R = ep.to_matrix(trial.rotation)
-                mapping = dataclasses.replace(trial, offset=here - trial.scale * R @ x_m)
-            if offset is not None:
-                goal = _finite_vector(offset, "offset", 3)
-                if np.linalg.norm(goal - mapping.offset) > 10.0:
-                    raise ValueError(
-                        f"offset must move by at most 10 m at once, got {goal.tolist()}"
-                    )
-            with self._accounting():
-                self._mapping = mapping
-            if offset is not None:
-                self._offset_goal = goal
-            elif scale is not None:
-                self._offset_goal = None
+        mapping = self._mapping
+        if scale is not None:
+            x_m, _ = self._plant.master.tool_pose()
+            here = mapping.position(x_m)
+            trial = dataclasses.replace(mapping, scale=scale)  # validates scale
+            R = ep.to_matrix(trial.rotation)
+            mapping = dataclasses.replace(trial, offset=here - trial.scale * R @ x_m)
+        if offset is not None:
+            goal = _finite_vector(offset, "offset", 3)
+            if np.linalg.norm(goal - mapping.offset) > 10.0:
+                raise ValueError(f"offset must move by at most 10 m at once, got {goal.tolist()}")
+        with self._accounting():
+            self._mapping = mapping
+        if offset is not None:
+            self._offset_goal = goal
+        elif scale is not None:
+            self._offset_goal = None
 
     @command
     def set_elbow_target(self, position) -> None:
@@ -206,7 +197,7 @@ class SettingCommands:
         """
         p = _finite_vector(position, "position", 3)
         slave = self._plant.slave
-        with self._lock, self._accounting():
+        with self._accounting():
             self._elbow_target = slave.base_rotation.T @ (p - slave.base_position)
 
     @command
@@ -219,15 +210,14 @@ class SettingCommands:
         """
         if not isinstance(engaged, bool):
             raise ValueError(f"engaged must be True or False, got {engaged!r}")
-        with self._lock:
-            if engaged == self.clutched:
-                return
-            ev = self._current()
-            if engaged:
-                with self._accounting():
-                    self._hold = (ev.commanded_position.copy(), ev.mapped_wxyz.copy())
-                return
-            self._index_onto(*self._hold)
+        if engaged == self.clutched:
+            return
+        ev = self._current()
+        if engaged:
+            with self._accounting():
+                self._hold = (ev.commanded_position.copy(), ev.mapped_wxyz.copy())
+            return
+        self._index_onto(*self._hold)
 
     def _index_onto(self, x_hold, q_hold) -> None:
         """Re-index the mapping so that the master's pose maps onto ``x_hold, q_hold`` (the

@@ -55,32 +55,30 @@ class WallCommands:
         unknown = sorted(set(fields) - allowed)
         if unknown:
             raise ValueError(f"unknown wall field(s) {unknown}; valid: {sorted(allowed)}")
-        with self._lock:
-            if wall_id not in self._walls:
-                raise ValueError(f"no wall with id {wall_id!r}; walls: {sorted(self._walls)}")
-            old = self._walls[wall_id]
-            if old.is_plane and fields.get("size") is not None:
-                raise ValueError("size: a half-space wall has no size")
-            wall = dataclasses.replace(old, **fields)
-            self.check_wall(wall)
-            with self._accounting():
-                self._walls[wall_id] = wall
-                self._plant.set_wall(self._wall_slot[wall_id], *self._wall_pose(wall))
-                self._rebuild_walls()
-                self._ramp_if_inside(wall_id)
-            return wall
+        if wall_id not in self._walls:
+            raise ValueError(f"no wall with id {wall_id!r}; walls: {sorted(self._walls)}")
+        old = self._walls[wall_id]
+        if old.is_plane and fields.get("size") is not None:
+            raise ValueError("size: a half-space wall has no size")
+        wall = dataclasses.replace(old, **fields)
+        self.check_wall(wall)
+        with self._accounting():
+            self._walls[wall_id] = wall
+            self._plant.set_wall(self._wall_slot[wall_id], *self._wall_pose(wall))
+            self._rebuild_walls()
+            self._ramp_if_inside(wall_id)
+        return wall
 
     @command
     def remove_wall(self, wall_id: int) -> None:
-        with self._lock:
-            if wall_id not in self._walls:
-                raise ValueError(f"no wall with id {wall_id!r}; walls: {sorted(self._walls)}")
-            with self._accounting():
-                self._plant.park_wall(self._wall_slot.pop(wall_id))
-                del self._walls[wall_id]
-                self._faces.pop(wall_id, None)
-                self._wall_ramps.pop(wall_id, None)
-                self._rebuild_walls()
+        if wall_id not in self._walls:
+            raise ValueError(f"no wall with id {wall_id!r}; walls: {sorted(self._walls)}")
+        with self._accounting():
+            self._plant.park_wall(self._wall_slot.pop(wall_id))
+            del self._walls[wall_id]
+            self._faces.pop(wall_id, None)
+            self._wall_ramps.pop(wall_id, None)
+            self._rebuild_walls()
 
     def _check_in_volume(self, point, arm, kind: str, name: str) -> None:
         """Refuse a point (m, world) outside ``arm``'s working volume for ``kind``: the ball
@@ -103,19 +101,19 @@ class WallCommands:
         self._check_in_volume(wall.center, self._plant.slave, "wall", "wall center")
 
     def _add(self, wall: Wall) -> int:
+        """Place ``wall`` in a free slot; returns its id (a command's, the lock held)."""
         self.check_wall(wall)
-        with self._lock:
-            free = sorted(set(range(self._plant.max_walls)) - set(self._wall_slot.values()))
-            if not free:
-                raise ValueError(f"at most {self._plant.max_walls} walls; remove one first")
-            wall_id = self._next_wall_id
-            self._next_wall_id += 1
-            with self._accounting():
-                self._walls[wall_id], self._wall_slot[wall_id] = wall, free[0]
-                self._plant.set_wall(free[0], *self._wall_pose(wall))
-                self._rebuild_walls()
-                self._ramp_if_inside(wall_id)
-            return wall_id
+        free = sorted(set(range(self._plant.max_walls)) - set(self._wall_slot.values()))
+        if not free:
+            raise ValueError(f"at most {self._plant.max_walls} walls; remove one first")
+        wall_id = self._next_wall_id
+        self._next_wall_id += 1
+        with self._accounting():
+            self._walls[wall_id], self._wall_slot[wall_id] = wall, free[0]
+            self._plant.set_wall(free[0], *self._wall_pose(wall))
+            self._rebuild_walls()
+            self._ramp_if_inside(wall_id)
+        return wall_id
 
     @staticmethod
     def _wall_pose(wall: Wall):

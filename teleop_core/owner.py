@@ -33,8 +33,8 @@ WAIT = 0.05  # s a queued command's caller waits before it looks whether the own
 
 def command(method):
     """Mark a ``Teleoperator`` method a command: run at the next tick boundary by the
-    loop's owner if another thread owns it (the caller waits for it), else here under the
-    loop's lock."""
+    loop's owner if another thread owns it (the caller waits for it), else here. Either way
+    it runs with the loop's lock held, so its body takes no lock of its own."""
 
     @functools.wraps(method)
     def run(self, *args, **kwargs):

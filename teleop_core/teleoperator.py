@@ -191,14 +191,13 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership
 
         Walls, gains, modes and the scale are kept; the offset and clutch are re-indexed.
         """
-        with self._lock:
-            self._plant.reset()
-            self._mapping = self._home_mapping(self._mapping.scale)
-            self._stop = None
-            self._wall_ramps.clear()
-            self._rebuild_walls()
-            self._pack_limits()
-            self._reset_operator()
+        self._plant.reset()
+        self._mapping = self._home_mapping(self._mapping.scale)
+        self._stop = None
+        self._wall_ramps.clear()
+        self._rebuild_walls()
+        self._pack_limits()
+        self._reset_operator()
 
     def body_poses(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Copies of every body's world position (nbody, 3) and rotation (nbody, 3, 3), and
