@@ -32,7 +32,7 @@ import numpy as np
 from teleop_core import euler_angles as ea
 from teleop_core import euler_parameters as ep
 from teleop_core import mapping
-from teleop_core.compiled import jit, mm, mm_into, mtv, mv, solve
+from teleop_core.compiled import jit, mm, mtv, solve
 
 __all__ = [
     "EULER_ANGLES",
@@ -96,23 +96,30 @@ def slave_coupling(x_c, q_c, v_c, w_c, x_s, q_s, J_sfr, qd_s, K_p, K_v, orientat
     ``[F_pos; W_c^T F_rot]`` (6,), for the master's side.
     """
     de, W_c, W_s = orientation_error(q_c, q_s, orientation)
-    e = np.empty(6)
-    for i in range(3):
+    n = qd_s.shape[0]
+    e, e_dot, F, on_command, tau = np.empty(6), np.zeros(6), np.empty(6), np.empty(6), np.empty(n)
+    for i in range(6):  # J_sfr qd_s: the slave tool's twist [v_s; w_s]
+        for j in range(n):
+            e_dot[i] += J_sfr[i, j] * qd_s[j]
+    w_s = (e_dot[3], e_dot[4], e_dot[5])
+    for i in range(3):  # e, and e_dot = [v_s - v_c; W_s w_s - W_c w_c]
         e[i], e[3 + i] = x_s[i] - x_c[i], de[i]
-    J_s = np.empty(J_sfr.shape)
-    J_s[:3] = J_sfr[:3]
-    mm_into(W_s, J_sfr[3:], J_s[3:])
-    e_dot = mv(J_s, qd_s)
-    e_dot[:3] -= v_c
-    e_dot[3:] -= mv(W_c, w_c)
-    F = np.empty(6)  # K_p e + K_v e_dot
+        e_dot[i] -= v_c[i]
+        e_dot[3 + i] = 0.0
+        for k in range(3):
+            e_dot[3 + i] += W_s[i, k] * w_s[k] - W_c[i, k] * w_c[k]
     for i in range(6):
         F[i] = K_p[i] * e[i] + K_v[i] * e_dot[i]
-    on_command = np.empty(6)
     on_command[:3] = F[:3]
     on_command[3:] = mtv(W_c, F[3:])
-    tau = mtv(J_s, F)
-    tau *= -1.0  # -J_s^T F
+    # -J_s^T F = -(J_sfr[:3]^T F_pos + J_sfr[3:]^T W_s^T F_rot); with Euler parameters
+    # W_s is W_c, and W_s^T F_rot the moment just sent
+    moment = on_command[3:] if orientation == EULER_PARAMETERS else mtv(W_s, F[3:])
+    for j in range(n):
+        t = 0.0
+        for i in range(3):
+            t += J_sfr[i, j] * F[i] + J_sfr[3 + i, j] * moment[i]
+        tau[j] = -t
     return e, e_dot, F, tau, on_command
 
 
@@ -130,11 +137,12 @@ def master_torque(on_command, G, fix_force, alpha, sR, R_o, J_mfr, hold):
     on_master = np.zeros(6)  # [alpha G^T f + fix_force; alpha m]
     artificial = np.zeros(6)
     if not hold:
-        f = mtv(G, on_command[:3])
         for i in range(3):
-            on_master[i] = alpha * f[i] + fix_force[i]
+            for k in range(3):
+                on_master[i] += alpha * G[k, i] * on_command[k]  # alpha G^T f
+                artificial[i] += sR[k, i] * fix_force[k]  # the walls' force on the master
+            on_master[i] += fix_force[i]
             on_master[3 + i] = alpha * on_command[3 + i]
-        artificial[:3] = mtv(sR, fix_force)
     reflected = mapping.unmap_wrench(on_master, sR, R_o)
     return mtv(J_mfr, reflected), reflected, artificial
 
@@ -228,13 +236,14 @@ def hand(x_des, q_des, x_m, q_m, twist_m, K, B, peak):
     passive spring and damper. The master feels it through ``J_mfr^T`` (eq 23).
     """
     de, W = error_and_W(q_m, q_des)
-    e_h = np.empty(6)
-    e_h[:3] = x_des - x_m
-    e_h[3:] = de
-    force, held_f = held_spring(K[:3] * e_h[:3], peak[0])
-    spring_rot, held_m = held_spring(K[3:] * e_h[3:], 2.0 * peak[1])
+    e_h, spring, damper = np.empty(6), np.empty(6), np.empty(6)
+    for i in range(3):
+        e_h[i], e_h[3 + i] = x_des[i] - x_m[i], de[i]
+    for i in range(6):
+        spring[i], damper[i] = K[i] * e_h[i], -B[i] * twist_m[i]
+    force, held_f = held_spring(spring[:3], peak[0])
+    spring_rot, held_m = held_spring(spring[3:], 2.0 * peak[1])
     moment = mtv(W, spring_rot)
-    damper = -B * twist_m
     share_f = damper_share(force, damper[:3], peak[0])
     share_m = damper_share(moment, damper[3:], peak[1])
     wrench = np.empty(6)  # [force + share_f damper_f; moment + share_m damper_m]

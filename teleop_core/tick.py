@@ -119,13 +119,15 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
         command[C_HOLD] = 1.0
     else:
         x_c, G, fix_force, fix_energy, fix_count = project_walls(
-            x_map, twist[:3].copy(), fixtures[0], fixtures[1], fixtures[2], fixtures[3],
+            x_map, twist[:3], fixtures[0], fixtures[1], fixtures[2], fixtures[3],
             fixtures[4], fixtures[5], alpha, faces, held, active,
         )  # fmt: skip
         command[C_X : C_X + 3] = x_c
         command[C_Q : C_Q + 4] = q_map
-        command[C_V : C_V + 3] = mv(G, twist[:3])
-        command[C_W : C_W + 3] = twist[3:]
+        for i in range(3):  # [G v; w]: the command's velocity, out of the walls as its point
+            command[C_W + i] = twist[3 + i]
+            for k in range(3):
+                command[C_V + i] += G[i, k] * twist[k]
     received = transmit(channel[0], channel[2], 0, command)
 
     # 2. The slave's side, from the command received.
@@ -145,16 +147,17 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     J_elb[:, ints[lo.I_N_ELB] :] = 0.0
     elbow_des = P[lo.P_ELB_DES : lo.P_ELB_DES + 3]
     K_elb = P[lo.P_KELB : lo.P_KELB + 3]
-    tau_null = np.zeros(ns)
+    tau_null = out[lo.O_TAU_NS : lo.O_TAU_NS + ns]
     if int(P[lo.P_REDUNDANCY]) == NULL_SPACE:
-        tau_null = null_space_torque(mtv(J_elb, K_elb * (elbow_des - elbow)), J_sfr, M_s)
+        tau_null[:] = null_space_torque(mtv(J_elb, K_elb * (elbow_des - elbow)), J_sfr, M_s)
         tau_red = tau_null - P[lo.P_KDAMP] * qd_s
     else:  # eq 15 (K_elb is zero when the redundancy is off)
+        tau_null[:] = 0.0
         tau_red = redundancy_torque(J_elb, elbow_des, elbow, K_elb, P[lo.P_KDAMP], qd_s)
     grav_s = _gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_S, ns, P,
                       lo.P_GRAVITY_S, lo.P_MASS_S, lo.P_WEIGHT_S)  # fmt: skip
-    tau_s = grav_s + tau_red
-    tau_s += tau_coupling
+    for j in range(ns):
+        out[lo.O_TAU_S + j] = grav_s[j] + tau_red[j] + tau_coupling[j]
     wrench = transmit(channel[1], channel[2], 1, on_command)
 
     # 3. The master's side, from the wrench received; and the operator's hand.
@@ -166,18 +169,20 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
                                   q_m, mv(J_mfr, qd_m), P[lo.P_KH : lo.P_KH + 6],
                                   P[lo.P_BH : lo.P_BH + 6], P[lo.P_PEAK_H : lo.P_PEAK_H + 2])  # fmt: skip
 
-    out[lo.O_TAU_M : lo.O_TAU_M + nm] = tau_law_m + grav_m
-    out[lo.O_TAU_S : lo.O_TAU_S + ns] = tau_s
-    out[lo.O_TAU_H : lo.O_TAU_H + nm] = mtv(J_mfr, F_hand)
+    for j in range(nm):  # the master's torque, and the hand's on it (J_mfr^T F_hand)
+        out[lo.O_TAU_M + j] = tau_law_m[j] + grav_m[j]
+        out[lo.O_TAU_H + j] = 0.0
+        for i in range(6):
+            out[lo.O_TAU_H + j] += J_mfr[i, j] * F_hand[i]
     out[lo.O_E : lo.O_E + 6], out[lo.O_EDOT : lo.O_EDOT + 6] = e, e_dot
     out[lo.O_FH : lo.O_FH + 6], out[lo.O_EH : lo.O_EH + 6] = F_hand, e_h
     out[lo.O_REFL : lo.O_REFL + 6], out[lo.O_ART : lo.O_ART + 6] = reflected, artificial
     out[lo.O_XMAP : lo.O_XMAP + 3], out[lo.O_QMAP : lo.O_QMAP + 4] = x_map, q_map
-    out[lo.O_EELB : lo.O_EELB + 3] = elbow_des - elbow
+    for i in range(3):
+        out[lo.O_EELB + i] = elbow_des[i] - elbow[i]
     out[lo.O_QDM : lo.O_QDM + nm], out[lo.O_QDS : lo.O_QDS + ns] = qd_m, qd_s
     out[lo.O_XCMD : lo.O_XCMD + 3] = command[C_X : C_X + 3]
     out[lo.O_GRAV_M : lo.O_GRAV_M + nm], out[lo.O_GRAV_S : lo.O_GRAV_S + ns] = grav_m, grav_s
-    out[lo.O_TAU_NS : lo.O_TAU_NS + ns] = tau_null
     out[lo.O_HAND_HELD] = 1.0 if hand_held else 0.0
     out[lo.O_FIX_ENERGY], out[lo.O_FIX_COUNT] = fix_energy, fix_count
     out[lo.O_XM : lo.O_XM + 3], out[lo.O_QM : lo.O_QM + 4] = x_m, q_m
