@@ -26,6 +26,16 @@ O_XM, O_QM, O_XS, O_QS, O_XELB = 140, 143, 147, 150, 154
 O_V = 157  # 4: eq 22's potential terms (J): coupling, hand, elbow, contact (``lyapunov.potential``)
 O_SIZE = 161
 
+# A snapshot's numbers (``teleop_core.state``), after its copy of the tick's output: each
+# arm's tool (m; wxyz), the slave's elbow, the mapped master's pose, the command's point,
+# the elbow's error (m), and the hand's, the reflected and the artificial walls' wrenches
+# (N; N m), all in the world frame (``world.in_world``); the hand's target (m; wxyz), in
+# the world frame already; the arms' kinetic energies (J, ``world.kinetic``). Then, per
+# contact, its point, force, depth, wall row and shape row (``world.numbers``).
+W_XM, W_QM, W_XS, W_QS, W_XELB, W_XMAP, W_QMAP, W_XCMD = 0, 3, 7, 10, 14, 17, 20, 24
+W_EELB, W_FH, W_REFL, W_ART, W_XDES, W_QDES, W_KINETIC, W_SIZE = 27, 30, 36, 42, 48, 51, 55, 57
+C_POINT, C_FORCE, C_DEPTH, C_WALL, C_SHAPE, C_SIZE = 0, 3, 6, 7, 8, 9  # per contact
+
 # The packed limits of ``safety.enforce`` (13 = the master's 6 joints, then the slave's 7).
 L_TAU, L_RATE, L_QD, L_DAMP, L_FORCE = 0, 13, 26, 39, 52
 L_PORT = 53  # 13 weights of the port work, the Lyapunov function's: 1 (master), alpha (slave)

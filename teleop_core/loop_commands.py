@@ -268,7 +268,7 @@ class SettingCommands:
         # motion winding the coupling spring read as energy the law made.
         lim[lo.L_PORT : lo.L_PORT + lo.NM] = 1.0
         lim[lo.L_PORT + lo.NM : lo.L_PORT + lo.NJ] = self._gains.alpha
-        self._limit_pack = lim
+        self._limit_pack, self._bag = lim, None  # the loop's parts anew
         self._hand_peak = np.array([self._limits.hand_force, self._limits.hand_moment])
         setting = self._setting  # and the compiled loop's timing and watchdog settings
         setting[loop.S_T], setting[loop.S_SUBSTEPS] = self._control_period, self._substeps

@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import contextlib
 
-import mujoco
 import numpy as np
 
 from teleop_core import euler_parameters as ep
 from teleop_core import layout as lo
 from teleop_core import run as loop
-from teleop_core import tick
+from teleop_core import tick, world
 from teleop_core.controller import (
     EULER_ANGLES,
     EULER_PARAMETERS,
@@ -23,10 +22,8 @@ from teleop_core.controller import (
     hand_wrench,
 )
 from teleop_core.evaluation import Evaluation as _Evaluation
-from teleop_core.fixtures import ACTIVE_SIZE
 from teleop_core.lyapunov import LyapunovTerms
-from teleop_core.safety import active_limits
-from teleop_core.state import ArmState, State, frozen
+from teleop_core.state import State, frozen
 from teleop_core.walls import Contact
 
 __all__ = ["ORIENTATION_CODES", "REDUNDANCY_CODES", "Snapshots"]
@@ -47,7 +44,7 @@ class Snapshots:
     def _invalidate(self) -> None:
         self._cache = None
         self._ready = False
-        self._params = None
+        self._params = self._bag = None  # the parameters, then the loop's parts, anew
 
     @contextlib.contextmanager
     def _accounting(self):
@@ -63,15 +60,16 @@ class Snapshots:
             self._sensed = True
 
     def _current(self) -> _Evaluation:
-        """The control law evaluated at the current state, computed at most once per tick."""
+        """The control law evaluated at the current state, computed at most once per tick:
+        the compiled loop's own evaluation at the end of its last call, or ``_evaluate``'s
+        into the same buffers (which the loop's next tick then applies as they are)."""
         if self._cache is None:
-            if self._ready:  # the loop's own, evaluated at the end of its last call
-                out = self._outs[1 - int(self._keep[loop.K_PREVIOUS])].copy()
-                walls = self._loop_walls
-                self._cache = self._wrap(out, self._fixture_arrays[1], walls[2], walls[3])
-            else:
+            if not self._ready:
                 self._ensure_sensed()
-                self._cache = self._evaluate()
+                self._evaluate()
+            out = self._outs[1 - int(self._keep[loop.K_PREVIOUS])].copy()
+            walls = self._loop_walls
+            self._cache = self._wrap(out, self._fixture_arrays[1], walls[2], walls[3])
         return self._cache
 
     def _target_in_master_base(self) -> tuple[np.ndarray, np.ndarray]:
@@ -104,18 +102,17 @@ class Snapshots:
             )  # fmt: skip
         return self._params
 
-    def _evaluate(self) -> _Evaluation:
-        """The whole law at this instant, in every mode: one call of ``tick.evaluate``."""
+    def _evaluate(self) -> None:
+        """The whole law at this instant, in every mode: one call of ``tick.evaluate``, into
+        the compiled loop's buffers (this tick's output, the faces held, the active walls)."""
         plant, d = self._plant, self._plant.data
         plant.site_jacobians(self._jac)
         null_space = self._redundancy == "null_space"
         M_s = self._plant.slave.mass_matrix() if null_space else self._no_mass
-        fixtures, ids = self._fixture_arrays
-        k = len(ids)
-        faces = np.array([self._faces.get(i, (-1, 0.0)) for i in ids], dtype=float).reshape(k, 2)
-        held, active = np.zeros((k, 2)), np.zeros((k, ACTIVE_SIZE))
+        fixtures = self._fixture_arrays[0]
+        _, faces, held, active = self._loop_walls[:4]
         previous = self._previous
-        out = np.empty(lo.O_SIZE)
+        out = self._outs[1 - int(self._keep[loop.K_PREVIOUS])]
         channel = self._channel
         tick.evaluate(d.site_xpos, d.site_xmat, d.qvel, d.qpos, self._jac, d.xaxis, d.xanchor,
                       d.subtree_com, d.xipos, d.geom_xpos, d.geom_xmat, M_s, self._ints,
@@ -124,7 +121,7 @@ class Snapshots:
                       (channel.to_slave, channel.to_master, channel.heads),
                       out if previous is None else previous, previous is not None,
                       self._limit_pack, self._control_period, self._stop_scale(), out)  # fmt: skip
-        return self._wrap(out, ids, held, active)
+        self._ready = True
 
     def _wrap(self, out: np.ndarray, ids, held, active) -> _Evaluation:
         """One evaluation's ``out``, artificial walls and contacts as an ``_Evaluation``."""
@@ -145,92 +142,47 @@ class Snapshots:
 
     def _lyapunov(self, ev: _Evaluation, kinetic: bool = True) -> LyapunovTerms:
         """L at ``ev`` (eq 22): the springs' terms as the tick computed them
-        (``lyapunov.potential``), the kinetic ones from the arms' mass matrices now (left 0
-        when not ``kinetic``)."""
+        (``lyapunov.potential``), the kinetic ones from the arms' mass matrices now
+        (``world.kinetic``; left 0 when not ``kinetic``)."""
         kinetic_m = kinetic_s = 0.0
-        if kinetic:  # M qd in one call: the arms are separate trees, M is block-diagonal
-            plant, qd = self._plant, self._qd_full
-            m, s = self._dof_slices  # each arm's dofs (consecutive: ``tick.integers``)
-            qd[m], qd[s] = ev.qd_master, ev.qd_slave
-            M_qd = self._M_qd
-            mujoco.mj_mulM(plant.model, plant.data, M_qd, qd)
-            kinetic_m = 0.5 * float(ev.qd_master @ M_qd[m])
-            kinetic_s = 0.5 * self._gains.alpha * float(ev.qd_slave @ M_qd[s])
+        if kinetic:
+            kinetic_m, kinetic_s = world.kinetic(*self._addresses, ev.out, self._ints,
+                                                 self._gains.alpha, self._qd_full, self._M_qd)  # fmt: skip
         coupling, hand, elbow, contact = ev.out[lo.O_V : lo.O_V + 4].tolist()
         return LyapunovTerms(kinetic_m, kinetic_s, coupling, hand, elbow, contact,
                              ev.fixture_energy)  # fmt: skip
 
     def _snapshot(self, ev: _Evaluation) -> State:
         plant = self._plant
-        master, slave = plant.master, plant.slave
-
-        # Bases fixed in the world: their poses, and whether their axes are the world's.
-        frames = {id(master): master.frame(), id(slave): slave.frame()}
-
-        out = frozen(ev.out)  # the snapshot's own copy: its views below are read-only too
-
-        def world_point(arm, x):
-            p, R, aligned = frames[id(arm)]
-            return _read_only(p + (x if aligned else R @ x))
-
-        def world_pose(arm, x, q):
-            p, R, aligned = frames[id(arm)]
-            wxyz = q if aligned else ep.from_matrix_unchecked(R @ ep.matrix_unchecked(q))
-            return world_point(arm, x), _read_only(wxyz) if not aligned else wxyz
-
-        def world_vector(arm, v):
-            _, R, aligned = frames[id(arm)]
-            return frozen(v) if aligned else _read_only(R @ v)
-
-        def world_wrench(arm, w):
-            _, R, aligned = frames[id(arm)]
-            return w if aligned else _read_only(np.concatenate((R @ w[:3], R @ w[3:])))
-
-        def arm_state(arm, first, qd, x, law, tau, elbow=None):
-            p, q = world_pose(arm, out[x : x + 3], out[x + 3 : x + 7])
-            q_arm = out[lo.O_Q + first : lo.O_Q + first + arm.n]
-            return ArmState(q_arm, out[qd : qd + arm.n], p, q, out[law : law + arm.n], elbow,
-                            out[tau : tau + arm.n])  # fmt: skip
-
-        mapped_p, mapped_q = world_pose(slave, out[lo.O_XMAP : lo.O_XMAP + 3],
-                                       out[lo.O_QMAP : lo.O_QMAP + 4])  # fmt: skip
-        terms = self._lyapunov(ev)
-        contacts = ev.contacts
-        environment = [c.force for c in contacts if self._walls[c.wall_id].kind == "environment"]
-        total = sum(environment, np.zeros(3))  # (np.sum of a list walks its items' attributes)
-        fixtures = tuple(
-            Contact(wall_id, world_point(slave, surface), world_vector(slave, force))
-            for wall_id, _, _, surface, force in ev.fixtures
-        )
+        # the snapshot's own copy of the tick's output, then the same in the world frame,
+        # the kinetic energies and the contacts (``world.numbers``), read-only: the
+        # snapshot's fields are made of it
+        snap = np.empty(lo.O_SIZE + lo.W_SIZE + lo.C_SIZE * ev.count)
+        snap[: lo.O_SIZE] = ev.out
+        world.numbers(*self._addresses, self._parameters(), self._ints, self._gains.alpha,
+                      self._qd_full, self._M_qd, self._contact_buffers, snap)  # fmt: skip
+        w = snap[lo.O_SIZE :]
+        w[lo.W_XDES : lo.W_XDES + 3] = self._target_position
+        w[lo.W_QDES : lo.W_QDES + 4] = self._target_wxyz
+        snap.setflags(write=False)
+        fixtures = ()
+        if ev.fixtures:  # an artificial wall the command presses on, in the world frame
+            p_s, R_s, aligned_s = plant.slave.frame()
+            fixtures = tuple(
+                Contact(wall_id, _read_only(p_s + (surface if aligned_s else R_s @ surface)),
+                        frozen(force) if aligned_s else _read_only(R_s @ force))  # fmt: skip
+                for wall_id, _, _, surface, force in ev.fixtures
+            )
         return State(
+            numbers=snap,
+            names=self._contact_names,
             time=plant.time,
-            master=arm_state(master, 0, lo.O_QDM, lo.O_XM, lo.O_LAW, lo.O_TAU_M),
-            slave=arm_state(slave, master.n, lo.O_QDS, lo.O_XS, lo.O_LAW + master.n, lo.O_TAU_S,
-                            world_point(slave, out[lo.O_XELB : lo.O_XELB + 3])),  # fmt: skip
-            error=out[lo.O_E : lo.O_E + 6],
-            error_rate=out[lo.O_EDOT : lo.O_EDOT + 6],
-            mapped_master_position=mapped_p,
-            mapped_master_wxyz=mapped_q,
-            commanded_position=world_point(slave, out[lo.O_XCMD : lo.O_XCMD + 3]),
-            hand_target_position=frozen(self._target_position),
-            hand_target_wxyz=frozen(self._target_wxyz),
-            hand_wrench=world_wrench(master, out[lo.O_FH : lo.O_FH + 6]),
-            reflected_wrench=world_wrench(master, out[lo.O_REFL : lo.O_REFL + 6]),
-            artificial_wrench=world_wrench(master, out[lo.O_ART : lo.O_ART + 6]),
-            contacts=contacts,
-            contact_depths=ev.contact_depths,
-            contact_geoms=ev.contact_geoms,
-            contact_force=frozen(total),
             artificial_contacts=fixtures,
-            elbow_error=world_vector(slave, out[lo.O_EELB : lo.O_EELB + 3]),
-            lyapunov=terms.total,
-            lyapunov_terms=terms,
             power_in=self._power_in,
             energy_in=self._energy_in,
             clutched=self.clutched,
             orientation=self._orientation,
             redundancy=self._redundancy,
-            limits_active=active_limits(ev.limit_flags),
             safe_stop=self.safe_stop,
             watchdog_excess=self._watchdog.excess,
         )

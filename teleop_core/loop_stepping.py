@@ -8,7 +8,6 @@ A mixin of ``Teleoperator`` (``teleop_core.teleoperator``), which owns the state
 from __future__ import annotations
 
 import dataclasses
-import operator
 
 import numpy as np
 
@@ -16,7 +15,7 @@ from teleop_core import layout as lo
 from teleop_core import run as loop
 from teleop_core.evaluation import Evaluation as _Evaluation
 from teleop_core.plant import WARNING_SCAN
-from teleop_core.safety import look_for_chatter
+from teleop_core.safety import Watchdog, look_for_chatter
 
 __all__ = ["CHATTER", "OFFSET_RATE", "STOP_RAMP", "Stepping", "WATCH_PERIOD"]
 
@@ -42,6 +41,56 @@ class Stepping:
     _rate_limited = _kept(loop.K_RATE, int)  # ticks since the last look the rate limit acted
     _watch_at = _kept(loop.K_WATCH_AT)  # s: the energy watchdog's last look
     _energy_in = _kept(loop.K_ENERGY_IN)  # J the commands put in
+    _energy_since_tick = _kept(loop.K_SINCE)  # J the commands put in since the last tick
+    _power_in = _kept(loop.K_POWER)  # W: the commands' energy in the last tick over T
+    # the loop's buffers hold this instant's law (``_current``), at MuJoCo's kinematics
+    # of this instant (``_ensure_sensed``)
+    _ready = _kept(loop.K_EVALUATED, bool)
+    _sensed = _kept(loop.K_SENSED, bool)
+
+    @property
+    def _stop(self) -> tuple[str, float] | None:
+        """(why, when) of a safe stop, or None; the loop reads when (``K_STOP_AT``)."""
+        return self._stopped
+
+    @_stop.setter
+    def _stop(self, stop: tuple[str, float] | None) -> None:
+        self._stopped = stop
+        self._keep[loop.K_STOP_AT] = np.nan if stop is None else stop[1]
+
+    @property
+    def _previous(self) -> np.ndarray | None:
+        """The last tick's output (the torques applied), in the loop's buffer, or None."""
+        keep = self._keep
+        return self._outs[int(keep[loop.K_PREVIOUS])] if keep[loop.K_HAS_PREVIOUS] else None
+
+    @_previous.setter
+    def _previous(self, out: np.ndarray | None) -> None:
+        keep = self._keep
+        if out is not None:
+            self._outs[int(keep[loop.K_PREVIOUS])] = out
+        keep[loop.K_HAS_PREVIOUS] = float(out is not None)
+
+    @property
+    def _faces(self) -> dict:
+        """Wall id -> (axis, sign) of the face each artificial box holds (in the loop's
+        array, ``_faces_now``)."""
+        faces = self._faces_now
+        return {i: (int(faces[r, 0]), float(faces[r, 1]))
+                for r, i in enumerate(self._fixture_arrays[1]) if faces[r, 0] >= 0}  # fmt: skip
+
+    @_faces.setter
+    def _faces(self, faces: dict) -> None:
+        for r, i in enumerate(self._fixture_arrays[1]):
+            self._faces_now[r] = faces.get(i, (-1, 0.0))
+
+    @property
+    def _watchdog(self) -> Watchdog:
+        return self._energy_watchdog
+
+    @_watchdog.setter
+    def _watchdog(self, watchdog: Watchdog) -> None:
+        self._energy_watchdog, self._bag = watchdog, None  # the loop reads its state
 
     def _build_loop(self, actuate_wrist_roll: bool) -> None:
         """The buffers and settings of the compiled loop (``run.run``) for this plant."""
@@ -53,11 +102,9 @@ class Stepping:
         self._outs, self._keep = np.zeros((2, lo.O_SIZE)), np.zeros(loop.K_SIZE)
         self._M_full, self._M_s = np.zeros((nv, nv)), np.zeros_like(self._no_mass)
         self._qd_full, self._M_qd = np.zeros(nv), np.zeros(nv)  # the snapshot's kinetic energy
-        self._dof_slices = tuple(slice(arm.dof_adr[0], arm.dof_adr[0] + arm.n)
-                                 for arm in (self._plant.master, self._plant.slave))  # fmt: skip
         d, master, slave = self._plant.data, self._plant.master, self._plant.slave
         self._addresses = self._plant.model._address, d._address
-        self._bag, self._bag_parts = None, ()  # the ``run.Loop`` of the last call, and its parts
+        self._bag = None  # the ``run.Loop`` of the last call, until a command changes its parts
         self._setting = np.zeros(loop.S_SIZE)  # ``run.run``'s settings (``S_*``)
         self._setting[loop.S_WATCH_PERIOD], self._setting[loop.S_STOP_RAMP] = WATCH_PERIOD, STOP_RAMP
         self._setting[loop.S_LOOKS], self._setting[loop.S_SHARE] = looks, CHATTER[1]
@@ -95,63 +142,33 @@ class Stepping:
     def _run(self, n: int) -> int:
         """Up to n ticks in one compiled call (``run.run``); returns how many were done. What
         the compiled loop leaves to Python (a reset, a warning, a watchdog's trip) is done
-        here as ``_tick`` does it."""
-        plant, d, keep = self._plant, self._plant.data, self._keep
-        previous = int(keep[loop.K_PREVIOUS])
-        keep[loop.K_CLOCK], keep[loop.K_SCAN] = d.time, plant._scan_countdown
-        keep[loop.K_STOP_AT] = np.nan if self._stop is None else self._stop[1]
-        keep[loop.K_HAS_PREVIOUS] = float(self._previous is not None)
-        keep[loop.K_EVALUATED], keep[loop.K_TRIPS] = 0.0, 0.0
-        if self._previous is not None and not self._previous_in_loop:
-            self._outs[previous] = self._previous
-        ids = self._fixture_arrays[1]
-        walls = self._loop_walls
-        faces, held, active = walls[1], walls[2], walls[3]
-        for r, i in enumerate(ids):
-            faces[r] = self._faces.get(i, (-1, 0.0))
-        ev = self._cache
-        if self._ready:  # the last call's own evaluation of this instant, in its buffers
-            keep[loop.K_EVALUATED] = 1.0
-        elif ev is not None and self._sensed:  # this instant's law, evaluated already: as is
-            self._outs[1 - previous] = ev.out
-            for r, i in enumerate(ids):
-                held[r] = ev.faces.get(i, (-1, 0.0))
-            keep[loop.K_EVALUATED] = 1.0
-        parts = (self._loop_arrays, walls, self._ints, self._parameters(), self._limit_pack,
-                 self._setting, keep, self._outs, self._watchdog.state, self._chatter)
-        if self._bag is None or not all(map(operator.is_, parts, self._bag_parts)):
-            self._bag, self._bag_parts = loop.Loop(*parts), parts  # after a command: anew
+        here as ``_tick`` does it. The loop's state is in its arrays already (``_kept``):
+        nothing is copied in or out."""
+        if self._bag is None:  # after a command: the loop's parts anew
+            self._bag = loop.Loop(self._loop_arrays, self._loop_walls, self._ints,
+                                  self._parameters(), self._limit_pack, self._setting,
+                                  self._keep, self._outs, self._watchdog.state, self._chatter,
+                                  self._plant.counters)  # fmt: skip
         done, event = loop.run(n, *self._addresses, self._bag)
-        plant._scan_countdown = int(keep[loop.K_SCAN])
-        if ids:
-            self._faces = {i: (int(faces[r, 0]), float(faces[r, 1])) for r, i in enumerate(ids)
-                           if faces[r, 0] >= 0}  # fmt: skip
-        previous = int(keep[loop.K_PREVIOUS])
-        if keep[loop.K_HAS_PREVIOUS] > 0.0:
-            self._previous = self._outs[previous]  # the loop's own: written again next call
-            self._previous_in_loop = True
         if done:
-            plant._clock = float(keep[loop.K_CLOCK])
-            self._power_in = self._energy_since_tick / self._control_period if done == 1 else 0.0
-            self._energy_since_tick = 0.0
-        self._cache = None
-        # the next tick's law, evaluated by the loop at its end (or for the watchdog's look):
-        # wrapped when read (``_current``)
-        self._ready = self._sensed = keep[loop.K_EVALUATED] > 0.0
+            self._cache = None
+        if event == loop.DONE:
+            return done
         if event == loop.SENSED:  # MuJoCo reset its data as it sensed: Python's tick sees it
             self._tick()
             return done + 1
         if event == loop.ADVANCED:  # MuJoCo reset or warned after the physics of a tick
-            ev = self._wrap(self._outs[1 - previous].copy(), ids, held, active)
-            self._after_advance(ev, plant.advanced(keep[loop.K_CLOCK] + self._substeps
+            plant, walls = self._plant, self._loop_walls
+            out = self._outs[1 - int(self._keep[loop.K_PREVIOUS])].copy()
+            ev = self._wrap(out, self._fixture_arrays[1], walls[2], walls[3])
+            self._after_advance(ev, plant.advanced(plant._clock + self._substeps
                                                    * plant.model.opt.timestep))  # fmt: skip
             return done + 1
-        if event == loop.TRIPPED:
-            trips = int(keep[loop.K_TRIPS])
-            if trips & loop.TRIP_ENERGY:
-                self._stop_energy()
-            if trips & loop.TRIP_CHATTER:
-                self._stop_chatter()
+        trips = int(self._keep[loop.K_TRIPS])  # TRIPPED
+        if trips & loop.TRIP_ENERGY:
+            self._stop_energy()
+        if trips & loop.TRIP_CHATTER:
+            self._stop_chatter()
         return done
 
     def _after_advance(self, ev: _Evaluation, trouble: str | None) -> None:
@@ -164,7 +181,7 @@ class Stepping:
                       " the control period, then resume or reset")  # fmt: skip
         self._faces = ev.faces
         self._rate_limited += ev.limit_flags & lo.LIMIT_TORQUE_RATE > 0
-        self._previous, self._previous_in_loop = ev.out, False
+        self._previous = ev.out
         self._cache = None
         self._ready = self._sensed = False
         self._port_work += ev.port_work  # the tick before's, now that its motion is known

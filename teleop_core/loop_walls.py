@@ -14,6 +14,7 @@ import numpy as np
 from teleop_core.evaluation import Shapes, WallBoxes
 from teleop_core.fixtures import ACTIVE_SIZE, Fixture, FixtureArrays
 from teleop_core.owner import command
+from teleop_core.state import ContactNames
 from teleop_core.walls import Wall
 
 __all__ = ["GUARD_DAMPING", "WALL_RAMP", "WORKING_VOLUME", "WallCommands"]
@@ -76,7 +77,6 @@ class WallCommands:
         with self._accounting():
             self._plant.park_wall(self._wall_slot.pop(wall_id))
             del self._walls[wall_id]
-            self._faces.pop(wall_id, None)
             self._wall_ramps.pop(wall_id, None)
             self._rebuild_walls()
 
@@ -145,6 +145,8 @@ class WallCommands:
                               for _, w in walls], dtype=float).reshape(-1, shapes.size),
         )  # fmt: skip
         shapes, boxes = self._shapes, self._wall_boxes
+        environment = tuple(w.kind == "environment" for _, w in walls)
+        self._contact_names = ContactNames(tuple(boxes.ids), environment, tuple(self._geom_names))
         self._shape_args = (shapes.geoms, shapes.half_length, shapes.radius, shapes.moving)
         self._wall_args = (boxes.center, boxes.rotation, boxes.half, boxes.stiffness,
                            boxes.damping, boxes.covers)  # fmt: skip
@@ -162,6 +164,7 @@ class WallCommands:
             for wall_id, w in self._walls.items()
             if w.kind == "artificial"
         )
+        faces = self._faces if hasattr(self, "_faces_now") else {}  # carried over, by wall id
         self._fixture_arrays = (FixtureArrays.of(self._fixtures),
                                 [f.wall_id for f in self._fixtures])  # fmt: skip
         k, channel = len(self._fixtures), self._channel
@@ -170,6 +173,7 @@ class WallCommands:
                             np.zeros((k, ACTIVE_SIZE)), self._shape_args, self._wall_args,
                             self._contact_buffers,
                             (channel.to_slave, channel.to_master, channel.heads))  # fmt: skip
+        self._faces, self._bag = faces, None  # the loop's parts anew
 
     def _ramp(self, wall_id: int) -> float:
         """How far a wall placed into the slave has ramped its stiffness in (0 to 1)."""

@@ -25,6 +25,7 @@ __all__ = ["Arm", "Plant", "actuate"]
 WALL_GROUP = 5  # wall boxes: geometry for distance queries only, never drawn or collided
 SENTINEL = 1.0  # kept in MuJoCo's userdata[0], which its resets zero
 WARNING_SCAN = 10  # ``Plant.advance`` reads MuJoCo's warning counters every this many calls
+CLOCK, SCAN = 0, 1  # ``Plant.counters``: the clock, the calls left to the next warning scan
 WARNINGS = {  # mjtWarning, in MuJoCo's words; {} is the DOF, actuator or count it names
     int(mujoco.mjtWarning.mjWARN_INERTIA): "inertia matrix too close to singular at DOF {}",
     int(mujoco.mjtWarning.mjWARN_CONTACTFULL): "too many contacts ({})",
@@ -68,8 +69,9 @@ class Plant:
         self._fromto = np.zeros(6)
         self._qpos_before = np.zeros(self.model.nq)
         self._qpos, self._userdata = self.data.qpos, self.data.userdata  # views, read per tick
-        self._scan_countdown = WARNING_SCAN
-        self._clock = 0.0  # s: the time MuJoCo's data should be at
+        # [the time (s) MuJoCo's data should be at, ``advance`` calls to the next warning
+        # scan]: in one array, which the compiled loop (``teleop_core.run``) counts on too
+        self.counters = np.array([0.0, WARNING_SCAN])  # at ``CLOCK``, ``SCAN``
         self._report: str | None = None  # what went wrong, until ``advance`` returns it
         self._keep_walls()
         self.reset()
@@ -77,6 +79,22 @@ class Plant:
     def _keep_walls(self) -> None:
         """Remember where the walls are, to put them back if MuJoCo resets its data."""
         self._mocap = self.data.mocap_pos.copy(), self.data.mocap_quat.copy()
+
+    @property
+    def _clock(self) -> float:
+        return float(self.counters[CLOCK])
+
+    @_clock.setter
+    def _clock(self, time: float) -> None:
+        self.counters[CLOCK] = time
+
+    @property
+    def _scan_countdown(self) -> int:
+        return int(self.counters[SCAN])
+
+    @_scan_countdown.setter
+    def _scan_countdown(self, calls: int) -> None:
+        self.counters[SCAN] = calls
 
     @property
     def max_walls(self) -> int:

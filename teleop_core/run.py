@@ -26,16 +26,19 @@ from numba.experimental import structref
 from teleop_core import layout as lo
 from teleop_core.compiled import jit
 from teleop_core.mjc import mj_fullM, mj_jacSite, mj_step, mj_step1, mj_step2
-from teleop_core.plant import SENTINEL, actuate
+from teleop_core.plant import CLOCK, SCAN, SENTINEL, actuate
 from teleop_core.safety import look_for_chatter, stop_scale, watch
 from teleop_core.tick import NULL_SPACE, evaluate
 
 __all__ = ["ADVANCED", "DONE", "SENSED", "TRIPPED", "Loop", "run"]
 
 DONE, SENSED, ADVANCED, TRIPPED = 0, 1, 2, 3
-# ``keep``: what the loop carries from tick to tick (float64)
-K_CLOCK, K_PORT, K_RATE, K_WATCH_AT, K_STOP_AT, K_ENERGY_IN, K_SCAN, K_HAS_PREVIOUS = range(8)
-K_EVALUATED, K_PREVIOUS, K_TRIPS, K_SIZE = 8, 9, 10, 11
+# ``keep``: what the loop carries from tick to tick (float64), and the only copy of it:
+# ``Teleoperator`` reads and writes these in place (``loop_stepping``), so a call copies
+# nothing in or out; the clock and the warning scan's countdown are the plant's
+# (``Plant.counters``)
+K_PORT, K_RATE, K_WATCH_AT, K_STOP_AT, K_ENERGY_IN, K_HAS_PREVIOUS, K_EVALUATED = range(7)
+K_PREVIOUS, K_TRIPS, K_SENSED, K_POWER, K_SINCE, K_SIZE = 7, 8, 9, 10, 11, 12
 # ``setting``: what it reads (float64)
 S_T, S_SUBSTEPS, S_TIMESTEP, S_WATCH, S_WATCH_PERIOD, S_STOP_RAMP, S_LOOKS, S_SHARE = range(8)
 S_SCAN_EVERY, S_DRIVE_PASSIVE, S_SIZE = 8, 9, 10
@@ -51,12 +54,12 @@ class LoopType(types.StructRef):
 class Loop(structref.StructRefProxy):
     """Everything ``run`` reads and writes, in one object, so that a call of ``run`` hands
     numba one argument to unbox rather than some forty arrays (3 us, not 25):
-    ``Loop(arrays, walls, ints, P, lim, setting, keep, outs, watchdog, chatter)``, as
-    ``run`` describes them."""
+    ``Loop(arrays, walls, ints, P, lim, setting, keep, outs, watchdog, chatter,
+    counters)``, as ``run`` describes them."""
 
 
 structref.define_proxy(Loop, LoopType, ["arrays", "walls", "ints", "P", "lim", "setting", "keep",
-                                        "outs", "watchdog", "chatter"])  # fmt: skip
+                                        "outs", "watchdog", "chatter", "counters"])  # fmt: skip
 
 
 @jit
@@ -101,16 +104,18 @@ def run(n, m, d, bag):
     ``tick.evaluate``; ``outs`` (2, O_SIZE): this tick's and the last's output, the last
     at ``keep[K_PREVIOUS]``; ``watchdog`` ``safety.Watchdog.state``; ``chatter`` the limit
     watchdog's history; ``ints``, ``P``, ``lim`` as ``tick.evaluate`` reads them;
-    ``setting`` (``S_*``) and ``keep`` (``K_*``).
+    ``setting`` (``S_*``), ``keep`` (``K_*``) and ``counters`` (``Plant.counters``).
     """
     arrays, walls, ints, P, lim = bag.arrays, bag.walls, bag.ints, bag.P, bag.lim
     setting, keep, outs, watchdog, chatter = bag.setting, bag.keep, bag.outs, bag.watchdog, bag.chatter
+    counters = bag.counters
     (_, _, _, qpos, _, _, _, _, _, _, ctrl, qfrc_applied, userdata, warnings, qpos_before, jac,
      M_full, M_s, dofs_m, motors_m, dofs_s, motors_s) = arrays  # fmt: skip
     _, faces, held, _, _, _, _, _ = walls  # the rest is the law's (``_law``)
     nv, s0, ns = M_full.shape[0], ints[lo.I_DOF_S], ints[lo.I_N_S]
     null_space = int(P[lo.P_REDUNDANCY]) == NULL_SPACE
     T, substeps = setting[S_T], int(setting[S_SUBSTEPS])
+    keep[K_TRIPS] = 0.0
     for i in range(n):
         previous = int(keep[K_PREVIOUS])
         out, last = outs[1 - previous], outs[previous]
@@ -118,7 +123,8 @@ def run(n, m, d, bag):
             _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space)
             if userdata[0] != SENTINEL:
                 return i, SENSED
-            scale = stop_scale(keep[K_CLOCK], keep[K_STOP_AT], setting[S_STOP_RAMP])
+            keep[K_SENSED] = 1.0
+            scale = stop_scale(counters[CLOCK], keep[K_STOP_AT], setting[S_STOP_RAMP])
             _law(arrays, walls, ints, P, lim, T, last, keep[K_HAS_PREVIOUS] > 0.0, scale, out)
         keep[K_EVALUATED] = 0.0
         actuate(out, ctrl, qfrc_applied, dofs_m, motors_m, dofs_s, motors_s,
@@ -127,20 +133,22 @@ def run(n, m, d, bag):
         mj_step2(m, d)
         for _ in range(substeps - 1):
             mj_step(m, d)
-        scan = keep[K_SCAN] - 1.0
+        keep[K_SENSED] = 0.0
+        scan = counters[SCAN] - 1.0
         if userdata[0] != SENTINEL or (scan <= 0.0 and warnings.any()):
             return i, ADVANCED  # the physics is done; Python finishes the tick
-        keep[K_SCAN] = scan if scan > 0.0 else setting[S_SCAN_EVERY]
+        counters[SCAN] = scan if scan > 0.0 else setting[S_SCAN_EVERY]
         for _ in range(substeps):  # MuJoCo's clock, added up as MuJoCo adds it
-            keep[K_CLOCK] += setting[S_TIMESTEP]
+            counters[CLOCK] += setting[S_TIMESTEP]
         # the tick's bookkeeping
+        keep[K_POWER], keep[K_SINCE] = keep[K_SINCE] / T, 0.0  # the commands' power in it
         faces[:, :] = held
         if int(out[lo.O_FLAGS]) & lo.LIMIT_TORQUE_RATE:
             keep[K_RATE] += 1.0
         keep[K_PREVIOUS] = 1 - previous
         keep[K_HAS_PREVIOUS] = 1.0
         keep[K_PORT] += out[lo.O_PORT]
-        clock = keep[K_CLOCK]
+        clock = counters[CLOCK]
         if (np.isnan(keep[K_STOP_AT]) and setting[S_WATCH] > 0.0
                 and clock - keep[K_WATCH_AT] >= setting[S_WATCH_PERIOD] - 1e-12):  # fmt: skip
             dt = clock - keep[K_WATCH_AT]
@@ -150,6 +158,7 @@ def run(n, m, d, bag):
             _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space)
             if userdata[0] != SENTINEL:
                 return i + 1, SENSED
+            keep[K_SENSED] = 1.0
             _law(arrays, walls, ints, P, lim, T, out, True, 1.0, nxt)
             keep[K_EVALUATED] = 1.0
             v = lo.O_V  # the springs' energy at that state (eq 22's potential terms)
@@ -174,7 +183,8 @@ def run(n, m, d, bag):
         previous = int(keep[K_PREVIOUS])
         _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space)
         if userdata[0] == SENTINEL:
-            scale = stop_scale(keep[K_CLOCK], keep[K_STOP_AT], setting[S_STOP_RAMP])
+            keep[K_SENSED] = 1.0
+            scale = stop_scale(counters[CLOCK], keep[K_STOP_AT], setting[S_STOP_RAMP])
             _law(arrays, walls, ints, P, lim, T, outs[previous], True, scale, outs[1 - previous])
             keep[K_EVALUATED] = 1.0
     return n, DONE

@@ -2,20 +2,31 @@
 
 Positions are in the world frame (m), orientations wxyz, wrenches ``[force (N);
 moment (N m)]`` in world axes. The error ``e`` is in the slave's base frame, where
-the paper takes it (after the workspace mapping). Arrays are read-only copies: a
-snapshot is safe to keep while the simulation runs on.
+the paper takes it (after the workspace mapping). Arrays are read-only: a snapshot is
+safe to keep while the simulation runs on.
+
+A snapshot's numbers are one read-only array, its own copy of the tick's output
+(``layout.O_*``) followed by the same in the world frame, the kinetic energies and the
+contacts (``layout.W_*``, ``layout.C_*``); each field computed from them (an array, the
+contacts, the Lyapunov terms) is made the first time it is read, from that copy. Building
+a snapshot is then one copy and one compiled pass (``world.numbers``), whatever a
+reader reads of it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
+from teleop_core import layout as lo
 from teleop_core.lyapunov import LyapunovTerms
+from teleop_core.safety import active_limits
 from teleop_core.walls import Contact
 
-__all__ = ["ArmState", "State", "frozen"]
+__all__ = ["ARM_ROWS", "ArmRows", "ArmState", "ContactNames", "State", "frozen"]
 
 
 def frozen(a) -> np.ndarray:
@@ -25,48 +36,159 @@ def frozen(a) -> np.ndarray:
     return out
 
 
+W = lo.O_SIZE  # where the world-frame rows (``layout.W_*``) start in a snapshot's numbers
+
+
+def _view(start: int, size: int):
+    """A field of a snapshot: ``size`` numbers from ``start``, a read-only view."""
+    return cached_property(lambda self: self.numbers[start : start + size])
+
+
+def _arm_view(name: str):
+    """An arm's field: its rows (``ArmRows``) in the snapshot's numbers, a read-only view."""
+
+    def read(self):
+        start, size = getattr(self.rows, name)
+        return None if size == 0 else self.numbers[start : start + size]
+
+    return cached_property(read)
+
+
+class ArmRows(NamedTuple):
+    """Where one arm's fields are in a snapshot's numbers: (start, size) each, size 0 for a
+    field it has not."""
+
+    q: tuple[int, int]
+    qd: tuple[int, int]
+    tool_position: tuple[int, int]
+    tool_wxyz: tuple[int, int]
+    torque: tuple[int, int]
+    elbow_position: tuple[int, int]
+    applied_torque: tuple[int, int]
+
+
+def _rows(first: int, n: int, qd: int, x: int, q: int, law: int, tau: int, elbow: int) -> ArmRows:
+    return ArmRows((lo.O_Q + first, n), (qd, n), (W + x, 3), (W + q, 4), (law, n),
+                   (W + elbow, 3 if elbow >= 0 else 0), (tau, n))  # fmt: skip
+
+
+ARM_ROWS = (  # the master's, then the slave's (``tick.evaluate`` lays out a 6- and a 7-joint arm)
+    _rows(0, lo.NM, lo.O_QDM, lo.W_XM, lo.W_QM, lo.O_LAW, lo.O_TAU_M, -1),
+    _rows(lo.NM, lo.NS, lo.O_QDS, lo.W_XS, lo.W_QS, lo.O_LAW + lo.NM, lo.O_TAU_S, lo.W_XELB),
+)
+
+
 @dataclass(frozen=True)
 class ArmState:
-    q: np.ndarray  # (n,) rad
-    qd: np.ndarray  # (n,) rad/s
-    tool_position: np.ndarray  # (3,) m, world
-    tool_wxyz: np.ndarray  # (4,)
-    torque: np.ndarray  # (n,) N m, the control law's command, before the limits
-    elbow_position: np.ndarray | None = None  # (3,) m, world; slave only
-    applied_torque: np.ndarray | None = None  # (n,) N m, what the motors apply: after the
-    # limits (teleop_core.safety) and, in a safe stop, the stop's ramp and damping
+    """One arm at a snapshot's instant; its fields are views of the snapshot's numbers."""
+
+    numbers: np.ndarray  # the snapshot's numbers (read-only)
+    rows: ArmRows  # where this arm's fields are in them
+
+    q = _arm_view("q")  # (n,) rad
+    qd = _arm_view("qd")  # (n,) rad/s
+    tool_position = _arm_view("tool_position")  # (3,) m, world
+    tool_wxyz = _arm_view("tool_wxyz")  # (4,)
+    torque = _arm_view("torque")  # (n,) N m, the control law's command, before the limits
+    elbow_position = _arm_view("elbow_position")  # (3,) m, world; slave only (None: master)
+    # (n,) N m, what the motors apply: after the limits (teleop_core.safety) and, in a
+    # safe stop, the stop's ramp and damping
+    applied_torque = _arm_view("applied_torque")
+
+    def __repr__(self) -> str:
+        return f"ArmState(tool_position={self.tool_position}, q={self.q})"
+
+
+class ContactNames(NamedTuple):
+    """What a snapshot's contacts name, by the rows the contact kernel numbers them with."""
+
+    walls: tuple[int, ...]  # the wall id of each wall row
+    environment: tuple[bool, ...]  # whether each wall row is an environment wall
+    geoms: tuple[str, ...]  # the slave geom of each shape row
 
 
 @dataclass(frozen=True)
 class State:
+    numbers: np.ndarray = field(repr=False)  # read-only: what the fields below are made of
+    names: ContactNames = field(repr=False)  # what its contacts' rows name
     time: float  # s, simulated
-    master: ArmState
-    slave: ArmState
-    error: np.ndarray  # (6,) e = [x_s - x_m' (m); de], slave base frame
-    error_rate: np.ndarray  # (6,) e_dot
-    mapped_master_position: np.ndarray  # (3,) m, world: the master's tool mapped to the slave site
-    mapped_master_wxyz: np.ndarray  # (4,)
-    commanded_position: np.ndarray  # (3,) m, world: the mapped master moved out of artificial walls
-    hand_target_position: np.ndarray  # (3,) m, world: x_des
-    hand_target_wxyz: np.ndarray  # (4,)
-    hand_wrench: np.ndarray  # (6,) what the hand applies to the master, at its tool
-    reflected_wrench: np.ndarray  # (6,) what the master applies to the operator's hand
-    artificial_wrench: np.ndarray  # (6,) the artificial walls' part of reflected_wrench
-    contacts: tuple[Contact, ...]  # every slave-wall contact: (wall_id, point, force); an
-    # artificial wall's contacts are its guard on the slave
-    contact_depths: tuple[float, ...]  # m, the penetration of each contact
-    contact_geoms: tuple[str, ...]  # the slave geom of each contact
-    contact_force: np.ndarray  # (3,) N, the sum of the environment walls' forces on the slave
     artificial_contacts: tuple[Contact, ...]  # (wall_id, surface point, wall force N) per
     # artificial wall the command presses on; the operator feels force_ratio times it
-    elbow_error: np.ndarray  # (3,) m, x_elb_des - x_elb
-    lyapunov: float  # J, eq 22 + 28
-    lyapunov_terms: LyapunovTerms
     power_in: float  # W, put in by moving the hand target over the last tick
     energy_in: float  # J, put in since the start (or the last reset)
     clutched: bool = False
     orientation: str = "euler_parameters"
     redundancy: str = "elbow"
-    limits_active: tuple[str, ...] = ()  # the limits acting now (``teleop_core.safety``)
     safe_stop: str | None = None  # why the loop is safe-stopped, or None while it runs
     watchdog_excess: float = 0.0  # J the loop has made that it was not given, lately
+
+    master = cached_property(lambda self: ArmState(self.numbers, ARM_ROWS[0]))
+    slave = cached_property(lambda self: ArmState(self.numbers, ARM_ROWS[1]))
+    error = _view(lo.O_E, 6)  # (6,) e = [x_s - x_m' (m); de], slave base frame
+    error_rate = _view(lo.O_EDOT, 6)  # (6,) e_dot
+    # (3,) m, world: the master's tool mapped to the slave site; its (4,) wxyz
+    mapped_master_position = _view(W + lo.W_XMAP, 3)
+    mapped_master_wxyz = _view(W + lo.W_QMAP, 4)
+    # (3,) m, world: the mapped master moved out of artificial walls
+    commanded_position = _view(W + lo.W_XCMD, 3)
+    hand_target_position = _view(W + lo.W_XDES, 3)  # (3,) m, world: x_des
+    hand_target_wxyz = _view(W + lo.W_QDES, 4)  # (4,)
+    hand_wrench = _view(W + lo.W_FH, 6)  # (6,) what the hand applies to the master, at its tool
+    reflected_wrench = _view(W + lo.W_REFL, 6)  # (6,) what the master applies to the operator's hand
+    artificial_wrench = _view(W + lo.W_ART, 6)  # (6,) the artificial walls' part of reflected_wrench
+    elbow_error = _view(W + lo.W_EELB, 3)  # (3,) m, x_elb_des - x_elb
+
+    @cached_property
+    def _contact_rows(self) -> np.ndarray:
+        """(k, ``layout.C_SIZE``): each contact's point, force, depth, wall and shape rows."""
+        start = W + lo.W_SIZE
+        return self.numbers[start:].reshape(-1, lo.C_SIZE)
+
+    @cached_property
+    def contacts(self) -> tuple[Contact, ...]:
+        """Every slave-wall contact: (wall_id, point m, force N on the slave), world; an
+        artificial wall's contacts are its guard on the slave."""
+        walls = self.names.walls
+        return tuple(Contact(walls[int(c[lo.C_WALL])], c[lo.C_POINT : lo.C_POINT + 3],
+                             c[lo.C_FORCE : lo.C_FORCE + 3]) for c in self._contact_rows)  # fmt: skip
+
+    @cached_property
+    def contact_depths(self) -> tuple[float, ...]:
+        """m, the penetration of each contact."""
+        return tuple(self._contact_rows[:, lo.C_DEPTH].tolist())
+
+    @cached_property
+    def contact_geoms(self) -> tuple[str, ...]:
+        """The slave geom of each contact."""
+        return tuple(self.names.geoms[int(k)] for k in self._contact_rows[:, lo.C_SHAPE])
+
+    @cached_property
+    def contact_force(self) -> np.ndarray:
+        """(3,) N, the sum of the environment walls' forces on the slave."""
+        total = np.zeros(3)
+        for c in self._contact_rows:
+            if self.names.environment[int(c[lo.C_WALL])]:
+                total += c[lo.C_FORCE : lo.C_FORCE + 3]
+        total.setflags(write=False)
+        return total
+
+    @cached_property
+    def lyapunov_terms(self) -> LyapunovTerms:
+        """Eq 22's terms (J) at this instant (``lyapunov.LyapunovTerms``)."""
+        n, k = self.numbers, W + lo.W_KINETIC
+        return LyapunovTerms(float(n[k]), float(n[k + 1]), *n[lo.O_V : lo.O_V + 4].tolist(),
+                             float(n[lo.O_FIX_ENERGY]))  # fmt: skip
+
+    @cached_property
+    def lyapunov(self) -> float:
+        """J, eq 22 + 28: the sum of ``lyapunov_terms``."""
+        return self.lyapunov_terms.total
+
+    @cached_property
+    def limits_active(self) -> tuple[str, ...]:
+        """The limits acting now (``teleop_core.safety``)."""
+        return active_limits(int(self.numbers[lo.O_FLAGS]))
+
+    def __repr__(self) -> str:
+        return (f"State(time={self.time}, lyapunov={self.lyapunov}, error={self.error}, "
+                f"contacts={len(self.contacts)}, safe_stop={self.safe_stop!r})")  # fmt: skip

@@ -209,7 +209,9 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership
 
     def step(self, n: int = 1) -> None:
         """Run n control ticks (n * control_period of simulated time)."""
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+        if n.__class__ is not int and (isinstance(n, bool) or not isinstance(n, np.integer)):
+            raise ValueError(f"n must be a non-negative integer, got {n!r}")
+        if n < 0:
             raise ValueError(f"n must be a non-negative integer, got {n!r}")
         left, mine = int(n), self._owner == threading.get_ident()
         while left > 0:
@@ -266,7 +268,6 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership
         self._params: np.ndarray | None = None  # tick.pack(...), rebuilt after a command
         self._sensed = False
         self._previous: np.ndarray | None = None  # the last tick's out: the torques applied
-        self._previous_in_loop = False  # whether it is the compiled loop's own buffer
         self._port_work = 0.0  # J the virtual elements did on the arms (``safety.enforce``)
         self._watchdog.rearm()
         self._chatter[:] = 0.0
