@@ -80,21 +80,10 @@ class Plant:
         """Remember where the walls are, to put them back if MuJoCo resets its data."""
         self._mocap = self.data.mocap_pos.copy(), self.data.mocap_quat.copy()
 
-    @property
-    def _clock(self) -> float:
-        return float(self.counters[CLOCK])
-
-    @_clock.setter
-    def _clock(self, time: float) -> None:
-        self.counters[CLOCK] = time
-
-    @property
-    def _scan_countdown(self) -> int:
-        return int(self.counters[SCAN])
-
-    @_scan_countdown.setter
-    def _scan_countdown(self, calls: int) -> None:
-        self.counters[SCAN] = calls
+    _clock = property(lambda self: float(self.counters[CLOCK]),
+                      lambda self, time: self.counters.__setitem__(CLOCK, time))  # fmt: skip
+    _scan_countdown = property(lambda self: int(self.counters[SCAN]),
+                               lambda self, calls: self.counters.__setitem__(SCAN, calls))  # fmt: skip
 
     @property
     def max_walls(self) -> int:
