@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from teleop_core import euler_parameters as ep
-from teleop_core.compiled import jit, mm, mm_into, mv
+from teleop_core.compiled import jit, mm
 
 __all__ = ["DEFAULT_SCALE", "WorkspaceMapping", "map_pose", "unmap_wrench"]
 
@@ -101,17 +101,19 @@ class WorkspaceMapping:
 
 
 @jit
-def map_pose(x_m, R_m, J_mfr, qd_m, offset, sR, R_o, R_tool):
-    """The master's tool in the slave's workspace: ``x' = o + s R_o x``, ``R' = R_o R R_t``,
-    the Jacobian's rows ``s R_o`` and ``R_o``; returns ``(x', R', q', J', twist' = J' qd)``
-    (``q'`` the canonical Euler parameters of ``R'``)."""
-    x = mv(sR, x_m)
-    x += offset
+def map_pose(x_m, R_m, twist_m, offset, sR, R_o, R_tool):
+    """The master's tool in the slave's workspace: ``x' = o + s R_o x``, ``R' = R_o R R_t``
+    and the tool's twist ``[v; w]`` as ``[s R_o v; R_o w]`` (the Jacobian's rows of
+    ``WorkspaceMapping.jacobian`` times ``qd``); returns ``(x', R', q', twist')`` (``q'``
+    the canonical Euler parameters of ``R'``)."""
+    x, twist = offset.copy(), np.zeros(6)
+    for i in range(3):
+        for k in range(3):
+            x[i] += sR[i, k] * x_m[k]
+            twist[i] += sR[i, k] * twist_m[k]
+            twist[3 + i] += R_o[i, k] * twist_m[3 + k]
     R = mm(mm(R_o, R_m), R_tool)
-    J = np.empty(J_mfr.shape)
-    mm_into(sR, J_mfr[:3], J[:3])
-    mm_into(R_o, J_mfr[3:], J[3:])
-    return x, R, ep.from_matrix_unchecked(R), J, mv(J, qd_m)
+    return x, R, ep.from_matrix_unchecked(R), twist
 
 
 @jit

@@ -108,8 +108,9 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     x_m, R_m, J_mfr = _arm_pose(site_xpos, site_xmat, jac, ints[lo.I_SITE_M], 0, m0, nm, P,
                                 lo.P_BASE_M, lo.P_ROT_M, lo.P_ALIGNED_M)  # fmt: skip
     q_m = from_matrix_unchecked(R_m)
-    x_map, _, q_map, _, twist = map_pose(x_m, R_m, J_mfr, qd_m, P[lo.P_OFFSET : lo.P_OFFSET + 3],
-                                         sR, R_o, P[lo.P_RT : lo.P_RT + 9].reshape(3, 3))  # fmt: skip
+    twist_m = mv(J_mfr, qd_m)  # the master tool's [v; w], its base frame
+    x_map, _, q_map, twist = map_pose(x_m, R_m, twist_m, P[lo.P_OFFSET : lo.P_OFFSET + 3], sR,
+                                      R_o, P[lo.P_RT : lo.P_RT + 9].reshape(3, 3))  # fmt: skip
     command = np.zeros(COMMAND_SIZE)
     hold = P[lo.P_HOLD] > 0.0
     if hold:
@@ -166,7 +167,7 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     grav_m = _gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_M, nm, P,
                       lo.P_GRAVITY_M, lo.P_MASS_M, lo.P_WEIGHT_M)  # fmt: skip
     F_hand, e_h, hand_held = hand(P[lo.P_XDES : lo.P_XDES + 3], P[lo.P_QDES : lo.P_QDES + 4], x_m,
-                                  q_m, mv(J_mfr, qd_m), P[lo.P_KH : lo.P_KH + 6],
+                                  q_m, twist_m, P[lo.P_KH : lo.P_KH + 6],
                                   P[lo.P_BH : lo.P_BH + 6], P[lo.P_PEAK_H : lo.P_PEAK_H + 2])  # fmt: skip
 
     for j in range(nm):  # the master's torque, and the hand's on it (J_mfr^T F_hand)

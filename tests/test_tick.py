@@ -110,12 +110,11 @@ def test_the_compiled_mapping_equals_the_mapping_module(rng):
             rng.normal(size=(6, 6)),
             rng.normal(size=6),
         )
-        x2, R2, q2, J2, v2 = map_pose(x, R, J, qd, m.offset, m.scaled_rotation,
-                                      m.rotation_matrix, m.tool_rotation_matrix)  # fmt: skip
+        x2, R2, q2, v2 = map_pose(x, R, J @ qd, m.offset, m.scaled_rotation,
+                                  m.rotation_matrix, m.tool_rotation_matrix)  # fmt: skip
         np.testing.assert_allclose(x2, m.position(x), atol=1e-12)
         np.testing.assert_allclose(R2, m.orientation_matrix(R), atol=1e-12)
         np.testing.assert_allclose(q2, ep.from_matrix(m.orientation_matrix(R)), atol=1e-12)
-        np.testing.assert_allclose(J2, m.jacobian(J), atol=1e-12)
         np.testing.assert_allclose(v2, m.jacobian(J) @ qd, atol=1e-12)
 
 
