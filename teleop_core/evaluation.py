@@ -26,15 +26,13 @@ class Evaluation:
     """Everything one pass of the control law computes at one instant (internal).
 
     The vectors live in one array in ``layout``'s ``O_*`` (the compiled tick
-    writes them in one go); the contacts are the environment kernel's buffers, read
-    before the next tick.
+    writes them in one go); the contacts and the artificial walls' rows are the kernels'
+    buffers, read before the next evaluation.
     """
 
     __slots__ = ("out", "count", "contact_walls", "contact_shapes", "contact_points",
-                 "contact_forces", "contact_depth", "contact_k", "fixtures", "fixture_energy",
-                 "faces", "names")  # fmt: skip
-    # ``fixtures``: (wall_id, depth, normal, surface point, force) per artificial wall the
-    # command is in; ``faces``: the faces it holds, for the next tick (``fixtures``)
+                 "contact_forces", "contact_depth", "contact_k", "fixture_ids", "held", "active",
+                 "fixture_energy", "names")  # fmt: skip
 
     tau_master, tau_slave = _view(lo.O_TAU_M, lo.NM), _view(lo.O_TAU_S, lo.NS)
     tau_hand, tau_env = _view(lo.O_TAU_H, lo.NM), _view(lo.O_TAU_ENV, lo.NS)
@@ -54,6 +52,21 @@ class Evaluation:
     @property
     def port_work(self) -> float:
         return float(self.out[lo.O_PORT])
+
+    @property
+    def fixtures(self) -> tuple:
+        """(wall_id, depth, normal, surface point, force) per artificial wall the command is
+        in (``fixtures.project_walls``' rows, in the slave's base frame)."""
+        active, ids = self.active, self.fixture_ids
+        return tuple((ids[int(a[0])], float(a[1]), a[2:5].copy(), a[5:8].copy(), a[8:11].copy())
+                     for a in active[: int(self.out[lo.O_FIX_COUNT])])  # fmt: skip
+
+    @property
+    def faces(self) -> dict:
+        """Wall id -> (axis, sign) of the face each artificial wall holds, for the next tick."""
+        held = self.held
+        return {i: (int(held[r, 0]), float(held[r, 1])) for r, i in enumerate(self.fixture_ids)
+                if held[r, 0] >= 0}  # fmt: skip
 
     @property
     def contact_depths(self) -> tuple[float, ...]:

@@ -31,10 +31,12 @@ O_SIZE = 161
 # the elbow's error (m), and the hand's, the reflected and the artificial walls' wrenches
 # (N; N m), all in the world frame (``world.in_world``); the hand's target (m; wxyz), in
 # the world frame already; the arms' kinetic energies (J, ``world.kinetic``). Then, per
-# contact, its point, force, depth, wall row and shape row (``world.numbers``).
+# contact, its point, force, depth, wall row and shape row; and per artificial wall the
+# command is in, its row, the surface point and its force (world: ``world.numbers``).
 W_XM, W_QM, W_XS, W_QS, W_XELB, W_XMAP, W_QMAP, W_XCMD = 0, 3, 7, 10, 14, 17, 20, 24
 W_EELB, W_FH, W_REFL, W_ART, W_XDES, W_QDES, W_KINETIC, W_SIZE = 27, 30, 36, 42, 48, 51, 55, 57
 C_POINT, C_FORCE, C_DEPTH, C_WALL, C_SHAPE, C_SIZE = 0, 3, 6, 7, 8, 9  # per contact
+A_ROW, A_POINT, A_FORCE, A_SIZE = 0, 1, 4, 7  # per artificial wall the command is in
 
 # The packed limits of ``safety.enforce`` (13 = the master's 6 joints, then the slave's 7).
 L_TAU, L_RATE, L_QD, L_DAMP, L_FORCE = 0, 13, 26, 39, 52

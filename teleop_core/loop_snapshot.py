@@ -23,19 +23,12 @@ from teleop_core.controller import (
 )
 from teleop_core.evaluation import Evaluation as _Evaluation
 from teleop_core.lyapunov import LyapunovTerms
-from teleop_core.state import State, frozen
-from teleop_core.walls import Contact
+from teleop_core.state import State
 
 __all__ = ["ORIENTATION_CODES", "REDUNDANCY_CODES", "Snapshots"]
 
 ORIENTATION_CODES = {"euler_parameters": EULER_PARAMETERS, "euler_angles": EULER_ANGLES}
 REDUNDANCY_CODES = {"elbow": tick.ELBOW, "null_space": tick.NULL_SPACE, "off": tick.OFF}
-
-
-def _read_only(a: np.ndarray) -> np.ndarray:
-    """``a``, a fresh array, made read-only in place (no copy)."""
-    a.setflags(write=False)
-    return a
 
 
 class Snapshots:
@@ -127,12 +120,8 @@ class Snapshots:
         """One evaluation's ``out``, artificial walls and contacts as an ``_Evaluation``."""
         ev = _Evaluation()
         ev.out = out
-        count = int(out[lo.O_FIX_COUNT])
-        ev.fixtures = tuple((ids[int(a[0])], float(a[1]), a[2:5].copy(), a[5:8].copy(),
-                             a[8:11].copy()) for a in active[:count])  # fmt: skip
+        ev.fixture_ids, ev.held, ev.active = ids, held, active
         ev.fixture_energy = float(out[lo.O_FIX_ENERGY])
-        ev.faces = {i: (int(held[r, 0]), float(held[r, 1])) for r, i in enumerate(ids)
-                    if held[r, 0] >= 0}  # fmt: skip
         boxes = self._wall_boxes
         (ev.contact_walls, ev.contact_shapes, ev.contact_points, ev.contact_forces,
          ev.contact_depth) = self._contact_buffers  # fmt: skip
@@ -157,27 +146,20 @@ class Snapshots:
         # the snapshot's own copy of the tick's output, then the same in the world frame,
         # the kinetic energies and the contacts (``world.numbers``), read-only: the
         # snapshot's fields are made of it
-        snap = np.empty(lo.O_SIZE + lo.W_SIZE + lo.C_SIZE * ev.count)
+        size = lo.O_SIZE + lo.W_SIZE + lo.C_SIZE * ev.count + lo.A_SIZE * int(ev.out[lo.O_FIX_COUNT])
+        snap = np.empty(size)
         snap[: lo.O_SIZE] = ev.out
         world.numbers(*self._addresses, self._parameters(), self._ints, self._gains.alpha,
-                      self._qd_full, self._M_qd, self._contact_buffers, snap)  # fmt: skip
+                      self._qd_full, self._M_qd, self._contact_buffers, self._loop_walls[3],
+                      snap)  # fmt: skip
         w = snap[lo.O_SIZE :]
         w[lo.W_XDES : lo.W_XDES + 3] = self._target_position
         w[lo.W_QDES : lo.W_QDES + 4] = self._target_wxyz
         snap.setflags(write=False)
-        fixtures = ()
-        if ev.fixtures:  # an artificial wall the command presses on, in the world frame
-            p_s, R_s, aligned_s = plant.slave.frame()
-            fixtures = tuple(
-                Contact(wall_id, _read_only(p_s + (surface if aligned_s else R_s @ surface)),
-                        frozen(force) if aligned_s else _read_only(R_s @ force))  # fmt: skip
-                for wall_id, _, _, surface, force in ev.fixtures
-            )
         return State(
             numbers=snap,
             names=self._contact_names,
             time=plant.time,
-            artificial_contacts=fixtures,
             power_in=self._power_in,
             energy_in=self._energy_in,
             clutched=self.clutched,

@@ -145,8 +145,6 @@ class WallCommands:
                               for _, w in walls], dtype=float).reshape(-1, shapes.size),
         )  # fmt: skip
         shapes, boxes = self._shapes, self._wall_boxes
-        environment = tuple(w.kind == "environment" for _, w in walls)
-        self._contact_names = ContactNames(tuple(boxes.ids), environment, tuple(self._geom_names))
         self._shape_args = (shapes.geoms, shapes.half_length, shapes.radius, shapes.moving)
         self._wall_args = (boxes.center, boxes.rotation, boxes.half, boxes.stiffness,
                            boxes.damping, boxes.covers)  # fmt: skip
@@ -167,6 +165,9 @@ class WallCommands:
         faces = self._faces if hasattr(self, "_faces_now") else {}  # carried over, by wall id
         self._fixture_arrays = (FixtureArrays.of(self._fixtures),
                                 [f.wall_id for f in self._fixtures])  # fmt: skip
+        environment = tuple(w.kind == "environment" for _, w in walls)
+        self._contact_names = ContactNames(tuple(boxes.ids), environment, tuple(self._geom_names),
+                                           tuple(self._fixture_arrays[1]))  # fmt: skip
         k, channel = len(self._fixtures), self._channel
         self._faces_now = np.zeros((k, 2))  # the faces held, the compiled loop's copy
         self._loop_walls = (self._fixture_arrays[0], self._faces_now, np.zeros((k, 2)),

@@ -105,6 +105,7 @@ class ContactNames(NamedTuple):
     walls: tuple[int, ...]  # the wall id of each wall row
     environment: tuple[bool, ...]  # whether each wall row is an environment wall
     geoms: tuple[str, ...]  # the slave geom of each shape row
+    artificial: tuple[int, ...]  # the wall id of each artificial wall's row
 
 
 @dataclass(frozen=True)
@@ -112,8 +113,6 @@ class State:
     numbers: np.ndarray = field(repr=False)  # read-only: what the fields below are made of
     names: ContactNames = field(repr=False)  # what its contacts' rows name
     time: float  # s, simulated
-    artificial_contacts: tuple[Contact, ...]  # (wall_id, surface point, wall force N) per
-    # artificial wall the command presses on; the operator feels force_ratio times it
     power_in: float  # W, put in by moving the hand target over the last tick
     energy_in: float  # J, put in since the start (or the last reset)
     clutched: bool = False
@@ -142,7 +141,19 @@ class State:
     def _contact_rows(self) -> np.ndarray:
         """(k, ``layout.C_SIZE``): each contact's point, force, depth, wall and shape rows."""
         start = W + lo.W_SIZE
-        return self.numbers[start:].reshape(-1, lo.C_SIZE)
+        return self.numbers[start : start + lo.C_SIZE * int(self.numbers[lo.O_CONTACTS])].reshape(
+            -1, lo.C_SIZE
+        )
+
+    @cached_property
+    def artificial_contacts(self) -> tuple[Contact, ...]:
+        """(wall_id, surface point m, wall force N), world, per artificial wall the command
+        presses on; the operator feels force_ratio times it."""
+        start = W + lo.W_SIZE + lo.C_SIZE * int(self.numbers[lo.O_CONTACTS])
+        rows = self.numbers[start:].reshape(-1, lo.A_SIZE)
+        ids = self.names.artificial
+        return tuple(Contact(ids[int(a[lo.A_ROW])], a[lo.A_POINT : lo.A_POINT + 3],
+                             a[lo.A_FORCE : lo.A_FORCE + 3]) for a in rows)  # fmt: skip
 
     @cached_property
     def contacts(self) -> tuple[Contact, ...]:

@@ -84,17 +84,27 @@ def kinetic(m, d, out, ints, alpha, qd, M_qd):
 
 
 @jit
-def numbers(m, d, P, ints, alpha, qd, M_qd, contacts, snap):
+def numbers(m, d, P, ints, alpha, qd, M_qd, contacts, active, snap):
     """A snapshot's numbers after the copy of the tick's output in ``snap``'s first
-    ``lo.O_SIZE``: ``in_world``'s rows, the kinetic energies and the contacts (``contacts``:
-    ``contact.environment``'s buffers, ``out[lo.O_CONTACTS]`` of them filled);
-    ``snap`` is ``lo.O_SIZE + lo.W_SIZE + lo.C_SIZE * contacts`` long."""
+    ``lo.O_SIZE``: ``in_world``'s rows, the kinetic energies, the contacts (``contacts``:
+    ``contact.environment``'s buffers, ``out[lo.O_CONTACTS]`` of them filled) and the
+    artificial walls the command is in (``active``: ``fixtures.project_walls``' rows in
+    the slave's base frame, ``out[lo.O_FIX_COUNT]`` of them); ``snap`` has room for them
+    (``lo.W_SIZE``, ``lo.C_SIZE`` and ``lo.A_SIZE`` each)."""
     in_world(P, snap)
     w = snap[lo.O_SIZE :]
     w[lo.W_KINETIC], w[lo.W_KINETIC + 1] = kinetic(m, d, snap, ints, alpha, qd, M_qd)
     walls, shapes, points, forces, depth = contacts
+    count = int(snap[lo.O_CONTACTS])
     c = snap[lo.O_SIZE + lo.W_SIZE :]
-    for i in range(int(snap[lo.O_CONTACTS])):
+    for i in range(count):
         row = c[lo.C_SIZE * i : lo.C_SIZE * (i + 1)]
         row[lo.C_POINT : lo.C_POINT + 3], row[lo.C_FORCE : lo.C_FORCE + 3] = points[i], forces[i]
         row[lo.C_DEPTH], row[lo.C_WALL], row[lo.C_SHAPE] = depth[i], walls[i], shapes[i]
+    a = c[lo.C_SIZE * count :]
+    s = (lo.P_ROT_S, lo.P_ALIGNED_S, lo.P_BASE_S)
+    for i in range(int(snap[lo.O_FIX_COUNT])):  # active: wall row, depth, n, point, force
+        row = a[lo.A_SIZE * i : lo.A_SIZE * (i + 1)]
+        row[lo.A_ROW] = active[i, 0]
+        _vector(P, s[0], s[1], active[i], 5, row, lo.A_POINT, s[2])
+        _vector(P, s[0], s[1], active[i], 8, row, lo.A_FORCE, -1)
