@@ -15,7 +15,7 @@ import numpy as np
 
 from teleop_core.compiled import jit
 
-__all__ = ["COMMAND_SIZE", "WRENCH_SIZE", "Channel", "transmit"]
+__all__ = ["COMMAND_SIZE", "WRENCH_SIZE", "Channel", "advance", "transmit"]
 
 # A command: x_c (3) m, q_c (4) wxyz, v_c (3) m/s, w_c (3) rad/s, hold (1); slave base frame
 C_X, C_Q, C_V, C_W, C_HOLD = 0, 3, 7, 10, 13
@@ -47,11 +47,20 @@ class Channel:
 
 @jit
 def transmit(ring, heads, direction, message):
-    """Send ``message`` into ``ring`` (direction 0: to the slave, 1: to the master) and
-    return what arrives now: the message sent ``len(ring) - 1`` ticks ago (a view of its
-    slot, which the next ``transmit`` in that direction overwrites)."""
+    """Send this tick's ``message`` into ``ring`` (direction 0: to the slave, 1: to the
+    master) and return what arrives now: the message sent ``len(ring) - 1`` ticks ago (a
+    view of its slot). The law evaluated again at the same instant (after a command)
+    sends again into the same slot, so each tick sends exactly one message; the slots
+    move on once per tick (``advance``), after its physics."""
     slots = ring.shape[0]
     head = heads[direction]
     ring[head] = message
-    heads[direction] = (head + 1) % slots
-    return ring[heads[direction]]
+    return ring[(head + 1) % slots]
+
+
+@jit
+def advance(to_slave, heads):
+    """The end of a tick: both directions' next messages go into their next slots."""
+    slots = to_slave.shape[0]
+    for direction in range(2):
+        heads[direction] = (heads[direction] + 1) % slots

@@ -13,6 +13,7 @@ import numpy as np
 
 from teleop_core import layout as lo
 from teleop_core import run as loop
+from teleop_core.channel import advance
 from teleop_core.evaluation import Evaluation as _Evaluation
 from teleop_core.plant import WARNING_SCAN
 from teleop_core.safety import Watchdog, look_for_chatter
@@ -180,6 +181,7 @@ class Stepping:
                       " were a tick before, at rest. Lower the gains, the walls' stiffness or"
                       " the control period, then resume or reset")  # fmt: skip
         self._faces = ev.faces
+        advance(self._channel.to_slave, self._channel.heads)
         self._rate_limited += ev.limit_flags & lo.LIMIT_TORQUE_RATE > 0
         self._previous = ev.out
         self._cache = None

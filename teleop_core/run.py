@@ -3,8 +3,9 @@
 Each tick: MuJoCo's ``mj_step1`` (kinematics at the tick's start), the Jacobians (and,
 in the null-space mode, the mass matrix), the whole law (``tick.evaluate``), the torques
 held (``plant.actuate``), ``mj_step2`` and the rest of the physics substeps, and the
-bookkeeping of ``Teleoperator``: the faces the artificial walls hold, the port work, the
-torque-rate count and, every ``WATCH_PERIOD`` of simulated time, both watchdogs' looks
+bookkeeping of ``Teleoperator``: the faces the artificial walls hold, the channel's slots
+(``channel.advance``), the port work, the torque-rate count and, every
+``WATCH_PERIOD`` of simulated time, both watchdogs' looks
 (``safety.watch``, ``safety.look_for_chatter``) on the energy stored in the law's springs
 (``lyapunov.potential``, in the tick's output). MuJoCo's functions are called through
 ctypes (``mjc``), so no tick returns to Python.
@@ -24,6 +25,7 @@ from numba import njit, types
 from numba.experimental import structref
 
 from teleop_core import layout as lo
+from teleop_core.channel import advance
 from teleop_core.compiled import jit
 from teleop_core.mjc import mj_fullM, mj_jacSite, mj_step, mj_step1, mj_step2
 from teleop_core.plant import CLOCK, SCAN, SENTINEL, actuate
@@ -111,7 +113,7 @@ def run(n, m, d, bag):
     counters = bag.counters
     (_, _, _, qpos, _, _, _, _, _, _, ctrl, qfrc_applied, userdata, warnings, qpos_before, jac,
      M_full, M_s, dofs_m, motors_m, dofs_s, motors_s) = arrays  # fmt: skip
-    _, faces, held, _, _, _, _, _ = walls  # the rest is the law's (``_law``)
+    _, faces, held, _, _, _, _, channel = walls  # the rest is the law's (``_law``)
     nv, s0, ns = M_full.shape[0], ints[lo.I_DOF_S], ints[lo.I_N_S]
     null_space = int(P[lo.P_REDUNDANCY]) == NULL_SPACE
     T, substeps = setting[S_T], int(setting[S_SUBSTEPS])
@@ -143,6 +145,7 @@ def run(n, m, d, bag):
         # the tick's bookkeeping
         keep[K_POWER], keep[K_SINCE] = keep[K_SINCE] / T, 0.0  # the commands' power in it
         faces[:, :] = held
+        advance(channel[0], channel[2])  # the channel's next messages, into their next slots
         if int(out[lo.O_FLAGS]) & lo.LIMIT_TORQUE_RATE:
             keep[K_RATE] += 1.0
         keep[K_PREVIOUS] = 1 - previous
