@@ -29,7 +29,7 @@ import numpy as np
 
 from teleop_core import euler_parameters as ep
 from teleop_core import tick
-from teleop_core.channel import Channel
+from teleop_core.channel import Channel, advance
 from teleop_core.evaluation import Evaluation as _Evaluation
 from teleop_core.evaluation import WallBoxes as _WallBoxes
 from teleop_core.fixtures import Fixture
@@ -114,7 +114,12 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership
         self._stop: tuple[str, float] | None = None  # (why, when) of a safe stop
         self._pack_limits()
         self._reset_operator()
-        self._run(0)  # compile the loop now (or load it from numba's cache), not mid-run
+        # compile now (or load from numba's cache), not mid-run: the loop, and what a state
+        # read, a command and a tick in Python call (``world``, ``channel.advance``)
+        self._run(0)
+        self._snapshot(self._current())
+        self._lyapunov(self._current())
+        advance(np.zeros((1, 1)), np.zeros(2, dtype=np.int64))  # on scratch rings
 
     # ----------------------------------------------------------------- properties
     @property
