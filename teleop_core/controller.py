@@ -32,7 +32,7 @@ import numpy as np
 from teleop_core import euler_angles as ea
 from teleop_core import euler_parameters as ep
 from teleop_core import mapping
-from teleop_core.compiled import jit, mm, mtv, solve
+from teleop_core.compiled import jit, mm, mtv, mv, solve
 
 __all__ = [
     "EULER_ANGLES",
@@ -43,6 +43,7 @@ __all__ = [
     "hand_energy",
     "held_spring",
     "master_torque",
+    "null_space_projection",
     "null_space_torque",
     "orientation_error",
     "orientation_gains",
@@ -172,11 +173,16 @@ def null_space_torque(tau0, J, M):
     part of ``tau0`` that makes no acceleration at the task ``J`` (6, n). The paper
     avoids this construction (a pseudoinverse); it is here for comparison.
     """
-    Minv_JT = solve(M, J.T.copy())
-    Lambda_inv = mm(J, Minv_JT)
-    y = mtv(Minv_JT, tau0)
-    z = solve(Lambda_inv, y.reshape(-1, 1))[:, 0]
-    return tau0 - mtv(J, z)
+    return null_space_projection(tau0, J, solve(M, J.T.copy()).T.copy())
+
+
+@jit
+def null_space_projection(tau0, J, J_Minv):
+    """``null_space_torque`` given ``J M^-1`` (6, n) (the loop has it from MuJoCo's own
+    factorisation of M): ``tau0 - J^T (J M^-1 J^T)^-1 J M^-1 tau0``."""
+    Lambda_inv = mm(J_Minv, J.T)
+    z = solve(Lambda_inv, mv(J_Minv, tau0).reshape(-1, 1))
+    return tau0 - mtv(J, z[:, 0])
 
 
 @jit

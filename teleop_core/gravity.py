@@ -33,7 +33,7 @@ def holding_torque(kind, axes, anchors, subtree_com, subtree_mass, xipos, weight
     tau = np.zeros(n)
     if kind == NONE:
         return tau
-    mass, moment = 0.0, np.zeros(3)
+    mass, mx, my, mz = 0.0, 0.0, 0.0, 0.0  # MIXED: sum w_k, sum w_k c_k from j on
     for j in range(n - 1, -1, -1):
         if kind == PLAIN:
             lx = subtree_mass[j] * (subtree_com[j, 0] - anchors[j, 0])
@@ -41,10 +41,12 @@ def holding_torque(kind, axes, anchors, subtree_com, subtree_mass, xipos, weight
             lz = subtree_mass[j] * (subtree_com[j, 2] - anchors[j, 2])
         else:  # the bodies from j on, each with its share: sum w_k (c_k - p_j)
             mass += weight[j]
-            moment += weight[j] * xipos[j]
-            lx = moment[0] - mass * anchors[j, 0]
-            ly = moment[1] - mass * anchors[j, 1]
-            lz = moment[2] - mass * anchors[j, 2]
+            mx += weight[j] * xipos[j, 0]
+            my += weight[j] * xipos[j, 1]
+            mz += weight[j] * xipos[j, 2]
+            lx = mx - mass * anchors[j, 0]
+            ly = my - mass * anchors[j, 1]
+            lz = mz - mass * anchors[j, 2]
         cx = axes[j, 1] * lz - axes[j, 2] * ly  # z x l, then . g
         cy = axes[j, 2] * lx - axes[j, 0] * lz
         cz = axes[j, 0] * ly - axes[j, 1] * lx

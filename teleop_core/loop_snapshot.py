@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 
+import mujoco
 import numpy as np
 
 from teleop_core import euler_parameters as ep
@@ -100,15 +101,15 @@ class Snapshots:
         the compiled loop's buffers (this tick's output, the faces held, the active walls)."""
         plant, d = self._plant, self._plant.data
         plant.site_jacobians(self._jac)
-        null_space = self._redundancy == "null_space"
-        M_s = self._plant.slave.mass_matrix() if null_space else self._no_mass
+        if self._redundancy == "null_space":  # the slave tool's J M^-1, as the loop has it
+            mujoco.mj_solveM(plant.model, d, self._jac_minv, self._jac[6:12])
         fixtures = self._fixture_arrays[0]
         _, faces, held, active = self._loop_walls[:4]
         previous = self._previous
         out = self._outs[1 - int(self._keep[loop.K_PREVIOUS])]
         channel = self._channel
         tick.evaluate(d.site_xpos, d.site_xmat, d.qvel, d.qpos, self._jac, d.xaxis, d.xanchor,
-                      d.subtree_com, d.xipos, d.geom_xpos, d.geom_xmat, M_s, self._ints,
+                      d.subtree_com, d.xipos, d.geom_xpos, d.geom_xmat, self._jac_minv, self._ints,
                       self._parameters(), fixtures, faces, held, active, self._shape_args,
                       self._wall_args, self._contact_buffers,
                       (channel.to_slave, channel.to_master, channel.heads),

@@ -96,12 +96,11 @@ class Stepping:
     def _build_loop(self, actuate_wrist_roll: bool) -> None:
         """The buffers and settings of the compiled loop (``run.run``) for this plant."""
         self._jac = np.zeros((15, self._plant.model.nv))
-        self._no_mass = np.zeros((self._plant.slave.n, self._plant.slave.n))
         looks = max(1, round(CHATTER[0] / WATCH_PERIOD))
         self._chatter = np.zeros(looks + 1)  # the looks kept, then each one's rate-limited share
         nv = self._plant.model.nv
         self._outs, self._keep = np.zeros((2, lo.O_SIZE)), np.zeros(loop.K_SIZE)
-        self._M_full, self._M_s = np.zeros((nv, nv)), np.zeros_like(self._no_mass)
+        self._jac_minv = np.zeros((6, nv))  # the slave tool's J M^-1 (the null-space mode)
         self._qd_full, self._M_qd = np.zeros(nv), np.zeros(nv)  # the snapshot's kinetic energy
         d, master, slave = self._plant.data, self._plant.master, self._plant.slave
         self._addresses = self._plant.model._address, d._address
@@ -114,7 +113,7 @@ class Stepping:
         self._loop_arrays = (  # what ``run.run`` reads and writes of MuJoCo's, and its own
             d.site_xpos, d.site_xmat, d.qvel, d.qpos, d.xaxis, d.xanchor, d.subtree_com, d.xipos,
             d.geom_xpos, d.geom_xmat, d.ctrl, d.qfrc_applied, d.userdata, d.warning.number,
-            self._plant._qpos_before, self._jac, self._M_full, self._M_s, master.dof_adr,
+            self._plant._qpos_before, self._jac, self._jac_minv, master.dof_adr,
             master.actuator_ids, slave.dof_adr, slave.actuator_ids,
         )  # fmt: skip
 

@@ -15,7 +15,7 @@ import llvmlite.binding as llvm
 import mujoco
 from numba import types
 
-__all__ = ["mj_fullM", "mj_jacSite", "mj_mulM", "mj_step", "mj_step1", "mj_step2"]
+__all__ = ["mj_jacSite", "mj_mulM", "mj_solveM", "mj_step", "mj_step1", "mj_step2"]
 
 _found = sorted(Path(mujoco.__file__).parent.glob("libmujoco.so*")) or sorted(
     Path(mujoco.__file__).parent.glob("libmujoco*.dylib")
@@ -37,5 +37,5 @@ mj_step = _function("mj_step", 2)  # (m, d)
 mj_step1 = _function("mj_step1", 2)  # (m, d)
 mj_step2 = _function("mj_step2", 2)  # (m, d)
 mj_jacSite = _function("mj_jacSite", 5, last_int=True)  # (m, d, jacp, jacr or 0, site)
-mj_fullM = _function("mj_fullM", 3)  # (m, d, dst (nv, nv))
 mj_mulM = _function("mj_mulM", 4)  # (m, d, res (nv,), vec (nv,))
+mj_solveM = _function("mj_solveM", 5, last_int=True)  # (m, d, x (n, nv), y (n, nv), n)

@@ -1,7 +1,7 @@
 """A stretch of ticks, physics included, as one compiled call: the body of ``step(n)``.
 
 Each tick: MuJoCo's ``mj_step1`` (kinematics at the tick's start), the Jacobians (and,
-in the null-space mode, the mass matrix), the whole law (``tick.evaluate``), the torques
+in the null-space mode, ``J M^-1`` of the slave's tool), the whole law (``tick.evaluate``), the torques
 held (``plant.actuate``), ``mj_step2`` and the rest of the physics substeps, and the
 bookkeeping of ``Teleoperator``: the faces the artificial walls hold, the channel's slots
 (``channel.advance``), the port work, the torque-rate count and, every
@@ -27,7 +27,7 @@ from numba.experimental import structref
 from teleop_core import layout as lo
 from teleop_core.channel import advance
 from teleop_core.compiled import jit
-from teleop_core.mjc import mj_fullM, mj_jacSite, mj_step, mj_step1, mj_step2
+from teleop_core.mjc import mj_jacSite, mj_solveM, mj_step, mj_step1, mj_step2
 from teleop_core.plant import CLOCK, SCAN, SENTINEL, actuate
 from teleop_core.safety import look_for_chatter, stop_scale, watch
 from teleop_core.tick import NULL_SPACE, evaluate
@@ -65,10 +65,11 @@ structref.define_proxy(Loop, LoopType, ["arrays", "walls", "ints", "P", "lim", "
 
 
 @jit
-def _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space):
+def _sense(m, d, jac, jac_minv, nv, ints, null_space):
     """MuJoCo's position-dependent quantities, the three site Jacobians (rows 0-5 the
-    master's tool, 6-11 the slave's tool, 12-14 the slave's elbow), and the slave's mass
-    matrix in the null-space mode."""
+    master's tool, 6-11 the slave's tool, 12-14 the slave's elbow), and in the null-space
+    mode the slave tool's ``J M^-1`` (6, nv), from the factorisation of M that ``mj_step1``
+    made (``mj_solveM``; M is symmetric)."""
     mj_step1(m, d)
     row = nv * 8  # bytes of one Jacobian row
     base = jac.ctypes.data
@@ -76,8 +77,7 @@ def _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space):
     mj_jacSite(m, d, base + 6 * row, base + 9 * row, ints[lo.I_SITE_S])
     mj_jacSite(m, d, base + 12 * row, 0, ints[lo.I_SITE_E])
     if null_space:
-        mj_fullM(m, d, M_full.ctypes.data)
-        M_s[:, :] = M_full[s0 : s0 + ns, s0 : s0 + ns]
+        mj_solveM(m, d, jac_minv.ctypes.data, base + 6 * row, 6)
 
 
 @njit(cache=True, inline="always")  # inlined at numba's level: no call, no unpacking per tick
@@ -86,10 +86,10 @@ def _law(arrays, walls, ints, P, lim, T, last, has_previous, scale, out):
     the state MuJoCo's data holds (sensed): the law against the last tick's output
     ``last``, the safe stop at ``scale``, into ``out``."""
     (site_xpos, site_xmat, qvel, qpos, xaxis, xanchor, subtree_com, xipos, geom_xpos,
-     geom_xmat, _, _, _, _, _, jac, _, M_s, _, _, _, _) = arrays  # fmt: skip
+     geom_xmat, _, _, _, _, _, jac, jac_minv, _, _, _, _) = arrays  # fmt: skip
     fixtures, faces, held, active, shapes, boxes, contacts, channel = walls
     evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com, xipos,
-             geom_xpos, geom_xmat, M_s, ints, P, fixtures, faces, held, active, shapes,
+             geom_xpos, geom_xmat, jac_minv, ints, P, fixtures, faces, held, active, shapes,
              boxes, contacts, channel, last, has_previous, lim, T, scale, out)  # fmt: skip
 
 
@@ -101,7 +101,7 @@ def run(n, m, d, bag):
     ``arrays``: MuJoCo's
     arrays (site_xpos, site_xmat, qvel, qpos, xaxis, xanchor, subtree_com, xipos,
     geom_xpos, geom_xmat, ctrl, qfrc_applied, userdata, warning counts, qpos before the
-    last advance) and the loop's (jac, M_full, M_s, motors and dofs of both arms);
+    last advance) and the loop's (jac, jac_minv, motors and dofs of both arms);
     ``walls``: the fixtures, faces, held, active, shapes, walls, contacts and channel of
     ``tick.evaluate``; ``outs`` (2, O_SIZE): this tick's and the last's output, the last
     at ``keep[K_PREVIOUS]``; ``watchdog`` ``safety.Watchdog.state``; ``chatter`` the limit
@@ -112,9 +112,9 @@ def run(n, m, d, bag):
     setting, keep, outs, watchdog, chatter = bag.setting, bag.keep, bag.outs, bag.watchdog, bag.chatter
     counters = bag.counters
     (_, _, _, qpos, _, _, _, _, _, _, ctrl, qfrc_applied, userdata, warnings, qpos_before, jac,
-     M_full, M_s, dofs_m, motors_m, dofs_s, motors_s) = arrays  # fmt: skip
+     jac_minv, dofs_m, motors_m, dofs_s, motors_s) = arrays  # fmt: skip
     _, faces, held, _, _, _, _, channel = walls  # the rest is the law's (``_law``)
-    nv, s0, ns = M_full.shape[0], ints[lo.I_DOF_S], ints[lo.I_N_S]
+    nv = jac.shape[1]
     null_space = int(P[lo.P_REDUNDANCY]) == NULL_SPACE
     T, substeps = setting[S_T], int(setting[S_SUBSTEPS])
     keep[K_TRIPS] = 0.0
@@ -122,7 +122,7 @@ def run(n, m, d, bag):
         previous = int(keep[K_PREVIOUS])
         out, last = outs[1 - previous], outs[previous]
         if keep[K_EVALUATED] == 0.0:
-            _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space)
+            _sense(m, d, jac, jac_minv, nv, ints, null_space)
             if userdata[0] != SENTINEL:
                 return i, SENSED
             keep[K_SENSED] = 1.0
@@ -158,7 +158,7 @@ def run(n, m, d, bag):
             keep[K_WATCH_AT] = clock
             # the next tick's law, at the new state, is what the look reads
             nxt = outs[previous]
-            _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space)
+            _sense(m, d, jac, jac_minv, nv, ints, null_space)
             if userdata[0] != SENTINEL:
                 return i + 1, SENSED
             keep[K_SENSED] = 1.0
@@ -184,7 +184,7 @@ def run(n, m, d, bag):
         # a snapshot between the two calls reads (a reset MuJoCo made here is left for
         # the next call's first tick, which senses again and finds it)
         previous = int(keep[K_PREVIOUS])
-        _sense(m, d, jac, M_full, M_s, nv, s0, ns, ints, null_space)
+        _sense(m, d, jac, jac_minv, nv, ints, null_space)
         if userdata[0] == SENTINEL:
             keep[K_SENSED] = 1.0
             scale = stop_scale(counters[CLOCK], keep[K_STOP_AT], setting[S_STOP_RAMP])

@@ -9,7 +9,7 @@ writes every torque and every number the snapshot needs into one output array
    or held by the clutch: the command, sent through the ``Channel``;
 2. the slave's side, from the command it received: the coupling (``controller.
    slave_coupling``, eqs 17 and 20-21, Euler parameters or angles), the elbow (eq 15, or
-   its null-space projection), gravity (``gravity.holding_torque``) and the walls' contact
+   its null-space projection, ``controller.null_space_projection``), gravity (``gravity.holding_torque``) and the walls' contact
    (``contact.environment``, eq 28); its wrench on the command goes back;
 3. the master's side again, from the wrench it received: its torque (``controller.
    master_torque``, eq 16) and the operator's hand (``controller.hand``, eq 24);
@@ -31,7 +31,7 @@ from teleop_core.contact import environment
 from teleop_core.controller import (
     hand,
     master_torque,
-    null_space_torque,
+    null_space_projection,
     redundancy_torque,
     slave_coupling,
 )
@@ -54,13 +54,23 @@ def _arm_pose(site_xpos, site_xmat, jac, site, rows, dof, n, P, p_base, rot_base
     R_b = P[rot_base : rot_base + 9].reshape(3, 3)
     x = site_xpos[site] - P[p_base : p_base + 3]
     R = site_xmat[site].reshape(3, 3).copy()
-    J = jac[rows : rows + 6, dof : dof + n].copy()
+    J = _rows_in_base(jac[rows : rows + 6], dof, n, P, rot_base, aligned)
     if P[aligned] == 0.0:
         x = mtv(R_b, x)
         R = _rotate_back(R_b, R)
+    return x, R, J
+
+
+@jit
+def _rows_in_base(rows, dof, n, P, rot_base, aligned):
+    """Six Jacobian-like rows (world axes: 3 of position, 3 of rotation), an arm's columns
+    ``dof:dof + n``, in its base frame: a copy."""
+    J = rows[:, dof : dof + n].copy()
+    if P[aligned] == 0.0:
+        R_b = P[rot_base : rot_base + 9].reshape(3, 3)
         J[:3] = _rotate_back(R_b, J[:3])
         J[3:] = _rotate_back(R_b, J[3:])
-    return x, R, J
+    return J
 
 
 @jit
@@ -85,13 +95,13 @@ def _gravity(xaxis, xanchor, subtree_com, xipos, ints, first, n, P, kind, mass, 
 
 @jit
 def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com, xipos,
-             geom_xpos, geom_xmat, M_s, ints, P, fixtures, faces, held, active, shapes,
+             geom_xpos, geom_xmat, jac_minv, ints, P, fixtures, faces, held, active, shapes,
              walls, contacts, channel, previous, has_previous, lim, T, stop_scale, out):  # fmt: skip
     """One tick: every torque, wrench and error of the loop into ``out`` (``O_SIZE``).
 
     MuJoCo's arrays as its ``MjData`` holds them (``jac`` (15, nv): the master's tool
-    Jacobian rows 0-5, the slave's 6-11, the slave's elbow 12-14); ``M_s`` the slave's
-    mass matrix (read in the null-space mode only); ``ints`` ``layout.I_*``; ``P``
+    Jacobian rows 0-5, the slave's 6-11, the slave's elbow 12-14); ``jac_minv`` (6, nv)
+    the slave tool's Jacobian rows times M^-1 (read in the null-space mode only); ``ints`` ``layout.I_*``; ``P``
     ``pack``'s parameters; ``fixtures`` (``fixtures.FixtureArrays``), ``faces``, ``held``
     and ``active`` as ``project_walls`` reads and fills them; ``shapes`` and ``walls``
     the arguments of ``contact.environment`` and ``contacts`` its buffers; ``channel``
@@ -150,7 +160,8 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     K_elb = P[lo.P_KELB : lo.P_KELB + 3]
     tau_null = out[lo.O_TAU_NS : lo.O_TAU_NS + ns]
     if int(P[lo.P_REDUNDANCY]) == NULL_SPACE:
-        tau_null[:] = null_space_torque(mtv(J_elb, K_elb * (elbow_des - elbow)), J_sfr, M_s)
+        J_Minv = _rows_in_base(jac_minv, s0, ns, P, lo.P_ROT_S, lo.P_ALIGNED_S)  # J_sfr M^-1
+        tau_null[:] = null_space_projection(mtv(J_elb, K_elb * (elbow_des - elbow)), J_sfr, J_Minv)
         tau_red = tau_null - P[lo.P_KDAMP] * qd_s
     else:  # eq 15 (K_elb is zero when the redundancy is off)
         tau_null[:] = 0.0
