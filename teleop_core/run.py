@@ -1,13 +1,13 @@
 """A stretch of ticks, physics included, as one compiled call: the body of ``step(n)``.
 
 Each tick: MuJoCo's ``mj_step1`` (kinematics at the tick's start), the Jacobians (and,
-in the null-space mode, ``J M^-1`` of the slave's tool), the whole law (``tick.evaluate``), the torques
-held (``plant.actuate``), ``mj_step2`` and the rest of the physics substeps, and the
-bookkeeping of ``Teleoperator``: the faces the artificial walls hold, the channel's slots
-(``channel.advance``), the port work, the torque-rate count and, every
-``WATCH_PERIOD`` of simulated time, both watchdogs' looks
-(``safety.watch``, ``safety.look_for_chatter``) on the energy stored in the law's springs
-(``lyapunov.potential``, in the tick's output). MuJoCo's functions are called through
+in the null-space mode, ``J M^-1`` of the slave's tool), the whole law
+(``tick.evaluate``), the torques held (``plant.actuate``), ``mj_step2`` and the rest of
+the physics substeps, and the bookkeeping of ``Teleoperator``: the faces the artificial
+walls hold, the channel's slots (``channel.advance``), the port work, the torque-rate
+count and, every ``WATCH_PERIOD`` of simulated time, both watchdogs' looks
+(``safety.watch``, ``safety.look_for_chatter``) on the energy stored in the law's
+springs at the next tick's state (``lyapunov.potential``, in that tick's output). MuJoCo's functions are called through
 ctypes (``mjc``), so no tick returns to Python.
 
 It ends with the next tick's law evaluated (``keep[K_EVALUATED]``), at the state it
@@ -21,7 +21,7 @@ keeps between calls lives in the arrays it is given (``K_*`` of ``keep``).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, types
+from numba import types
 from numba.experimental import structref
 
 from teleop_core import layout as lo
@@ -80,19 +80,6 @@ def _sense(m, d, jac, jac_minv, nv, ints, null_space):
         mj_solveM(m, d, jac_minv.ctypes.data, base + 6 * row, 6)
 
 
-@njit(cache=True, inline="always")  # inlined at numba's level: no call, no unpacking per tick
-def _law(arrays, walls, ints, P, lim, T, last, has_previous, scale, out):
-    """``tick.evaluate`` on the loop's ``arrays`` and ``walls`` (as ``run`` holds them), at
-    the state MuJoCo's data holds (sensed): the law against the last tick's output
-    ``last``, the safe stop at ``scale``, into ``out``."""
-    (site_xpos, site_xmat, qvel, qpos, xaxis, xanchor, subtree_com, xipos, geom_xpos,
-     geom_xmat, _, _, _, _, _, jac, jac_minv, _, _, _, _) = arrays  # fmt: skip
-    fixtures, faces, held, active, shapes, boxes, contacts, channel = walls
-    evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com, xipos,
-             geom_xpos, geom_xmat, jac_minv, ints, P, fixtures, faces, held, active, shapes,
-             boxes, contacts, channel, last, has_previous, lim, T, scale, out)  # fmt: skip
-
-
 @jit
 def run(n, m, d, bag):
     """Up to ``n`` ticks; returns (ticks finished, ``DONE``/``SENSED``/``ADVANCED``/``TRIPPED``).
@@ -111,23 +98,52 @@ def run(n, m, d, bag):
     arrays, walls, ints, P, lim = bag.arrays, bag.walls, bag.ints, bag.P, bag.lim
     setting, keep, outs, watchdog, chatter = bag.setting, bag.keep, bag.outs, bag.watchdog, bag.chatter
     counters = bag.counters
-    (_, _, _, qpos, _, _, _, _, _, _, ctrl, qfrc_applied, userdata, warnings, qpos_before, jac,
-     jac_minv, dofs_m, motors_m, dofs_s, motors_s) = arrays  # fmt: skip
-    _, faces, held, _, _, _, _, channel = walls  # the rest is the law's (``_law``)
+    # unpacked once, not per tick: each array taken out of a tuple is a reference count up
+    # and down, some 0.5 us a tick over them all
+    (site_xpos, site_xmat, qvel, qpos, xaxis, xanchor, subtree_com, xipos, geom_xpos,
+     geom_xmat, ctrl, qfrc_applied, userdata, warnings, qpos_before, jac, jac_minv, dofs_m,
+     motors_m, dofs_s, motors_s) = arrays  # fmt: skip
+    fixtures, faces, held, active, shapes, boxes, contacts, channel = walls
     nv = jac.shape[1]
     null_space = int(P[lo.P_REDUNDANCY]) == NULL_SPACE
     T, substeps = setting[S_T], int(setting[S_SUBSTEPS])
     keep[K_TRIPS] = 0.0
-    for i in range(n):
+    if n == 0:
+        return 0, DONE
+    i, look, dt = 0, False, 0.0
+    while True:
         previous = int(keep[K_PREVIOUS])
         out, last = outs[1 - previous], outs[previous]
-        if keep[K_EVALUATED] == 0.0:
+        if keep[K_EVALUATED] == 0.0:  # this tick's law, at the state MuJoCo's data holds
             _sense(m, d, jac, jac_minv, nv, ints, null_space)
-            if userdata[0] != SENTINEL:
-                return i, SENSED
+            if userdata[0] != SENTINEL:  # MuJoCo reset its data: Python's tick sees it (past
+                return i, SENSED if i < n else DONE  # the last tick: the next call's first)
             keep[K_SENSED] = 1.0
             scale = stop_scale(counters[CLOCK], keep[K_STOP_AT], setting[S_STOP_RAMP])
-            _law(arrays, walls, ints, P, lim, T, last, keep[K_HAS_PREVIOUS] > 0.0, scale, out)
+            evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com, xipos,
+                     geom_xpos, geom_xmat, jac_minv, ints, P, fixtures, faces, held, active,
+                     shapes, boxes, contacts, channel, last, keep[K_HAS_PREVIOUS] > 0.0, lim, T,
+                     scale, out)  # fmt: skip
+            keep[K_EVALUATED] = 1.0
+        if look:  # both watchdogs, on the springs' energy at this state (eq 22's potential)
+            look = False
+            v = lo.O_V
+            elbow = out[v + 2]
+            total = out[v] + out[v + 1] + elbow + out[v + 3] + out[lo.O_FIX_ENERGY]
+            stored = total - elbow if null_space else total
+            X = keep[K_PORT] + out[lo.O_PORT] + stored - keep[K_ENERGY_IN]
+            trips = 0
+            if watch(watchdog, X, dt, total):
+                trips |= TRIP_ENERGY
+            ticks, keep[K_RATE] = keep[K_RATE], 0.0
+            if look_for_chatter(chatter, ticks * T / max(dt, 1e-12), int(setting[S_LOOKS]),
+                                setting[S_SHARE]):  # fmt: skip
+                trips |= TRIP_CHATTER
+            if trips:
+                keep[K_TRIPS] = trips
+                return i, TRIPPED
+        if i == n:  # the next tick's law is evaluated: the next call starts from it, and a
+            return n, DONE  # snapshot between the two reads it
         keep[K_EVALUATED] = 0.0
         actuate(out, ctrl, qfrc_applied, dofs_m, motors_m, dofs_s, motors_s,
                 setting[S_DRIVE_PASSIVE] > 0.0)  # fmt: skip
@@ -151,43 +167,9 @@ def run(n, m, d, bag):
         keep[K_PREVIOUS] = 1 - previous
         keep[K_HAS_PREVIOUS] = 1.0
         keep[K_PORT] += out[lo.O_PORT]
+        i += 1
         clock = counters[CLOCK]
         if (np.isnan(keep[K_STOP_AT]) and setting[S_WATCH] > 0.0
                 and clock - keep[K_WATCH_AT] >= setting[S_WATCH_PERIOD] - 1e-12):  # fmt: skip
-            dt = clock - keep[K_WATCH_AT]
+            look, dt = True, clock - keep[K_WATCH_AT]  # at the next tick's law, above
             keep[K_WATCH_AT] = clock
-            # the next tick's law, at the new state, is what the look reads
-            nxt = outs[previous]
-            _sense(m, d, jac, jac_minv, nv, ints, null_space)
-            if userdata[0] != SENTINEL:
-                return i + 1, SENSED
-            keep[K_SENSED] = 1.0
-            _law(arrays, walls, ints, P, lim, T, out, True, 1.0, nxt)
-            keep[K_EVALUATED] = 1.0
-            v = lo.O_V  # the springs' energy at that state (eq 22's potential terms)
-            elbow = nxt[v + 2]
-            total = nxt[v] + nxt[v + 1] + elbow + nxt[v + 3] + nxt[lo.O_FIX_ENERGY]
-            stored = total - elbow if null_space else total
-            X = keep[K_PORT] + nxt[lo.O_PORT] + stored - keep[K_ENERGY_IN]
-            trips = 0
-            if watch(watchdog, X, dt, total):
-                trips |= TRIP_ENERGY
-            ticks, keep[K_RATE] = keep[K_RATE], 0.0
-            if look_for_chatter(chatter, ticks * T / max(dt, 1e-12), int(setting[S_LOOKS]),
-                                setting[S_SHARE]):  # fmt: skip
-                trips |= TRIP_CHATTER
-            if trips:
-                keep[K_TRIPS] = trips
-                return i + 1, TRIPPED
-    if n > 0 and keep[K_EVALUATED] == 0.0:
-        # the next tick's law at the state reached: where the next call starts, and what
-        # a snapshot between the two calls reads (a reset MuJoCo made here is left for
-        # the next call's first tick, which senses again and finds it)
-        previous = int(keep[K_PREVIOUS])
-        _sense(m, d, jac, jac_minv, nv, ints, null_space)
-        if userdata[0] == SENTINEL:
-            keep[K_SENSED] = 1.0
-            scale = stop_scale(counters[CLOCK], keep[K_STOP_AT], setting[S_STOP_RAMP])
-            _law(arrays, walls, ints, P, lim, T, outs[previous], True, scale, outs[1 - previous])
-            keep[K_EVALUATED] = 1.0
-    return n, DONE
