@@ -20,7 +20,9 @@ not as described stops the run. Then the default's ratio and p99 against the per
 last ``tick/bare ratio (worst mode): X.XX``. ``--plant``: what the bare step spends on
 what the scene never uses (MuJoCo's collision detection: no geom has contype or
 conaffinity, the walls are the controller's; the 12 wall slots of 16 left parked).
-``--check``: the same scenes timed again with ``timeit`` in CPU time (median of means).
+``--check``: the same scenes timed again with ``timeit`` in CPU time (median of means),
+after the rows: each mode's step and bare step, and their ratio against the row's (the
+ratio holds if the machine got busier in between; the microseconds do not).
 ``--realtime S``: S s at T = 0.2 ms (5 kHz), headless, through ``step(n)`` as fast as it
 goes: the real-time factor. ``--json``: everything, with the machine and versions.
 The timings are of this machine, now: run it, do not assert it.
@@ -214,11 +216,13 @@ def report(r: dict) -> None:
               f"{p['collision_share']:.1%} of the step; collision off: qpos differs by "
               f"{p['max_qpos_difference_off']:g} over 2 s, MuJoCo contacts {p['max_ncon']}")  # fmt: skip
     if "check" in r:
-        print("timeit check (CPU time, median of 30 means of 100 calls, modes in turn):")
+        print("timeit check (CPU time, median of 30 means of 100 calls, modes in turn; the "
+              "x bare of the same minutes, against the rows')")  # fmt: skip
         for name, c in r["check"].items():
-            med = r["modes"][name]["median_us"]
+            med, ratio = r["modes"][name]["median_us"], r["modes"][name]["ratio"]
             print(f"  {name:16} {c['tick_us']:7.1f} us ({c['tick_us'] / med - 1:+.0%} vs the "
-                  f"median), bare {c['bare_us']:5.1f} us, x bare {c['ratio']:.2f}")  # fmt: skip
+                  f"median), bare {c['bare_us']:5.1f} us, x bare {c['ratio']:.2f} "
+                  f"({c['ratio'] / ratio - 1:+.0%})")  # fmt: skip
     if "realtime_factor_5khz" in r:
         print(f"real-time factor at T = 0.2 ms (5 kHz), {r['realtime_s']:g} s: "
               f"{r['realtime_factor_5khz']:.2f}")  # fmt: skip
