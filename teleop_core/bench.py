@@ -20,9 +20,9 @@ not as described stops the run. Then the default's ratio and p99 against the per
 last ``tick/bare ratio (worst mode): X.XX``. ``--plant``: what the bare step spends on
 what the scene never uses (MuJoCo's collision detection: no geom has contype or
 conaffinity, the walls are the controller's; the 12 wall slots of 16 left parked).
-``--check``: the same scenes timed again with ``timeit`` in CPU time (median of means),
-after the rows: each mode's step and bare step, and their ratio against the row's (the
-ratio holds if the machine got busier in between; the microseconds do not).
+``--check``: the same scenes timed again with ``timeit`` in CPU time (the median of means
+of 100 calls, one round of every mode every ``CHECK_EVERY`` blocks, in the same minutes
+as the rows): each mode's step and bare step, and their ratio against the row's.
 ``--realtime S``: S s at T = 0.2 ms (5 kHz), headless, through ``step(n)`` as fast as it
 goes: the real-time factor. ``--json``: everything, with the machine and versions.
 The timings are of this machine, now: run it, do not assert it.
@@ -43,10 +43,17 @@ import numba
 import numpy as np
 
 from teleop_core import Teleoperator
-from teleop_core.bench_checks import check, plant_features, realtime_factor
+from teleop_core.bench_checks import (
+    check,
+    check_calls,
+    plant_features,
+    realtime_factor,
+    timeit_each,
+)
 
 SNAPSHOT_EVERY = 33  # ticks between two state reads at 1 kHz: a 30 Hz display
 BLOCK = 200  # ticks per interleaved block of one mode's loop, then of its bare step
+CHECK_EVERY = 3  # blocks between two rounds of ``--check``'s timeit means
 RESYNC = 100  # bare steps between two copies of the loop's state (held torques drift)
 DEFAULT = "default contact"
 MODES = {  # name: (Teleoperator options, on the table, artificial wall, clutch)
@@ -134,8 +141,11 @@ def stats(samples: np.ndarray) -> tuple[float, float]:
     return float(np.median(samples) * 1e6), float(np.percentile(samples, 99) * 1e6)
 
 
-def measure(teles: dict[str, Teleoperator], ticks: int) -> dict:
-    """Every mode's ticks and bare steps, in blocks taking turns."""
+def measure(teles: dict[str, Teleoperator], ticks: int,
+            timeit_check: bool = False) -> tuple[dict, dict | None]:  # fmt: skip
+    """Every mode's ticks and bare steps, in blocks taking turns: the rows; and with
+    ``timeit_check``, every ``CHECK_EVERY`` blocks one ``timeit`` mean of 100 calls of each
+    too (``--check``'s figures, else None)."""
     tick = {name: np.empty(ticks) for name in teles}
     bare = {name: np.empty(ticks) for name in teles}
     blocks = -(-ticks // BLOCK)
@@ -145,12 +155,17 @@ def measure(teles: dict[str, Teleoperator], ticks: int) -> dict:
         time_ticks(tele, np.empty(300), 0)
         time_bare(tele, datas[name], np.empty(300))
         time_batch(tele, np.empty(1), 0)
+    calls = check_calls(teles) if timeit_check else {}
+    samples: dict = {key: [] for key in calls}
     for block, start in enumerate(range(0, ticks, BLOCK)):
         part = slice(start, min(start + BLOCK, ticks))
         for name, tele in teles.items():
             time_ticks(tele, tick[name][part], start)
             time_batch(tele, batch[name], block)
             time_bare(tele, datas[name], bare[name][part])
+        if calls and block % CHECK_EVERY == 0:  # in the same minutes as the rows
+            for key, us in timeit_each(calls, 100, 1).items():
+                samples[key].append(us)
     rows = {}
     for name, tele in teles.items():
         (med, p99), (bare_med, bare_p99) = stats(tick[name]), stats(bare[name])
@@ -159,13 +174,13 @@ def measure(teles: dict[str, Teleoperator], ticks: int) -> dict:
                       "bare_p99_us": bare_p99, "ratio": med / bare_med,
                       "batch_us": in_batch, "batch_ratio": in_batch / bare_med,
                       **scene_facts(tele)}  # fmt: skip
-    return rows
+    return rows, (check(samples, teles) if calls else None)
 
 
 def run(ticks: int = 20_000, realtime: float = 0.0, plant: bool = False,
         timeit_check: bool = False) -> dict:  # fmt: skip
     teles = {name: build(name) for name in MODES}
-    rows = measure(teles, ticks)
+    rows, checked = measure(teles, ticks, timeit_check)
     worst = max(rows, key=lambda k: rows[k]["ratio"])
     worst_batch = max(rows, key=lambda k: rows[k]["batch_ratio"])
     r = {"machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}",
@@ -178,8 +193,8 @@ def run(ticks: int = 20_000, realtime: float = 0.0, plant: bool = False,
          "worst_batch_ratio": rows[worst_batch]["batch_ratio"]}  # fmt: skip
     if plant:
         r["plant"] = plant_features(teles[DEFAULT], build(DEFAULT, max_walls=4))
-    if timeit_check:
-        r["check"] = check(teles)
+    if checked is not None:
+        r["check"] = checked
     if realtime > 0:
         factor = realtime_factor(build(DEFAULT, 0.2e-3), realtime)  # 5 kHz
         r["realtime_s"], r["realtime_factor_5khz"] = realtime, factor
@@ -216,8 +231,8 @@ def report(r: dict) -> None:
               f"{p['collision_share']:.1%} of the step; collision off: qpos differs by "
               f"{p['max_qpos_difference_off']:g} over 2 s, MuJoCo contacts {p['max_ncon']}")  # fmt: skip
     if "check" in r:
-        print("timeit check (CPU time, median of 30 means of 100 calls, modes in turn; the "
-              "x bare of the same minutes, against the rows')")  # fmt: skip
+        print("timeit check (CPU time, the median of means of 100 calls taken between the "
+              "blocks, modes in turn; its x bare against the rows')")  # fmt: skip
         for name, c in r["check"].items():
             med, ratio = r["modes"][name]["median_us"], r["modes"][name]["ratio"]
             print(f"  {name:16} {c['tick_us']:7.1f} us ({c['tick_us'] / med - 1:+.0%} vs the "

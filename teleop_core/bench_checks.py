@@ -17,7 +17,7 @@ import numpy as np
 
 from teleop_core import Teleoperator
 
-__all__ = ["bare_call", "check", "plant_features", "realtime_factor", "timeit_each"]
+__all__ = ["bare_call", "check", "check_calls", "plant_features", "realtime_factor", "timeit_each"]
 
 CONTACT = mujoco.mjtDisableBit.mjDSBL_CONTACT
 
@@ -81,15 +81,21 @@ def plant_features(tele: Teleoperator, slim: Teleoperator, repeat: int = 40) -> 
             "max_qpos_difference_off": differ, "max_ncon": int(ncon)}  # fmt: skip
 
 
-def check(teles: dict[str, Teleoperator], number: int = 100, repeat: int = 30) -> dict:
-    """``timeit``'s view of the same scenes, for an independent figure: the median of
-    ``repeat`` means of ``number`` calls of ``step()`` (no state reads: compare with the
-    median tick) and of the bare ``mj_step``, every mode taking turns, in CPU time (the
-    wall clock's means would carry a busy machine's preemptions of milliseconds)."""
+def check_calls(teles: dict[str, Teleoperator]) -> dict:
+    """``--check``'s calls: each mode's ``step()`` (no state read: compare with the median
+    tick) and its bare ``mj_step``, for ``timeit_each``."""
     calls = {}
     for name, tele in teles.items():
         calls[name, "tick_us"], calls[name, "bare_us"] = (tele.step, None), bare_call(tele)
-    r = timeit_each(calls, number, repeat, np.median)
+    return calls
+
+
+def check(samples: dict, teles) -> dict:
+    """``timeit``'s view of the same scenes, for an independent figure: the median of the
+    means of 100 calls (``samples``, taken between the bench's blocks, every mode in turn,
+    in CPU time: the wall clock's means would carry a busy machine's preemptions of
+    milliseconds) of ``step()`` and of the bare ``mj_step``, and their ratio."""
+    r = {key: float(np.median(v)) for key, v in samples.items()}
     return {name: {"tick_us": r[name, "tick_us"], "bare_us": r[name, "bare_us"],
                    "ratio": r[name, "tick_us"] / r[name, "bare_us"]} for name in teles}  # fmt: skip
 
