@@ -53,7 +53,7 @@ from teleop_core.bench_checks import (
 
 SNAPSHOT_EVERY = 33  # ticks between two state reads at 1 kHz: a 30 Hz display
 BLOCK = 200  # ticks per interleaved block of one mode's loop, then of its bare step
-CHECK_EVERY = 3  # blocks between two rounds of ``--check``'s timeit means
+CHECK_EVERY, CHECK_CALLS = 3, 100  # ``--check``: blocks between its rounds; calls a mean
 RESYNC = 100  # bare steps between two copies of the loop's state (held torques drift)
 DEFAULT = "default contact"
 MODES = {  # name: (Teleoperator options, on the table, artificial wall, clutch)
@@ -144,8 +144,8 @@ def stats(samples: np.ndarray) -> tuple[float, float]:
 def measure(teles: dict[str, Teleoperator], ticks: int,
             timeit_check: bool = False) -> tuple[dict, dict | None]:  # fmt: skip
     """Every mode's ticks and bare steps, in blocks taking turns: the rows; and with
-    ``timeit_check``, every ``CHECK_EVERY`` blocks one ``timeit`` mean of 100 calls of each
-    too (``--check``'s figures, else None)."""
+    ``timeit_check``, every ``CHECK_EVERY`` blocks one ``timeit`` mean of ``CHECK_CALLS``
+    calls of each too (``--check``'s figures, else None)."""
     tick = {name: np.empty(ticks) for name in teles}
     bare = {name: np.empty(ticks) for name in teles}
     blocks = -(-ticks // BLOCK)
@@ -164,7 +164,7 @@ def measure(teles: dict[str, Teleoperator], ticks: int,
             time_batch(tele, batch[name], block)
             time_bare(tele, datas[name], bare[name][part])
         if calls and block % CHECK_EVERY == 0:  # in the same minutes as the rows
-            for key, us in timeit_each(calls, 100, 1).items():
+            for key, us in timeit_each(calls, CHECK_CALLS, 1).items():
                 samples[key].append(us)
     rows = {}
     for name, tele in teles.items():

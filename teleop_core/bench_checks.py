@@ -92,7 +92,7 @@ def check_calls(teles: dict[str, Teleoperator]) -> dict:
 
 def check(samples: dict, teles) -> dict:
     """``timeit``'s view of the same scenes, for an independent figure: the median of the
-    means of 100 calls (``samples``, taken between the bench's blocks, every mode in turn,
+    means of ``samples`` (us, taken between the bench's blocks, every mode in turn,
     in CPU time: the wall clock's means would carry a busy machine's preemptions of
     milliseconds) of ``step()`` and of the bare ``mj_step``, and their ratio."""
     r = {key: float(np.median(v)) for key, v in samples.items()}

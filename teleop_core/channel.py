@@ -60,7 +60,8 @@ def transmit(ring, heads, direction, message):
 
 @jit
 def advance(to_slave, heads):
-    """The end of a tick: both directions' next messages go into their next slots."""
+    """The end of a tick: both directions' next messages go into their next slots (both
+    rings have ``len(to_slave)`` slots, ``Channel``'s ``delay + 1``)."""
     slots = to_slave.shape[0]
     for direction in range(2):
         heads[direction] = (heads[direction] + 1) % slots

@@ -12,8 +12,6 @@ from typing import NamedTuple
 import numpy as np
 
 from teleop_core import layout as lo
-from teleop_core.state import frozen
-from teleop_core.walls import Contact
 
 __all__ = ["Evaluation", "Shapes", "WallBoxes"]
 
@@ -26,13 +24,13 @@ class Evaluation:
     """Everything one pass of the control law computes at one instant (internal).
 
     The vectors live in one array in ``layout``'s ``O_*`` (the compiled tick
-    writes them in one go); the contacts and the artificial walls' rows are the kernels'
-    buffers, read before the next evaluation.
+    writes them in one go); the contacts' walls (``count`` of them) and the artificial
+    walls' rows are the kernels' buffers, read before the next evaluation (a snapshot
+    copies what it keeps: ``world.numbers``).
     """
 
-    __slots__ = ("out", "count", "contact_walls", "contact_shapes", "contact_points",
-                 "contact_forces", "contact_depth", "contact_k", "fixture_ids", "held", "active",
-                 "fixture_energy", "names")  # fmt: skip
+    __slots__ = ("out", "count", "contact_walls", "fixture_ids", "held", "active",
+                 "fixture_energy")  # fmt: skip
 
     tau_master, tau_slave = _view(lo.O_TAU_M, lo.NM), _view(lo.O_TAU_S, lo.NS)
     tau_hand, tau_env = _view(lo.O_TAU_H, lo.NM), _view(lo.O_TAU_ENV, lo.NS)
@@ -67,27 +65,6 @@ class Evaluation:
         held = self.held
         return {i: (int(held[r, 0]), float(held[r, 1])) for r, i in enumerate(self.fixture_ids)
                 if held[r, 0] >= 0}  # fmt: skip
-
-    @property
-    def contact_depths(self) -> tuple[float, ...]:
-        return tuple(self.contact_depth[: self.count].tolist())
-
-    @property
-    def contact_stiffness(self) -> np.ndarray:
-        return self.contact_k[self.contact_walls[: self.count]]
-
-    @property
-    def contacts(self) -> tuple[Contact, ...]:
-        return tuple(
-            Contact(
-                self.names[0][w], frozen(self.contact_points[i]), frozen(self.contact_forces[i])
-            )
-            for i, w in enumerate(self.contact_walls[: self.count])
-        )
-
-    @property
-    def contact_geoms(self) -> tuple[str, ...]:
-        return tuple(self.names[1][k] for k in self.contact_shapes[: self.count])
 
 
 class WallBoxes(NamedTuple):

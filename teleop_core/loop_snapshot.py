@@ -61,10 +61,13 @@ class Snapshots:
             if not self._ready:
                 self._ensure_sensed()
                 self._evaluate()
-            out = self._outs[1 - int(self._keep[loop.K_PREVIOUS])].copy()
-            walls = self._loop_walls
-            self._cache = self._wrap(out, self._fixture_arrays[1], walls[2], walls[3])
+            self._cache = self._wrap()
         return self._cache
+
+    @property
+    def _out_now(self) -> np.ndarray:
+        """The loop's buffer of this instant's output (the other holds the last tick's)."""
+        return self._outs[1 - int(self._keep[loop.K_PREVIOUS])]
 
     def _target_in_master_base(self) -> tuple[np.ndarray, np.ndarray]:
         """x_des in the master's base frame, worked out once per target."""
@@ -105,8 +108,7 @@ class Snapshots:
             mujoco.mj_solveM(plant.model, d, self._jac_minv, self._jac[6:12])
         fixtures = self._fixture_arrays[0]
         _, faces, held, active = self._loop_walls[:4]
-        previous = self._previous
-        out = self._outs[1 - int(self._keep[loop.K_PREVIOUS])]
+        previous, out = self._previous, self._out_now
         channel = self._channel
         tick.evaluate(d.site_xpos, d.site_xmat, d.qvel, d.qpos, self._jac, d.xaxis, d.xanchor,
                       d.subtree_com, d.xipos, d.geom_xpos, d.geom_xmat, self._jac_minv, self._ints,
@@ -117,17 +119,14 @@ class Snapshots:
                       self._limit_pack, self._control_period, self._stop_scale(), out)  # fmt: skip
         self._ready = True
 
-    def _wrap(self, out: np.ndarray, ids, held, active) -> _Evaluation:
-        """One evaluation's ``out``, artificial walls and contacts as an ``_Evaluation``."""
+    def _wrap(self) -> _Evaluation:
+        """This instant's evaluation, in the loop's buffers, as an ``_Evaluation`` (its output
+        copied; the artificial walls' and the contacts' rows read in place)."""
         ev = _Evaluation()
-        ev.out = out
-        ev.fixture_ids, ev.held, ev.active = ids, held, active
+        ev.out = out = self._out_now.copy()
+        ev.fixture_ids, (_, _, ev.held, ev.active) = self._fixture_arrays[1], self._loop_walls[:4]
         ev.fixture_energy = float(out[lo.O_FIX_ENERGY])
-        boxes = self._wall_boxes
-        (ev.contact_walls, ev.contact_shapes, ev.contact_points, ev.contact_forces,
-         ev.contact_depth) = self._contact_buffers  # fmt: skip
-        ev.contact_k, ev.names = boxes.stiffness, (boxes.ids, self._geom_names)
-        ev.count = int(out[lo.O_CONTACTS])
+        ev.contact_walls, ev.count = self._contact_buffers[0], int(out[lo.O_CONTACTS])
         return ev
 
     def _lyapunov(self, ev: _Evaluation, kinetic: bool = True) -> LyapunovTerms:
@@ -138,17 +137,15 @@ class Snapshots:
         if kinetic:
             kinetic_m, kinetic_s = world.kinetic(*self._addresses, ev.out, self._ints,
                                                  self._gains.alpha, self._qd_full, self._M_qd)  # fmt: skip
-        coupling, hand, elbow, contact = ev.out[lo.O_V : lo.O_V + 4].tolist()
-        return LyapunovTerms(kinetic_m, kinetic_s, coupling, hand, elbow, contact,
-                             ev.fixture_energy)  # fmt: skip
+        return LyapunovTerms.of(ev.out, kinetic_m, kinetic_s)
 
     def _snapshot(self, ev: _Evaluation) -> State:
         plant = self._plant
         # the snapshot's own copy of the tick's output, then the same in the world frame,
         # the kinetic energies and the contacts (``world.numbers``), read-only: the
         # snapshot's fields are made of it
-        size = lo.O_SIZE + lo.W_SIZE + lo.C_SIZE * ev.count + lo.A_SIZE * int(ev.out[lo.O_FIX_COUNT])
-        snap = np.empty(size)
+        fixed = int(ev.out[lo.O_FIX_COUNT])
+        snap = np.empty(lo.O_SIZE + lo.W_SIZE + lo.C_SIZE * ev.count + lo.A_SIZE * fixed)
         snap[: lo.O_SIZE] = ev.out
         world.numbers(*self._addresses, self._parameters(), self._ints, self._gains.alpha,
                       self._qd_full, self._M_qd, self._contact_buffers, self._loop_walls[3],

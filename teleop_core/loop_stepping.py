@@ -158,11 +158,9 @@ class Stepping:
             self._tick()
             return done + 1
         if event == loop.ADVANCED:  # MuJoCo reset or warned after the physics of a tick
-            plant, walls = self._plant, self._loop_walls
-            out = self._outs[1 - int(self._keep[loop.K_PREVIOUS])].copy()
-            ev = self._wrap(out, self._fixture_arrays[1], walls[2], walls[3])
-            self._after_advance(ev, plant.advanced(plant._clock + self._substeps
-                                                   * plant.model.opt.timestep))  # fmt: skip
+            plant = self._plant  # the time the clock should be at, then what went wrong
+            clock = plant._clock + self._substeps * plant.model.opt.timestep
+            self._after_advance(self._wrap(), plant.advanced(clock))
             return done + 1
         trips = int(self._keep[loop.K_TRIPS])  # TRIPPED
         if trips & loop.TRIP_ENERGY:

@@ -18,6 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from teleop_core import layout as lo
 from teleop_core.compiled import jit
 from teleop_core.controller import hand_energy
 
@@ -36,6 +37,15 @@ class LyapunovTerms(NamedTuple):
     @property
     def total(self) -> float:
         return float(sum(self))
+
+    @classmethod
+    def of(cls, out, kinetic_master: float = 0.0, kinetic_slave: float = 0.0) -> LyapunovTerms:
+        """The terms from a tick's output ``out`` (``layout.O_V``: the springs' potential as
+        ``potential`` gave them; ``O_FIX_ENERGY``: the artificial walls') and the kinetic
+        terms (J)."""
+        coupling, hand, elbow, contact = out[lo.O_V : lo.O_V + 4].tolist()
+        return cls(float(kinetic_master), float(kinetic_slave), coupling, hand, elbow, contact,
+                   float(out[lo.O_FIX_ENERGY]))  # fmt: skip
 
 
 @jit

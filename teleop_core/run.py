@@ -7,8 +7,8 @@ the physics substeps, and the bookkeeping of ``Teleoperator``: the faces the art
 walls hold, the channel's slots (``channel.advance``), the port work, the torque-rate
 count and, every ``WATCH_PERIOD`` of simulated time, both watchdogs' looks
 (``safety.watch``, ``safety.look_for_chatter``) on the energy stored in the law's
-springs at the next tick's state (``lyapunov.potential``, in that tick's output). MuJoCo's functions are called through
-ctypes (``mjc``), so no tick returns to Python.
+springs at the next tick's state (``lyapunov.potential``, in that tick's output).
+MuJoCo's functions are called through ctypes (``mjc``), so no tick returns to Python.
 
 It ends with the next tick's law evaluated (``keep[K_EVALUATED]``), at the state it
 reached: the next call starts from it, and a snapshot taken between the two reads it.
@@ -95,15 +95,14 @@ def run(n, m, d, bag):
     watchdog's history; ``ints``, ``P``, ``lim`` as ``tick.evaluate`` reads them;
     ``setting`` (``S_*``), ``keep`` (``K_*``) and ``counters`` (``Plant.counters``).
     """
-    arrays, walls, ints, P, lim = bag.arrays, bag.walls, bag.ints, bag.P, bag.lim
-    setting, keep, outs, watchdog, chatter = bag.setting, bag.keep, bag.outs, bag.watchdog, bag.chatter
-    counters = bag.counters
+    ints, P, lim, setting, keep = bag.ints, bag.P, bag.lim, bag.setting, bag.keep
+    outs, watchdog, chatter, counters = bag.outs, bag.watchdog, bag.chatter, bag.counters
     # unpacked once, not per tick: each array taken out of a tuple is a reference count up
     # and down, some 0.5 us a tick over them all
     (site_xpos, site_xmat, qvel, qpos, xaxis, xanchor, subtree_com, xipos, geom_xpos,
      geom_xmat, ctrl, qfrc_applied, userdata, warnings, qpos_before, jac, jac_minv, dofs_m,
-     motors_m, dofs_s, motors_s) = arrays  # fmt: skip
-    fixtures, faces, held, active, shapes, boxes, contacts, channel = walls
+     motors_m, dofs_s, motors_s) = bag.arrays  # fmt: skip
+    fixtures, faces, held, active, shapes, boxes, contacts, channel = bag.walls
     nv = jac.shape[1]
     null_space = int(P[lo.P_REDUNDANCY]) == NULL_SPACE
     T, substeps = setting[S_T], int(setting[S_SUBSTEPS])

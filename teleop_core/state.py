@@ -6,8 +6,8 @@ the paper takes it (after the workspace mapping). Arrays are read-only: a snapsh
 safe to keep while the simulation runs on.
 
 A snapshot's numbers are one read-only array, its own copy of the tick's output
-(``layout.O_*``) followed by the same in the world frame, the kinetic energies and the
-contacts (``layout.W_*``, ``layout.C_*``); each field computed from them (an array, the
+(``layout.O_*``) followed by the same in the world frame, the kinetic energies, the
+contacts and the artificial walls' (``layout.W_*``, ``C_*``, ``A_*``); each field computed from them (an array, the
 contacts, the Lyapunov terms) is made the first time it is read, from that copy. Building
 a snapshot is then one copy and one compiled pass (``world.numbers``), whatever a
 reader reads of it.
@@ -187,8 +187,7 @@ class State:
     def lyapunov_terms(self) -> LyapunovTerms:
         """Eq 22's terms (J) at this instant (``lyapunov.LyapunovTerms``)."""
         n, k = self.numbers, W + lo.W_KINETIC
-        return LyapunovTerms(float(n[k]), float(n[k + 1]), *n[lo.O_V : lo.O_V + 4].tolist(),
-                             float(n[lo.O_FIX_ENERGY]))  # fmt: skip
+        return LyapunovTerms.of(n, n[k], n[k + 1])
 
     @cached_property
     def lyapunov(self) -> float:

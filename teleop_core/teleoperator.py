@@ -214,9 +214,9 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership
 
     def step(self, n: int = 1) -> None:
         """Run n control ticks (n * control_period of simulated time)."""
-        if n.__class__ is not int and (isinstance(n, bool) or not isinstance(n, np.integer)):
-            raise ValueError(f"n must be a non-negative integer, got {n!r}")
-        if n < 0:
+        # (an int first, cheaply: this runs once a tick in a ``step()`` loop)
+        if (n.__class__ is not int and (isinstance(n, bool) or not isinstance(n, np.integer))
+                or n < 0):  # fmt: skip
             raise ValueError(f"n must be a non-negative integer, got {n!r}")
         left, mine = int(n), self._owner == threading.get_ident()
         while left > 0:

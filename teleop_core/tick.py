@@ -9,8 +9,9 @@ writes every torque and every number the snapshot needs into one output array
    or held by the clutch: the command, sent through the ``Channel``;
 2. the slave's side, from the command it received: the coupling (``controller.
    slave_coupling``, eqs 17 and 20-21, Euler parameters or angles), the elbow (eq 15, or
-   its null-space projection, ``controller.null_space_projection``), gravity (``gravity.holding_torque``) and the walls' contact
-   (``contact.environment``, eq 28); its wrench on the command goes back;
+   its null-space projection, ``controller.null_space_projection``), gravity
+   (``gravity.holding_torque``, eqs 13-14) and the walls' contact (``contact.environment``,
+   eq 28); its wrench on the command goes back;
 3. the master's side again, from the wrench it received: its torque (``controller.
    master_torque``, eq 16) and the operator's hand (``controller.hand``, eq 24);
 4. the limits and the safe stop (``safety.enforce``).
@@ -101,8 +102,8 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
 
     MuJoCo's arrays as its ``MjData`` holds them (``jac`` (15, nv): the master's tool
     Jacobian rows 0-5, the slave's 6-11, the slave's elbow 12-14); ``jac_minv`` (6, nv)
-    the slave tool's Jacobian rows times M^-1 (read in the null-space mode only); ``ints`` ``layout.I_*``; ``P``
-    ``pack``'s parameters; ``fixtures`` (``fixtures.FixtureArrays``), ``faces``, ``held``
+    the slave tool's Jacobian rows times M^-1 (read in the null-space mode only);
+    ``ints`` ``layout.I_*``; ``P`` ``pack``'s parameters; ``fixtures`` (``fixtures.FixtureArrays``), ``faces``, ``held``
     and ``active`` as ``project_walls`` reads and fills them; ``shapes`` and ``walls``
     the arguments of ``contact.environment`` and ``contacts`` its buffers; ``channel``
     (rings, heads) of a ``Channel``; ``previous``, ``has_previous``, ``lim``, ``T`` and

@@ -47,8 +47,9 @@ def _orientation(P, rot, aligned, v, at, w, to):
 
 @jit
 def in_world(P, snap):
-    """The rows ``W_*`` of ``snap`` (``lo.O_SIZE + lo.W_SIZE``) from its first ``lo.O_SIZE``,
-    a copy of the tick's output, and the bases in the parameters ``P`` (``tick.pack``)."""
+    """The world-frame rows ``lo.W_*`` of ``snap`` (after its first ``lo.O_SIZE``, a copy
+    of the tick's output) from that copy and the bases in the parameters ``P``
+    (``tick.pack``); the hand's target and the kinetic energies are left to the caller."""
     w, o = snap[lo.O_SIZE :], snap
     m, s = (lo.P_ROT_M, lo.P_ALIGNED_M, lo.P_BASE_M), (lo.P_ROT_S, lo.P_ALIGNED_S, lo.P_BASE_S)
     _vector(P, m[0], m[1], o, lo.O_XM, w, lo.W_XM, m[2])
