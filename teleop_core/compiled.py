@@ -13,10 +13,13 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numba
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
-__all__ = ["drop_stale_caches", "jit", "mm", "mm_into", "mtv", "mv", "solve"]
+__all__ = ["borrowed", "drop_stale_caches", "entry_point", "jit", "mm", "mm_into", "mtv", "mv", "solve"]
 
 FINGERPRINT = "numba-sources.txt"  # in the package's __pycache__: the sources cached from
 
@@ -55,6 +58,35 @@ drop_stale_caches()
 def jit(function):
     """Compile ``function`` with numba (no Python objects, cached beside the source)."""
     return njit(cache=True)(function)
+
+
+def entry_point(dispatcher, *args):
+    """``dispatcher``'s compiled code for arguments of these ``args``' types (compiled, or
+    loaded from the cache, now if need be), to call with no type dispatch: numba types a
+    ``StructRef`` argument in Python on every call (0.5 us of a ``run.run`` call's 1.4).
+    The caller must then pass arguments of exactly these types: nothing checks them. Any
+    other callable (a test's wrapper of it) is returned as it is."""
+    if not isinstance(dispatcher, numba.core.registry.CPUDispatcher):
+        return dispatcher
+    return dispatcher.compile(tuple(numba.typeof(a) for a in args))
+
+
+@intrinsic
+def borrowed(typingctx, array):
+    """``array`` as a view that numba does not reference-count (no ``meminfo``), for an
+    array its caller keeps alive meanwhile: every view taken of it then costs no atomic
+    count up and down. ``run.run`` takes the loop's arrays so once a call; a tick's law
+    takes hundreds of views of them (some 2 us a tick counted)."""
+    if not isinstance(array, types.Array):
+        return None
+
+    def codegen(context, builder, signature, args):
+        view = cgutils.create_struct_proxy(array)(context, builder, value=args[0])
+        view.meminfo = cgutils.get_null_value(view.meminfo.type)
+        view.parent = cgutils.get_null_value(view.parent.type)
+        return view._getvalue()
+
+    return array(array), codegen
 
 
 @jit

@@ -14,6 +14,7 @@ import numpy as np
 from teleop_core import layout as lo
 from teleop_core import run as loop
 from teleop_core.channel import advance
+from teleop_core.compiled import entry_point
 from teleop_core.evaluation import Evaluation as _Evaluation
 from teleop_core.plant import WARNING_SCAN
 from teleop_core.safety import Watchdog, look_for_chatter
@@ -149,7 +150,8 @@ class Stepping:
                                   self._parameters(), self._limit_pack, self._setting,
                                   self._keep, self._outs, self._watchdog.state, self._chatter,
                                   self._plant.counters)  # fmt: skip
-        done, event = loop.run(n, *self._addresses, self._bag)
+            self._call = entry_point(loop.run, n, *self._addresses, self._bag)
+        done, event = self._call(n, *self._addresses, self._bag)
         if done:
             self._cache = None
         if event == loop.DONE:

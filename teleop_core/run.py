@@ -26,7 +26,7 @@ from numba.experimental import structref
 
 from teleop_core import layout as lo
 from teleop_core.channel import advance
-from teleop_core.compiled import jit
+from teleop_core.compiled import borrowed, jit
 from teleop_core.mjc import mj_jacSite, mj_solveM, mj_step, mj_step1, mj_step2
 from teleop_core.plant import CLOCK, SCAN, SENTINEL, actuate
 from teleop_core.safety import look_for_chatter, stop_scale, watch
@@ -95,14 +95,28 @@ def run(n, m, d, bag):
     watchdog's history; ``ints``, ``P``, ``lim`` as ``tick.evaluate`` reads them;
     ``setting`` (``S_*``), ``keep`` (``K_*``) and ``counters`` (``Plant.counters``).
     """
-    ints, P, lim, setting, keep = bag.ints, bag.P, bag.lim, bag.setting, bag.keep
-    outs, watchdog, chatter, counters = bag.outs, bag.watchdog, bag.chatter, bag.counters
-    # unpacked once, not per tick: each array taken out of a tuple is a reference count up
-    # and down, some 0.5 us a tick over them all
+    # unpacked once, not per tick, and ``borrowed``: the bag keeps them alive meanwhile,
+    # and the hundreds of views a tick takes of them count no references
+    b = borrowed
+    ints, P, lim, setting, keep = b(bag.ints), b(bag.P), b(bag.lim), b(bag.setting), b(bag.keep)
+    outs, watchdog, chatter = b(bag.outs), b(bag.watchdog), b(bag.chatter)
+    counters = b(bag.counters)
     (site_xpos, site_xmat, qvel, qpos, xaxis, xanchor, subtree_com, xipos, geom_xpos,
      geom_xmat, ctrl, qfrc_applied, userdata, warnings, qpos_before, jac, jac_minv, dofs_m,
      motors_m, dofs_s, motors_s) = bag.arrays  # fmt: skip
-    fixtures, faces, held, active, shapes, boxes, contacts, channel = bag.walls
+    site_xpos, site_xmat, qvel, qpos = b(site_xpos), b(site_xmat), b(qvel), b(qpos)
+    xaxis, xanchor, subtree_com, xipos = b(xaxis), b(xanchor), b(subtree_com), b(xipos)
+    geom_xpos, geom_xmat, ctrl, qfrc_applied = b(geom_xpos), b(geom_xmat), b(ctrl), b(qfrc_applied)
+    userdata, warnings, qpos_before, jac = b(userdata), b(warnings), b(qpos_before), b(jac)
+    jac_minv, dofs_m, motors_m, dofs_s, motors_s = (b(jac_minv), b(dofs_m), b(motors_m),
+                                                    b(dofs_s), b(motors_s))  # fmt: skip
+    f, faces, held, active, s, w, c, ch = bag.walls
+    fixtures = (b(f[0]), b(f[1]), b(f[2]), b(f[3]), b(f[4]), b(f[5]))
+    faces, held, active = b(faces), b(held), b(active)
+    shapes = (b(s[0]), b(s[1]), b(s[2]), b(s[3]))
+    boxes = (b(w[0]), b(w[1]), b(w[2]), b(w[3]), b(w[4]), b(w[5]))
+    contacts = (b(c[0]), b(c[1]), b(c[2]), b(c[3]), b(c[4]))
+    channel = (b(ch[0]), b(ch[1]), b(ch[2]))
     nv = jac.shape[1]
     null_space = int(P[lo.P_REDUNDANCY]) == NULL_SPACE
     T, substeps = setting[S_T], int(setting[S_SUBSTEPS])

@@ -281,3 +281,23 @@ def test_the_channel_sends_one_message_a_tick_however_often_the_law_is_evaluated
         assert command[0] == sent and wrench[0] == -sent
         advance(to_slave, heads)
     assert heads.tolist() == [8 % 3, 8 % 3]
+
+
+def test_a_borrowed_array_is_the_same_memory_without_its_reference_count():
+    """``compiled.borrowed``, as ``run.run`` takes the loop's arrays: views of it read and
+    write the caller's array itself."""
+    from numba import njit
+
+    from teleop_core.compiled import borrowed
+
+    @njit
+    def scale_rows(a, k):
+        b = borrowed(a)
+        for i in range(b.shape[0]):
+            row = b[i]  # a view of a view: no count either
+            row *= k
+        return b.sum()
+
+    a = np.arange(6.0).reshape(3, 2)
+    assert scale_rows(a, 2.0) == 30.0
+    np.testing.assert_array_equal(a, 2.0 * np.arange(6.0).reshape(3, 2))
