@@ -2,66 +2,52 @@
 stop, the timing, the modes, the mapping, the elbow's target and the clutch.
 
 A mixin of ``Teleoperator`` (``teleop_core.teleoperator``), which owns the state these
-methods read and write. Each validates its input in full before it changes anything
-(bad input raises ``ValueError``), holds the loop's lock, and counts the jump of the
-Lyapunov function it causes as energy put in (``_accounting``).
+methods read and write. Each public method validates its input in full on the caller's
+thread (bad input raises ``ValueError`` there, and nothing is queued or changed), then
+hands the checked values to its ``@command`` (``teleop_core.owner``): that runs at the
+next tick boundary with the loop's lock held, checks only what depends on the state
+then, and counts the jump of the Lyapunov function it causes as energy put in
+(``_accounting``).
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
-import math
 
 import numpy as np
 
 from teleop_core import euler_parameters as ep
 from teleop_core import layout as lo
 from teleop_core import run as loop
+from teleop_core.checks import ORIENTATIONS, REDUNDANCIES, choice, finite_vector, timing
 from teleop_core.gains import Gains
 from teleop_core.owner import command
 from teleop_core.safety import Limits
 
-__all__ = ["CONTROL_PERIOD_RANGE", "ORIENTATIONS", "REDUNDANCIES", "SettingCommands"]
+__all__ = ["SettingCommands"]
 
-CONTROL_PERIOD_RANGE = (0.2e-3, 20e-3)  # s
-MAX_PHYSICS_STEP = 0.5e-3  # s; the plant integrates at least this finely by default
-MAX_SUBSTEPS = 200
 SAMPLED_DAMPING = 0.5  # the largest B T / M of the limits' damping (stable below 2)
-ORIENTATIONS = ("euler_parameters", "euler_angles")
-REDUNDANCIES = ("elbow", "null_space", "off")
-
-
-def _finite_vector(value, name: str, size: int) -> np.ndarray:
-    a = np.asarray(value, dtype=float) if not isinstance(value, str) else None
-    if a is None or a.shape != (size,):
-        raise ValueError(f"{name} must be {size} numbers, got {value!r}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite, got {a.tolist()}")
-    return a
-
-
-def _choice(value, name: str, options: tuple[str, ...]) -> str:
-    if value not in options:
-        raise ValueError(f"{name} must be one of {list(options)}, got {value!r}")
-    return value
 
 
 class SettingCommands:
     """``Teleoperator``'s settings commands (a mixin)."""
 
-    @command
     def set_hand_target(self, position, wxyz) -> None:
         """Move the hand's target pose ``x_des`` (world m, wxyz); effective at the next tick.
 
         The target must lie in the master's working volume: within 3 times the master's
         reach of its base (``WORKING_VOLUME``)."""
-        p = _finite_vector(position, "position", 3)
-        q = _finite_vector(wxyz, "wxyz", 4)
+        p = finite_vector(position, "position", 3)
+        q = finite_vector(wxyz, "wxyz", 4)
         if not np.any(q):
             raise ValueError(f"wxyz must have nonzero norm (a unit quaternion), got {q.tolist()}")
         q = ep.canonical(q)  # overflow-safe; checked in full before anything is stored
         self._check_in_volume(p, self._plant.master, "hand", "position")
+        self._put_hand_target(p, q)
+
+    @command
+    def _put_hand_target(self, p, q) -> None:
         before = self._hand_potential()
         self._target_position, self._target_wxyz = p, q
         # Moving x_des does work on the hand's spring: exactly this jump of L.
@@ -82,26 +68,34 @@ class SettingCommands:
             finally:
                 self._held.depth -= 1
 
-    @command
     def set_gains(self, **fields) -> Gains:
         """Change any gains by name (e.g. ``alpha=1.0, K_ps=3000``); returns the new ``Gains``."""
         unknown = sorted(set(fields) - set(Gains.field_names()))
         if unknown:
             raise ValueError(f"unknown gain(s) {unknown}; valid: {list(Gains.field_names())}")
-        gains = dataclasses.replace(self._gains, **fields)
+        dataclasses.replace(self._gains, **fields)  # each value checked, here
+        return self._put_gains(fields)
+
+    @command
+    def _put_gains(self, fields) -> Gains:
+        gains = dataclasses.replace(self._gains, **fields)  # with the gains at the boundary
         with self._accounting():
             self._gains = gains
             self._cache_gains()
             self._pack_limits()
         return gains
 
-    @command
     def set_limits(self, **fields) -> Limits:
         """Change any limits by name (``teleop_core.safety.Limits``, e.g.
         ``reflected_force=15.0``); returns the new ``Limits``."""
         unknown = sorted(set(fields) - set(Limits.field_names()))
         if unknown:
             raise ValueError(f"unknown limit(s) {unknown}; valid: {list(Limits.field_names())}")
+        dataclasses.replace(self._limits, **fields)  # each value checked, here
+        return self._put_limits(fields)
+
+    @command
+    def _put_limits(self, fields) -> Limits:
         limits = dataclasses.replace(self._limits, **fields)
         with self._accounting():  # the hand's peak shapes its springs' potential
             self._limits = limits
@@ -112,12 +106,15 @@ class SettingCommands:
             self._watch_at = self._plant.time
         return limits
 
-    @command
     def stop(self, why: str = "stopped by the user") -> None:
         """Safe-stop: damp both arms, ramp every stiffness to zero over ``STOP_RAMP`` and
         hold; ``resume`` or ``reset`` recovers."""
         if not isinstance(why, str):
             raise ValueError(f"why must be text, got {why!r}")
+        self._put_stop(why)
+
+    @command
+    def _put_stop(self, why: str) -> None:
         if self._stop is None:
             self._stop = (why, self._plant.time)
             self._pack_limits()
@@ -143,20 +140,26 @@ class SettingCommands:
         self._chatter[:] = 0.0
         self._invalidate()
 
-    @command
     def set_control_period(self, control_period: float, substeps: int | None = None) -> None:
         """Set T (s, 0.2 to 20 ms) and optionally the physics substeps per tick."""
+        self._put_control_period(*timing(control_period, substeps))
+
+    @command
+    def _put_control_period(self, control_period: float, substeps: int) -> None:
         self._set_timing(control_period, substeps)
         self._rebuild_walls()  # the artificial walls' guard damping depends on T
         self._pack_limits()  # and so does the largest stable damping
 
-    @command
     def set_mode(self, orientation: str | None = None, redundancy: str | None = None) -> None:
         """Switch the orientation error or the redundancy resolution at run time."""
         if orientation is not None:
-            _choice(orientation, "orientation", ORIENTATIONS)
+            choice(orientation, "orientation", ORIENTATIONS)
         if redundancy is not None:
-            _choice(redundancy, "redundancy", REDUNDANCIES)
+            choice(redundancy, "redundancy", REDUNDANCIES)
+        self._put_mode(orientation, redundancy)
+
+    @command
+    def _put_mode(self, orientation: str | None, redundancy: str | None) -> None:
         with self._accounting():
             self._orientation = orientation or self._orientation
             self._redundancy = redundancy or self._redundancy
@@ -164,43 +167,55 @@ class SettingCommands:
             self._watchdog.rearm()
             self._chatter[:] = 0.0
 
-    @command
     def set_mapping(self, scale: float | None = None, offset=None) -> None:
         """Change the position scale s or the offset o of the workspace mapping, without a jump.
 
         A new ``scale`` re-indexes the offset so that the mapped master stays where it is;
-        a new ``offset`` (m, in the slave's base frame) is ramped in at 0.1 m/s.
+        a new ``offset`` (m, in the slave's base frame) is ramped in at 0.1 m/s, and may
+        move by 10 m at most.
         """
+        if scale is not None:
+            dataclasses.replace(self._mapping, scale=scale)  # validates scale, here
+        if offset is not None:
+            offset = finite_vector(offset, "offset", 3)
+            self._check_offset(offset)
+        self._put_mapping(scale, offset)
+
+    def _check_offset(self, goal) -> None:
+        if np.linalg.norm(goal - self._mapping.offset) > 10.0:
+            raise ValueError(f"offset must move by at most 10 m at once, got {goal.tolist()}")
+
+    @command
+    def _put_mapping(self, scale: float | None, goal) -> None:
         mapping = self._mapping
+        if goal is not None:  # from the offset at the boundary
+            self._check_offset(goal)
         if scale is not None:
             x_m, _ = self._plant.master.tool_pose()
             here = mapping.position(x_m)
             trial = dataclasses.replace(mapping, scale=scale)  # validates scale
             R = ep.to_matrix(trial.rotation)
             mapping = dataclasses.replace(trial, offset=here - trial.scale * R @ x_m)
-        if offset is not None:
-            goal = _finite_vector(offset, "offset", 3)
-            if np.linalg.norm(goal - mapping.offset) > 10.0:
-                raise ValueError(f"offset must move by at most 10 m at once, got {goal.tolist()}")
         with self._accounting():
             self._mapping = mapping
-        if offset is not None:
+        if goal is not None:
             self._offset_goal = goal
         elif scale is not None:
             self._offset_goal = None
 
-    @command
     def set_elbow_target(self, position) -> None:
         """Set the desired elbow position ``x_elb_des`` of eq 15 (m, world).
 
         Only the components that ``K_pselb`` weights matter (by default the height).
         """
-        p = _finite_vector(position, "position", 3)
+        self._put_elbow_target(finite_vector(position, "position", 3))
+
+    @command
+    def _put_elbow_target(self, p) -> None:
         slave = self._plant.slave
         with self._accounting():
             self._elbow_target = slave.base_rotation.T @ (p - slave.base_position)
 
-    @command
     def clutch(self, engaged: bool) -> None:
         """Index the master (Jansen et al.'s position-position systems call it a clutch).
 
@@ -210,6 +225,10 @@ class SettingCommands:
         """
         if not isinstance(engaged, bool):
             raise ValueError(f"engaged must be True or False, got {engaged!r}")
+        self._put_clutch(engaged)
+
+    @command
+    def _put_clutch(self, engaged: bool) -> None:
         if engaged == self.clutched:
             return
         ev = self._current()
@@ -233,21 +252,8 @@ class SettingCommands:
             self._faces = {}
 
     def _set_timing(self, control_period, substeps) -> None:
-        lo, hi = CONTROL_PERIOD_RANGE
-        if isinstance(control_period, bool) or not isinstance(control_period, (int, float)):
-            raise ValueError(f"control_period must be a number of seconds, got {control_period!r}")
-        if not math.isfinite(control_period) or not lo <= control_period <= hi:
-            raise ValueError(
-                f"control_period must be in [{lo * 1e3:g}, {hi * 1e3:g}] ms, "
-                f"got {control_period!r} s"
-            )
-        if substeps is None:
-            substeps = max(1, math.ceil(control_period / MAX_PHYSICS_STEP - 1e-9))
-        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)):
-            raise ValueError(f"substeps must be an integer, got {substeps!r}")
-        if not 1 <= substeps <= MAX_SUBSTEPS:
-            raise ValueError(f"substeps must be in [1, {MAX_SUBSTEPS}], got {substeps}")
-        self._control_period, self._substeps = float(control_period), int(substeps)
+        control_period, substeps = timing(control_period, substeps)
+        self._control_period, self._substeps = control_period, substeps
         self._timestep = self._control_period / self._substeps  # s, one physics step
         self._plant.model.opt.timestep = self._timestep
 

@@ -3,6 +3,9 @@ the compiled tick reads (``_rebuild_walls``), and the ramp of a wall placed into
 
 A mixin of ``Teleoperator`` (``teleop_core.teleoperator``), which owns the state these
 methods read and write; here are the commands and the bookkeeping that concern walls.
+As in ``loop_commands``, a public method checks its wall on the caller's thread and its
+``@command`` places it at the next tick boundary (checking again what may have changed
+meanwhile: whether the wall is still there, a free slot).
 """
 
 from __future__ import annotations
@@ -30,7 +33,6 @@ WORKING_VOLUME = {"hand": 3.0, "wall": 5.0}
 class WallCommands:
     """``Teleoperator``'s wall commands and their bookkeeping (a mixin)."""
 
-    @command
     def add_wall(self, center, size, wxyz=(1.0, 0.0, 0.0, 0.0), stiffness: float = 5000.0,
                  damping: float = 200.0, kind: str = "environment",
                  covers: str = "tool") -> int:  # fmt: skip
@@ -38,17 +40,17 @@ class WallCommands:
         N s/m; ``kind`` ``"environment"`` (the slave touches it, eq 28) or ``"artificial"``
         (the commanded motion may not enter it; ``covers="arm"`` keeps the slave's links
         out too). Returns its id."""
-        return self._add(Wall(center, size, wxyz, stiffness, damping, kind, covers))
+        wall = Wall(center, size, wxyz, stiffness, damping, kind, covers)
+        return self._add(self._checked(wall))
 
-    @command
     def add_plane(self, point, normal, stiffness: float = 5000.0, damping: float = 200.0,
                   kind: str = "environment", covers: str = "tool") -> int:  # fmt: skip
         """Add a half-space wall: everything behind the plane through ``point`` (m, world)
         with outward ``normal``. Otherwise as ``add_wall``. Returns its id."""
-        return self._add(Wall.plane(point, normal, stiffness=stiffness, damping=damping,
-                                    kind=kind, covers=covers))  # fmt: skip
+        plane = Wall.plane(point, normal, stiffness=stiffness, damping=damping, kind=kind,
+                           covers=covers)  # fmt: skip
+        return self._add(self._checked(plane))
 
-    @command
     def set_wall(self, wall_id: int, **fields) -> Wall:
         """Move, resize or retune a wall: any of ``center``, ``size``, ``wxyz``,
         ``stiffness``, ``damping``, ``covers`` (a half-space keeps ``size=None``)."""
@@ -56,13 +58,19 @@ class WallCommands:
         unknown = sorted(set(fields) - allowed)
         if unknown:
             raise ValueError(f"unknown wall field(s) {unknown}; valid: {sorted(allowed)}")
-        if wall_id not in self._walls:
-            raise ValueError(f"no wall with id {wall_id!r}; walls: {sorted(self._walls)}")
-        old = self._walls[wall_id]
+        self._edited(wall_id, fields)  # checked here, against the wall as it is now
+        return self._put_wall(wall_id, fields)
+
+    def _edited(self, wall_id: int, fields: dict) -> Wall:
+        """Wall ``wall_id`` with ``fields`` changed, checked."""
+        old = self._known(wall_id)
         if old.is_plane and fields.get("size") is not None:
             raise ValueError("size: a half-space wall has no size")
-        wall = dataclasses.replace(old, **fields)
-        self.check_wall(wall)
+        return self._checked(dataclasses.replace(old, **fields))
+
+    @command
+    def _put_wall(self, wall_id: int, fields: dict) -> Wall:
+        wall = self._edited(wall_id, fields)  # the wall may have changed since
         with self._accounting():
             self._walls[wall_id] = wall
             self._plant.set_wall(self._wall_slot[wall_id], *self._wall_pose(wall))
@@ -70,10 +78,20 @@ class WallCommands:
             self._ramp_if_inside(wall_id)
         return wall
 
-    @command
     def remove_wall(self, wall_id: int) -> None:
-        if wall_id not in self._walls:
-            raise ValueError(f"no wall with id {wall_id!r}; walls: {sorted(self._walls)}")
+        self._known(wall_id)
+        self._put_removal(wall_id)
+
+    def _known(self, wall_id) -> Wall:
+        """Wall ``wall_id``, or the error that names the walls there are."""
+        try:
+            return self._walls[wall_id]
+        except (KeyError, TypeError):
+            raise ValueError(f"no wall with id {wall_id!r}; walls: {sorted(self._walls)}") from None
+
+    @command
+    def _put_removal(self, wall_id: int) -> None:
+        self._known(wall_id)  # it may have gone since
         with self._accounting():
             self._plant.park_wall(self._wall_slot.pop(wall_id))
             del self._walls[wall_id]
@@ -100,9 +118,13 @@ class WallCommands:
             raise ValueError(f"wall must be a teleop_core.Wall, got {type(wall).__name__}")
         self._check_in_volume(wall.center, self._plant.slave, "wall", "wall center")
 
-    def _add(self, wall: Wall) -> int:
-        """Place ``wall`` in a free slot; returns its id (a command's, the lock held)."""
+    def _checked(self, wall: Wall) -> Wall:
         self.check_wall(wall)
+        return wall
+
+    @command
+    def _add(self, wall: Wall) -> int:
+        """Place ``wall`` (checked) in a free slot; returns its id."""
         free = sorted(set(range(self._plant.max_walls)) - set(self._wall_slot.values()))
         if not free:
             raise ValueError(f"at most {self._plant.max_walls} walls; remove one first")

@@ -3,11 +3,13 @@
 A thread that steps a ``Teleoperator`` for good (the app's simulation thread,
 ``app.realtime``) calls ``own()``. From then on:
 
-- a command (every method marked ``@command``) called from another thread is queued;
-  the owner runs it at its next tick boundary (between two stretches of ``step``, or in
-  ``serve()`` while it does not step), and the caller waits for it and gets its result,
-  or its error (bad input changes nothing). The law, and the energy bookkeeping of a
-  command (``_accounting``), run only on the owner;
+- a command's input is checked on the calling thread (``loop_commands``, ``loop_walls``:
+  bad input raises there, and nothing is queued); its ``@command`` part, called from
+  another thread, is queued; the owner runs it at its next tick boundary (between two
+  stretches of ``step``, or in ``serve()`` while it does not step), and the caller waits
+  for it and gets its result, or its error (what depends on the state then: a wall
+  removed meanwhile). The law, and the energy bookkeeping of a command
+  (``_accounting``), run only on the owner;
 - the owner publishes an immutable snapshot, the ``State`` and the body poses of one
   instant, after each command it ran and every ``PUBLISH_PERIOD`` of wall time it steps;
   ``latest()`` returns it, and ``state`` read from another thread returns its ``State``.

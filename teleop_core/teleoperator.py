@@ -14,7 +14,8 @@ returns an immutable snapshot with the Lyapunov function (eq 22) at that instant
     print(tele.state.error, tele.state.lyapunov)
 
 Commands may come from another thread while one thread steps; they take effect at
-the next tick boundary. Bad input raises ``ValueError`` and changes nothing. Every
+the next tick boundary. Bad input raises ``ValueError`` on the caller's thread, before
+anything is queued, and changes nothing. Every
 command that changes L at once (a new target, gains, a wall, a mode, the mapping)
 adds that change to ``energy_in``, so ``L - L(0) <= energy_in`` is the passivity test.
 """
@@ -30,14 +31,15 @@ import numpy as np
 from teleop_core import euler_parameters as ep
 from teleop_core import tick
 from teleop_core.channel import Channel, advance
+from teleop_core.checks import CONTROL_PERIOD_RANGE as CONTROL_PERIOD_RANGE  # re-exported
+from teleop_core.checks import ORIENTATIONS as ORIENTATIONS  # re-exported
+from teleop_core.checks import REDUNDANCIES as REDUNDANCIES  # re-exported
+from teleop_core.checks import choice
 from teleop_core.evaluation import Evaluation as _Evaluation
 from teleop_core.evaluation import WallBoxes as _WallBoxes
 from teleop_core.fixtures import Fixture
 from teleop_core.gains import Gains
-from teleop_core.loop_commands import CONTROL_PERIOD_RANGE as CONTROL_PERIOD_RANGE  # re-exported
-from teleop_core.loop_commands import ORIENTATIONS as ORIENTATIONS  # re-exported
-from teleop_core.loop_commands import REDUNDANCIES as REDUNDANCIES  # re-exported
-from teleop_core.loop_commands import SettingCommands, _choice
+from teleop_core.loop_commands import SettingCommands
 from teleop_core.loop_snapshot import Snapshots
 from teleop_core.loop_stepping import STOP_RAMP, Stepping
 from teleop_core.loop_walls import GUARD_DAMPING as GUARD_DAMPING  # re-exported
@@ -80,8 +82,8 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership
             raise ValueError(
                 f"actuate_wrist_roll must be True or False, got {actuate_wrist_roll!r}"
             )
-        self._orientation = _choice(orientation, "orientation", ORIENTATIONS)
-        self._redundancy = _choice(redundancy, "redundancy", REDUNDANCIES)
+        self._orientation = choice(orientation, "orientation", ORIENTATIONS)
+        self._redundancy = choice(redundancy, "redundancy", REDUNDANCIES)
         self._lock = threading.RLock()
         self._init_ownership()
         self._plant = Plant(scene, max_walls=max_walls)

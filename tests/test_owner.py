@@ -118,3 +118,60 @@ def test_latest_gives_state_and_body_poses_of_one_instant(tele, monkeypatch):
                                        xpos[body] + xmat[body] @ offset, atol=1e-9)  # fmt: skip
             moved.append(state.slave.elbow_position)
     assert np.ptp(np.array(moved), axis=0).max() > 1e-4  # the arm did move meanwhile
+
+
+def test_bad_input_is_refused_on_the_callers_thread_before_anything_is_queued(tele):
+    """An owner that does not serve: each bad command still fails at once, on the thread
+    that gave it, with nothing queued; a good one waits in the queue for the owner."""
+    owned, release = threading.Event(), threading.Event()
+
+    def owner():
+        tele.own()
+        owned.set()
+        release.wait(20.0)
+        tele.disown()  # runs what is queued
+
+    holder = threading.Thread(target=owner, daemon=True)
+    holder.start()
+    assert owned.wait(10.0)
+    s = tele.state
+    wall = s.slave.tool_position - [0.0, 0.0, 0.3]
+    bad = {
+        "set_hand_target": lambda: tele.set_hand_target([np.nan, 0, 0], s.hand_target_wxyz),
+        "set_gains": lambda: tele.set_gains(K_ps=-1.0),
+        "set_limits": lambda: tele.set_limits(reflected_force=np.nan),
+        "set_control_period": lambda: tele.set_control_period(1.0),
+        "set_mode": lambda: tele.set_mode(orientation="roll-pitch"),
+        "set_mapping": lambda: tele.set_mapping(scale=1e3),
+        "set_elbow_target": lambda: tele.set_elbow_target([1.0, 2.0]),
+        "clutch": lambda: tele.clutch("yes"),
+        "add_wall": lambda: tele.add_wall(wall, [-0.3, 0.3, 0.1]),
+        "add_plane": lambda: tele.add_plane(wall, [0.0, 0.0, 0.0]),
+        "set_wall": lambda: tele.set_wall(12345, stiffness=1.0),
+        "remove_wall": lambda: tele.remove_wall(12345),
+        "stop": lambda: tele.stop(3),
+    }
+    try:
+        for name, call in bad.items():
+            errors = []
+
+            def give(call=call):
+                try:
+                    call()
+                except ValueError as err:
+                    errors.append(err)
+
+            caller = threading.Thread(target=give)
+            caller.start()
+            caller.join(5.0)  # queued, it would wait for the owner for ever
+            assert not caller.is_alive() and len(errors) == 1, name
+            assert not tele._queue, name
+        done = threading.Event()
+        good = threading.Thread(target=lambda: (tele.set_gains(alpha=0.4), done.set()))
+        good.start()
+        time.sleep(0.2)
+        assert len(tele._queue) == 1 and not done.is_set()  # waiting for the owner
+    finally:
+        release.set()
+        holder.join(10.0)
+    assert done.wait(5.0) and tele.gains.alpha == 0.4
