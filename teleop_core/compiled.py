@@ -72,21 +72,31 @@ def entry_point(dispatcher, *args):
 
 
 @intrinsic
-def borrowed(typingctx, array):
-    """``array`` as a view that numba does not reference-count (no ``meminfo``), for an
-    array its caller keeps alive meanwhile: every view taken of it then costs no atomic
-    count up and down. ``run.run`` takes the loop's arrays so once a call; a tick's law
-    takes hundreds of views of them (some 2 us a tick counted)."""
-    if not isinstance(array, types.Array):
-        return None
+def borrowed(typingctx, value):
+    """``value`` (an array, or a tuple of arrays and numbers, nested) with every array a view
+    that numba does not reference-count (no ``meminfo``), for arrays its caller keeps alive
+    meanwhile: each view taken of them then costs no atomic count up and down. A tick's law
+    takes hundreds of views of the loop's arrays (``run.lend``): some 2 us a tick."""
 
     def codegen(context, builder, signature, args):
-        view = cgutils.create_struct_proxy(array)(context, builder, value=args[0])
+        return _borrow(context, builder, value, args[0])
+
+    return value(value), codegen
+
+
+def _borrow(context, builder, kind, value):
+    if isinstance(kind, types.Array):
+        view = cgutils.create_struct_proxy(kind)(context, builder, value=value)
         view.meminfo = cgutils.get_null_value(view.meminfo.type)
         view.parent = cgutils.get_null_value(view.parent.type)
         return view._getvalue()
-
-    return array(array), codegen
+    if isinstance(kind, types.BaseTuple):  # a tuple, a named one too: item by item
+        items = [_borrow(context, builder, k, builder.extract_value(value, i))
+                 for i, k in enumerate(kind)]  # fmt: skip
+        return context.make_tuple(builder, kind, items)
+    if isinstance(kind, (types.Number, types.Boolean)):
+        return value
+    raise TypeError(f"borrowed: {kind} is not an array, a number or a tuple of them")
 
 
 @jit

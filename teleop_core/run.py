@@ -64,6 +64,7 @@ structref.define_proxy(Loop, LoopType, ["arrays", "walls", "ints", "P", "lim", "
                                         "outs", "watchdog", "chatter", "counters"])  # fmt: skip
 
 
+
 @jit
 def _sense(m, d, jac, jac_minv, nv, ints, null_space):
     """MuJoCo's position-dependent quantities, the three site Jacobians (rows 0-5 the
@@ -103,20 +104,8 @@ def run(n, m, d, bag):
     counters = b(bag.counters)
     (site_xpos, site_xmat, qvel, qpos, xaxis, xanchor, subtree_com, xipos, geom_xpos,
      geom_xmat, ctrl, qfrc_applied, userdata, warnings, qpos_before, jac, jac_minv, dofs_m,
-     motors_m, dofs_s, motors_s) = bag.arrays  # fmt: skip
-    site_xpos, site_xmat, qvel, qpos = b(site_xpos), b(site_xmat), b(qvel), b(qpos)
-    xaxis, xanchor, subtree_com, xipos = b(xaxis), b(xanchor), b(subtree_com), b(xipos)
-    geom_xpos, geom_xmat, ctrl, qfrc_applied = b(geom_xpos), b(geom_xmat), b(ctrl), b(qfrc_applied)
-    userdata, warnings, qpos_before, jac = b(userdata), b(warnings), b(qpos_before), b(jac)
-    jac_minv, dofs_m, motors_m, dofs_s, motors_s = (b(jac_minv), b(dofs_m), b(motors_m),
-                                                    b(dofs_s), b(motors_s))  # fmt: skip
-    f, faces, held, active, s, w, c, ch = bag.walls
-    fixtures = (b(f[0]), b(f[1]), b(f[2]), b(f[3]), b(f[4]), b(f[5]))
-    faces, held, active = b(faces), b(held), b(active)
-    shapes = (b(s[0]), b(s[1]), b(s[2]), b(s[3]))
-    boxes = (b(w[0]), b(w[1]), b(w[2]), b(w[3]), b(w[4]), b(w[5]))
-    contacts = (b(c[0]), b(c[1]), b(c[2]), b(c[3]), b(c[4]))
-    channel = (b(ch[0]), b(ch[1]), b(ch[2]))
+     motors_m, dofs_s, motors_s) = b(bag.arrays)  # fmt: skip
+    fixtures, faces, held, active, shapes, boxes, contacts, channel = b(bag.walls)
     nv = jac.shape[1]
     null_space = int(P[lo.P_REDUNDANCY]) == NULL_SPACE
     T, substeps = setting[S_T], int(setting[S_SUBSTEPS])
