@@ -51,10 +51,11 @@ ELBOW, NULL_SPACE, OFF = 0, 1, 2  # the redundancy resolution, as ``P_REDUNDANCY
 @jit
 def _arm_pose(site_xpos, site_xmat, jac, site, rows, dof, n, P, p_base, rot_base, aligned):
     """An arm's tool point (3,), rotation (3, 3) and force-reflecting Jacobian (6, n) in its
-    base frame, from MuJoCo's world-frame site pose and Jacobian rows ``rows:rows + 6``."""
+    base frame, from MuJoCo's world-frame site pose and Jacobian rows ``rows:rows + 6``
+    (the rotation and the Jacobian views of MuJoCo's when the base is the world's)."""
     R_b = P[rot_base : rot_base + 9].reshape(3, 3)
     x = site_xpos[site] - P[p_base : p_base + 3]
-    R = site_xmat[site].reshape(3, 3).copy()
+    R = site_xmat[site].reshape(3, 3)
     J = _rows_in_base(jac[rows : rows + 6], dof, n, P, rot_base, aligned)
     if P[aligned] == 0.0:
         x = mtv(R_b, x)
@@ -65,12 +66,15 @@ def _arm_pose(site_xpos, site_xmat, jac, site, rows, dof, n, P, p_base, rot_base
 @jit
 def _rows_in_base(rows, dof, n, P, rot_base, aligned):
     """Six Jacobian-like rows (world axes: 3 of position, 3 of rotation), an arm's columns
-    ``dof:dof + n``, in its base frame: a copy."""
-    J = rows[:, dof : dof + n].copy()
+    ``dof:dof + n``, in its base frame: a view of them if its base is the world's, else a
+    new array."""
+    J = rows[:, dof : dof + n]
     if P[aligned] == 0.0:
         R_b = P[rot_base : rot_base + 9].reshape(3, 3)
-        J[:3] = _rotate_back(R_b, J[:3])
-        J[3:] = _rotate_back(R_b, J[3:])
+        rotated = np.empty((6, n))
+        rotated[:3] = _rotate_back(R_b, J[:3])
+        rotated[3:] = _rotate_back(R_b, J[3:])
+        return rotated
     return J
 
 
