@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from teleop_core.compiled import jit, mtv, mv
+from teleop_core.compiled import jit
 from teleop_core.walls import (
     box_distance,
     box_distance_local,
@@ -144,7 +144,6 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis
     depth (arrays with room for every wall and shape), sets ``tau`` (n,) to the summed
     joint torque, and returns the number of contacts.
     """
-    n = joints.shape[0]
     tau[:] = 0.0
     count = 0
     for k in range(shapes.shape[0]):
@@ -190,20 +189,25 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis
                     normal = n_ridge
             size = math.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)
             if size > 1e-12:
-                point = p - (radius[k] / size) * normal
+                out = (radius[k] / size) * normal
             else:  # through a slab between opposite faces: the depth does not change
-                point = p - radius[k] * box_normal(p, C, Rw, H)
-            J = np.zeros((3, n))
+                out = radius[k] * box_normal(p, C, Rw, H)
+            point = p  # the surface point p - out, in place
+            for i in range(3):
+                point[i] -= out[i]
+            J = np.zeros((3, moving[k]))  # the point's, over the joints before the shape
+            v = (0.0, 0.0, 0.0)  # its velocity, J qd_s
             for j in range(moving[k]):  # axis x (point - anchor), column by column
                 axis, anchor = xaxis[joints[j]], xanchor[joints[j]]
                 rx, ry, rz = point[0] - anchor[0], point[1] - anchor[1], point[2] - anchor[2]
                 J[0, j] = axis[1] * rz - axis[2] * ry
                 J[1, j] = axis[2] * rx - axis[0] * rz
                 J[2, j] = axis[0] * ry - axis[1] * rx
-            v = mv(J, qd_s)
+                v = (v[0] + J[0, j] * qd_s[j], v[1] + J[1, j] * qd_s[j], v[2] + J[2, j] * qd_s[j])
             v_n = normal[0] * v[0] + normal[1] * v[1] + normal[2] * v[2]  # = -d(depth)/dt
             force = contact_force(depth, v_n, normal, stiffness[w], damping[w, k])
-            tau += mtv(J, force)
+            for j in range(moving[k]):  # J^T force
+                tau[j] += J[0, j] * force[0] + J[1, j] * force[1] + J[2, j] * force[2]
             walls[count], found[count], depths[count] = w, k, depth
             points[count], forces[count] = point, force
             count += 1

@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 
 from teleop_core import euler_parameters as ep
-from teleop_core.compiled import jit, mv
+from teleop_core.compiled import jit
 
 __all__ = ["Contact", "Wall", "box_distance", "box_distance_local", "box_normal",
            "in_box_axes", "contact_force", "point_in_box"]
@@ -181,16 +181,18 @@ def box_normal(p, center, R, half):
     nearest face's normal, the direction in which the point leaves the box soonest."""
     local = in_box_axes(R, p[0] - center[0], p[1] - center[1], p[2] - center[2])
     q = (abs(local[0]) - half[0], abs(local[1]) - half[1], abs(local[2]) - half[2])
-    grad = np.zeros(3)
+    side = (1.0 if local[0] >= 0.0 else -1.0, 1.0 if local[1] >= 0.0 else -1.0,
+            1.0 if local[2] >= 0.0 else -1.0)  # fmt: skip
     if q[0] <= 0.0 and q[1] <= 0.0 and q[2] <= 0.0:  # inside: the nearest face (the first)
         k = 0 if q[0] >= q[1] and q[0] >= q[2] else 1 if q[1] >= q[2] else 2
-        grad[k] = 1.0 if local[k] >= 0.0 else -1.0
-    else:
-        for i in range(3):
-            if q[i] > 0.0:
-                grad[i] = q[i] * (1.0 if local[i] >= 0.0 else -1.0)
-        grad /= math.sqrt(grad[0] ** 2 + grad[1] ** 2 + grad[2] ** 2)
-    return mv(R, grad)
+        g = (side[0] if k == 0 else 0.0, side[1] if k == 1 else 0.0, side[2] if k == 2 else 0.0)
+    else:  # the box's axes (scalars: one array, the result)
+        g = (max(q[0], 0.0) * side[0], max(q[1], 0.0) * side[1], max(q[2], 0.0) * side[2])
+        size = math.sqrt(g[0] ** 2 + g[1] ** 2 + g[2] ** 2)
+        g = (g[0] / size, g[1] / size, g[2] / size)
+    return np.array((R[0, 0] * g[0] + R[0, 1] * g[1] + R[0, 2] * g[2],
+                     R[1, 0] * g[0] + R[1, 1] * g[1] + R[1, 2] * g[2],
+                     R[2, 0] * g[0] + R[2, 1] * g[1] + R[2, 2] * g[2]))  # fmt: skip
 
 
 @jit
