@@ -13,6 +13,7 @@ import numpy as np
 
 from teleop_core import layout as lo
 from teleop_core import run as loop
+from teleop_core.run import DONE
 from teleop_core.channel import advance
 from teleop_core.compiled import entry_point
 from teleop_core.evaluation import Evaluation as _Evaluation
@@ -151,10 +152,11 @@ class Stepping:
                                   self._keep, self._outs, self._watchdog.state, self._chatter,
                                   self._plant.counters)  # fmt: skip
             self._call = entry_point(loop.run, n, *self._addresses, self._bag)
-        done, event = self._call(n, *self._addresses, self._bag)
+        m, d = self._addresses
+        done, event = self._call(n, m, d, self._bag)
         if done:
             self._cache = None
-        if event == loop.DONE:
+        if event == DONE:
             return done
         if event == loop.SENSED:  # MuJoCo reset its data as it sensed: Python's tick sees it
             self._tick()

@@ -220,17 +220,16 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership
         if (n.__class__ is not int and (isinstance(n, bool) or not isinstance(n, np.integer))
                 or n < 0):  # fmt: skip
             raise ValueError(f"n must be a non-negative integer, got {n!r}")
-        left, mine = int(n), self._owner == threading.get_ident()
+        left, mine, plant = int(n), self._owner == threading.get_ident(), self._plant
         while left > 0:
             with self._lock:
                 if mine and self._queue:  # a tick boundary: the commands waiting, now
                     self._serve()
-                if self._offset_goal is not None or self._wall_ramps or self._plant.troubled:
-                    # a command still ramping in, or MuJoCo's trouble to report: in Python
+                if self._offset_goal is None and not self._wall_ramps and not plant.troubled:
+                    left -= self._run(left if left < CHUNK else CHUNK)
+                else:  # a command still ramping in, or MuJoCo's trouble to report: in Python
                     self._tick()
                     left -= 1
-                else:
-                    left -= self._run(min(left, CHUNK))
         if mine:
             self._publish_if_due()
 

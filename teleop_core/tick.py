@@ -81,11 +81,10 @@ def _rows_in_base(rows, dof, n, P, rot_base, aligned):
 @jit
 def _rotate_back(R_b, A):
     """``R_b^T A`` for A (3, k)."""
-    out = np.zeros(A.shape)
+    out = np.empty(A.shape)
     for i in range(3):
-        for k in range(3):
-            for j in range(A.shape[1]):
-                out[i, j] += R_b[k, i] * A[k, j]
+        for j in range(A.shape[1]):
+            out[i, j] = R_b[0, i] * A[0, j] + R_b[1, i] * A[1, j] + R_b[2, i] * A[2, j]
     return out
 
 
