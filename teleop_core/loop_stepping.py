@@ -13,11 +13,11 @@ import numpy as np
 
 from teleop_core import layout as lo
 from teleop_core import run as loop
-from teleop_core.run import DONE
 from teleop_core.channel import advance
 from teleop_core.compiled import entry_point
 from teleop_core.evaluation import Evaluation as _Evaluation
 from teleop_core.plant import WARNING_SCAN
+from teleop_core.run import DONE
 from teleop_core.safety import Watchdog, look_for_chatter
 
 __all__ = ["CHATTER", "OFFSET_RATE", "STOP_RAMP", "Stepping", "WATCH_PERIOD"]
