@@ -16,32 +16,39 @@ from teleop_core import layout as lo
 __all__ = ["Evaluation", "Shapes", "WallBoxes"]
 
 
-def _view(start: int, size: int):
+def _view(start: int, size: int | str):
+    """``out[start : start + size]``; ``size`` a number, or the attribute that holds it (an
+    arm's joints, ``nm`` or ``ns``)."""
+    if isinstance(size, str):
+        return property(lambda self: self.out[start : start + getattr(self, size)])
     return property(lambda self: self.out[start : start + size])
 
 
 class Evaluation:
     """Everything one pass of the control law computes at one instant (internal).
 
-    The vectors live in one array in ``layout``'s ``O_*`` (the compiled tick
+    ``nm`` and ``ns`` are the arms' joints. The vectors live in one array in ``layout``'s ``O_*`` (the compiled tick
     writes them in one go); the contacts' walls (``count`` of them) and the artificial
     walls' rows are the kernels' buffers, read before the next evaluation (a snapshot
     copies what it keeps: ``world.numbers``).
     """
 
-    __slots__ = ("out", "count", "contact_walls", "fixture_ids", "held", "active",
+    __slots__ = ("out", "nm", "ns", "count", "contact_walls", "fixture_ids", "held", "active",
                  "fixture_energy")  # fmt: skip
 
-    tau_master, tau_slave = _view(lo.O_TAU_M, lo.NM), _view(lo.O_TAU_S, lo.NS)
-    tau_hand, tau_env = _view(lo.O_TAU_H, lo.NM), _view(lo.O_TAU_ENV, lo.NS)
+    tau_master, tau_slave = _view(lo.O_TAU_M, "nm"), _view(lo.O_TAU_S, "ns")
+    tau_hand, tau_env = _view(lo.O_TAU_H, "nm"), _view(lo.O_TAU_ENV, "ns")
     error, error_rate = _view(lo.O_E, 6), _view(lo.O_EDOT, 6)
     hand_wrench, hand_error = _view(lo.O_FH, 6), _view(lo.O_EH, 6)
     reflected_wrench, artificial_wrench = _view(lo.O_REFL, 6), _view(lo.O_ART, 6)
     mapped_position, mapped_wxyz = _view(lo.O_XMAP, 3), _view(lo.O_QMAP, 4)
     elbow_error, commanded_position = _view(lo.O_EELB, 3), _view(lo.O_XCMD, 3)
-    qd_master, qd_slave = _view(lo.O_QDM, lo.NM), _view(lo.O_QDS, lo.NS)
+    qd_master, qd_slave = _view(lo.O_QDM, "nm"), _view(lo.O_QDS, "ns")
+    law_master = _view(lo.O_LAW, "nm")
 
-    law_master, law_slave = _view(lo.O_LAW, lo.NM), _view(lo.O_LAW + lo.NM, lo.NS)
+    @property
+    def law_slave(self) -> np.ndarray:
+        return self.out[lo.O_LAW + self.nm : lo.O_LAW + self.nm + self.ns]  # after the master's
 
     @property
     def limit_flags(self) -> int:

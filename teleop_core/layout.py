@@ -3,28 +3,44 @@
 One call of ``tick.evaluate`` reads one parameter array (``P_*``, filled by
 ``tick.pack``) and writes one output array (``O_*``); ``safety.enforce`` reads the packed
 limits (``L_*``, ``Limits.pack``). A handful of flat arrays, rather than dozens of
-small ones, is what lets one call do a whole tick. The arms are a 6-joint master and
-a 7-joint slave (``NM``, ``NS``): the layout is sized for them.
+small ones, is what lets one call do a whole tick.
+
+The arms' sizes come from their models (``tick.integers``: ``I_N_M``, ``I_N_S``); the
+layout has room for ``MAX_JOINTS`` joints an arm. A per-arm vector (``O_TAU_M``) holds
+its arm's n joints first; a vector of both arms' joints (``O_LAW``, ``L_TAU``) holds the
+master's n_m, then the slave's n_s: joint j of the slave at ``n_m + j``.
 """
 
 from __future__ import annotations
 
-NM, NS = 6, 7  # joints of the master and of the slave
-NJ = NM + NS
+MAX_JOINTS = 12  # an arm's joints the layout has room for
+_A, _B = MAX_JOINTS, 2 * MAX_JOINTS  # room for one arm's joints, for both arms'
 
-# The output of ``tick.evaluate`` (and ``safety.enforce``): torques N m, wrenches N and N m
-O_TAU_M, O_TAU_S, O_TAU_H, O_TAU_ENV = 0, 6, 13, 19  # the law's, the hand's, the walls'
-O_E, O_EDOT, O_FH, O_EH, O_REFL, O_ART = 26, 32, 38, 44, 50, 56
-O_XMAP, O_QMAP, O_EELB, O_QDM, O_QDS, O_XCMD = 62, 65, 69, 72, 78, 85
-O_GRAV_M, O_GRAV_S = 88, 94  # the gravity torques inside O_TAU_M and O_TAU_S
-O_FLAGS, O_PORT, O_LAW, O_Q = 101, 102, 103, 116  # ``safety.enforce``'s: see there
-O_TAU_NS = 129  # 7: the null-space elbow torque inside O_TAU_S, left out of the port work
-O_HAND_HELD = 136  # 1.0 when the hand's bound acted
-O_FIX_ENERGY, O_FIX_COUNT, O_CONTACTS = 137, 138, 139  # artificial walls' energy, counts
-# each arm's tool (m; wxyz) and the slave's elbow point (m), in its base frame
-O_XM, O_QM, O_XS, O_QS, O_XELB = 140, 143, 147, 150, 154
-O_V = 157  # 4: eq 22's potential terms (J): coupling, hand, elbow, contact (``lyapunov.potential``)
-O_SIZE = 161
+
+def _consecutive(*sizes: int) -> tuple[int, ...]:
+    """The offsets of blocks of these sizes laid end to end, then their total."""
+    offsets = [0]
+    for size in sizes:
+        offsets.append(offsets[-1] + size)
+    return tuple(offsets)
+
+
+# The output of ``tick.evaluate`` (and ``safety.enforce``): torques N m, wrenches N and N m.
+# The law's, the hand's and the walls' torques; the coupling's error and rate; the hand's
+# wrench and error; the reflected and the artificial walls' wrenches; the mapped master's
+# pose, the elbow's error, both arms' joint speeds, the command's point; the gravity
+# torques inside O_TAU_M and O_TAU_S; ``safety.enforce``'s flags, port work, the law's
+# torques before the limits and the joint angles (see there); the null-space elbow torque
+# inside O_TAU_S (left out of the port work); 1.0 when the hand's bound acted; the
+# artificial walls' energy and count, the contacts' count; each arm's tool (m; wxyz) and
+# the slave's elbow point (m), in its base frame; eq 22's potential terms (J): coupling,
+# hand, elbow, contact (``lyapunov.potential``).
+(O_TAU_M, O_TAU_S, O_TAU_H, O_TAU_ENV, O_E, O_EDOT, O_FH, O_EH, O_REFL, O_ART, O_XMAP,
+ O_QMAP, O_EELB, O_QDM, O_QDS, O_XCMD, O_GRAV_M, O_GRAV_S, O_FLAGS, O_PORT, O_LAW, O_Q,
+ O_TAU_NS, O_HAND_HELD, O_FIX_ENERGY, O_FIX_COUNT, O_CONTACTS, O_XM, O_QM, O_XS, O_QS,
+ O_XELB, O_V, O_SIZE) = _consecutive(
+    _A, _A, _A, _A, 6, 6, 6, 6, 6, 6, 3, 4, 3, _A, _A, 3, _A, _A, 1, 1, _B, _B, _A, 1, 1, 1,
+    1, 3, 4, 3, 4, 3, 4)  # fmt: skip
 
 # A snapshot's numbers (``teleop_core.state``), after its copy of the tick's output: each
 # arm's tool (m; wxyz), the slave's elbow, the mapped master's pose, the command's point,
@@ -38,27 +54,27 @@ W_EELB, W_FH, W_REFL, W_ART, W_XDES, W_QDES, W_KINETIC, W_SIZE = 27, 30, 36, 42,
 C_POINT, C_FORCE, C_DEPTH, C_WALL, C_SHAPE, C_SIZE = 0, 3, 6, 7, 8, 9  # per contact
 A_ROW, A_POINT, A_FORCE, A_SIZE = 0, 1, 4, 7  # per artificial wall the command is in
 
-# The packed limits of ``safety.enforce`` (13 = the master's 6 joints, then the slave's 7).
-L_TAU, L_RATE, L_QD, L_DAMP, L_FORCE = 0, 13, 26, 39, 52
-L_PORT = 53  # 13 weights of the port work, the Lyapunov function's: 1 (master), alpha (slave)
-L_SIZE = 66
+# The packed limits of ``safety.enforce``, each over both arms' joints (the master's, then
+# the slave's): torque, torque rate, speed, the brakes' damping; the reflected force's
+# bound; the weights of the port work, the Lyapunov function's: 1 (master), alpha (slave).
+L_TAU, L_RATE, L_QD, L_DAMP, L_FORCE, L_PORT, L_SIZE = _consecutive(_B, _B, _B, _B, 1, _B)
 # The bits of ``safety.enforce``'s result: which limits acted.
 LIMIT_TORQUE_MASTER, LIMIT_TORQUE_SLAVE, LIMIT_TORQUE_RATE = 1, 2, 4
 LIMIT_REFLECTED_FORCE, LIMIT_VELOCITY, LIMIT_HAND = 8, 16, 32
 
-# The parameters of ``tick.evaluate`` (``tick.pack``).
-P_BASE_M, P_BASE_S, P_OFFSET, P_SR, P_RO, P_RT = 0, 3, 6, 9, 18, 27  # bases, the mapping
-P_KP, P_KV, P_ALPHA, P_KH, P_BH, P_KELB, P_KDAMP = 36, 42, 48, 49, 55, 61, 64  # gains
-P_ELB_DES, P_XDES, P_QDES, P_G, P_PEAK_H = 65, 68, 71, 75, 78  # targets, gravity, hand bound
-P_ROT_M, P_ROT_S, P_ALIGNED_M, P_ALIGNED_S = 80, 89, 98, 99  # base rotations, and if identity
-P_HOLD, P_XHOLD, P_QHOLD = 100, 101, 104  # the clutch: 1.0 when held, the pose held
-P_ORIENTATION, P_REDUNDANCY = 108, 109  # ``controller.EULER_*``; ``tick.ELBOW``, ...
-P_GRAVITY_M, P_GRAVITY_S = 110, 111  # ``gravity.NONE``, ``PLAIN`` or ``MIXED``
-P_MASS_M, P_MASS_S, P_WEIGHT_M, P_WEIGHT_S = 112, 118, 125, 131  # subtree masses, weights
-P_SIZE = 138
+# The parameters of ``tick.evaluate`` (``tick.pack``): the bases and the mapping; the
+# gains; the targets, gravity and the hand's bound; the base rotations and whether each is
+# the identity; the clutch (1.0 when held, the pose held); the modes (``controller.
+# EULER_*``; ``tick.ELBOW``, ...); each arm's gravity (``gravity.NONE``, ``PLAIN`` or
+# ``MIXED``), subtree masses and weights.
+(P_BASE_M, P_BASE_S, P_OFFSET, P_SR, P_RO, P_RT, P_KP, P_KV, P_ALPHA, P_KH, P_BH, P_KELB,
+ P_KDAMP, P_ELB_DES, P_XDES, P_QDES, P_G, P_PEAK_H, P_ROT_M, P_ROT_S, P_ALIGNED_M,
+ P_ALIGNED_S, P_HOLD, P_XHOLD, P_QHOLD, P_ORIENTATION, P_REDUNDANCY, P_GRAVITY_M,
+ P_GRAVITY_S, P_MASS_M, P_MASS_S, P_WEIGHT_M, P_WEIGHT_S, P_SIZE) = _consecutive(
+    3, 3, 3, 9, 9, 9, 6, 6, 1, 6, 6, 3, 1, 3, 3, 4, 3, 2, 9, 9, 1, 1, 1, 3, 4, 1, 1, 1, 1,
+    _A, _A, _A, _A)  # fmt: skip
 
-# The integers of ``tick.evaluate``: site ids, dof ranges, joints and bodies.
+# The integers of ``tick.evaluate``: site ids, dof ranges and sizes, then each arm's joint
+# and body ids.
 I_SITE_M, I_SITE_S, I_SITE_E, I_DOF_M, I_N_M, I_DOF_S, I_N_S, I_N_ELB = range(8)
-I_JOINTS_M, I_BODIES_M = 8, 8 + NM
-I_JOINTS_S, I_BODIES_S = 8 + 2 * NM, 8 + 2 * NM + NS
-I_SIZE = 8 + 2 * NJ
+I_JOINTS_M, I_BODIES_M, I_JOINTS_S, I_BODIES_S, I_SIZE = _consecutive(8, _A, _A, _A, _A)[1:]

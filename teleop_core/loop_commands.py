@@ -91,8 +91,16 @@ class SettingCommands:
         unknown = sorted(set(fields) - set(Limits.field_names()))
         if unknown:
             raise ValueError(f"unknown limit(s) {unknown}; valid: {list(Limits.field_names())}")
-        dataclasses.replace(self._limits, **fields)  # each value checked, here
+        self._fitting(dataclasses.replace(self._limits, **fields))  # each value checked, here
         return self._put_limits(fields)
+
+    def _fitting(self, limits: Limits) -> Limits:
+        """Refuse limits with a number per joint for other arms than the plant's."""
+        for arm, name in ((self._plant.master, "master"), (self._plant.slave, "slave")):
+            if len(getattr(limits, f"torque_{name}")) != arm.n:
+                raise ValueError(f"torque_{name} and velocity_{name} must be {arm.n} numbers "
+                                 f"(the {name}'s joints)")  # fmt: skip
+        return limits
 
     @command
     def _put_limits(self, fields) -> Limits:
@@ -266,14 +274,15 @@ class SettingCommands:
         self._plant.sense()  # the mass matrix at this instant (idempotent between ticks)
         inertia = np.concatenate((np.diag(master.mass_matrix()), np.diag(slave.mass_matrix())))
         stable = SAMPLED_DAMPING * inertia / self._control_period
-        damp = lim[lo.L_DAMP : lo.L_DAMP + lo.NJ]
+        nm, nj = master.n, master.n + slave.n  # both arms' joints, the master's first
+        damp = lim[lo.L_DAMP : lo.L_DAMP + nj]
         np.minimum(damp, stable, out=damp)
         # The law's port is every joint it computes a torque for, the passive roll's too:
         # the coupling's energy moves with that joint whether or not the plant applies the
         # torque (dropping it acts after the law, like the limits). Left out, the roll's
         # motion winding the coupling spring read as energy the law made.
-        lim[lo.L_PORT : lo.L_PORT + lo.NM] = 1.0
-        lim[lo.L_PORT + lo.NM : lo.L_PORT + lo.NJ] = self._gains.alpha
+        lim[lo.L_PORT : lo.L_PORT + nm] = 1.0
+        lim[lo.L_PORT + nm : lo.L_PORT + nj] = self._gains.alpha
         self._limit_pack, self._bag = lim, None  # the loop's parts anew
         self._hand_peak = np.array([self._limits.hand_force, self._limits.hand_moment])
         setting = self._setting  # and the compiled loop's timing and watchdog settings

@@ -124,6 +124,7 @@ class Snapshots:
         copied; the artificial walls' and the contacts' rows read in place)."""
         ev = _Evaluation()
         ev.out = out = self._out_now.copy()
+        ev.nm, ev.ns = self._plant.master.n, self._plant.slave.n
         ev.fixture_ids, (_, _, ev.held, ev.active) = self._fixture_arrays[1], self._loop_walls[:4]
         ev.fixture_energy = float(out[lo.O_FIX_ENERGY])
         ev.contact_walls, ev.count = self._contact_buffers[0], int(out[lo.O_CONTACTS])

@@ -17,7 +17,7 @@ import numpy as np
 from teleop_core.evaluation import Shapes, WallBoxes
 from teleop_core.fixtures import ACTIVE_SIZE, Fixture, FixtureArrays
 from teleop_core.owner import command
-from teleop_core.state import ContactNames
+from teleop_core.state import Names, arm_rows
 from teleop_core.walls import Wall
 
 __all__ = ["GUARD_DAMPING", "WALL_RAMP", "WORKING_VOLUME", "WallCommands"]
@@ -188,8 +188,9 @@ class WallCommands:
         self._fixture_arrays = (FixtureArrays.of(self._fixtures),
                                 [f.wall_id for f in self._fixtures])  # fmt: skip
         environment = tuple(w.kind == "environment" for _, w in walls)
-        self._contact_names = ContactNames(tuple(boxes.ids), environment, tuple(self._geom_names),
-                                           tuple(self._fixture_arrays[1]))  # fmt: skip
+        self._contact_names = Names(tuple(boxes.ids), environment, tuple(self._geom_names),
+                                    tuple(self._fixture_arrays[1]),
+                                    arm_rows(self._plant.master.n, self._plant.slave.n))  # fmt: skip
         k, channel = len(self._fixtures), self._channel
         self._faces_now = np.zeros((k, 2))  # the faces held, the compiled loop's copy
         self._loop_walls = (self._fixture_arrays[0], self._faces_now, np.zeros((k, 2)),

@@ -55,10 +55,11 @@ def active_limits(flags: int) -> tuple[str, ...]:
     return tuple(name for bit, name in LIMIT_NAMES.items() if int(flags) & bit)
 
 
-def _positive_vector(value, name: str, size: int) -> tuple[float, ...]:
+def _positive_vector(value, name: str) -> tuple[float, ...]:
+    """``value`` as 1 to ``layout.MAX_JOINTS`` positive finite numbers (one per joint)."""
     a = np.asarray(value, dtype=float) if not isinstance(value, str) else None
-    if a is None or a.shape != (size,):
-        raise ValueError(f"{name} must be {size} numbers, got {value!r}")
+    if a is None or a.ndim != 1 or not 1 <= a.size <= lo.MAX_JOINTS:
+        raise ValueError(f"{name} must be 1 to {lo.MAX_JOINTS} numbers, got {value!r}")
     if not np.all(np.isfinite(a)) or np.any(a <= 0.0):
         raise ValueError(f"{name} must be positive and finite, got {a.tolist()}")
     return tuple(float(v) for v in a)
@@ -92,9 +93,14 @@ class Limits:
         if not isinstance(self.watchdog, (bool, np.bool_)):
             raise ValueError(f"watchdog must be True or False, got {self.watchdog!r}")
         object.__setattr__(self, "watchdog", bool(self.watchdog))
-        for name, size in (("torque_master", lo.NM), ("torque_slave", lo.NS),
-                           ("velocity_master", lo.NM), ("velocity_slave", lo.NS)):  # fmt: skip
-            object.__setattr__(self, name, _positive_vector(getattr(self, name), name, size))
+        for arm in ("master", "slave"):  # a torque and a speed per joint
+            tau = _positive_vector(getattr(self, f"torque_{arm}"), f"torque_{arm}")
+            qd = _positive_vector(getattr(self, f"velocity_{arm}"), f"velocity_{arm}")
+            if len(tau) != len(qd):
+                raise ValueError(f"torque_{arm} and velocity_{arm} must have a number per "
+                                 f"joint each, got {len(tau)} and {len(qd)}")  # fmt: skip
+            object.__setattr__(self, f"torque_{arm}", tau)
+            object.__setattr__(self, f"velocity_{arm}", qd)
         for name, (low, high, unit) in (("torque_rise_time", (1e-4, 10.0, "s")),
                                         ("reflected_force", (0.1, 1000.0, "N")),
                                         ("hand_force", (0.1, 1000.0, "N")),
@@ -128,13 +134,13 @@ class Limits:
         """The array ``enforce`` reads (layout ``lo.L_*``)."""
         tau = np.concatenate((self.torque_master, self.torque_slave))
         qd = np.concatenate((self.velocity_master, self.velocity_slave))
-        out = np.empty(lo.L_SIZE)
-        out[lo.L_TAU : lo.L_TAU + lo.NJ] = tau
-        out[lo.L_RATE : lo.L_RATE + lo.NJ] = tau / self.torque_rise_time
-        out[lo.L_QD : lo.L_QD + lo.NJ] = qd
+        out, n = np.zeros(lo.L_SIZE), tau.size  # both arms' joints, the master's first
+        out[lo.L_TAU : lo.L_TAU + n] = tau
+        out[lo.L_RATE : lo.L_RATE + n] = tau / self.torque_rise_time
+        out[lo.L_QD : lo.L_QD + n] = qd
         # N m s/rad: the safe stop's damping meets the torque limit at the speed limit, a
         # speed brake (acting on the speed above the limit) at twice it
-        out[lo.L_DAMP : lo.L_DAMP + lo.NJ] = tau / qd
+        out[lo.L_DAMP : lo.L_DAMP + n] = tau / qd
         out[lo.L_FORCE] = self.reflected_force
         return out
 
@@ -245,18 +251,18 @@ def enforce(out, previous, has_previous, lim, T, scale, qpos, ints):
     joint, so its port does too. The energy watchdog is built on it. ``ints`` as for
     ``tick.evaluate``.
     """
-    m0, s0 = ints[3], ints[5]
+    m0, nm, s0, ns = ints[lo.I_DOF_M], ints[lo.I_N_M], ints[lo.I_DOF_S], ints[lo.I_N_S]
     port = 0.0
-    for j in range(lo.NJ):
-        if j < lo.NM:
+    for j in range(nm + ns):
+        if j < nm:
             i, g, x, w_ext = m0 + j, lo.O_GRAV_M + j, lo.O_TAU_H + j, 1.0
         else:
-            i, g, x, w_ext = s0 + j - lo.NM, lo.O_GRAV_S + j - lo.NM, lo.O_TAU_ENV + j - lo.NM, lim[lo.L_PORT + j]
+            i, g, x, w_ext = s0 + j - nm, lo.O_GRAV_S + j - nm, lo.O_TAU_ENV + j - nm, lim[lo.L_PORT + j]
         out[lo.O_Q + j] = qpos[i]
         if has_previous:
             own = previous[lo.O_LAW + j] - previous[g]
-            if j >= lo.NM:
-                own -= previous[lo.O_TAU_NS + j - lo.NM]
+            if j >= nm:
+                own -= previous[lo.O_TAU_NS + j - nm]
             held = lim[lo.L_PORT + j] * own + w_ext * previous[x]
             port += held * (qpos[i] - previous[lo.O_Q + j])
     out[lo.O_PORT] = port
@@ -269,13 +275,13 @@ def enforce(out, previous, has_previous, lim, T, scale, qpos, ints):
         flags |= lo.LIMIT_REFLECTED_FORCE
     out[lo.O_REFL : lo.O_REFL + 6] *= c * scale
     out[lo.O_ART : lo.O_ART + 6] *= c * scale
-    for j in range(lo.NM):
+    for j in range(nm):
         out[lo.O_TAU_H + j] *= scale
-    for j in range(lo.NJ):
-        if j < lo.NM:
+    for j in range(nm + ns):
+        if j < nm:
             k, g, qd, c_j = lo.O_TAU_M + j, out[lo.O_GRAV_M + j], out[lo.O_QDM + j], c
         else:
-            k, g, qd, c_j = lo.O_TAU_S + j - lo.NM, out[lo.O_GRAV_S + j - lo.NM], out[lo.O_QDS + j - lo.NM], 1.0
+            k, g, qd, c_j = lo.O_TAU_S + j - nm, out[lo.O_GRAV_S + j - nm], out[lo.O_QDS + j - nm], 1.0
         law = out[k]
         out[lo.O_LAW + j] = law
         tau = g + c_j * scale * (law - g)
@@ -291,7 +297,7 @@ def enforce(out, previous, has_previous, lim, T, scale, qpos, ints):
         tau_max = lim[lo.L_TAU + j]
         if tau > tau_max or tau < -tau_max:
             tau = max(-tau_max, min(tau_max, tau))
-            flags |= lo.LIMIT_TORQUE_MASTER if j < lo.NM else lo.LIMIT_TORQUE_SLAVE
+            flags |= lo.LIMIT_TORQUE_MASTER if j < nm else lo.LIMIT_TORQUE_SLAVE
         if has_previous:
             step = lim[lo.L_RATE + j] * T
             low, high = previous[k] - step, previous[k] + step

@@ -26,7 +26,7 @@ from teleop_core.lyapunov import LyapunovTerms
 from teleop_core.safety import active_limits
 from teleop_core.walls import Contact
 
-__all__ = ["ARM_ROWS", "ArmRows", "ArmState", "ContactNames", "State", "frozen"]
+__all__ = ["ArmRows", "ArmState", "Names", "State", "arm_rows", "frozen"]
 
 
 def frozen(a) -> np.ndarray:
@@ -67,15 +67,16 @@ class ArmRows(NamedTuple):
     applied_torque: tuple[int, int]
 
 
-def _rows(first: int, n: int, qd: int, x: int, q: int, law: int, tau: int, elbow: int) -> ArmRows:
-    return ArmRows((lo.O_Q + first, n), (qd, n), (W + x, 3), (W + q, 4), (law, n),
-                   (W + elbow, 3 if elbow >= 0 else 0), (tau, n))  # fmt: skip
+def arm_rows(nm: int, ns: int) -> tuple[ArmRows, ArmRows]:
+    """Where the master's (``nm`` joints) and the slave's (``ns``) fields are in a
+    snapshot's numbers (``layout``: a vector of both arms' joints holds the master's first)."""
 
+    def rows(first, n, qd, x, q, tau, elbow):
+        return ArmRows((lo.O_Q + first, n), (qd, n), (W + x, 3), (W + q, 4), (lo.O_LAW + first, n),
+                       (W + elbow, 3 if elbow >= 0 else 0), (tau, n))  # fmt: skip
 
-ARM_ROWS = (  # the master's, then the slave's (``tick.evaluate`` lays out a 6- and a 7-joint arm)
-    _rows(0, lo.NM, lo.O_QDM, lo.W_XM, lo.W_QM, lo.O_LAW, lo.O_TAU_M, -1),
-    _rows(lo.NM, lo.NS, lo.O_QDS, lo.W_XS, lo.W_QS, lo.O_LAW + lo.NM, lo.O_TAU_S, lo.W_XELB),
-)
+    return (rows(0, nm, lo.O_QDM, lo.W_XM, lo.W_QM, lo.O_TAU_M, -1),
+            rows(nm, ns, lo.O_QDS, lo.W_XS, lo.W_QS, lo.O_TAU_S, lo.W_XELB))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -99,19 +100,21 @@ class ArmState:
         return f"ArmState(tool_position={self.tool_position}, q={self.q})"
 
 
-class ContactNames(NamedTuple):
-    """What a snapshot's contacts name, by the rows the contact kernel numbers them with."""
+class Names(NamedTuple):
+    """What a snapshot's rows name: its contacts', by the rows the contact kernel numbers
+    them with, and where each arm's fields are (``arm_rows``)."""
 
     walls: tuple[int, ...]  # the wall id of each wall row
     environment: tuple[bool, ...]  # whether each wall row is an environment wall
     geoms: tuple[str, ...]  # the slave geom of each shape row
     artificial: tuple[int, ...]  # the wall id of each artificial wall's row
+    arms: tuple[ArmRows, ArmRows]  # the master's fields, the slave's
 
 
 @dataclass(frozen=True)
 class State:
     numbers: np.ndarray = field(repr=False)  # read-only: what the fields below are made of
-    names: ContactNames = field(repr=False)  # what its contacts' rows name
+    names: Names = field(repr=False)  # what its contacts' rows name, where the arms' are
     time: float  # s, simulated
     power_in: float  # W, put in by moving the hand target over the last tick
     energy_in: float  # J, put in since the start (or the last reset)
@@ -121,8 +124,8 @@ class State:
     safe_stop: str | None = None  # why the loop is safe-stopped, or None while it runs
     watchdog_excess: float = 0.0  # J the loop has made that it was not given, lately
 
-    master = cached_property(lambda self: ArmState(self.numbers, ARM_ROWS[0]))
-    slave = cached_property(lambda self: ArmState(self.numbers, ARM_ROWS[1]))
+    master = cached_property(lambda self: ArmState(self.numbers, self.names.arms[0]))
+    slave = cached_property(lambda self: ArmState(self.numbers, self.names.arms[1]))
     error = _view(lo.O_E, 6)  # (6,) e = [x_s - x_m' (m); de], slave base frame
     error_rate = _view(lo.O_EDOT, 6)  # (6,) e_dot
     # (3,) m, world: the master's tool mapped to the slave site; its (4,) wxyz

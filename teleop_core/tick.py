@@ -89,9 +89,10 @@ def _rotate_back(R_b, A):
 
 
 @jit
-def _gravity(xaxis, xanchor, subtree_com, xipos, ints, first, n, P, kind, mass, weight):
-    """An arm's holding torque; its joints and bodies are consecutive (``integers``)."""
-    j, b = ints[first], ints[first + n]  # the first joint's and body's ids
+def _gravity(xaxis, xanchor, subtree_com, xipos, ints, joints, bodies, n, P, kind, mass, weight):
+    """An arm's holding torque; its joints and bodies are consecutive (``integers``), the
+    first of each at ``ints[joints]`` and ``ints[bodies]``."""
+    j, b = ints[joints], ints[bodies]
     return holding_torque(int(P[kind]), xaxis[j : j + n], xanchor[j : j + n],
                           subtree_com[b : b + n], P[mass : mass + n], xipos[b : b + n],
                           P[weight : weight + n], P[lo.P_G : lo.P_G + 3])  # fmt: skip
@@ -170,8 +171,8 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     else:  # eq 15 (K_elb is zero when the redundancy is off)
         tau_null[:] = 0.0
         tau_red = redundancy_torque(J_elb, elbow_des, elbow, K_elb, P[lo.P_KDAMP], qd_s)
-    grav_s = _gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_S, ns, P,
-                      lo.P_GRAVITY_S, lo.P_MASS_S, lo.P_WEIGHT_S)  # fmt: skip
+    grav_s = _gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_S, lo.I_BODIES_S,
+                      ns, P, lo.P_GRAVITY_S, lo.P_MASS_S, lo.P_WEIGHT_S)  # fmt: skip
     for j in range(ns):
         out[lo.O_TAU_S + j] = grav_s[j] + tau_red[j] + tau_coupling[j]
     wrench = transmit(channel[1], channel[2], 1, on_command)
@@ -179,8 +180,8 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     # 3. The master's side, from the wrench received; and the operator's hand.
     tau_law_m, reflected, artificial = master_torque(wrench, G, fix_force, alpha, sR, R_o, J_mfr,
                                                      hold)  # fmt: skip
-    grav_m = _gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_M, nm, P,
-                      lo.P_GRAVITY_M, lo.P_MASS_M, lo.P_WEIGHT_M)  # fmt: skip
+    grav_m = _gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_M, lo.I_BODIES_M,
+                      nm, P, lo.P_GRAVITY_M, lo.P_MASS_M, lo.P_WEIGHT_M)  # fmt: skip
     F_hand, e_h, hand_held = hand(P[lo.P_XDES : lo.P_XDES + 3], P[lo.P_QDES : lo.P_QDES + 4], x_m,
                                   q_m, twist_m, P[lo.P_KH : lo.P_KH + 6],
                                   P[lo.P_BH : lo.P_BH + 6], P[lo.P_PEAK_H : lo.P_PEAK_H + 2])  # fmt: skip
@@ -231,20 +232,25 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
 
 
 def integers(plant) -> np.ndarray:
-    """``evaluate``'s integers (``layout.I_*``) for a plant's two arms."""
+    """``evaluate``'s integers (``layout.I_*``) for a plant's two arms, their sizes and ids
+    read from the model."""
     master, slave = plant.master, plant.slave
-    if (master.n, slave.n) != (lo.NM, lo.NS):
-        raise ValueError(f"the loop is built for a {lo.NM}-joint master and a {lo.NS}-joint "
-                         f"slave, got {master.n} and {slave.n}")  # fmt: skip
     for arm in (master, slave):
+        if not 1 <= arm.n <= lo.MAX_JOINTS:
+            raise ValueError(f"arm {arm.prefix!r} has {arm.n} joints; the loop has room for 1 "
+                             f"to {lo.MAX_JOINTS} (layout.MAX_JOINTS)")  # fmt: skip
         for ids, what in ((arm.dof_adr, "dofs"), (arm.joint_ids, "joint ids"),
                           (arm.body_ids, "body ids")):  # fmt: skip
             if np.any(np.diff(ids) != 1):
                 raise ValueError(f"arm {arm.prefix!r}: its joints' {what} must be consecutive")
-    return np.array([master.tool_site_id, slave.tool_site_id, slave.elbow_site_id,
-                     master.dof_adr[0], master.n, slave.dof_adr[0], slave.n, slave.elbow_joints,
-                     *master.joint_ids, *master.body_ids, *slave.joint_ids, *slave.body_ids],
-                    dtype=np.int64)  # fmt: skip
+    ints = np.zeros(lo.I_SIZE, dtype=np.int64)
+    ints[: lo.I_JOINTS_M] = (master.tool_site_id, slave.tool_site_id, slave.elbow_site_id,
+                             master.dof_adr[0], master.n, slave.dof_adr[0], slave.n,
+                             slave.elbow_joints)  # fmt: skip
+    for at, ids in ((lo.I_JOINTS_M, master.joint_ids), (lo.I_BODIES_M, master.body_ids),
+                    (lo.I_JOINTS_S, slave.joint_ids), (lo.I_BODIES_S, slave.body_ids)):  # fmt: skip
+        ints[at : at + len(ids)] = ids
+    return ints
 
 
 def pack(plant, mapping, gains, orientation: int, redundancy: int, target, elbow_target,

@@ -237,3 +237,38 @@ def test_commands_from_another_thread_while_stepping(tele):
     s = tele.state
     assert np.all(np.isfinite(s.slave.q)) and s.time == pytest.approx(1.0)
     assert s.lyapunov <= s.energy_in + 1e-9
+
+
+def test_the_loop_takes_its_arms_sizes_from_the_model(tmp_path):
+    """A 5-joint master (the Kraft without its wrist roll): every size comes from the model,
+    the loop runs it, and the slave follows its hand as before."""
+    import shutil
+
+    from teleop_core import assets
+
+    folder = tmp_path / "assets"
+    shutil.copytree(assets.path("scene.xml").parent, folder, ignore=shutil.ignore_patterns("*.py"))
+    kraft = (folder / "kraft.xml").read_text()
+    roll = '<joint name="wrist_roll" range="-2.88 2.88" armature="0.02" damping="0.02"/>'
+    assert roll in kraft
+    home = 'qpos="0 0.7854 -0.7854 0 0 0"'
+    kraft = kraft.replace(roll, "").replace(home, 'qpos="0 0.7854 -0.7854 0 0"')
+    (folder / "kraft.xml").write_text(kraft)
+    scene = (folder / "scene.xml").read_text()
+    assert 'data="4 4 4 6 6 6"' in scene and 'qpos="0 0.7854 -0.7854 0 0 0 -0.57' in scene
+    scene = scene.replace('data="4 4 4 6 6 6"', 'data="4 4 4 6 6"')
+    scene = scene.replace('qpos="0 0.7854 -0.7854 0 0 0 -0.57', 'qpos="0 0.7854 -0.7854 0 0 -0.57')
+    (folder / "scene.xml").write_text(scene)
+    tele = Teleoperator(scene=folder / "scene.xml")
+    s = tele.state
+    assert s.master.q.shape == s.master.applied_torque.shape == (5,)
+    assert s.slave.q.shape == (7,) and len(tele.limits.torque_master) == 5
+    with pytest.raises(ValueError, match="must be 5 numbers"):
+        tele.set_limits(torque_master=[1.0] * 6, velocity_master=[1.0] * 6)
+    start = s.slave.tool_position
+    tele.set_hand_target(s.hand_target_position + [0.02, 0.0, 0.0], s.hand_target_wxyz)
+    tele.step(2000)
+    s = tele.state
+    assert s.safe_stop is None
+    assert np.linalg.norm(s.error[:3]) < 5e-3  # the slave on the mapped master, to mm
+    assert s.slave.tool_position[0] - start[0] > 0.02  # it followed (scale 2: about 4 cm)
