@@ -55,8 +55,13 @@ def drop_stale_caches(package: Path = Path(__file__).parent) -> bool:
 drop_stale_caches()
 
 
-def jit(function):
-    """Compile ``function`` with numba (no Python objects, cached beside the source)."""
+def jit(function=None, *, inline: bool = False):
+    """Compile ``function`` with numba (no Python objects, cached beside the source).
+    ``@jit(inline=True)``: numba also inlines its body into each compiled caller, which then
+    hands it none of its arguments (for ``tick.evaluate``'s some fifty arrays, 0.2 us a
+    call of the 3.8 us of a tick's law, and some 0.3 us more that the inlined code loses)."""
+    if function is None:
+        return lambda f: njit(cache=True, inline="always" if inline else "never")(f)
     return njit(cache=True)(function)
 
 

@@ -124,7 +124,7 @@ def _ridge(a, ex, ey, ez, t, center, R, half):
     return True, t_ridge, lam * n_lo + (1.0 - lam) * n_hi
 
 
-@jit
+@jit(inline=True)  # into tick.evaluate
 def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis, xanchor, joints, qd_s,
                 box_center, box_rotation, box_half, stiffness, damping, covers, walls, found,
                 points, forces, depths, tau):  # fmt: skip

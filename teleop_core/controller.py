@@ -86,7 +86,7 @@ def orientation_error(q_c, q_s, orientation):
     return ea.angle_error(phi_c, phi_s), ea.rate_matrix_inverse(phi_c), ea.rate_matrix_inverse(phi_s)
 
 
-@jit
+@jit(inline=True)  # into tick.evaluate
 def slave_coupling(x_c, q_c, v_c, w_c, x_s, q_s, J_sfr, qd_s, K_p, K_v, orientation):
     """Eq 17's coupling on the slave's side, against the command it received.
 
@@ -124,7 +124,7 @@ def slave_coupling(x_c, q_c, v_c, w_c, x_s, q_s, J_sfr, qd_s, K_p, K_v, orientat
     return e, e_dot, F, tau, on_command
 
 
-@jit
+@jit(inline=True)  # into tick.evaluate
 def master_torque(on_command, G, fix_force, alpha, sR, R_o, J_mfr, hold):
     """Eq 16 on the master's side, from the coupling's wrench on the command (received).
 
@@ -224,7 +224,7 @@ def damper_share(spring, damper, peak):
     return max(0.0, (-b + np.sqrt(max(b * b - a * c, 0.0))) / a)
 
 
-@jit
+@jit(inline=True)  # into tick.evaluate
 def hand(x_des, q_des, x_m, q_m, twist_m, K, B, peak):
     """The operator's hand as a spring/dashpot on the master tool (eq 24), as strong as a
     human's at most.

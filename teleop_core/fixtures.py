@@ -117,7 +117,7 @@ def _penetration(x, center, R, half, plane, face):
     return half[axis] - sign * local[axis], sign * R[:, axis], axis, sign
 
 
-@jit
+@jit(inline=True)  # into tick.evaluate
 def project_walls(x, velocity, center, rotation, half, plane, stiffness, damping, alpha,
                   faces, held, active):  # fmt: skip
     """Move the commanded point ``x`` (m, (3,)) out of every artificial wall, in order.

@@ -48,7 +48,7 @@ class LyapunovTerms(NamedTuple):
                    float(out[lo.O_FIX_ENERGY]))  # fmt: skip
 
 
-@jit
+@jit(inline=True)  # into tick.evaluate
 def potential(e, K_pm, e_h, K_phand, hand_peak, e_elb, K_pselb, depths, K_env, alpha):
     """The springs' terms of L (J): coupling, hand (held to ``hand_peak``), elbow (weighted
     by alpha) and contact (weighted by alpha); the watchdog's stored energy (with the

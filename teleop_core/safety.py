@@ -221,7 +221,7 @@ def stop_scale(time, stopped_at, ramp):
     return max(0.0, 1.0 - (time - stopped_at) / ramp)
 
 
-@jit
+@jit(inline=True)  # into tick.evaluate
 def enforce(out, previous, has_previous, lim, T, scale, qpos, ints):
     """The actuator and operator limits, and the safe stop, on one tick's torques in ``out``.
 

@@ -98,7 +98,7 @@ def _gravity(xaxis, xanchor, subtree_com, xipos, ints, joints, bodies, n, P, kin
                           P[weight : weight + n], P[lo.P_G : lo.P_G + 3])  # fmt: skip
 
 
-@jit
+@jit(inline=True)  # into ``run.run``'s one call of it
 def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com, xipos,
              geom_xpos, geom_xmat, jac_minv, ints, P, fixtures, faces, held, active, shapes,
              walls, contacts, channel, previous, has_previous, lim, T, stop_scale, out):  # fmt: skip
