@@ -104,9 +104,7 @@ def _borrow(context, builder, kind, value):
     raise TypeError(f"borrowed: {kind} is not an array, a number or a tuple of them")
 
 
-# Each sum below is kept in a local, added in the order of its index: numba cannot keep
-# ``out[i] += ...`` in a register (``out`` might alias ``A``), and that memory round trip
-# made a 3 x 3 product 86 ns, not 10.
+# Each sum below is added up in a local, in the order of its index, then stored once.
 
 
 @jit
