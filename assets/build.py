@@ -265,7 +265,7 @@ SCENE = """<mujoco model="teleoperation">
 
   <custom>
     <!-- Each arm's joint speed limits (rad/s), from its JSON table: the loop's limits
-         (teleop_core.safety.Limits.of) read them from the model. -->
+         (teleop_core.limits.Limits.of) read them from the model. -->
 {custom}
   </custom>
 

@@ -47,7 +47,7 @@
 
   <custom>
     <!-- Each arm's joint speed limits (rad/s), from its JSON table: the loop's limits
-         (teleop_core.safety.Limits.of) read them from the model. -->
+         (teleop_core.limits.Limits.of) read them from the model. -->
     <numeric name="master_qd_max" data="4 4 4 6 6 6"/>
     <numeric name="slave_qd_max" data="1 1 1 1 1.5 1.5 2"/>
   </custom>

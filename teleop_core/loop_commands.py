@@ -22,8 +22,8 @@ from teleop_core import layout as lo
 from teleop_core import run as loop
 from teleop_core.checks import ORIENTATIONS, REDUNDANCIES, choice, finite_vector, timing
 from teleop_core.gains import Gains
+from teleop_core.limits import Limits
 from teleop_core.owner import command
-from teleop_core.safety import Limits
 
 __all__ = ["SettingCommands"]
 
@@ -86,7 +86,7 @@ class SettingCommands:
         return gains
 
     def set_limits(self, **fields) -> Limits:
-        """Change any limits by name (``teleop_core.safety.Limits``, e.g.
+        """Change any limits by name (``teleop_core.limits.Limits``, e.g.
         ``reflected_force=15.0``); returns the new ``Limits``."""
         unknown = sorted(set(fields) - set(Limits.field_names()))
         if unknown:

@@ -39,6 +39,7 @@ from teleop_core.evaluation import Evaluation as _Evaluation
 from teleop_core.evaluation import WallBoxes as _WallBoxes
 from teleop_core.fixtures import Fixture
 from teleop_core.gains import Gains
+from teleop_core.limits import Limits
 from teleop_core.loop_commands import SettingCommands
 from teleop_core.loop_snapshot import Snapshots
 from teleop_core.loop_stepping import STOP_RAMP, Stepping
@@ -49,7 +50,7 @@ from teleop_core.loop_walls import WallCommands
 from teleop_core.mapping import DEFAULT_SCALE, WorkspaceMapping
 from teleop_core.owner import Ownership, command
 from teleop_core.plant import Plant
-from teleop_core.safety import Limits, Watchdog, stop_scale
+from teleop_core.safety import Watchdog, stop_scale
 from teleop_core.state import State, frozen
 from teleop_core.walls import Wall
 
