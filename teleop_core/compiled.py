@@ -58,8 +58,8 @@ drop_stale_caches()
 def jit(function=None, *, inline: bool = False):
     """Compile ``function`` with numba (no Python objects, cached beside the source).
     ``@jit(inline=True)``: numba also inlines its body into each compiled caller, which then
-    hands it none of its arguments (for ``tick.evaluate``'s some fifty arrays, 0.2 us a
-    call of the 3.8 us of a tick's law, and some 0.3 us more that the inlined code loses)."""
+    hands it none of its arguments (``tick.evaluate``, handed some fifty arrays, went from
+    3.8 to 3.5 us a tick inlined into a loop)."""
     if function is None:
         return lambda f: njit(cache=True, inline="always" if inline else "never")(f)
     return njit(cache=True)(function)
@@ -81,7 +81,7 @@ def borrowed(typingctx, value):
     """``value`` (an array, or a tuple of arrays and numbers, nested) with every array a view
     that numba does not reference-count (no ``meminfo``), for arrays its caller keeps alive
     meanwhile: each view taken of them then costs no atomic count up and down. A tick's law
-    takes hundreds of views of the loop's arrays (``run.lend``): some 2 us a tick."""
+    takes hundreds of views of the loop's arrays (``run.run`` borrows them): some 2 us a tick."""
 
     def codegen(context, builder, signature, args):
         return _borrow(context, builder, value, args[0])

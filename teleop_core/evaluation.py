@@ -27,8 +27,8 @@ def _view(start: int, size: int | str):
 class Evaluation:
     """Everything one pass of the control law computes at one instant (internal).
 
-    ``nm`` and ``ns`` are the arms' joints. The vectors live in one array in ``layout``'s ``O_*`` (the compiled tick
-    writes them in one go); the contacts' walls (``count`` of them) and the artificial
+    ``nm`` and ``ns`` are the arms' joints. The vectors live in one array in ``layout``'s
+    ``O_*`` (the compiled tick writes them in one go); the contacts' walls (``count`` of them) and the artificial
     walls' rows are the kernels' buffers, read before the next evaluation (a snapshot
     copies what it keeps: ``world.numbers``).
     """

@@ -94,13 +94,12 @@ class SettingCommands:
         self._fitting(dataclasses.replace(self._limits, **fields))  # each value checked, here
         return self._put_limits(fields)
 
-    def _fitting(self, limits: Limits) -> Limits:
+    def _fitting(self, limits: Limits) -> None:
         """Refuse limits with a number per joint for other arms than the plant's."""
         for arm, name in ((self._plant.master, "master"), (self._plant.slave, "slave")):
             if len(getattr(limits, f"torque_{name}")) != arm.n:
                 raise ValueError(f"torque_{name} and velocity_{name} must be {arm.n} numbers "
                                  f"(the {name}'s joints)")  # fmt: skip
-        return limits
 
     @command
     def _put_limits(self, fields) -> Limits:

@@ -64,7 +64,6 @@ structref.define_proxy(Loop, LoopType, ["arrays", "walls", "ints", "P", "lim", "
                                         "outs", "watchdog", "chatter", "counters"])  # fmt: skip
 
 
-
 @jit
 def _sense(m, d, jac, jac_minv, nv, ints, null_space):
     """MuJoCo's position-dependent quantities, the three site Jacobians (rows 0-5 the

@@ -29,7 +29,7 @@ from teleop_core import euler_parameters as ep
 from teleop_core.compiled import jit
 
 __all__ = ["Contact", "Wall", "box_distance", "box_distance_local", "box_normal",
-           "in_box_axes", "contact_force", "point_in_box"]
+           "from_box_axes", "in_box_axes", "contact_force", "point_in_box"]
 
 KINDS = ("environment", "artificial")
 COVERS = ("tool", "arm")
@@ -156,6 +156,15 @@ def in_box_axes(R, x, y, z):
 
 
 @jit
+def from_box_axes(R, x, y, z):
+    """``in_box_axes`` undone: the vector ``(x, y, z)`` given in a box's axes ``R`` (3, 3),
+    in the world, ``R v``, as a tuple (no allocation)."""
+    return (R[0, 0] * x + R[0, 1] * y + R[0, 2] * z,
+            R[1, 0] * x + R[1, 1] * y + R[1, 2] * z,
+            R[2, 0] * x + R[2, 1] * y + R[2, 2] * z)  # fmt: skip
+
+
+@jit
 def box_distance(px, py, pz, center, R, half):
     """Signed distance (m) of the point ``(px, py, pz)`` to a box's surface, negative inside
     (``center`` (3,), axes ``R`` (3, 3), half edge lengths ``half`` (3,)); no allocation."""
@@ -190,9 +199,7 @@ def box_normal(p, center, R, half):
         g = (max(q[0], 0.0) * side[0], max(q[1], 0.0) * side[1], max(q[2], 0.0) * side[2])
         size = math.sqrt(g[0] ** 2 + g[1] ** 2 + g[2] ** 2)
         g = (g[0] / size, g[1] / size, g[2] / size)
-    return np.array((R[0, 0] * g[0] + R[0, 1] * g[1] + R[0, 2] * g[2],
-                     R[1, 0] * g[0] + R[1, 1] * g[1] + R[1, 2] * g[2],
-                     R[2, 0] * g[0] + R[2, 1] * g[1] + R[2, 2] * g[2]))  # fmt: skip
+    return np.array(from_box_axes(R, g[0], g[1], g[2]))
 
 
 @jit
