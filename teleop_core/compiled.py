@@ -6,6 +6,11 @@ composes them into one call per control period. numba's ``@`` and ``np.linalg`` 
 SciPy's BLAS and LAPACK; for the 3- to 7-element arrays of a tick these loops are
 quicker than a library call, and keep SciPy out of the dependencies. Called from
 Python they run compiled as well, so a test calls the very code the loop runs.
+
+A function whose results are arrays takes ``out=None``, as NumPy's do: given (the
+tick hands it its slots of the tick's output, ``layout.O_*``), it writes them there
+and makes no new array; numba compiles the ``out is None`` branch away. Each new array
+is a malloc and a free, some 30 ns: the tick went from 48 a tick to 15 so.
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-__all__ = ["borrowed", "drop_stale_caches", "entry_point", "jit", "mm", "mm_into", "mtv", "mv", "solve"]
+__all__ = ["borrowed", "drop_stale_caches", "entry_point", "jit", "mm", "mtv", "mv", "solve"]
 
 FINGERPRINT = "numba-sources.txt"  # in the package's __pycache__: the sources cached from
 
@@ -108,9 +113,10 @@ def _borrow(context, builder, kind, value):
 
 
 @jit
-def mv(A, x):
-    """``A @ x``."""
-    out = np.empty(A.shape[0])
+def mv(A, x, out=None):
+    """``A @ x``, into ``out`` if given."""
+    if out is None:
+        out = np.empty(A.shape[0])
     for i in range(A.shape[0]):
         s = 0.0
         for j in range(A.shape[1]):
@@ -120,9 +126,10 @@ def mv(A, x):
 
 
 @jit
-def mtv(A, x):
-    """``A.T @ x``."""
-    out = np.empty(A.shape[1])
+def mtv(A, x, out=None):
+    """``A.T @ x``, into ``out`` if given."""
+    if out is None:
+        out = np.empty(A.shape[1])
     for j in range(A.shape[1]):
         s = 0.0
         for i in range(A.shape[0]):
@@ -132,14 +139,10 @@ def mtv(A, x):
 
 
 @jit
-def mm(A, B):
-    """``A @ B``."""
-    return mm_into(A, B, np.empty((A.shape[0], B.shape[1])))
-
-
-@jit
-def mm_into(A, B, out):
-    """``out[:] = A @ B`` (no new array; ``out`` must not be ``A`` or ``B``); returns ``out``."""
+def mm(A, B, out=None):
+    """``A @ B``, into ``out`` if given (not ``A`` or ``B``)."""
+    if out is None:
+        out = np.empty((A.shape[0], B.shape[1]))
     for i in range(A.shape[0]):
         for j in range(B.shape[1]):
             s = 0.0

@@ -179,22 +179,23 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis
             depth = radius[k] - sdf
             if depth <= 0.0:
                 continue
-            p = np.array((a[0] + t * ex, a[1] + t * ey, a[2] + t * ez))  # a + t (b - a)
+            p = points[count]  # a + t (b - a), in the contact's row
+            p[0], p[1], p[2] = a[0] + t * ex, a[1] + t * ey, a[2] + t * ez
             normal = box_normal(p, C, Rw, H)
             if sdf < 0.0 and 0.0 < t < 1.0:  # inside: on a ridge of the distance?
                 ridge, t_ridge, n_ridge = _ridge(a, ex, ey, ez, t, C, Rw, H)
                 if ridge:
-                    p = np.array((a[0] + t_ridge * ex, a[1] + t_ridge * ey, a[2] + t_ridge * ez))
+                    p[0], p[1], p[2] = a[0] + t_ridge * ex, a[1] + t_ridge * ey, a[2] + t_ridge * ez
                     depth = radius[k] - box_distance(p[0], p[1], p[2], C, Rw, H)
                     normal = n_ridge
             size = math.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)
-            if size > 1e-12:
-                out = (radius[k] / size) * normal
+            if size > 1e-12:  # the surface point p - radius n / |n|, in place
+                scale, towards = radius[k] / size, normal
             else:  # through a slab between opposite faces: the depth does not change
-                out = radius[k] * box_normal(p, C, Rw, H)
-            point = p  # the surface point p - out, in place
+                scale, towards = radius[k], box_normal(p, C, Rw, H)
+            point = p
             for i in range(3):
-                point[i] -= out[i]
+                point[i] -= scale * towards[i]
             J = np.zeros((3, moving[k]))  # the point's, over the joints before the shape
             v = (0.0, 0.0, 0.0)  # its velocity, J qd_s
             for j in range(moving[k]):  # axis x (point - anchor), column by column
@@ -205,10 +206,9 @@ def environment(geom_xpos, geom_xmat, shapes, half_length, radius, moving, xaxis
                 J[2, j] = axis[0] * ry - axis[1] * rx
                 v = (v[0] + J[0, j] * qd_s[j], v[1] + J[1, j] * qd_s[j], v[2] + J[2, j] * qd_s[j])
             v_n = normal[0] * v[0] + normal[1] * v[1] + normal[2] * v[2]  # = -d(depth)/dt
-            force = contact_force(depth, v_n, normal, stiffness[w], damping[w, k])
+            force = contact_force(depth, v_n, normal, stiffness[w], damping[w, k], forces[count])
             for j in range(moving[k]):  # J^T force
                 tau[j] += J[0, j] * force[0] + J[1, j] * force[1] + J[2, j] * force[2]
             walls[count], found[count], depths[count] = w, k, depth
-            points[count], forces[count] = point, force
             count += 1
     return count

@@ -87,19 +87,25 @@ def orientation_error(q_c, q_s, orientation):
 
 
 @jit(inline=True)  # into tick.evaluate
-def slave_coupling(x_c, q_c, v_c, w_c, x_s, q_s, J_sfr, qd_s, K_p, K_v, orientation):
+def slave_coupling(x_c, q_c, v_c, w_c, x_s, q_s, J_sfr, qd_s, K_p, K_v, orientation, out=None):
     """Eq 17's coupling on the slave's side, against the command it received.
 
     ``e = [x_s - x_c; de]``, ``e_dot = J_s qd_s - [v_c; W_c w_c]`` (eq 20, ``J_s`` =
     ``blockdiag(I3, W_s) J_sfr``), ``F = K_p e + K_v e_dot`` (N; N m; gains (6,), as
     ``orientation_gains`` gives them). Returns ``e``, ``e_dot``, ``F``,
     the slave's torque ``-J_s^T F`` (n,) and the coupling's wrench on the command,
-    ``[F_pos; W_c^T F_rot]`` (6,), for the master's side.
+    ``[F_pos; W_c^T F_rot]`` (6,), for the master's side; into ``out`` (arrays of those
+    shapes) if given.
     """
     de, W_c, W_s = orientation_error(q_c, q_s, orientation)
     n = qd_s.shape[0]
-    e, e_dot, F, on_command, tau = np.empty(6), np.zeros(6), np.empty(6), np.empty(6), np.empty(n)
+    if out is None:
+        e, e_dot, F, on_command = np.empty(6), np.empty(6), np.empty(6), np.empty(6)
+        tau = np.empty(n)
+    else:
+        e, e_dot, F, tau, on_command = out
     for i in range(6):  # J_sfr qd_s: the slave tool's twist [v_s; w_s]
+        e_dot[i] = 0.0
         for j in range(n):
             e_dot[i] += J_sfr[i, j] * qd_s[j]
     w_s = (e_dot[3], e_dot[4], e_dot[5])
@@ -112,7 +118,7 @@ def slave_coupling(x_c, q_c, v_c, w_c, x_s, q_s, J_sfr, qd_s, K_p, K_v, orientat
     for i in range(6):
         F[i] = K_p[i] * e[i] + K_v[i] * e_dot[i]
     on_command[:3] = F[:3]
-    on_command[3:] = mtv(W_c, F[3:])
+    mtv(W_c, F[3:], on_command[3:])
     # -J_s^T F = -(J_sfr[:3]^T F_pos + J_sfr[3:]^T W_s^T F_rot); with Euler parameters
     # W_s is W_c, and W_s^T F_rot the moment just sent
     moment = on_command[3:] if orientation == EULER_PARAMETERS else mtv(W_s, F[3:])
@@ -125,7 +131,7 @@ def slave_coupling(x_c, q_c, v_c, w_c, x_s, q_s, J_sfr, qd_s, K_p, K_v, orientat
 
 
 @jit(inline=True)  # into tick.evaluate
-def master_torque(on_command, G, fix_force, alpha, sR, R_o, J_mfr, hold):
+def master_torque(on_command, G, fix_force, alpha, sR, R_o, J_mfr, hold, out=None):
     """Eq 16 on the master's side, from the coupling's wrench on the command (received).
 
     The wrench on the mapped tool is ``alpha [G^T f; m]`` plus the artificial walls'
@@ -133,10 +139,14 @@ def master_torque(on_command, G, fix_force, alpha, sR, R_o, J_mfr, hold):
     master's own tool it is ``mapping.unmap_wrench`` of that, and the torque ``J_mfr^T``
     of it (n,). While ``hold`` (the clutch) the master feels nothing. Returns the torque,
     the reflected wrench and the artificial walls' part of it, both (6,) on the
-    master's tool in its base frame.
+    master's tool in its base frame; into ``out`` (arrays of those shapes) if given.
     """
+    if out is None:
+        tau, reflected, artificial = np.empty(J_mfr.shape[1]), np.empty(6), np.empty(6)
+    else:
+        tau, reflected, artificial = out
     on_master = np.zeros(6)  # [alpha G^T f + fix_force; alpha m]
-    artificial = np.zeros(6)
+    artificial[:] = 0.0
     if not hold:
         for i in range(3):
             for k in range(3):
@@ -144,22 +154,22 @@ def master_torque(on_command, G, fix_force, alpha, sR, R_o, J_mfr, hold):
                 artificial[i] += sR[k, i] * fix_force[k]  # the walls' force on the master
             on_master[i] += fix_force[i]
             on_master[3 + i] = alpha * on_command[3 + i]
-    reflected = mapping.unmap_wrench(on_master, sR, R_o)
-    return mtv(J_mfr, reflected), reflected, artificial
+    mapping.unmap_wrench(on_master, sR, R_o, reflected)
+    return mtv(J_mfr, reflected, tau), reflected, artificial
 
 
 @jit
-def redundancy_torque(J_elb, x_elb_des, x_elb, K_pselb, k_damp, qd_s):
+def redundancy_torque(J_elb, x_elb_des, x_elb, K_pselb, k_damp, qd_s, out=None):
     """Eq 15: ``J_red^T K_pselb (x_elb_des - x_elb) - k_damp qd_s``.
 
     ``J_elb`` (3, n) the elbow point's position Jacobian (the paper's ``J_red``
     without its zero rows), ``K_pselb`` (3,) N/m the diagonal of a positive
-    semi-definite stiffness, ``k_damp`` N m s/rad. Returns (n,) N m.
+    semi-definite stiffness, ``k_damp`` N m s/rad. Returns (n,) N m, into ``out`` if given.
     """
     force = np.empty(3)  # K_pselb (x_elb_des - x_elb), N
     for i in range(3):
         force[i] = K_pselb[i] * (x_elb_des[i] - x_elb[i])
-    tau = mtv(J_elb, force)
+    tau = mtv(J_elb, force, out)
     for j in range(tau.shape[0]):
         tau[j] -= k_damp * qd_s[j]
     return tau
@@ -225,7 +235,7 @@ def damper_share(spring, damper, peak):
 
 
 @jit(inline=True)  # into tick.evaluate
-def hand(x_des, q_des, x_m, q_m, twist_m, K, B, peak):
+def hand(x_des, q_des, x_m, q_m, twist_m, K, B, peak, out=None):
     """The operator's hand as a spring/dashpot on the master tool (eq 24), as strong as a
     human's at most.
 
@@ -239,10 +249,15 @@ def hand(x_des, q_des, x_m, q_m, twist_m, K, B, peak):
     spring is held to its peak (``held_spring``; the moment's spring acts on ``de_h``,
     and ``|W_h| = 1/2``, so it is held to twice the peak there), and its damper keeps
     the share that fits under it (``damper_share``), so the bounded hand is still a
-    passive spring and damper. The master feels it through ``J_mfr^T`` (eq 23).
+    passive spring and damper. The master feels it through ``J_mfr^T`` (eq 23). The wrench
+    and ``e_h`` into ``out`` (two (6,) arrays) if given.
     """
     de, W = error_and_W(q_m, q_des)
-    e_h, spring, damper = np.empty(6), np.empty(6), np.empty(6)
+    if out is None:
+        wrench, e_h = np.empty(6), np.empty(6)
+    else:
+        wrench, e_h = out
+    spring, damper = np.empty(6), np.empty(6)
     for i in range(3):
         e_h[i], e_h[3 + i] = x_des[i] - x_m[i], de[i]
     for i in range(6):
@@ -252,8 +267,7 @@ def hand(x_des, q_des, x_m, q_m, twist_m, K, B, peak):
     moment = mtv(W, spring_rot)
     share_f = damper_share(force, damper[:3], peak[0])
     share_m = damper_share(moment, damper[3:], peak[1])
-    wrench = np.empty(6)  # [force + share_f damper_f; moment + share_m damper_m]
-    for i in range(3):
+    for i in range(3):  # [force + share_f damper_f; moment + share_m damper_m]
         wrench[i] = force[i] + share_f * damper[i]
         wrench[3 + i] = moment[i] + share_m * damper[3 + i]
     return wrench, e_h, held_f or held_m or share_f < 1.0 or share_m < 1.0

@@ -170,8 +170,9 @@ def matrix_unchecked(q) -> np.ndarray:
 
 
 @jit
-def from_matrix_unchecked(R) -> np.ndarray:
-    """Shepperd's method on a trusted rotation matrix; canonical (w >= 0)."""
+def from_matrix_unchecked(R, out=None) -> np.ndarray:
+    """Shepperd's method on a trusted rotation matrix; canonical (w >= 0); into ``out``
+    (4,) if given."""
     r00, r01, r02 = float(R[0, 0]), float(R[0, 1]), float(R[0, 2])
     r10, r11, r12 = float(R[1, 0]), float(R[1, 1]), float(R[1, 2])
     r20, r21, r22 = float(R[2, 0]), float(R[2, 1]), float(R[2, 2])
@@ -195,7 +196,10 @@ def from_matrix_unchecked(R) -> np.ndarray:
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     if q[0] < 0.0:
         n = -n
-    return np.array([q[0] / n, q[1] / n, q[2] / n, q[3] / n])
+    if out is None:
+        out = np.empty(4)
+    out[0], out[1], out[2], out[3] = q[0] / n, q[1] / n, q[2] / n, q[3] / n
+    return out
 
 
 @jit

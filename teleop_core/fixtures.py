@@ -119,17 +119,25 @@ def _penetration(x, center, R, half, plane, face):
 
 @jit(inline=True)  # into tick.evaluate
 def project_walls(x, velocity, center, rotation, half, plane, stiffness, damping, alpha,
-                  faces, held, active):  # fmt: skip
+                  faces, held, active, out=None):  # fmt: skip
     """Move the commanded point ``x`` (m, (3,)) out of every artificial wall, in order.
 
     ``velocity`` (m/s, (3,)) is the command's, for the walls' damping; walls as
     ``FixtureArrays``; ``faces`` (k, 2) the faces held since the last tick (axis -1: none),
     ``held`` (k, 2) receives this tick's; ``active`` (k, ACTIVE_SIZE) receives a row per
     wall the command is in: its row, depth, normal, surface point and wall force (N).
-    Returns ``(x_c, G, force on the command (N), energy (J), rows of active)``.
+    Returns ``(x_c, G, force on the command (N), energy (J), rows of active)``; the first
+    three into ``out`` ((3,), (3, 3), (3,)) if given.
     """
-    point, G = x.copy(), np.eye(3)
-    force, energy, count = np.zeros(3), 0.0, 0
+    if out is None:
+        point, G, force = np.empty(3), np.empty((3, 3)), np.empty(3)
+    else:
+        point, G, force = out
+    energy, count = 0.0, 0
+    for i in range(3):
+        point[i], force[i] = x[i], 0.0
+        for j in range(3):
+            G[i, j] = 1.0 if i == j else 0.0
     held[:, 0] = -1.0
     held[:, 1] = 0.0
     for w in range(center.shape[0]):

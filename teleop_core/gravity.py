@@ -24,13 +24,16 @@ NONE, PLAIN, MIXED = 0, 1, 2
 
 
 @jit
-def holding_torque(kind, axes, anchors, subtree_com, subtree_mass, xipos, weight, g):
+def holding_torque(kind, axes, anchors, subtree_com, subtree_mass, xipos, weight, g, out=None):
     """``tau`` (n,) N m for an arm of ``kind``: joint ``axes`` and ``anchors`` (n, 3), its
     bodies' subtree centres of mass (n, 3) and masses (n,) (``PLAIN``), their own centres
     of mass (n, 3) and uncompensated masses ``weight`` (n,) (``MIXED``); ``g`` (3,) m/s^2.
-    All in the world frame."""
+    All in the world frame. Into ``out`` (n,) if given."""
     n = axes.shape[0]
-    tau = np.zeros(n)
+    if out is None:
+        out = np.empty(n)
+    tau = out
+    tau[:] = 0.0
     if kind == NONE:
         return tau
     mass, mx, my, mz = 0.0, 0.0, 0.0, 0.0  # MIXED: sum w_k, sum w_k c_k from j on

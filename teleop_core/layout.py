@@ -1,17 +1,19 @@
 """Where the compiled tick keeps its numbers: offsets into its flat float64 arrays.
 
 One call of ``tick.evaluate`` reads one parameter array (``P_*``, filled by
-``tick.pack``) and writes one output array (``O_*``); ``safety.enforce`` reads the packed
+``parameters.pack``) and writes one output array (``O_*``); ``safety.enforce`` reads the packed
 limits (``L_*``, ``Limits.pack``). A handful of flat arrays, rather than dozens of
 small ones, is what lets one call do a whole tick.
 
-The arms' sizes come from their models (``tick.integers``: ``I_N_M``, ``I_N_S``); the
+The arms' sizes come from their models (``parameters.integers``: ``I_N_M``, ``I_N_S``); the
 layout has room for ``MAX_JOINTS`` joints an arm. A per-arm vector (``O_TAU_M``) holds
 its arm's n joints first; a vector of both arms' joints (``O_LAW``, ``L_TAU``) holds the
 master's n_m, then the slave's n_s: joint j of the slave at ``n_m + j``.
 """
 
 from __future__ import annotations
+
+from teleop_core.channel import COMMAND_SIZE, WRENCH_SIZE
 
 MAX_JOINTS = 12  # an arm's joints the layout has room for
 _A, _B = MAX_JOINTS, 2 * MAX_JOINTS  # room for one arm's joints, for both arms'
@@ -34,13 +36,19 @@ def _consecutive(*sizes: int) -> tuple[int, ...]:
 # inside O_TAU_S (left out of the port work); 1.0 when the hand's bound acted; the
 # artificial walls' energy and count, the contacts' count; each arm's tool (m; wxyz) and
 # the slave's elbow point (m), in its base frame; eq 22's potential terms (J): coupling,
-# hand, elbow, contact (``lyapunov.potential``).
+# hand, elbow, contact (``lyapunov.potential``). Then what the tick's functions hand on
+# (written there, as their ``out``, so that a tick makes few new arrays): the master
+# tool's twist [v; w] (its base frame) and the mapped one's, the mapped tool's rotation
+# (3, 3), the artificial walls' G (3, 3) and force on the command (N), the coupling's
+# wrench F and the slave's coupling torque, the coupling's wrench on the command (the
+# message back, ``channel.WRENCH_SIZE``), the command (``channel.COMMAND_SIZE``).
 (O_TAU_M, O_TAU_S, O_TAU_H, O_TAU_ENV, O_E, O_EDOT, O_FH, O_EH, O_REFL, O_ART, O_XMAP,
  O_QMAP, O_EELB, O_QDM, O_QDS, O_XCMD, O_GRAV_M, O_GRAV_S, O_FLAGS, O_PORT, O_LAW, O_Q,
  O_TAU_NS, O_HAND_HELD, O_FIX_ENERGY, O_FIX_COUNT, O_CONTACTS, O_XM, O_QM, O_XS, O_QS,
- O_XELB, O_V, O_SIZE) = _consecutive(
+ O_XELB, O_V, O_TWIST_M, O_TWIST, O_RMAP, O_G, O_FIX_F, O_F, O_TAU_C, O_WRENCH, O_COMMAND,
+ O_SIZE) = _consecutive(
     _A, _A, _A, _A, 6, 6, 6, 6, 6, 6, 3, 4, 3, _A, _A, 3, _A, _A, 1, 1, _B, _B, _A, 1, 1, 1,
-    1, 3, 4, 3, 4, 3, 4)  # fmt: skip
+    1, 3, 4, 3, 4, 3, 4, 6, 6, 9, 9, 3, 6, _A, WRENCH_SIZE, COMMAND_SIZE)  # fmt: skip
 
 # A snapshot's numbers (``teleop_core.state``), after its copy of the tick's output: each
 # arm's tool (m; wxyz), the slave's elbow, the mapped master's pose, the command's point,
@@ -62,17 +70,17 @@ L_TAU, L_RATE, L_QD, L_DAMP, L_FORCE, L_PORT, L_SIZE = _consecutive(_B, _B, _B, 
 LIMIT_TORQUE_MASTER, LIMIT_TORQUE_SLAVE, LIMIT_TORQUE_RATE = 1, 2, 4
 LIMIT_REFLECTED_FORCE, LIMIT_VELOCITY, LIMIT_HAND = 8, 16, 32
 
-# The parameters of ``tick.evaluate`` (``tick.pack``): the bases and the mapping; the
+# The parameters of ``tick.evaluate`` (``parameters.pack``): the bases and the mapping; the
 # gains; the targets, gravity and the hand's bound; the base rotations and whether each is
 # the identity; the clutch (1.0 when held, the pose held); the modes (``controller.
 # EULER_*``; ``tick.ELBOW``, ...); each arm's gravity (``gravity.NONE``, ``PLAIN`` or
-# ``MIXED``), subtree masses and weights.
+# ``MIXED``), subtree masses and weights; the master's stiffness K_pm = alpha K_ps (eq 16).
 (P_BASE_M, P_BASE_S, P_OFFSET, P_SR, P_RO, P_RT, P_KP, P_KV, P_ALPHA, P_KH, P_BH, P_KELB,
  P_KDAMP, P_ELB_DES, P_XDES, P_QDES, P_G, P_PEAK_H, P_ROT_M, P_ROT_S, P_ALIGNED_M,
  P_ALIGNED_S, P_HOLD, P_XHOLD, P_QHOLD, P_ORIENTATION, P_REDUNDANCY, P_GRAVITY_M,
- P_GRAVITY_S, P_MASS_M, P_MASS_S, P_WEIGHT_M, P_WEIGHT_S, P_SIZE) = _consecutive(
+ P_GRAVITY_S, P_MASS_M, P_MASS_S, P_WEIGHT_M, P_WEIGHT_S, P_KPM, P_SIZE) = _consecutive(
     3, 3, 3, 9, 9, 9, 6, 6, 1, 6, 6, 3, 1, 3, 3, 4, 3, 2, 9, 9, 1, 1, 1, 3, 4, 1, 1, 1, 1,
-    _A, _A, _A, _A)  # fmt: skip
+    _A, _A, _A, _A, 6)  # fmt: skip
 
 # The integers of ``tick.evaluate``: site ids, dof ranges and sizes, then each arm's joint
 # and body ids.

@@ -14,8 +14,8 @@ import numpy as np
 
 from teleop_core import euler_parameters as ep
 from teleop_core import layout as lo
+from teleop_core import parameters, tick, world
 from teleop_core import run as loop
-from teleop_core import tick, world
 from teleop_core.controller import (
     EULER_ANGLES,
     EULER_PARAMETERS,
@@ -90,9 +90,9 @@ class Snapshots:
         return hand_energy(e_h, K, self._hand_peak)
 
     def _parameters(self) -> np.ndarray:
-        """``tick.pack``'s parameters for the settings in force, made once per command."""
+        """``parameters.pack``'s parameters for the settings in force, made once per command."""
         if self._params is None:
-            self._params = tick.pack(
+            self._params = parameters.pack(
                 self._plant, self._mapping, self._gains, ORIENTATION_CODES[self._orientation],
                 REDUNDANCY_CODES[self._redundancy], self._target_in_master_base(),
                 self._elbow_target, self._hand_peak, self._hold,

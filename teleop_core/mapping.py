@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from teleop_core import euler_parameters as ep
-from teleop_core.compiled import jit, mm
+from teleop_core.compiled import jit
 
 __all__ = ["DEFAULT_SCALE", "WorkspaceMapping", "map_pose", "unmap_wrench"]
 
@@ -101,26 +101,42 @@ class WorkspaceMapping:
 
 
 @jit
-def map_pose(x_m, R_m, twist_m, offset, sR, R_o, R_tool):
+def map_pose(x_m, R_m, twist_m, offset, sR, R_o, R_tool, out=None):
     """The master's tool in the slave's workspace: ``x' = o + s R_o x``, ``R' = R_o R R_t``
     and the tool's twist ``[v; w]`` as ``[s R_o v; R_o w]`` (the Jacobian's rows of
     ``WorkspaceMapping.jacobian`` times ``qd``); returns ``(x', R', q', twist')`` (``q'``
-    the canonical Euler parameters of ``R'``)."""
-    x, twist = offset.copy(), np.zeros(6)
+    the canonical Euler parameters of ``R'``), into ``out`` (arrays of those shapes) if
+    given."""
+    if out is None:
+        x, R, q, twist = np.empty(3), np.empty((3, 3)), np.empty(4), np.empty(6)
+    else:
+        x, R, q, twist = out
     for i in range(3):
+        x[i], twist[i], twist[3 + i] = offset[i], 0.0, 0.0
         for k in range(3):
             x[i] += sR[i, k] * x_m[k]
             twist[i] += sR[i, k] * twist_m[k]
             twist[3 + i] += R_o[i, k] * twist_m[3 + k]
-    R = mm(mm(R_o, R_m), R_tool)
-    return x, R, ep.from_matrix_unchecked(R), twist
+    for i in range(3):  # (R_o R_m) R_t, a row of R_o R_m at a time
+        r0, r1, r2 = 0.0, 0.0, 0.0
+        for k in range(3):
+            r0 += R_o[i, k] * R_m[k, 0]
+            r1 += R_o[i, k] * R_m[k, 1]
+            r2 += R_o[i, k] * R_m[k, 2]
+        for j in range(3):
+            R[i, j] = r0 * R_tool[0, j] + r1 * R_tool[1, j] + r2 * R_tool[2, j]
+    ep.from_matrix_unchecked(R, q)
+    return x, R, q, twist
 
 
 @jit
-def unmap_wrench(wrench, sR, R_o):
+def unmap_wrench(wrench, sR, R_o, out=None):
     """A wrench (6,) on the mapped tool as the same on the master's own tool,
-    ``[s R_o^T F; R_o^T M]``: the transpose of ``map_pose``'s Jacobian rows, so power is kept."""
-    out = np.zeros(6)  # [sR^T F; R_o^T M], summed in place
+    ``[s R_o^T F; R_o^T M]``: the transpose of ``map_pose``'s Jacobian rows, so power is
+    kept; into ``out`` (6,) if given."""
+    if out is None:
+        out = np.empty(6)
+    out[:] = 0.0  # [sR^T F; R_o^T M], summed in place
     for i in range(3):
         for j in range(3):
             out[j] += sR[i, j] * wrench[i]

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from teleop_core import euler_parameters as ep
-from teleop_core import tick
+from teleop_core import parameters
 from teleop_core.channel import Channel, advance
 from teleop_core.checks import CONTROL_PERIOD_RANGE as CONTROL_PERIOD_RANGE  # re-exported
 from teleop_core.checks import ORIENTATIONS as ORIENTATIONS  # re-exported
@@ -88,7 +88,7 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership
         self._lock = threading.RLock()
         self._init_ownership()
         self._plant = Plant(scene, max_walls=max_walls)
-        self._ints = tick.integers(self._plant)  # refuses arms the layout is not built for
+        self._ints = parameters.integers(self._plant)  # refuses arms the layout is not built for
         self._gains = gains or Gains()
         self._cache_gains()
         self._actuate_wrist_roll = actuate_wrist_roll
@@ -272,7 +272,7 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership
         self._power_in = 0.0
         self._cache: _Evaluation | None = None
         self._ready = False  # the compiled loop left this instant's law in its buffers
-        self._params: np.ndarray | None = None  # tick.pack(...), rebuilt after a command
+        self._params: np.ndarray | None = None  # parameters.pack(...), rebuilt after a command
         self._sensed = False
         self._previous: np.ndarray | None = None  # the last tick's out: the torques applied
         self._port_work = 0.0  # J the virtual elements did on the arms (``safety.enforce``)

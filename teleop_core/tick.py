@@ -17,7 +17,7 @@ writes every torque and every number the snapshot needs into one output array
 4. the limits and the safe stop (``safety.enforce``).
 
 No mode takes another path: a mode is a number in the parameters (``layout.P_*``,
-``pack``). The conventions are the readable modules': Euler parameters ``wxyz``,
+``parameters.pack``). The conventions are the readable modules': Euler parameters ``wxyz``,
 positions in m, each arm's vectors in its base frame.
 """
 
@@ -43,22 +43,24 @@ from teleop_core.lyapunov import potential
 from teleop_core.mapping import map_pose
 from teleop_core.safety import enforce
 
-__all__ = ["ELBOW", "NULL_SPACE", "OFF", "evaluate", "integers", "pack"]
+__all__ = ["ELBOW", "NULL_SPACE", "OFF", "evaluate"]
 
 ELBOW, NULL_SPACE, OFF = 0, 1, 2  # the redundancy resolution, as ``P_REDUNDANCY`` holds it
 
 
 @jit
-def _arm_pose(site_xpos, site_xmat, jac, site, rows, dof, n, P, p_base, rot_base, aligned):
-    """An arm's tool point (3,), rotation (3, 3) and force-reflecting Jacobian (6, n) in its
-    base frame, from MuJoCo's world-frame site pose and Jacobian rows ``rows:rows + 6``
-    (the rotation and the Jacobian views of MuJoCo's when the base is the world's)."""
-    R_b = P[rot_base : rot_base + 9].reshape(3, 3)
-    x = site_xpos[site] - P[p_base : p_base + 3]
+def _arm_pose(site_xpos, site_xmat, jac, site, rows, dof, n, P, p_base, rot_base, aligned, x):
+    """An arm's tool point (into ``x`` (3,)), rotation (3, 3) and force-reflecting Jacobian
+    (6, n) in its base frame, from MuJoCo's world-frame site pose and Jacobian rows
+    ``rows:rows + 6`` (the rotation and the Jacobian views of MuJoCo's when the base is the
+    world's)."""
+    for i in range(3):
+        x[i] = site_xpos[site, i] - P[p_base + i]
     R = site_xmat[site].reshape(3, 3)
     J = _rows_in_base(jac[rows : rows + 6], dof, n, P, rot_base, aligned)
     if P[aligned] == 0.0:
-        x = mtv(R_b, x)
+        R_b = P[rot_base : rot_base + 9].reshape(3, 3)
+        x[:] = mtv(R_b, x)
         R = _rotate_back(R_b, R)
     return x, R, J
 
@@ -89,13 +91,14 @@ def _rotate_back(R_b, A):
 
 
 @jit
-def _gravity(xaxis, xanchor, subtree_com, xipos, ints, joints, bodies, n, P, kind, mass, weight):
-    """An arm's holding torque; its joints and bodies are consecutive (``integers``), the
-    first of each at ``ints[joints]`` and ``ints[bodies]``."""
+def _gravity(xaxis, xanchor, subtree_com, xipos, ints, joints, bodies, n, P, kind, mass, weight,
+             out):  # fmt: skip
+    """An arm's holding torque, into ``out`` (n,); its joints and bodies are consecutive
+    (``integers``), the first of each at ``ints[joints]`` and ``ints[bodies]``."""
     j, b = ints[joints], ints[bodies]
     return holding_torque(int(P[kind]), xaxis[j : j + n], xanchor[j : j + n],
                           subtree_com[b : b + n], P[mass : mass + n], xipos[b : b + n],
-                          P[weight : weight + n], P[lo.P_G : lo.P_G + 3])  # fmt: skip
+                          P[weight : weight + n], P[lo.P_G : lo.P_G + 3], out)  # fmt: skip
 
 
 @jit(inline=True)  # into ``run.run``'s one call of it
@@ -107,7 +110,8 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     MuJoCo's arrays as its ``MjData`` holds them (``jac`` (15, nv): the master's tool
     Jacobian rows 0-5, the slave's 6-11, the slave's elbow 12-14); ``jac_minv`` (6, nv)
     the slave tool's Jacobian rows times M^-1 (read in the null-space mode only);
-    ``ints`` ``layout.I_*``; ``P`` ``pack``'s parameters; ``fixtures`` (``fixtures.FixtureArrays``), ``faces``, ``held``
+    ``ints`` ``layout.I_*``; ``P`` ``parameters.pack``'s; ``fixtures`` (``fixtures.
+    FixtureArrays``), ``faces``, ``held``
     and ``active`` as ``project_walls`` reads and fills them; ``shapes`` and ``walls``
     the arguments of ``contact.environment`` and ``contacts`` its buffers; ``channel``
     (rings, heads) of a ``Channel``; ``previous``, ``has_previous``, ``lim``, ``T`` and
@@ -119,26 +123,38 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     R_o = P[lo.P_RO : lo.P_RO + 9].reshape(3, 3)
     alpha = P[lo.P_ALPHA]
 
-    # 1. The master's side: its tool, mapped, out of the artificial walls, or held.
+    # 1. The master's side: its tool, mapped, out of the artificial walls, or held. Each
+    # function writes its results into their slots of ``out`` (``layout.O_*``).
     x_m, R_m, J_mfr = _arm_pose(site_xpos, site_xmat, jac, ints[lo.I_SITE_M], 0, m0, nm, P,
-                                lo.P_BASE_M, lo.P_ROT_M, lo.P_ALIGNED_M)  # fmt: skip
-    q_m = from_matrix_unchecked(R_m)
-    twist_m = mv(J_mfr, qd_m)  # the master tool's [v; w], its base frame
-    x_map, _, q_map, twist = map_pose(x_m, R_m, twist_m, P[lo.P_OFFSET : lo.P_OFFSET + 3], sR,
-                                      R_o, P[lo.P_RT : lo.P_RT + 9].reshape(3, 3))  # fmt: skip
-    command = np.zeros(COMMAND_SIZE)
+                                lo.P_BASE_M, lo.P_ROT_M, lo.P_ALIGNED_M,
+                                out[lo.O_XM : lo.O_XM + 3])  # fmt: skip
+    q_m = from_matrix_unchecked(R_m, out[lo.O_QM : lo.O_QM + 4])
+    twist_m = mv(J_mfr, qd_m, out[lo.O_TWIST_M : lo.O_TWIST_M + 6])  # [v; w], its base frame
+    x_map, _, q_map, twist = map_pose(
+        x_m, R_m, twist_m, P[lo.P_OFFSET : lo.P_OFFSET + 3], sR, R_o,
+        P[lo.P_RT : lo.P_RT + 9].reshape(3, 3),
+        (out[lo.O_XMAP : lo.O_XMAP + 3], out[lo.O_RMAP : lo.O_RMAP + 9].reshape(3, 3),
+         out[lo.O_QMAP : lo.O_QMAP + 4], out[lo.O_TWIST : lo.O_TWIST + 6]),
+    )  # fmt: skip
+    command = out[lo.O_COMMAND : lo.O_COMMAND + COMMAND_SIZE]
+    command[:] = 0.0
+    G, fix_force = out[lo.O_G : lo.O_G + 9].reshape(3, 3), out[lo.O_FIX_F : lo.O_FIX_F + 3]
     hold = P[lo.P_HOLD] > 0.0
     if hold:
-        G, fix_force, fix_energy, fix_count = np.eye(3), np.zeros(3), 0.0, 0
+        fix_energy, fix_count = 0.0, 0
+        for i in range(3):
+            fix_force[i] = 0.0
+            for k in range(3):
+                G[i, k] = 1.0 if i == k else 0.0
         command[C_X : C_X + 3] = P[lo.P_XHOLD : lo.P_XHOLD + 3]
         command[C_Q : C_Q + 4] = P[lo.P_QHOLD : lo.P_QHOLD + 4]
         command[C_HOLD] = 1.0
     else:
-        x_c, G, fix_force, fix_energy, fix_count = project_walls(
+        _, _, _, fix_energy, fix_count = project_walls(
             x_map, twist[:3], fixtures[0], fixtures[1], fixtures[2], fixtures[3],
             fixtures[4], fixtures[5], alpha, faces, held, active,
+            (command[C_X : C_X + 3], G, fix_force),
         )  # fmt: skip
-        command[C_X : C_X + 3] = x_c
         command[C_Q : C_Q + 4] = q_map
         for i in range(3):  # [G v; w]: the command's velocity, out of the walls as its point
             command[C_W + i] = twist[3 + i]
@@ -148,63 +164,68 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
 
     # 2. The slave's side, from the command received.
     x_s, R_s, J_sfr = _arm_pose(site_xpos, site_xmat, jac, ints[lo.I_SITE_S], 6, s0, ns, P,
-                                lo.P_BASE_S, lo.P_ROT_S, lo.P_ALIGNED_S)  # fmt: skip
-    q_s = from_matrix_unchecked(R_s)
+                                lo.P_BASE_S, lo.P_ROT_S, lo.P_ALIGNED_S,
+                                out[lo.O_XS : lo.O_XS + 3])  # fmt: skip
+    q_s = from_matrix_unchecked(R_s, out[lo.O_QS : lo.O_QS + 4])
     e, e_dot, _, tau_coupling, on_command = slave_coupling(
         received[C_X : C_X + 3], received[C_Q : C_Q + 4], received[C_V : C_V + 3],
         received[C_W : C_W + 3], x_s, q_s, J_sfr, qd_s,
         P[lo.P_KP : lo.P_KP + 6], P[lo.P_KV : lo.P_KV + 6], int(P[lo.P_ORIENTATION]),
+        (out[lo.O_E : lo.O_E + 6], out[lo.O_EDOT : lo.O_EDOT + 6], out[lo.O_F : lo.O_F + 6],
+         out[lo.O_TAU_C : lo.O_TAU_C + ns], out[lo.O_WRENCH : lo.O_WRENCH + 6]),
     )  # fmt: skip
-    elbow = site_xpos[ints[lo.I_SITE_E]] - P[lo.P_BASE_S : lo.P_BASE_S + 3]
+    elbow = out[lo.O_XELB : lo.O_XELB + 3]
+    for i in range(3):
+        elbow[i] = site_xpos[ints[lo.I_SITE_E], i] - P[lo.P_BASE_S + i]
     J_elb = jac[12:15, s0 : s0 + ns].copy()
     if P[lo.P_ALIGNED_S] == 0.0:
-        elbow = mtv(P[lo.P_ROT_S : lo.P_ROT_S + 9].reshape(3, 3), elbow)
+        elbow[:] = mtv(P[lo.P_ROT_S : lo.P_ROT_S + 9].reshape(3, 3), elbow)
         J_elb = _rotate_back(P[lo.P_ROT_S : lo.P_ROT_S + 9].reshape(3, 3), J_elb)
     J_elb[:, ints[lo.I_N_ELB] :] = 0.0
     elbow_des = P[lo.P_ELB_DES : lo.P_ELB_DES + 3]
     K_elb = P[lo.P_KELB : lo.P_KELB + 3]
     tau_null = out[lo.O_TAU_NS : lo.O_TAU_NS + ns]
+    tau_red = out[lo.O_TAU_S : lo.O_TAU_S + ns]  # the slave's torque is summed in place
     if int(P[lo.P_REDUNDANCY]) == NULL_SPACE:
         J_Minv = _rows_in_base(jac_minv, s0, ns, P, lo.P_ROT_S, lo.P_ALIGNED_S)  # J_sfr M^-1
         tau_null[:] = null_space_projection(mtv(J_elb, K_elb * (elbow_des - elbow)), J_sfr, J_Minv)
-        tau_red = tau_null - P[lo.P_KDAMP] * qd_s
+        for j in range(ns):
+            tau_red[j] = tau_null[j] - P[lo.P_KDAMP] * qd_s[j]
     else:  # eq 15 (K_elb is zero when the redundancy is off)
         tau_null[:] = 0.0
-        tau_red = redundancy_torque(J_elb, elbow_des, elbow, K_elb, P[lo.P_KDAMP], qd_s)
+        redundancy_torque(J_elb, elbow_des, elbow, K_elb, P[lo.P_KDAMP], qd_s, tau_red)
     grav_s = _gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_S, lo.I_BODIES_S,
-                      ns, P, lo.P_GRAVITY_S, lo.P_MASS_S, lo.P_WEIGHT_S)  # fmt: skip
+                      ns, P, lo.P_GRAVITY_S, lo.P_MASS_S, lo.P_WEIGHT_S,
+                      out[lo.O_GRAV_S : lo.O_GRAV_S + ns])  # fmt: skip
     for j in range(ns):
         out[lo.O_TAU_S + j] = grav_s[j] + tau_red[j] + tau_coupling[j]
     wrench = transmit(channel[1], channel[2], 1, on_command)
 
     # 3. The master's side, from the wrench received; and the operator's hand.
-    tau_law_m, reflected, artificial = master_torque(wrench, G, fix_force, alpha, sR, R_o, J_mfr,
-                                                     hold)  # fmt: skip
+    tau_law_m, _, _ = master_torque(wrench, G, fix_force, alpha, sR, R_o, J_mfr, hold,
+                                    (out[lo.O_TAU_M : lo.O_TAU_M + nm],
+                                     out[lo.O_REFL : lo.O_REFL + 6],
+                                     out[lo.O_ART : lo.O_ART + 6]))  # fmt: skip
     grav_m = _gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_M, lo.I_BODIES_M,
-                      nm, P, lo.P_GRAVITY_M, lo.P_MASS_M, lo.P_WEIGHT_M)  # fmt: skip
-    F_hand, e_h, hand_held = hand(P[lo.P_XDES : lo.P_XDES + 3], P[lo.P_QDES : lo.P_QDES + 4], x_m,
-                                  q_m, twist_m, P[lo.P_KH : lo.P_KH + 6],
-                                  P[lo.P_BH : lo.P_BH + 6], P[lo.P_PEAK_H : lo.P_PEAK_H + 2])  # fmt: skip
+                      nm, P, lo.P_GRAVITY_M, lo.P_MASS_M, lo.P_WEIGHT_M,
+                      out[lo.O_GRAV_M : lo.O_GRAV_M + nm])  # fmt: skip
+    F_hand, e_h, hand_held = hand(
+        P[lo.P_XDES : lo.P_XDES + 3], P[lo.P_QDES : lo.P_QDES + 4], x_m, q_m, twist_m,
+        P[lo.P_KH : lo.P_KH + 6], P[lo.P_BH : lo.P_BH + 6], P[lo.P_PEAK_H : lo.P_PEAK_H + 2],
+        (out[lo.O_FH : lo.O_FH + 6], out[lo.O_EH : lo.O_EH + 6]),
+    )  # fmt: skip
 
     for j in range(nm):  # the master's torque, and the hand's on it (J_mfr^T F_hand)
         out[lo.O_TAU_M + j] = tau_law_m[j] + grav_m[j]
         out[lo.O_TAU_H + j] = 0.0
         for i in range(6):
             out[lo.O_TAU_H + j] += J_mfr[i, j] * F_hand[i]
-    out[lo.O_E : lo.O_E + 6], out[lo.O_EDOT : lo.O_EDOT + 6] = e, e_dot
-    out[lo.O_FH : lo.O_FH + 6], out[lo.O_EH : lo.O_EH + 6] = F_hand, e_h
-    out[lo.O_REFL : lo.O_REFL + 6], out[lo.O_ART : lo.O_ART + 6] = reflected, artificial
-    out[lo.O_XMAP : lo.O_XMAP + 3], out[lo.O_QMAP : lo.O_QMAP + 4] = x_map, q_map
     for i in range(3):
         out[lo.O_EELB + i] = elbow_des[i] - elbow[i]
     out[lo.O_QDM : lo.O_QDM + nm], out[lo.O_QDS : lo.O_QDS + ns] = qd_m, qd_s
     out[lo.O_XCMD : lo.O_XCMD + 3] = command[C_X : C_X + 3]
-    out[lo.O_GRAV_M : lo.O_GRAV_M + nm], out[lo.O_GRAV_S : lo.O_GRAV_S + ns] = grav_m, grav_s
     out[lo.O_HAND_HELD] = 1.0 if hand_held else 0.0
     out[lo.O_FIX_ENERGY], out[lo.O_FIX_COUNT] = fix_energy, fix_count
-    out[lo.O_XM : lo.O_XM + 3], out[lo.O_QM : lo.O_QM + 4] = x_m, q_m
-    out[lo.O_XS : lo.O_XS + 3], out[lo.O_QS : lo.O_QS + 4] = x_s, q_s
-    out[lo.O_XELB : lo.O_XELB + 3] = elbow
 
     # The environment's contact on the slave (eq 28), in the world frame.
     tau_env = out[lo.O_TAU_ENV : lo.O_TAU_ENV + ns]
@@ -222,84 +243,10 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     # The springs' energy (eq 22's potential terms), for the watchdog and the snapshot.
     count = int(out[lo.O_CONTACTS])
     out[lo.O_V], out[lo.O_V + 1], out[lo.O_V + 2], out[lo.O_V + 3] = potential(
-        e, P[lo.P_ALPHA] * P[lo.P_KP : lo.P_KP + 6], e_h, P[lo.P_KH : lo.P_KH + 6],
+        e, P[lo.P_KPM : lo.P_KPM + 6], e_h, P[lo.P_KH : lo.P_KH + 6],
         P[lo.P_PEAK_H : lo.P_PEAK_H + 2], out[lo.O_EELB : lo.O_EELB + 3], K_elb, contacts[4][:count],
         walls[3][contacts[0][:count]], alpha,
     )  # fmt: skip
 
     # 4. The limits and the safe stop.
     enforce(out, previous, has_previous, lim, T, stop_scale, qpos, ints)
-
-
-def integers(plant) -> np.ndarray:
-    """``evaluate``'s integers (``layout.I_*``) for a plant's two arms, their sizes and ids
-    read from the model."""
-    master, slave = plant.master, plant.slave
-    for arm in (master, slave):
-        if not 1 <= arm.n <= lo.MAX_JOINTS:
-            raise ValueError(f"arm {arm.prefix!r} has {arm.n} joints; the loop has room for 1 "
-                             f"to {lo.MAX_JOINTS} (layout.MAX_JOINTS)")  # fmt: skip
-        for ids, what in ((arm.dof_adr, "dofs"), (arm.joint_ids, "joint ids"),
-                          (arm.body_ids, "body ids")):  # fmt: skip
-            if np.any(np.diff(ids) != 1):
-                raise ValueError(f"arm {arm.prefix!r}: its joints' {what} must be consecutive")
-    ints = np.zeros(lo.I_SIZE, dtype=np.int64)
-    ints[: lo.I_JOINTS_M] = (master.tool_site_id, slave.tool_site_id, slave.elbow_site_id,
-                             master.dof_adr[0], master.n, slave.dof_adr[0], slave.n,
-                             slave.elbow_joints)  # fmt: skip
-    for at, ids in ((lo.I_JOINTS_M, master.joint_ids), (lo.I_BODIES_M, master.body_ids),
-                    (lo.I_JOINTS_S, slave.joint_ids), (lo.I_BODIES_S, slave.body_ids)):  # fmt: skip
-        ints[at : at + len(ids)] = ids
-    return ints
-
-
-def pack(plant, mapping, gains, orientation: int, redundancy: int, target, elbow_target,
-         hand_peak, hold=None) -> np.ndarray:  # fmt: skip
-    """``evaluate``'s parameters (``layout.P_*``): the arms' bases and gravity, the mapping,
-    the gains (``controller.orientation_gains`` of the slave's), the hand's ``target``
-    (x_des, q_des in the master's base frame) and bound ``hand_peak`` (force N, moment N m),
-    the elbow's target, the modes, and the pose ``hold`` (x, q) the clutch holds, or None."""
-    from teleop_core.controller import orientation_gains
-
-    master, slave = plant.master, plant.slave
-    P = np.zeros(lo.P_SIZE)
-
-    def put(at, value):
-        value = np.ravel(np.asarray(value, dtype=float))
-        P[at : at + value.size] = value
-
-    put(lo.P_BASE_M, master.base_position)
-    put(lo.P_BASE_S, slave.base_position)
-    put(lo.P_ROT_M, master.base_rotation)
-    put(lo.P_ROT_S, slave.base_rotation)
-    put(lo.P_ALIGNED_M, float(master.aligned))
-    put(lo.P_ALIGNED_S, float(slave.aligned))
-    put(lo.P_OFFSET, mapping.offset)
-    put(lo.P_SR, mapping.scaled_rotation)
-    put(lo.P_RO, mapping.rotation_matrix)
-    put(lo.P_RT, mapping.tool_rotation_matrix)
-    put(lo.P_KP, orientation_gains(gains.stiffness_slave(), orientation))
-    put(lo.P_KV, orientation_gains(gains.damping_slave(), orientation))
-    put(lo.P_ALPHA, gains.alpha)
-    put(lo.P_KH, gains.stiffness_hand())
-    put(lo.P_BH, gains.damping_hand())
-    put(lo.P_KELB, np.zeros(3) if redundancy == OFF else gains.K_pselb)
-    put(lo.P_KDAMP, gains.k_damp)
-    put(lo.P_ELB_DES, elbow_target)
-    put(lo.P_XDES, target[0])
-    put(lo.P_QDES, target[1])
-    put(lo.P_G, plant.model.opt.gravity)
-    put(lo.P_PEAK_H, hand_peak)
-    if hold is not None:
-        put(lo.P_HOLD, 1.0)
-        put(lo.P_XHOLD, hold[0])
-        put(lo.P_QHOLD, hold[1])
-    put(lo.P_ORIENTATION, orientation)
-    put(lo.P_REDUNDANCY, redundancy)
-    put(lo.P_GRAVITY_M, master.gravity_code)
-    put(lo.P_GRAVITY_S, slave.gravity_code)
-    put(lo.P_MASS_M, master.subtree_mass)
-    put(lo.P_MASS_S, slave.subtree_mass)
-    put(lo.P_WEIGHT_M, master.gravity_weight)
-    put(lo.P_WEIGHT_S, slave.gravity_weight)
-    return P

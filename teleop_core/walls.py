@@ -137,13 +137,19 @@ class Contact(NamedTuple):
 
 
 @jit
-def contact_force(depth, normal_velocity, normal, stiffness, damping):
+def contact_force(depth, normal_velocity, normal, stiffness, damping, out=None):
     """Eq 28: ``max(0, K d - B v_n) n`` (N) on the slave, pushing out along the unit normal only.
 
     ``depth`` d (m), ``normal_velocity`` v_n = n . v (m/s, positive moving out of the
-    wall), ``normal`` (3,), ``stiffness`` K (N/m), ``damping`` B (N s/m).
+    wall), ``normal`` (3,), ``stiffness`` K (N/m), ``damping`` B (N s/m). Into ``out``
+    (3,) if given.
     """
-    return max(stiffness * depth - damping * normal_velocity, 0.0) * normal
+    push = max(stiffness * depth - damping * normal_velocity, 0.0)
+    if out is None:
+        out = np.empty(3)
+    for i in range(3):
+        out[i] = push * normal[i]
+    return out
 
 
 @jit

@@ -3,7 +3,7 @@ pass (``Teleoperator.state``, ``loop_snapshot``).
 
 The tick keeps each arm's vectors in its own base frame (``layout.O_*``); a snapshot
 gives them in the world's (``teleop_core.state``). ``in_world`` turns every one of them
-at once, from the bases ``tick.pack`` put in the parameters, into the rows ``layout.W_*``
+at once, from the bases ``parameters.pack`` put in the parameters, into the rows ``layout.W_*``
 that follow a copy of the tick's output: ``p + R x`` for a point, ``R v`` for a vector
 and each half of a wrench, ``R R(q)`` for an orientation. ``kinetic`` is eq 22's kinetic
 terms, ``1/2 qd^T M qd`` of each arm (the slave's weighted by alpha), from MuJoCo's mass
@@ -49,7 +49,7 @@ def _orientation(P, rot, aligned, v, at, w, to):
 def in_world(P, snap):
     """The world-frame rows ``lo.W_*`` of ``snap`` (after its first ``lo.O_SIZE``, a copy
     of the tick's output) from that copy and the bases in the parameters ``P``
-    (``tick.pack``); the hand's target and the kinetic energies are left to the caller."""
+    (``parameters.pack``); the hand's target and the kinetic energies are left to the caller."""
     w, o = snap[lo.O_SIZE :], snap
     m, s = (lo.P_ROT_M, lo.P_ALIGNED_M, lo.P_BASE_M), (lo.P_ROT_S, lo.P_ALIGNED_S, lo.P_BASE_S)
     _vector(P, m[0], m[1], o, lo.O_XM, w, lo.W_XM, m[2])

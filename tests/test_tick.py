@@ -301,3 +301,89 @@ def test_a_borrowed_array_is_the_same_memory_without_its_reference_count():
     a = np.arange(6.0).reshape(3, 2)
     assert scale_rows(a, 2.0) == 30.0
     np.testing.assert_array_equal(a, 2.0 * np.arange(6.0).reshape(3, 2))
+
+
+def test_each_out_form_writes_into_out_what_the_plain_form_returns(rng):
+    """The tick hands its functions their slots of its output (``out=``) so that it makes few
+    new arrays: each then fills every element of ``out`` (set to NaN first), bit for bit
+    what it returns without ``out``."""
+    from teleop_core import compiled
+    from teleop_core.fixtures import ACTIVE_SIZE, project_walls
+    from teleop_core.gravity import MIXED, PLAIN, holding_torque
+    from teleop_core.mapping import unmap_wrench
+    from teleop_core.walls import contact_force
+
+    def walls_args(x):  # x inside one box, held on no face yet
+        return (x, rng.normal(size=3), (x + rng.uniform(-0.05, 0.05, 3)).reshape(1, 3),
+                ep.to_matrix(unit(rng)).reshape(1, 3, 3), np.full((1, 3), 0.1),
+                np.zeros(1, dtype=bool), np.full(1, 2000.0), np.full(1, 20.0), 0.5,
+                np.array([[-1.0, 0.0]]), np.zeros((1, 2)), np.zeros((1, ACTIVE_SIZE)))  # fmt: skip
+
+    for _ in range(20):
+        (x_c, q_c, J_c, G, _, fix_force, qd_m, x_s, q_s, J_s, qd_s, K_p, K_v, alpha, x_m, q_m,
+         J_mfr, x_des, q_des, K_h, B_h, peak_h, J_elb, x_elb, x_elb_des, K_elb, k_damp, _, _,
+         sR, R_o) = random_law_inputs(rng)  # fmt: skip
+        A, B, v6 = rng.normal(size=(6, 7)), rng.normal(size=(7, 3)), rng.normal(size=6)
+        R, R_t = ep.to_matrix(unit(rng)), ep.to_matrix(unit(rng))
+        n7 = [rng.normal(size=(7, 3)) for _ in range(4)]
+        cases = [
+            (compiled.mv, (A, qd_s), (6,)),
+            (compiled.mtv, (A, v6), (7,)),
+            (compiled.mm, (A, B), (6, 3)),
+            (ep.from_matrix_unchecked, (R,), (4,)),
+            (map_pose, (x_m, R, v6, x_c, sR, R_o, R_t), [(3,), (3, 3), (4,), (6,)]),
+            (unmap_wrench, (v6, sR, R_o), (6,)),
+            (holding_torque, (int(rng.choice([PLAIN, MIXED])), *n7[:3], rng.uniform(0, 5, 7), n7[3],
+                              rng.uniform(0, 5, 7), np.array([0.0, 0.0, -9.81])), (7,)),
+            (contact_force, (0.01, rng.normal(), unit(rng, 3), 3000.0, 30.0), (3,)),
+            (redundancy_torque, (J_elb, x_elb_des, x_elb, K_elb, k_damp, qd_s), (7,)),
+            (master_torque, (v6, G, fix_force, alpha, sR, R_o, J_mfr, False), [(6,), (6,), (6,)]),
+            (hand, (x_des, q_des, x_m, q_m, v6, K_h, B_h, peak_h), [(6,), (6,)]),
+            (project_walls, walls_args(rng.normal(size=3)), [(3,), (3, 3), (3,)]),
+        ]
+        for mode in (EULER_PARAMETERS, EULER_ANGLES):
+            gains = orientation_gains(K_p, mode), orientation_gains(K_v, mode)
+            cases.append((slave_coupling, (x_c, q_c, v6[:3], v6[3:], x_s, q_s, J_s, qd_s, *gains,
+                                           mode), [(6,), (6,), (6,), (7,), (6,)]))  # fmt: skip
+        for function, args, shapes in cases:
+            name = function.__name__
+            plain = function(*args)
+            single = not isinstance(shapes, list)
+            outs = [np.full(s, np.nan) for s in ([shapes] if single else shapes)]
+            got = function(*args, outs[0] if single else tuple(outs))
+            plain, got = ((plain,), (got,)) if single else (plain, got)
+            for k, out in enumerate(outs):
+                np.testing.assert_array_equal(out, plain[k], err_msg=f"{name} out[{k}]")
+                assert np.shares_memory(got[k], out), f"{name} returned out[{k}]"
+            for a, b in zip(plain[len(outs) :], got[len(outs) :]):
+                assert a == b, name
+
+
+def test_a_tick_makes_few_new_arrays_in_every_mode():
+    """Each new array in the compiled tick is a malloc and a free (some 30 ns): counted by
+    numba's runtime (``NUMBA_NRT_STATS=1``, in a fresh interpreter), a tick of the bench's
+    scenes makes 15 in the default scene on the table (it made 48 before the ``out=``
+    forms) and at most 23 in any mode."""
+    import os
+    import subprocess
+    import sys
+
+    from teleop_core import bench
+
+    script = """if True:
+        from numba.core.runtime import rtsys
+        from teleop_core import bench
+        for mode in bench.MODES:
+            tele = bench.build(mode)
+            before = rtsys.get_allocation_stats().alloc
+            tele.step(1000)
+            print(mode, (rtsys.get_allocation_stats().alloc - before) / 1000)
+    """
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         env={**os.environ, "NUMBA_NRT_STATS": "1"}, timeout=600)  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    per_tick = {mode: float(count) for mode, count in
+                (line.rsplit(" ", 1) for line in run.stdout.splitlines())}  # fmt: skip
+    assert set(per_tick) == set(bench.MODES), run.stdout
+    assert per_tick["default contact"] <= 16, per_tick
+    assert max(per_tick.values()) <= 24, per_tick
