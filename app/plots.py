@@ -1,10 +1,17 @@
-"""The Plots tab: the tracking error, the force reflection and the energy over the last
-``PLOT_SECONDS`` (uPlot), the history they are drawn from, and the stability map (a
-background study, one at a time: ``app.studies``).
+"""The Plots tab: the tracking error, the force reflection, the energy and each arm's joint
+torques against their limits over the last ``PLOT_SECONDS`` (uPlot), the history they
+are drawn from, and the stability map (a background study, one at a time:
+``app.studies``).
+
+Every x axis is a number of seconds (or ms), not a date (uPlot's default scale is time):
+the live plots' is the time before now, fixed at the last ``PLOT_SECONDS``. Each y axis always spans at least a set range from zero (uPlot's soft limits), so that a
+steady value or micro-noise is drawn as the flat line it is, with ticks that read
+differently, not magnified into an oscillation.
 """
 
 from __future__ import annotations
 
+import time
 from collections import deque
 
 import numpy as np
@@ -14,6 +21,40 @@ from teleop_core.stability import max_stable_stiffness, passivity_bound
 
 PLOT_EVERY = 3  # frames between plot updates: 10 Hz is smooth, and a third of the traffic
 PLOT_SECONDS = 10.0
+STABILITY_PERIODS_MS = (0.5, 1.0, 2.0, 4.0, 8.0)
+JOINT_COLOURS = ("#e6194b", "#3cb44b", "#4363d8", "#f58231", "#911eb4", "#42d4f4", "#f032e6",
+                 "#9a6324", "#469990", "#808000", "#000075", "#a9a9a9")  # fmt: skip
+LIMIT = {"stroke": "gray", "dash": [6, 4], "width": 1}
+
+
+def scales(least: float, signed: bool = False) -> dict:
+    """uPlot scales: x the seconds before now, the last ``PLOT_SECONDS``; y from 0 to at
+    least ``least`` (from ``-least`` if ``signed``), wider when the data are (soft limits,
+    mode 1: always held)."""
+    low = {"soft": -least if signed else 0.0, "mode": 1, "pad": 0.05}
+    return {"x": {"time": False, "range": (-PLOT_SECONDS, 0.0)}, "y": {"range": {"min": low, "max": {"soft": least, "mode": 1,
+                                                                      "pad": 0.05}}}}  # fmt: skip
+
+
+def tracking_error(s) -> tuple[float, float]:
+    """Snapshot ``s``'s tracking error: position (mm) and the angle (deg) of ``de``
+    (|de| = sin(angle / 2), eq 11)."""
+    angle = 2.0 * np.arcsin(min(1.0, float(np.linalg.norm(s.error[3:]))))
+    return float(np.linalg.norm(s.error[:3])) * 1e3, float(np.degrees(angle))
+
+
+def percent_of_limit(torque, limit) -> np.ndarray:
+    """Joint torques (N m) as a percentage of their limits (a passive joint, limit 0: 0)."""
+    limit = np.asarray(limit, dtype=float)
+    return np.divide(100.0 * np.asarray(torque, dtype=float), limit,
+                     out=np.zeros(limit.shape), where=limit > 0)  # fmt: skip
+
+
+def log_points(periods, *columns) -> tuple[np.ndarray, ...]:
+    """The periods, and the columns, where every column is positive and finite: what a
+    log-log plot can draw (a boundary of 0, nothing stable, has no place on it)."""
+    keep = np.all([np.isfinite(c) & (np.asarray(c) > 0) for c in columns], axis=0)
+    return (np.asarray(periods)[keep], *(np.asarray(c)[keep] for c in columns))
 
 
 class Plots:
@@ -26,35 +67,50 @@ class Plots:
     def __init__(self, app, frame_rate: float):
         self.app, self.tele = app, app.tele
         self._history = deque(maxlen=int(PLOT_SECONDS * frame_rate))
+        self._torques = {arm: deque(maxlen=int(PLOT_SECONDS * frame_rate))
+                         for arm in ("master", "slave")}  # fmt: skip
         self._frames = 0
         self._study = OneAtATime("stability-map")
         gui = app.server.gui
-        empty = (np.zeros(1), np.zeros(1), np.zeros(1))
+        t = {"label": "t - now (s)"}
         self.plot_error = gui.add_uplot(
-            empty, ({"label": "t (s)"}, {"label": "|e| position (mm)", "stroke": "red"},
-                    {"label": "orientation (deg)", "stroke": "blue"}),
-            title="Tracking error, slave vs mapped master", aspect=1.6,
+            (np.zeros(1),) * 3, (t, {"label": "|e| position (mm)", "stroke": "red"},
+                                 {"label": "orientation (deg)", "stroke": "blue"}),
+            title="Tracking error, slave vs mapped master", aspect=1.6, scales=scales(1.0),
         )  # fmt: skip
         self.plot_force = gui.add_uplot(
-            empty, ({"label": "t (s)"}, {"label": "felt by operator (N)", "stroke": "red"},
-                    {"label": "force_ratio x contact (N)", "stroke": "orange"}),
-            title="Force reflection", aspect=1.6,
+            (np.zeros(1),) * 3, (t, {"label": "felt by operator (N)", "stroke": "red"},
+                                 {"label": "force_ratio x contact (N)", "stroke": "orange"}),
+            title="Force reflection", aspect=1.6, scales=scales(1.0),
         )  # fmt: skip
         self.plot_energy = gui.add_uplot(
-            (np.zeros(1),) * 4, ({"label": "t (s)"}, {"label": "L (J)", "stroke": "green"},
+            (np.zeros(1),) * 4, (t, {"label": "L (J)", "stroke": "green"},
                                  {"label": "energy in (J)", "stroke": "gray"},
                                  {"label": "power in (W)", "stroke": "purple"}),
             title="Lyapunov function (eq 22) and the energy put in", aspect=1.6,
+            scales=scales(0.01, signed=True),
         )  # fmt: skip
-        gui.add_button("Compute stability map (about 20 s)").on_click(
-            app._action(self._stability_map)
-        )
+        self.plot_torque = {}
+        for arm in ("master", "slave"):
+            n = getattr(self.tele.plant, arm).n
+            joints = tuple({"label": f"joint {j + 1} (%)", "stroke": JOINT_COLOURS[j]}
+                           for j in range(n))  # fmt: skip
+            self.plot_torque[arm] = gui.add_uplot(
+                (np.zeros(1),) * (n + 3), (t, *joints, {"label": "limit", **LIMIT},
+                                           {"label": "-limit", **LIMIT}),
+                title=f"The {arm}'s joint torques commanded, % of each joint's limit",
+                aspect=1.6, scales=scales(100.0, signed=True),
+            )  # fmt: skip
+        self.stability_button = gui.add_button("Compute stability map (a few seconds)")
+        self.stability_button.on_click(app._action(self._stability_map))
         self.plot_stability = gui.add_uplot(
-            (np.array([1.0, 2.0]), np.zeros(2), np.zeros(2), np.zeros(2)),
+            (np.array([1.0, 2.0]), np.ones(2), np.ones(2), np.ones(2)),
             ({"label": "T (ms)"}, {"label": "passivity bound K_ps (N/m)", "stroke": "gray"},
              {"label": "simulated boundary (N/m)", "stroke": "red"},
              {"label": "current K_ps (N/m)", "stroke": "blue"}),
-            title="Highest stable K_ps against the control period", aspect=1.6, visible=False,
+            title="Highest stable K_ps against the control period (log-log)", aspect=1.6,
+            scales={"x": {"time": False, "distr": 3, "log": 2}, "y": {"distr": 3, "log": 10}},
+            axes=({"label": "T (ms)"}, {"label": "K_ps (N/m)", "size": 70}), visible=False,
         )  # fmt: skip
 
     def draw(self, s) -> None:
@@ -67,31 +123,40 @@ class Plots:
     def _record(self, s) -> None:
         ratio = self.tele.force_ratio
         self._history.append((
-            s.time, np.linalg.norm(s.error[:3]) * 1e3,
-            np.degrees(2 * np.arcsin(min(1.0, np.linalg.norm(s.error[3:])))),
-            np.linalg.norm(s.reflected_wrench[:3]), ratio * np.linalg.norm(s.contact_force),
-            s.lyapunov, s.energy_in, s.power_in,
+            s.time, *tracking_error(s), np.linalg.norm(s.reflected_wrench[:3]),
+            ratio * np.linalg.norm(s.contact_force), s.lyapunov, s.energy_in, s.power_in,
         ))  # fmt: skip
+        limits = self.tele.limits
+        for arm, limit in (("master", limits.torque_master), ("slave", limits.torque_slave)):
+            self._torques[arm].append(percent_of_limit(getattr(s, arm).torque, limit))
 
     def _update_plots(self) -> None:
         h = np.array(self._history).T
-        self.plot_error.data = (h[0], h[1], h[2])
-        self.plot_force.data = (h[0], h[3], h[4])
-        self.plot_energy.data = (h[0], h[5], h[6], h[7])
+        ago = h[0] - h[0, -1]  # s, up to now
+        self.plot_error.data = (ago, h[1], h[2])
+        self.plot_force.data = (ago, h[3], h[4])
+        self.plot_energy.data = (ago, h[5], h[6], h[7])
+        bound = np.full(ago.size, 100.0)
+        for arm, plot in self.plot_torque.items():
+            plot.data = (ago, *np.array(self._torques[arm]).T, bound, -bound)
 
     def _stability_map(self, event) -> None:
         app = self.app
 
         def work() -> None:
+            start = time.perf_counter()
             gains = self.tele.gains
-            periods = np.array([1.0, 2.0, 4.0, 8.0])
+            periods = np.array(STABILITY_PERIODS_MS)
             bound = [passivity_bound(T * 1e-3, gains) for T in periods]
             sim = [max_stable_stiffness(T * 1e-3, gains, seconds=0.8, rtol=0.2).confirmed
                    for T in periods]  # fmt: skip
-            self.plot_stability.data = (periods, np.array(bound), np.array(sim),
-                                        np.full(periods.size, gains.K_ps))  # fmt: skip
+            shown = log_points(periods, bound, sim)
+            self.plot_stability.data = (*shown, np.full(shown[0].size, gains.K_ps))
             self.plot_stability.visible = True
-            app._notify(event, "Stability map ready", "see the Plots tab", error=False)
+            left = [f"{T:g}" for T in periods if T not in shown[0]]
+            nothing = f"; at T = {', '.join(left)} ms nothing is stable" if left else ""
+            app._notify(event, "Stability map ready", f"in {time.perf_counter() - start:.1f} s, "
+                        f"in the Plots tab{nothing}", error=False)  # fmt: skip
 
         if not self._study.start(
             work, lambda err: app._refused(event, "Stability map failed", err)
@@ -100,4 +165,5 @@ class Plots:
                         "in the Plots tab when it is ready", error=False)  # fmt: skip
 
 
-__all__ = ["PLOT_EVERY", "PLOT_SECONDS", "Plots"]
+__all__ = ["PLOT_EVERY", "PLOT_SECONDS", "Plots", "log_points", "percent_of_limit", "scales",
+           "tracking_error"]

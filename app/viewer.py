@@ -23,7 +23,9 @@ browser never sends.
 from __future__ import annotations
 
 import contextlib
+import html
 import logging
+import re
 import threading
 import time
 
@@ -32,7 +34,7 @@ import viser
 
 from app import controls as c
 from app.control_panel import ControlPanel
-from app.plots import Plots
+from app.plots import Plots, tracking_error
 from app.presets import PRESETS
 from app.realtime import RealTimeLoop
 from app.scene import Scene
@@ -42,6 +44,8 @@ log = logging.getLogger(__name__)
 
 RENDER_HZ = 30.0
 CATCH_UP = 8  # late frames the render loop makes up for (a quarter of a second)
+STATUS_LINES = 5  # the status box's height, fixed: the controls below it never move
+TOAST_SECONDS = (4.0, 8.0)  # how long a notification stays: news, an error
 ABOUT = """\
 **Stiffness control of teleoperators with redundant, dissimilar kinematics**
 
@@ -69,6 +73,8 @@ class TeleopApp(ControlPanel, WallsPanel):
         self._status_at = 0.0
         self.frames = 0  # scene updates published, for the real-time measurement
         self.last_notification: tuple[str, str] | None = None
+        self._toasts: dict[int, object] = {}  # each client's notification showing, if any
+        self._toasts_lock = threading.Lock()
         home = tele.state
         self._home = home
         self.scene = Scene(server, tele, home)
@@ -88,7 +94,7 @@ class TeleopApp(ControlPanel, WallsPanel):
     # ------------------------------------------------------------------------- GUI
     def _build_gui(self) -> None:
         gui = self.server.gui
-        self.status = gui.add_markdown("Starting...")
+        self.status = gui.add_html(status_box("Starting..."))
         tabs = gui.add_tab_group()
         with tabs.add_tab("Control"):
             self._build_control_panel()
@@ -110,9 +116,14 @@ class TeleopApp(ControlPanel, WallsPanel):
         clients = [client] if client is not None else list(self.server.get_clients().values())
         (log.warning if error else log.info)("%s: %s", title, body)
         self.last_notification = (title, body)
-        for cl in clients:
-            cl.add_notification(title, body, color="red" if error else "green",
-                                auto_close_seconds=None if error else 4.0)  # fmt: skip
+        with self._toasts_lock:  # one at a time: the new one replaces what a client shows
+            for cl in clients:
+                with contextlib.suppress(Exception):  # gone already, or its client
+                    self._toasts.pop(cl.client_id).remove()
+                self._toasts[cl.client_id] = cl.add_notification(
+                    title, body, color="red" if error else "green",
+                    auto_close_seconds=TOAST_SECONDS[error],
+                )  # fmt: skip
 
     def _refused(self, event, title: str, err: Exception) -> None:
         """Report an exception to the client that caused it; the server runs on."""
@@ -178,7 +189,8 @@ class TeleopApp(ControlPanel, WallsPanel):
                 self._frame_errors.add(kind)
                 log.exception("a frame failed (logged once; drawing goes on): %s", kind)
                 with contextlib.suppress(Exception):
-                    self.status.content = f"**display error: {kind}** (the simulation runs on)"
+                    self.status.content = status_box(f"**display error: {kind}** (the "
+                                                     "simulation runs on)")  # fmt: skip
             return False
 
     def render(self) -> None:
@@ -191,7 +203,7 @@ class TeleopApp(ControlPanel, WallsPanel):
         now = time.perf_counter()
         if now - self._status_at > 0.5:
             self._status_at = now
-            self.status.content = self.status_line(s)
+            self.status.content = status_box(self.status_line(s))
             self.safety.content = self.safety_line(s)
 
     @staticmethod
@@ -205,11 +217,16 @@ class TeleopApp(ControlPanel, WallsPanel):
         return f"{head}  \nLimits acting: {acting}."
 
     def status_line(self, s) -> str:
+        """The status box's lines: the clock and the loop's pace; what the operator feels and
+        the slave touches, and how far the slave is from the command; what is acting."""
         st = self.loop.status()
         factor = f"{st.real_time_factor:.2f}" if st.control_rate > 0 else "(measuring)"
-        parts = [f"**t = {s.time:.1f} s** · real-time factor {factor}",
-                 f"{st.control_rate:.0f} ticks/s (T = {self.tele.control_period * 1e3:g} ms)",
-                 f"lag {st.lag * 1e3:.1f} ms"]  # fmt: skip
+        clock = f"**t = {s.time:.1f} s** · real-time factor {factor} · lag {st.lag * 1e3:.1f} ms"
+        mm, deg = tracking_error(s)
+        felt = (f"felt **{np.linalg.norm(s.reflected_wrench[:3]):.1f} N** · contact "
+                f"{np.linalg.norm(s.contact_force):.1f} N · force_ratio {self.tele.force_ratio:.2f}")
+        error = f"error {mm:.1f} mm, {deg:.1f} deg · L {s.lyapunov * 1e3:.1f} mJ"
+        parts = [f"{st.control_rate:.0f} ticks/s (T = {self.tele.control_period * 1e3:g} ms)"]
         if st.paused:
             parts.append("**paused**")
         if s.clutched:
@@ -222,7 +239,17 @@ class TeleopApp(ControlPanel, WallsPanel):
             parts.append(f"**stopped: {st.error}**")
         elif st.warning:
             parts.append(f"warning: {st.warning}")
-        return " · ".join(parts)
+        if len(parts) == 1:
+            parts.append("running")
+        return "\n".join((clock, felt, error, " · ".join(parts)))
 
 
-__all__ = ["TeleopApp"]
+def status_box(text: str) -> str:
+    """``text`` (lines; ``**bold**``) as the status box's HTML: ``STATUS_LINES`` lines high
+    whatever it says, a longer text cut off at the box's end."""
+    body = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", html.escape(text)).replace("\n", "<br>")
+    return (f'<div style="height: {1.35 * STATUS_LINES}em; line-height: 1.35em; overflow: hidden;'
+            f' font-size: 0.85em; padding: 0 0.5em">{body}</div>')
+
+
+__all__ = ["TeleopApp", "status_box"]

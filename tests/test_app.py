@@ -263,3 +263,75 @@ def test_a_non_loopback_host_is_warned_about():
         assert "anyone who can reach this machine" in proc.stderr.read()
     finally:
         proc.kill()
+
+
+def test_the_plots_are_in_seconds_with_a_floor_under_each_y_axis(running):
+    """Every live plot's x is the seconds before now, fixed at the last 10 s, not a date;
+    its y always spans a set range from zero, so micro-noise draws as a flat line; each
+    arm has a torque plot in % of its joints' limits, the limits drawn at +-100%."""
+    from app.plots import PLOT_SECONDS
+
+    tele, _, _, app, _ = running
+    time.sleep(1.0)
+    plots = app.plots
+    live = [plots.plot_error, plots.plot_force, plots.plot_energy, *plots.plot_torque.values()]
+    for plot in live:
+        assert plot.scales["x"] == {"time": False, "range": (-PLOT_SECONDS, 0.0)}
+        y = plot.scales["y"]["range"]
+        assert y["max"]["mode"] == 1 and y["max"]["soft"] > 0 and y["min"]["soft"] <= 0
+        x = plot.data[0]
+        assert x[-1] == 0.0 and -PLOT_SECONDS <= x[0] < -0.5 and np.all(np.diff(x) > 0)
+    for arm, plot in plots.plot_torque.items():
+        n = getattr(tele.plant, arm).n
+        assert len(plot.data) == n + 3 and len(plot.series) == n + 3
+        np.testing.assert_array_equal(plot.data[-2], 100.0)
+        limit = np.array(getattr(tele.limits, f"torque_{arm}"))
+        torque = getattr(tele.state, arm).torque
+        latest = np.array([d[-1] for d in plot.data[1 : n + 1]])
+        # the plotted percentages are the commanded torques over the limits (the arms
+        # are at rest: the last frame's and now's agree to a fraction of a per cent)
+        np.testing.assert_allclose(latest, 100 * torque / np.where(limit > 0, limit, np.inf),
+                                   atol=1.0)  # fmt: skip
+    stability = plots.plot_stability.scales
+    assert stability["x"]["distr"] == 3 and stability["y"]["distr"] == 3  # log-log
+
+
+def test_the_stability_map_shows_only_what_a_log_axis_can():
+    from app.plots import log_points
+
+    T, bound, sim = log_points([0.5, 1, 8], [3e5, 1.5e5, 0.0], [8e5, 4e5, 0.0])
+    np.testing.assert_array_equal(T, [0.5, 1])
+    np.testing.assert_array_equal(sim, [8e5, 4e5])
+
+
+def test_the_status_box_keeps_its_height_and_reads_the_numbers(running):
+    from app.viewer import STATUS_LINES, status_box
+
+    tele, _, _, app, _ = running
+    line = app.status_line(tele.state)
+    assert len(line.splitlines()) < STATUS_LINES
+    for word in ("real-time factor", "felt", "contact", "force_ratio", "error", "mm", "L "):
+        assert word in line, word
+    short, long = status_box("one"), status_box("many words\n" * 20)
+    height = re.compile(r"height: ([\d.]+)em;.*overflow: hidden")
+    assert height.search(short).group(1) == height.search(long).group(1)
+    assert "<b>t" in status_box(line) and "**" not in status_box(line)
+
+
+def test_one_toast_at_a_time(running):
+    """A new notification replaces the one a client shows; each closes by itself."""
+    _, server, _, app, port = running
+    client = Client(port)
+    try:
+        time.sleep(1.0)
+        event = type("Event", (), {"client": next(iter(server.get_clients().values()))})()
+        app._notify(event, "First", "one", error=False)
+        app._notify(event, "Second", "two")
+        time.sleep(1.0)
+        with client._lock:
+            kinds = [m["type"] for m in client.messages if "Notification" in m["type"]]
+            shown = [m for m in client.messages if m["type"] == "NotificationShowMessage"]
+        assert "RemoveNotificationMessage" in kinds, kinds
+        assert all(m["props"]["auto_close_seconds"] for m in shown)
+    finally:
+        client.close()

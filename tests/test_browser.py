@@ -174,3 +174,23 @@ def test_dragging_the_gizmo_with_the_mouse_moves_the_master(page, demo):
     moved_slave = np.linalg.norm(s.slave.tool_position - start.slave.tool_position)
     assert moved_target > 0.01, f"the target moved {moved_target * 1e3:.1f} mm"
     assert moved_master > 0.005 and moved_slave > 0.01
+
+
+def test_the_plots_tab_is_in_seconds_with_a_torque_plot_per_arm(page):
+    """In the browser's uPlot charts (viser's test points): no x axis is a time scale, and
+    each arm's joint torques are plotted against their limits."""
+    page.get_by_text("Plots", exact=True).click()
+    deadline, charts = time.time() + 30, []
+    while time.time() < deadline and len(charts) < 5:
+        time.sleep(1.0)
+        charts = page.evaluate("""() => Object.values(window.__viserTestpoints?.uplots ?? {})
+            .map(({chart}) => ({title: chart.root.querySelector('.u-title')?.textContent ?? '',
+                                time: chart.scales.x.time, xmin: chart.scales.x.min,
+                                xmax: chart.scales.x.max, ymax: chart.scales.y.max}))""")
+    page.get_by_text("Control", exact=True).click()
+    titles = [c["title"] for c in charts]
+    assert sum("joint torques" in t for t in titles) == 2, titles
+    for chart in charts:
+        assert chart["time"] is False, chart
+        assert chart["xmin"] == -10 and chart["xmax"] == 0, chart  # the last 10 s
+        assert chart["ymax"] >= 0.01, chart  # a floor under y: micro-noise is not magnified

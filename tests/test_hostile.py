@@ -237,7 +237,7 @@ def test_attribute_injection_on_the_clutch_does_not_break_reset(running):
 
 def test_twenty_presses_of_the_stability_map_start_one_study(running):
     tele, server, loop, app, hostile, observer = running
-    press = uid(button(server, "Compute stability map (about 20 s)"))
+    press = uid(button(server, "Compute stability map (a few seconds)"))
     for _ in range(20):
         hostile.send("GuiUpdateMessage", uuid=press, updates={"value": True})
     most, end = 0, time.monotonic() + 1.5
@@ -245,8 +245,9 @@ def test_twenty_presses_of_the_stability_map_start_one_study(running):
         most = max(most, sum(t.name == "stability-map" for t in threading.enumerate()))
         time.sleep(0.02)
     assert most == 1
-    assert wait_for(lambda: sum("being computed already" in n for n in hostile.notifications())
-                    >= 19)  # fmt: skip
+    # told so (one toast at a time: each replaces the last, and viser may drop the ones
+    # replaced before they were sent)
+    assert wait_for(lambda: any("being computed already" in n for n in hostile.notifications()))
     assert_still_running(tele, loop, app)
     assert wait_for(lambda: "Stability map ready" in " ".join(hostile.notifications()), 10.0)
 
