@@ -1,4 +1,4 @@
-"""The Control tab: the Run, Safety, Presets, Gains, Loop and modes, View and Scene file
+"""The Control tab: the Run, View, Safety, Presets, Gains, Loop and modes and Scene file
 folders, the hand's gizmo, and the Teleoperator commands behind them.
 
 A mixin of ``TeleopApp``, as ``WallsPanel`` is (it uses the app's ``tele``, ``server``,
@@ -43,6 +43,10 @@ class ControlPanel:
             self.clutch = gui.add_checkbox("Clutch (hold the slave, free the master)", False)
             self.clutch.on_update(self._input(
                 lambda v: self.tele.clutch(c.flag(v, "engaged"))))  # fmt: skip
+        # each tab's own View controls (its camera, its arrows) go in here as it connects
+        self.tabs = TabViews(self.server, gui.add_folder("View (this tab only)"),
+                             self.scene.workspace_outline, self._input,
+                             lambda client, view: self._command(self.scene.view, client, view))  # fmt: skip
         with gui.add_folder("Safety"):
             self.safety = gui.add_markdown("Running; no limit acting.")
             self.stop_button = gui.add_button("Safe stop", color="red")
@@ -81,9 +85,6 @@ class ControlPanel:
                 lambda v: self.tele.set_mode(redundancy=c.choice(v, "redundancy", REDUNDANCIES))))  # fmt: skip
             self.scale = gui.add_slider("Position scale s", 0.5, 4.0, 0.1, self.tele.mapping.scale)
             self.scale.on_update(self._input(self._set_scale))
-        # each tab's own View controls go in here as it connects (app.tab_view)
-        self.tabs = TabViews(self.server, gui.add_folder("View (this tab only)"),
-                             self.scene.workspace_outline, self._input)  # fmt: skip
         with gui.add_folder("Scene file"):
             gui.add_button("Download scene (JSON)").on_click(act(self._download_scene))
             self.upload = gui.add_upload_button("Load scene (JSON)", mime_type="application/json")

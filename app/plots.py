@@ -121,6 +121,14 @@ class Plots:
         self._frames += 1
 
     def _record(self, s) -> None:
+        """Append ``s`` to the history: nothing while the clock stands (paused), and a fresh
+        history when it went back (a reset, a preset, a scene loaded)."""
+        if self._history and s.time <= self._history[-1][0]:
+            if s.time == self._history[-1][0]:
+                return
+            self._history.clear()
+            for torques in self._torques.values():
+                torques.clear()
         ratio = self.tele.force_ratio
         self._history.append((
             s.time, *tracking_error(s), np.linalg.norm(s.reflected_wrench[:3]),
@@ -131,6 +139,8 @@ class Plots:
             self._torques[arm].append(percent_of_limit(getattr(s, arm).torque, limit))
 
     def _update_plots(self) -> None:
+        if not self._history:
+            return
         h = np.array(self._history).T
         ago = h[0] - h[0, -1]  # s, up to now
         self.plot_error.data = (ago, h[1], h[2])

@@ -1,6 +1,7 @@
 """The 3D scene: both arms (mjviser), the grid, the labels, the hand's gizmo, ghost and
-spring, the command marker, and the master's reach (where the gizmo may go, and its
-outline at the slave).
+spring, the command's ghost (a faint copy of the slave's tool where the master commands
+it), the master's reach (where the gizmo may go, and its
+outline at the slave), and the camera's views of the two sites (``Scene.view``).
 
 ``Scene.draw`` moves every node from one snapshot and the bodies' poses of the same
 tick, inside one ``server.atomic()``: a client never shows the arms of one tick with
@@ -15,7 +16,135 @@ import viser
 from mjviser import ViserMujocoScene
 
 MASTER_REACH = (0.12, 0.60)  # m from the master's shoulder: where the gizmo may go
+PANEL_PX = 400  # CSS px at the canvas's right that viser's control panel covers (384 + margin)
+# A browser reports its canvas in drawing pixels, which its adaptive resolution (0.75 to 1
+# times the device's) and a high-density screen (2x) make differ from CSS pixels: the
+# panel's share of the canvas is taken as PANEL_PX over what it reports, within this.
+PANEL_SHARE = (0.22, 0.4)
+MARGIN = 0.05  # of the canvas's width and height, kept clear around a framed site
+GIZMO_REACH = 0.3  # m: the gizmo's arrows about the hand's target
+# The camera's views (azimuth, elevation in degrees, of the camera seen from what it
+# frames): the start view, from in front and to the operator's side, both sites; each
+# site from in front of it. "both" frames both sites from the camera's own direction.
+VIEWS = {"start": (-30.0, 28.0), "operator": (-35.0, 25.0), "remote": (25.0, 25.0)}
+SITES = {"operator": ("master_", "desk"), "remote": ("slave_", "pedestal")}
+VISUAL_GROUP = 2  # the arms' geoms drawn (3: their collision shapes)
+GHOST = (120, 90, 230)  # the command's ghost: the artificial walls' purple, faint
 
+
+def tool_mesh(model, site: int):
+    """The visual geoms (spheres, capsules, cylinders, boxes) of the body that carries
+    ``site`` as one trimesh, in the site's frame: the tool as its arm draws it."""
+    import mujoco
+    import trimesh
+
+    def pose(pos, quat) -> np.ndarray:
+        T = np.eye(4)
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, quat)
+        T[:3, :3], T[:3, 3] = R.reshape(3, 3), pos
+        return T
+
+    body, kinds = model.site_bodyid[site], mujoco.mjtGeom
+    to_site = np.linalg.inv(pose(model.site_pos[site], model.site_quat[site]))
+    parts = []
+    for g in range(model.ngeom):
+        if model.geom_bodyid[g] != body or model.geom_group[g] != VISUAL_GROUP:
+            continue
+        r, half = model.geom_size[g][0], model.geom_size[g][1]
+        kind = model.geom_type[g]
+        if kind == kinds.mjGEOM_SPHERE:
+            part = trimesh.creation.icosphere(subdivisions=2, radius=r)
+        elif kind == kinds.mjGEOM_CAPSULE:
+            part = trimesh.creation.capsule(height=2 * half, radius=r)
+        elif kind == kinds.mjGEOM_CYLINDER:
+            part = trimesh.creation.cylinder(radius=r, height=2 * half)
+        elif kind == kinds.mjGEOM_BOX:
+            part = trimesh.creation.box(extents=2 * model.geom_size[g])
+        else:
+            continue
+        part.apply_transform(to_site @ pose(model.geom_pos[g], model.geom_quat[g]))
+        parts.append(part)
+    return trimesh.util.concatenate(parts)
+
+
+def site_corners(model, poses, site: str, furniture_top: float | None = None) -> np.ndarray:
+    """The corners (k, 3) of the bounding boxes of a site's geoms in the bodies' ``poses``
+    (``Teleoperator.latest()``'s: positions, rotation matrices): its arm's (bodies named
+    with its prefix) and its furniture (``SITES``), or only the furniture's top
+    ``furniture_top`` m."""
+    import mujoco
+
+    xpos, xmat = poses[0], poses[1].reshape(-1, 3, 3)
+    prefix, furniture = SITES[site]
+    signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+    corners = []
+    for g in range(model.ngeom):
+        b = model.geom_bodyid[g]
+        body = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or ""
+        furnishing = model.geom(g).name == furniture
+        if body.startswith(prefix) or furnishing:
+            R_geom = np.empty(9)
+            mujoco.mju_quat2Mat(R_geom, model.geom_quat[g])
+            R = xmat[b] @ R_geom.reshape(3, 3)
+            box = model.geom_aabb[g]  # centre, half sizes, in the geom's frame
+            local = box[:3] + signs * box[3:]
+            box = xpos[b] + xmat[b] @ model.geom_pos[g] + local @ R.T
+            if furnishing and furniture_top is not None:
+                box[:, 2] = np.maximum(box[:, 2], box[:, 2].max() - furniture_top)
+            corners.append(box)
+    return np.concatenate(corners)
+
+
+def framed(points, azimuth: float, elevation: float, width: int, height: int,
+           fov: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """A camera (position, look-at) seeing ``points`` (k, 3) from the direction (azimuth,
+    elevation, degrees) as large as they fit in the canvas (``width`` x ``height`` px)
+    left of the control panel (``PANEL_PX``, ``PANEL_SHARE``), with a ``MARGIN``; the
+    look-at moved right so that their centre is the middle of what the panel leaves
+    (viser's camera: vertical ``fov`` rad)."""
+    points = np.asarray(points, dtype=float)
+    centre = 0.5 * (points.min(0) + points.max(0))
+    az, el = np.radians(azimuth), np.radians(elevation)
+    back = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    right = np.cross(-back, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    down = np.cross(-back, right)
+    focal = 0.5 * height / np.tan(0.5 * fov)  # px per unit of lateral over depth
+    panel = width * min(max(PANEL_PX / width, PANEL_SHARE[0]), PANEL_SHARE[1])
+    left, right_edge = -width / 2 + MARGIN * width, width / 2 - panel - MARGIN * width
+    half_h = height / 2 - MARGIN * height
+
+    def camera(distance: float, du: float, dv: float) -> tuple[np.ndarray, np.ndarray]:
+        """Back ``distance`` from the centre, moved so that it is drawn ``du``, ``dv`` px left
+        and up of the canvas's middle."""
+        shift = distance * (du * right + dv * down) / focal
+        return centre + distance * back + shift, centre + shift
+
+    def drawn(distance: float, du: float, dv: float):
+        rel = points - camera(distance, du, dv)[0]
+        depth = -rel @ back
+        return depth, focal * (rel @ right) / depth, focal * (rel @ down) / depth
+
+    def fits(distance: float, du: float, dv: float) -> bool:
+        depth, u, v = drawn(distance, du, dv)
+        return bool(np.all(depth > 0.05) and np.all((u >= left) & (u <= right_edge))
+                    and np.all(np.abs(v) <= half_h))  # fmt: skip
+
+    du, dv = panel / 2, 0.0  # the centre at the free part's middle, then what is drawn
+    for _ in range(4):
+        near, far = 0.1, 50.0
+        while far - near > 1e-3:
+            middle = 0.5 * (near + far)
+            near, far = (near, middle) if fits(middle, du, dv) else (middle, far)
+        _, u, v = drawn(far, du, dv)
+        du += 0.5 * (u.min() + u.max()) - 0.5 * (left + right_edge)
+        dv += 0.5 * (v.min() + v.max())
+    near, far = 0.1, 50.0  # the last fit, for the centring's last step
+    while far - near > 1e-3:
+        middle = 0.5 * (near + far)
+        near, far = (near, middle) if fits(middle, du, dv) else (middle, far)
+    return camera(far, du, dv)
 
 class Scene:
     """The scene nodes over one ``Teleoperator``'s plant, and the master's reach."""
@@ -29,11 +158,15 @@ class Scene:
         self.mj_scene.camera_tracking_enabled = False
         s.add_grid("/grid", width=8.0, height=8.0, cell_size=0.25, section_size=1.0,
                    position=(0.0, 0.0, 0.001))  # fmt: skip
-        slave_base = tele.plant.slave.base_position
-        s.add_label("/labels/master", "Master (Kraft-style, approximate)",
-                    position=self.master_base + [0.0, 0.0, 0.75])  # fmt: skip
-        s.add_label("/labels/slave", "Slave (CESARm-style, approximate)",
-                    position=slave_base + [0.0, 0.0, 1.45])  # fmt: skip
+        # each label on the front of its arm's furniture, drawn over the geometry
+        m, d = tele.plant.model, tele.plant.data
+        for site, text in (("operator", "Master (Kraft-style, approximate)"),
+                           ("remote", "Slave (CESARm-style, approximate)")):  # fmt: skip
+            name = SITES[site][1]
+            g = next(i for i in range(m.ngeom) if (m.geom(i).name or "") == name)
+            front = d.geom_xpos[g] + [m.geom_aabb[g][3], 0.0, m.geom_aabb[g][5] - 0.04]
+            s.add_label(f"/labels/{site}", text, position=front, anchor="top-center",
+                        depth_test=False)  # fmt: skip
         self.gizmo = s.add_transform_controls(
             "/hand_target", scale=0.3, position=np.array(home.hand_target_position),
             wxyz=np.array(home.hand_target_wxyz), depth_test=False,  # copies: viser writes into them
@@ -42,12 +175,46 @@ class Scene:
                                      opacity=0.35, position=home.hand_target_position)  # fmt: skip
         self.spring = s.add_line_segments("/hand_spring", np.zeros((1, 2, 3)), (40, 110, 230),
                                           thickness=0.004)  # fmt: skip
-        self.command = s.add_icosphere("/commanded", radius=0.02, color=(120, 90, 230),
-                                       opacity=0.4, position=home.commanded_position)  # fmt: skip
-        # From in front of both arms, the operator's station on the left, aimed a little
-        # right of centre so the control panel does not cover the slave.
-        server.initial_camera.position = (2.9, 0.8, 1.7)
-        server.initial_camera.look_at = (0.25, 0.8, 0.75)
+        ghost = tool_mesh(tele.plant.model, tele.plant.slave.tool_site_id)
+        self.command = s.add_mesh_simple("/commanded", ghost.vertices, ghost.faces, color=GHOST,
+                                         opacity=0.3, position=home.commanded_position,
+                                         wxyz=home.mapped_master_wxyz)  # fmt: skip
+        # both sites, framed left of the control panel of a 1400 x 850 window (each tab is
+        # framed for its own size as it connects: ``view``)
+        position, look_at = self.camera("start", 1400, 850, np.radians(75.0))
+        server.initial_camera.position, server.initial_camera.look_at = position, look_at
+
+    def camera(self, view: str, width: int, height: int, fov: float,
+               direction=None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """The camera (position, look-at) of ``view`` ("start", "operator", "remote" or
+        "both") for a canvas of this size: its site (both for "start" and "both") as it is
+        now, with the gizmo's reach about the hand's target, framed (``framed``) from the
+        view's direction or ``direction`` (azimuth, elevation)."""
+        s, poses = self.tele.latest()  # one instant's, as the simulation thread published it
+        target = s.hand_target_position
+        top = 0.15 if view in SITES else None  # a site alone: its arm, on its furniture's top
+        sites = {site: site_corners(self.tele.plant.model, poses, site, top) for site in SITES}
+        sites["operator"] = np.vstack([sites["operator"], target - GIZMO_REACH,
+                                       target + GIZMO_REACH])  # fmt: skip
+        points = sites[view] if view in SITES else np.vstack(list(sites.values()))
+        azimuth, elevation = direction if direction is not None else VIEWS.get(view, VIEWS["start"])
+        return framed(points, azimuth, elevation, width, height, fov)
+
+    def view(self, client, view: str) -> None:
+        """Move ``client``'s camera to ``view`` (``camera``), "both" seen from where the
+        camera looks from now, its up +z again."""
+        cam = client.camera
+        direction = None
+        if view == "both":
+            back = np.asarray(cam.position) - np.asarray(cam.look_at)
+            direction = (np.degrees(np.arctan2(back[1], back[0])),
+                         np.degrees(np.arctan2(back[2], np.hypot(back[0], back[1]))))  # fmt: skip
+        width, height = cam.image_width or 1400, cam.image_height or 850
+        position, look_at = self.camera(view, width, height, cam.fov, direction)
+        with client.atomic():  # position first: viser moves the look-at with it (its docs)
+            cam.up_direction = (0.0, 0.0, 1.0)
+            cam.position = position
+            cam.look_at = look_at
 
     def workspace_outline(self) -> np.ndarray:
         """The master's reach (a sphere about its shoulder) mapped to the slave site: 3 circles."""
@@ -98,8 +265,10 @@ class Scene:
             self.ghost.position = s.hand_target_position
             self.spring.points = np.array([[handle, s.hand_target_position]], dtype=np.float32)
             self.command.position = s.commanded_position
+            self.command.wxyz = s.mapped_master_wxyz
             for other in others:
                 other.draw(s)
 
 
-__all__ = ["MASTER_REACH", "Scene"]
+__all__ = ["MASTER_REACH", "PANEL_PX", "SITES", "VIEWS", "Scene", "framed", "site_corners",
+           "tool_mesh"]

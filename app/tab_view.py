@@ -1,11 +1,13 @@
-"""What each browser tab draws its own way: the force arrows, their length, the outline.
+"""What each browser tab draws its own way: its camera, the force arrows, their length,
+the outline.
 
 A visitor who lengthens the arrows or shows the master's workspace does so for their
 own tab only. Each connection gets a ``TabView``: its own ``ViewState``, its own View
 controls (``client.gui``, inside the shared View folder) and its own scene nodes for
 the arrows and the outline (``client.scene``: viser draws them for that tab only). The
 forces come from one snapshot per frame, the same for every tab; only their drawing
-differs.
+differs. Each tab's camera starts framed for its own window (``Scene.view``), and its
+View buttons frame the operator's site, the remote site or both, or go back to the start.
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ from app import controls as c
 from app.controls import ViewState
 
 MIN_ARROW = 0.005  # m: arrows shorter than this on screen are hidden
+CAMERA = {"Operator's site": "operator", "Remote site": "remote", "Both": "both",
+          "Start view": "start"}  # the View buttons: Scene.view's views  # fmt: skip
 COLORS = {
     "reflected": (220, 40, 40),
     "hand": (40, 110, 230),
@@ -54,7 +58,8 @@ def arrows(origins: np.ndarray, values: np.ndarray, mm_per_N: float) -> np.ndarr
 class TabView:
     """One connection's view settings, its View controls and its arrow and outline nodes."""
 
-    def __init__(self, client: viser.ClientHandle, folder, outline: np.ndarray, on_input):
+    def __init__(self, client: viser.ClientHandle, folder, outline: np.ndarray, on_input,
+                 frame=None):  # fmt: skip
         self.client = client
         self.state = ViewState()
         self.counts: dict[str, int] = {}
@@ -62,6 +67,7 @@ class TabView:
         self._lock = threading.Lock()  # the render thread and this tab's callbacks
         gui = client.gui
         with folder:
+            self.camera = gui.add_button_group("Camera", tuple(CAMERA))
             self.arrow_scale = gui.add_slider("Arrow length (mm per N)", *c.RANGES["arrow_mm_per_N"],
                                               1.0, self.state.arrow_mm_per_N)  # fmt: skip
             self.show_outline = gui.add_checkbox("Show the master's workspace at the slave",
@@ -73,6 +79,8 @@ class TabView:
         )
         for name in COLORS:
             self._set_arrows(name, np.zeros((0, 2, 3)))
+        if frame is not None:  # frame(client, view): Scene.view
+            self.camera.on_click(lambda event: frame(client, CAMERA[event.target.value]))
 
     def set_arrow_scale(self, value) -> None:
         self.state.arrow_mm_per_N = c.number(value, "arrow_mm_per_N")
@@ -114,15 +122,16 @@ class TabView:
 class TabViews:
     """The ``TabView`` of every connected tab, made on connect and dropped on disconnect."""
 
-    def __init__(self, server: viser.ViserServer, folder, outline, on_input):
+    def __init__(self, server: viser.ViserServer, folder, outline, on_input, frame=None):
         self._server, self._folder, self._outline, self._on_input = server, folder, outline, on_input
+        self._frame = frame
         self._views: dict[int, TabView] = {}
         self._lock = threading.Lock()
         server.on_client_connect(self._connect)
         server.on_client_disconnect(self._disconnect)
 
     def _connect(self, client: viser.ClientHandle) -> None:
-        view = TabView(client, self._folder, self._outline(), self._on_input)
+        view = TabView(client, self._folder, self._outline(), self._on_input, self._frame)
         with self._lock:
             self._views[client.client_id] = view
 
@@ -158,4 +167,4 @@ class TabViews:
                 view.outline.points = points
 
 
-__all__ = ["COLORS", "MIN_ARROW", "TabView", "TabViews", "arrows", "forces"]
+__all__ = ["CAMERA", "COLORS", "MIN_ARROW", "TabView", "TabViews", "arrows", "forces"]

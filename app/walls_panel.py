@@ -1,5 +1,10 @@
 """The Walls tab: one box, gizmo and settings folder per wall of the Teleoperator.
 
+A half-space is drawn as a plate ``PLANE_DRAWN`` m square at its surface (a slab of it
+would cut through the arm it stops), and each wall's gizmo sits beside the wall, past its
+edge along its own x axis (``handle_offset``), not on the tool it is placed at; it moves
+and turns the wall about itself.
+
 A mixin of ``TeleopApp`` (it uses the app's ``tele``, ``server``, ``_command``,
 ``_input`` and ``_home``). As everywhere in the app, each callback checks what it was
 sent and writes the wall in force back into the wall's controls and gizmo.
@@ -10,8 +15,28 @@ from __future__ import annotations
 import numpy as np
 
 from app import controls as c
+from teleop_core.euler_parameters import to_matrix
 
 COLORS = {"environment": (150, 120, 90), "artificial": (120, 90, 230)}
+PLANE_DRAWN = 1.0  # m: a half-space's plate, square, about the point it was placed at
+GIZMO_BESIDE = 0.1  # m past the wall's edge
+CLEARANCE = 0.05  # m a new table keeps from the slave's pedestal
+
+
+def drawn_box(wall) -> tuple[np.ndarray, np.ndarray]:
+    """Where a wall is drawn: (centre, dimensions) of its box, a half-space's as a plate
+    1 cm thick just inside its surface."""
+    if wall.is_plane:
+        normal = to_matrix(wall.wxyz)[:, 2]  # outward: the half-space is behind it
+        return np.asarray(wall.center) - 0.005 * normal, np.array([PLANE_DRAWN, PLANE_DRAWN, 0.01])
+    center, size = wall.box()
+    return np.asarray(center), np.minimum(size, 4.0)
+
+
+def handle_offset(wall) -> np.ndarray:
+    """The gizmo's place in the wall's frame: past its +x edge by ``GIZMO_BESIDE``."""
+    half = PLANE_DRAWN / 2 if wall.is_plane else wall.size[0] / 2
+    return np.array([half + GIZMO_BESIDE, 0.0, 0.0])
 
 
 def _same_pose(handle, position, wxyz) -> bool:
@@ -34,14 +59,26 @@ class WallsPanel:
 
     def _add_wall(self, kind: str, event=None) -> None:
         tool = self._home.slave.tool_position
-        if kind == "environment":  # a table under the slave's tool
-            wall_id = self._command(self.tele.add_wall, tool - [0.0, 0.0, 0.08], [0.5, 0.5, 0.1],
-                                    event=event)  # fmt: skip
+        if kind == "environment":  # a table under the slave's tool, clear of its pedestal
+            size = np.array([0.5, 0.5, 0.1])
+            center = tool - [0.0, 0.0, 0.08]
+            reach = self._pedestal_reach(tool)
+            away = (tool[:2] - reach[:2]) / max(np.linalg.norm(tool[:2] - reach[:2]), 1e-9)
+            gap = np.linalg.norm(tool[:2] - reach[:2]) - reach[2] - CLEARANCE - 0.5 * size[0]
+            if gap < 0:  # the table's near edge would be over the pedestal: move it out
+                center[:2] += away * -gap
+            wall_id = self._command(self.tele.add_wall, center, size, event=event)
         else:  # a virtual floor just under it
             wall_id = self._command(self.tele.add_wall, tool - [0.0, 0.0, 0.03], [0.4, 0.4, 0.02],
                                     kind="artificial", event=event)  # fmt: skip
         if wall_id is not None:
             self._sync_walls()
+
+    def _pedestal_reach(self, tool) -> np.ndarray:
+        """The slave's pedestal as (x, y, radius) in the world: its axis and its half-width."""
+        m, d = self.tele.plant.model, self.tele.plant.data
+        g = next(i for i in range(m.ngeom) if m.geom(i).name == "pedestal")
+        return np.array([d.geom_xpos[g][0], d.geom_xpos[g][1], max(m.geom_aabb[g][3:5])])
 
     def _sync_walls(self) -> None:
         """One box, gizmo and settings folder per wall, each showing the wall in force."""
@@ -64,31 +101,37 @@ class WallsPanel:
         wall, parts = self.tele.walls.get(wall_id), self._walls.get(wall_id)
         if wall is None or parts is None:
             return
-        center, size = wall.box()
+        center, dimensions = drawn_box(wall)
         box, gizmo, inputs = parts["box"], parts["gizmo"], parts["inputs"]
         box.position, box.wxyz = center, wall.wxyz
-        box.dimensions = tuple(np.minimum(size, 4.0))  # draw a half-space as a 4 m slab
-        if not _same_pose(gizmo, wall.center, wall.wxyz):
-            gizmo.position, gizmo.wxyz = wall.center, wall.wxyz
+        box.dimensions = tuple(dimensions)
+        handle = np.asarray(wall.center) + to_matrix(wall.wxyz) @ handle_offset(wall)
+        if not _same_pose(gizmo, handle, wall.wxyz):
+            gizmo.position, gizmo.wxyz = handle, wall.wxyz
         c.show_in_force([(handle, tuple(map(float, getattr(wall, field))) if field == "size"
                           else float(getattr(wall, field))) for field, handle in inputs.items()],
                         only)  # fmt: skip
 
     def _make_wall(self, wall_id: int, wall) -> dict:
         s, gui = self.server.scene, self.server.gui
-        center, size = wall.box()
+        center, dimensions = drawn_box(wall)
         box = s.add_box(f"/walls/{wall_id}/box", color=COLORS[wall.kind],
-                        dimensions=tuple(np.minimum(size, 4.0)),
+                        dimensions=tuple(dimensions),
                         opacity=0.85 if wall.kind == "environment" else 0.35,
                         position=np.array(center), wxyz=np.array(wall.wxyz))  # fmt: skip
         # copies: viser writes later poses into these arrays
-        gizmo = s.add_transform_controls(f"/walls/{wall_id}/gizmo", scale=0.25,
-                                         position=np.array(wall.center), wxyz=np.array(wall.wxyz))  # fmt: skip
+        handle = np.asarray(wall.center) + to_matrix(wall.wxyz) @ handle_offset(wall)
+        gizmo = s.add_transform_controls(f"/walls/{wall_id}/gizmo", scale=0.2,
+                                         position=np.array(handle), wxyz=np.array(wall.wxyz))  # fmt: skip
 
         def moved(event) -> None:
             try:
-                center = c.numbers(tuple(event.target.position), "center", 3)
+                handle = np.array(c.numbers(tuple(event.target.position), "center", 3))
                 wxyz = c.unit_wxyz(event.target.wxyz)
+                wall = self.tele.walls.get(wall_id)
+                if wall is None:  # deleted meanwhile
+                    return
+                center = handle - to_matrix(np.asarray(wxyz)) @ handle_offset(wall)
             except ValueError as err:
                 self._notify(event, "Not applied", str(err))
             else:

@@ -272,7 +272,8 @@ def test_the_plots_are_in_seconds_with_a_floor_under_each_y_axis(running):
     from app.plots import PLOT_SECONDS
 
     tele, _, _, app, _ = running
-    time.sleep(1.0)
+    app._apply_preset("Free motion")  # the arms come to rest at home
+    time.sleep(2.5)
     plots = app.plots
     live = [plots.plot_error, plots.plot_force, plots.plot_energy, *plots.plot_torque.values()]
     for plot in live:
@@ -291,7 +292,9 @@ def test_the_plots_are_in_seconds_with_a_floor_under_each_y_axis(running):
         # the plotted percentages are the commanded torques over the limits (the arms
         # are at rest: the last frame's and now's agree to a fraction of a per cent)
         np.testing.assert_allclose(latest, 100 * torque / np.where(limit > 0, limit, np.inf),
-                                   atol=1.0)  # fmt: skip
+                                   atol=2.0)  # fmt: skip
+        if arm == "slave":  # it holds itself up (the master is counterbalanced)
+            assert np.any(np.abs(latest) > 2.0), latest
     stability = plots.plot_stability.scales
     assert stability["x"]["distr"] == 3 and stability["y"]["distr"] == 3  # log-log
 

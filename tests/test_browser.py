@@ -194,3 +194,50 @@ def test_the_plots_tab_is_in_seconds_with_a_torque_plot_per_arm(page):
         assert chart["time"] is False, chart
         assert chart["xmin"] == -10 and chart["xmax"] == 0, chart  # the last 10 s
         assert chart["ymax"] >= 0.01, chart  # a floor under y: micro-noise is not magnified
+
+
+@pytest.mark.parametrize("size", [(1400, 850), (1920, 1080)])
+def test_the_start_view_frames_both_arms_clear_of_the_panel(page, demo, size, tmp_path):
+    """At either window size, every corner of both arms' bounding boxes (and of their
+    furniture) projects inside the canvas and left of the control panel; the screenshot
+    shows both arms' colours there."""
+    from app.scene import site_corners
+
+    tele, app, url = demo
+    width, height = size
+    opened = page.context.browser.new_page(viewport={"width": width, "height": height})
+    try:
+        page = opened
+        before = set(app.server.get_clients())
+        page.goto(url)
+        page.wait_for_selector("canvas", timeout=60_000)
+        deadline = time.time() + 60
+        while time.time() < deadline and not set(app.server.get_clients()) - before:
+            time.sleep(0.5)
+        client = app.server.get_clients()[max(set(app.server.get_clients()) - before)]
+        while time.time() < deadline:  # software WebGL takes a while for the first frame
+            image = screenshot(page)
+            seen = image[int(0.2 * height) :, : int(0.6 * width)]
+            if len(slave_pixels(seen)) > 400 and len(master_pixels(seen)) > 150:
+                break
+            time.sleep(1.0)
+        panel = page.evaluate("""() => {  // the control panel's left edge, page px
+            const boxes = Array.from(document.querySelectorAll('.mantine-Paper-root'))
+                .map(e => e.getBoundingClientRect()).filter(r => r.height > 300);
+            return Math.min(...boxes.map(r => r.left));
+        }""")
+        image = screenshot(page)
+        page.screenshot(path=str(tmp_path / f"start-{width}.png"), timeout=120_000)
+    finally:
+        opened.close()
+    assert width * 0.6 < panel < width, panel
+    camera = client.camera
+    to_css = width / camera.image_width  # the canvas's drawing pixels to the page's
+    _, poses = tele.latest()
+    for site in ("operator", "remote"):
+        uv = project(camera, site_corners(tele.plant.model, poses, site), camera.image_width,
+                     camera.image_height) * to_css  # fmt: skip
+        assert uv[:, 0].min() >= 0 and uv[:, 0].max() <= panel, (site, uv[:, 0].min(), uv[:, 0].max())
+        assert uv[:, 1].min() >= 0 and uv[:, 1].max() <= height, (site, uv[:, 1].min(), uv[:, 1].max())
+    seen = image[int(0.2 * height) :, : int(panel)]
+    assert len(master_pixels(seen)) > 150 and len(slave_pixels(seen)) > 400
