@@ -46,7 +46,8 @@ class ControlPanel:
         # each tab's own View controls (its camera, its arrows) go in here as it connects
         self.tabs = TabViews(self.server, gui.add_folder("View (this tab only)"),
                              self.scene.workspace_outline, self._input,
-                             lambda client, view: self._command(self.scene.view, client, view))  # fmt: skip
+                             lambda client, view: self._command(self.scene.view, client, view),
+                             self.scene.clearance())  # fmt: skip
         with gui.add_folder("Safety"):
             self.safety = gui.add_markdown("Running; no limit acting.")
             self.stop_button = gui.add_button("Safe stop", color="red")

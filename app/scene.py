@@ -21,7 +21,7 @@ PANEL_PX = 400  # CSS px at the canvas's right that viser's control panel covers
 # times the device's) and a high-density screen (2x) make differ from CSS pixels: the
 # panel's share of the canvas is taken as PANEL_PX over what it reports, within this.
 PANEL_SHARE = (0.22, 0.4)
-MARGIN = 0.05  # of the canvas's width and height, kept clear around a framed site
+MARGIN = 0.07  # of the canvas's width and height, kept clear around a framed site
 GIZMO_REACH = 0.3  # m: the gizmo's arrows about the hand's target
 # The camera's views (azimuth, elevation in degrees, of the camera seen from what it
 # frames): the start view, from in front and to the operator's side, both sites; each
@@ -215,6 +215,14 @@ class Scene:
             cam.up_direction = (0.0, 0.0, 1.0)
             cam.position = position
             cam.look_at = look_at
+
+    def clearance(self) -> dict:
+        """What the force arrows keep clear of (m): the master's handle (its tool's bounding
+        radius)."""
+        m, master = self.tele.plant.model, self.tele.plant.master
+        handle = max((m.geom_rbound[g] for g in range(m.ngeom)
+                      if m.geom_bodyid[g] == m.site_bodyid[master.tool_site_id]), default=0.0)  # fmt: skip
+        return {"handle": float(handle)}
 
     def workspace_outline(self) -> np.ndarray:
         """The master's reach (a sphere about its shoulder) mapped to the slave site: 3 circles."""

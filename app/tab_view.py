@@ -22,37 +22,71 @@ from app import controls as c
 from app.controls import ViewState
 
 MIN_ARROW = 0.005  # m: arrows shorter than this on screen are hidden
+LINEAR_UP_TO = 5.0  # N: an arrow's length grows as the force up to this, then as its log
+LABELLED = 4  # arrows of each kind with their value written beside them
+ENDING_AT = ("contact",)  # arrows drawn to their point, not from it
 CAMERA = {"Operator's site": "operator", "Remote site": "remote", "Both": "both",
           "Start view": "start"}  # the View buttons: Scene.view's views  # fmt: skip
+# no gizmo axis's red, green or blue: what the operator feels (at the handle), the hand's
+# pull on it, the walls' push on the slave, an artificial wall's on the command
 COLORS = {
-    "reflected": (220, 40, 40),
-    "hand": (40, 110, 230),
-    "contact": (240, 150, 20),
+    "reflected": (245, 130, 20),
+    "hand": (0, 150, 150),
+    "contact": (190, 160, 0),
     "artificial": (150, 60, 220),
 }
+MEANING = {
+    "reflected": "felt by the operator (reflected)",
+    "hand": "the hand's pull on the master",
+    "contact": "a wall's push on the slave",
+    "artificial": "an artificial wall's push on the command",
+}
+LEGEND = "<div style='font-size: 0.85em; line-height: 1.5em'>" + "<br>".join(
+    f"<span style='color: rgb{COLORS[k]}'>&#9632;</span> {MEANING[k]}" for k in COLORS
+) + f"<br>Arrows grow as the force up to {LINEAR_UP_TO:g} N, then as its logarithm.</div>"  # fmt: skip
 
 
-def forces(s) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """The snapshot's forces to draw: name -> (points of application (N, 3), forces (N, 3) in N)."""
+def forces(s, clearance: dict) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The snapshot's forces to draw: name -> (where each arrow starts, or for a contact
+    ends (N, 3), forces (N, 3) in N). No arrow is drawn inside what it acts on: the
+    handle's start ``clearance["handle"]`` m from its point along the force; a wall's
+    push on the slave ends at the slave's surface, coming out of the wall
+    (``ENDING_AT``)."""
 
-    def pairs(points, values) -> tuple[np.ndarray, np.ndarray]:
-        return np.reshape(points, (-1, 3)), np.reshape(values, (-1, 3))
+    def pairs(points, values, away=0.0) -> tuple[np.ndarray, np.ndarray]:
+        points, values = np.reshape(points, (-1, 3)), np.reshape(values, (-1, 3))
+        return points + away * _unit(values), values
 
-    handle = s.master.tool_position
-    art = s.artificial_contacts
+    handle, art = s.master.tool_position, s.artificial_contacts
     return {
-        "reflected": pairs(handle, s.reflected_wrench[:3]),
-        "hand": pairs(handle, s.hand_wrench[:3]),
+        "reflected": pairs(handle, s.reflected_wrench[:3], clearance["handle"]),
+        "hand": pairs(handle, s.hand_wrench[:3], clearance["handle"]),
         "contact": pairs([p.point for p in s.contacts], [p.force for p in s.contacts]),
         "artificial": pairs([p.point for p in art], [p.force for p in art]),
     }
 
 
-def arrows(origins: np.ndarray, values: np.ndarray, mm_per_N: float) -> np.ndarray:
-    """Arrows (N, 2, 3) from each origin along its force at ``mm_per_N``; short ones dropped."""
-    ends = values * (mm_per_N * 1e-3)
-    keep = np.linalg.norm(ends, axis=1) >= MIN_ARROW
-    return np.stack([origins[keep], origins[keep] + ends[keep]], axis=1)
+def _unit(values: np.ndarray) -> np.ndarray:
+    size = np.linalg.norm(values, axis=1, keepdims=True)
+    return np.divide(values, size, out=np.zeros_like(values), where=size > 0)
+
+
+def arrow_lengths(size: np.ndarray, mm_per_N: float) -> np.ndarray:
+    """m: ``mm_per_N`` per newton up to ``LINEAR_UP_TO``, then growing with the logarithm
+    of the force (the same slope there): 5 N 50 mm, 9 N 79 mm, 180 N 229 mm at 10 mm/N."""
+    k, f0 = mm_per_N * 1e-3, LINEAR_UP_TO
+    return np.where(size <= f0, k * size, k * f0 * (1.0 + np.log(np.maximum(size, f0) / f0)))
+
+
+def arrows(points: np.ndarray, values: np.ndarray, mm_per_N: float,
+           ending: bool = False) -> np.ndarray:  # fmt: skip
+    """Arrows (N, 2, 3) along each force (``arrow_lengths``), from each point, or ``ending``
+    at it; short ones dropped."""
+    length = arrow_lengths(np.linalg.norm(values, axis=1), mm_per_N)
+    keep = length >= MIN_ARROW
+    along = length[keep, None] * _unit(values[keep])
+    start = points[keep] - along if ending else points[keep]
+    return np.stack([start, start + along], axis=1)
 
 
 class TabView:
@@ -64,6 +98,7 @@ class TabView:
         self.state = ViewState()
         self.counts: dict[str, int] = {}
         self._arrows: dict[str, viser.ArrowsHandle] = {}
+        self._labels: dict[str, list] = {}  # each kind's value labels, and their texts
         self._lock = threading.Lock()  # the render thread and this tab's callbacks
         gui = client.gui
         with folder:
@@ -72,6 +107,7 @@ class TabView:
                                               1.0, self.state.arrow_mm_per_N)  # fmt: skip
             self.show_outline = gui.add_checkbox("Show the master's workspace at the slave",
                                                  self.state.show_outline)  # fmt: skip
+            self.legend = gui.add_html(LEGEND)
         self.arrow_scale.on_update(on_input(self.set_arrow_scale, self.show_in_force))
         self.show_outline.on_update(on_input(self.set_outline, self.show_in_force))
         self.outline = client.scene.add_line_segments(
@@ -79,6 +115,9 @@ class TabView:
         )
         for name in COLORS:
             self._set_arrows(name, np.zeros((0, 2, 3)))
+            self._labels[name] = [[client.scene.add_label(f"/force_values/{name}/{i}", "",
+                                                          visible=False, anchor="bottom-left"), ""]
+                                  for i in range(LABELLED)]  # fmt: skip
         if frame is not None:  # frame(client, view): Scene.view
             self.camera.on_click(lambda event: frame(client, CAMERA[event.target.value]))
 
@@ -99,7 +138,26 @@ class TabView:
         mm_per_N = self.state.arrow_mm_per_N
         with self._lock:
             for name, (origins, values) in frame_forces.items():
-                self._set_arrows(name, arrows(origins, values, mm_per_N))
+                drawn = arrows(origins, values, mm_per_N, ending=name in ENDING_AT)
+                self._set_arrows(name, drawn)
+                self._set_labels(name, drawn, values)
+
+    def _set_labels(self, name: str, drawn: np.ndarray, values: np.ndarray) -> None:
+        """Each drawn arrow's force in newtons beside its tail (the first ``LABELLED``)."""
+        sizes = np.linalg.norm(values, axis=1)
+        sizes = sizes[arrow_lengths(sizes, self.state.arrow_mm_per_N) >= MIN_ARROW]
+        for i, entry in enumerate(self._labels[name]):
+            label, text = entry
+            if i >= len(drawn):
+                if label.visible:
+                    label.visible = False
+                continue
+            shown = f"{sizes[i]:.1f} N"
+            if shown != text:
+                label.text, entry[1] = shown, shown
+            label.position = drawn[i, 0]
+            if not label.visible:
+                label.visible = True
 
     def _set_arrows(self, name: str, points: np.ndarray) -> None:
         """Show arrows (N, 2, 3); a new node only when N changes."""
@@ -122,9 +180,11 @@ class TabView:
 class TabViews:
     """The ``TabView`` of every connected tab, made on connect and dropped on disconnect."""
 
-    def __init__(self, server: viser.ViserServer, folder, outline, on_input, frame=None):
+    def __init__(self, server: viser.ViserServer, folder, outline, on_input, frame=None,
+                 clearance: dict | None = None):  # fmt: skip
         self._server, self._folder, self._outline, self._on_input = server, folder, outline, on_input
         self._frame = frame
+        self._clearance = clearance or {"handle": 0.0}
         self._views: dict[int, TabView] = {}
         self._lock = threading.Lock()
         server.on_client_connect(self._connect)
@@ -150,7 +210,7 @@ class TabViews:
     def draw(self, s) -> None:
         """Every tab's arrows for snapshot ``s``. One tab's failure does not keep the others
         from being drawn; the first is raised once all are done."""
-        frame_forces, failed = forces(s), None
+        frame_forces, failed = forces(s, self._clearance), None
         for view in self.all():
             try:
                 view.draw(frame_forces)
@@ -167,4 +227,5 @@ class TabViews:
                 view.outline.points = points
 
 
-__all__ = ["CAMERA", "COLORS", "MIN_ARROW", "TabView", "TabViews", "arrows", "forces"]
+__all__ = ["CAMERA", "COLORS", "LEGEND", "MIN_ARROW", "TabView", "TabViews", "arrow_lengths",
+           "arrows", "forces"]

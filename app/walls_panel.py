@@ -117,7 +117,7 @@ class WallsPanel:
         center, dimensions = drawn_box(wall)
         box = s.add_box(f"/walls/{wall_id}/box", color=COLORS[wall.kind],
                         dimensions=tuple(dimensions),
-                        opacity=0.85 if wall.kind == "environment" else 0.35,
+                        opacity=0.6 if wall.kind == "environment" else 0.35,  # arrows show
                         position=np.array(center), wxyz=np.array(wall.wxyz))  # fmt: skip
         # copies: viser writes later poses into these arrays
         handle = np.asarray(wall.center) + to_matrix(wall.wxyz) @ handle_offset(wall)

@@ -338,3 +338,34 @@ def test_one_toast_at_a_time(running):
         assert all(m["props"]["auto_close_seconds"] for m in shown)
     finally:
         client.close()
+
+
+def test_force_arrows_grow_with_the_log_of_the_force_and_say_their_value(running):
+    """Up to 5 N an arrow is as long as its force at the set scale, above it grows with
+    the logarithm (a 180 N contact stays on the screen); each drawn arrow has its value in
+    newtons beside it; a wall's push on the slave ends at the slave, coming out of the wall."""
+    from app.tab_view import arrow_lengths, arrows, forces
+
+    lengths = arrow_lengths(np.array([0.0, 2.0, 5.0, 5.0 + 1e-9, 8.7, 180.0]), 10.0)
+    np.testing.assert_allclose(lengths[:4], [0.0, 0.02, 0.05, 0.05], atol=1e-9)
+    assert 0.05 < lengths[4] < 0.087 and 0.2 < lengths[5] < 0.25
+    assert np.all(np.diff(lengths) >= 0)
+    tele, _, _, app, port = running
+    client = Client(port)
+    try:
+        app._apply_preset("Push into a wall")
+        time.sleep(3.0)
+        app.render()
+        s = tele.state
+        contact = forces(s, {"handle": 0.05})["contact"]
+        drawn = arrows(*contact, 10.0, ending=True)
+        assert len(drawn) >= 1
+        np.testing.assert_allclose(drawn[0, 1], s.contacts[0].point)  # ends at the slave
+        assert drawn[0, 0][2] < drawn[0, 1][2]  # from below: the table pushes up
+        labels = client.tab(app)._labels["contact"]
+        shown = labels[0][1]
+        assert labels[0][0].visible and shown.endswith(" N")
+        assert abs(float(shown[:-2]) - np.linalg.norm(s.contacts[0].force)) < 0.5
+    finally:
+        client.close()
+    app._apply_preset("Free motion")
