@@ -23,8 +23,15 @@ from app.controls import GAIN_SLIDERS
 from app.presets import PRESETS, preset
 from app.tab_view import TabViews
 from teleop_core import euler_parameters as ep
+from teleop_core.gains import Gains
 from teleop_core.scene_file import MAX_BYTES, apply_scene, parse_scene, scene_to_json
 from teleop_core.teleoperator import ORIENTATIONS, REDUNDANCIES
+
+DEFAULT_GAINS, DEFAULT_PERIOD = Gains(), 1e-3  # what Reset returns to
+WATCHDOG_OFF = ("Nothing will safe-stop the loop when it makes energy (the energy and limit "
+                "watchdogs are off); the motors' torque and speed limits still act. For "
+                "watching an instability, such as the limit cycle at high gain. Reset turns "
+                "the watchdog back on.")  # fmt: skip
 
 
 def _quat_y(degrees: float) -> np.ndarray:
@@ -59,6 +66,9 @@ class ControlPanel:
                                               lim.reflected_force)  # fmt: skip
             self.force_limit.on_update(self._input(lambda v: self.tele.set_limits(
                 reflected_force=c.number(v, "reflected_force"))))  # fmt: skip
+            self.watchdog_off = gui.add_checkbox("Watchdog off (demonstration)", False,
+                                                 hint=WATCHDOG_OFF)  # fmt: skip
+            self.watchdog_off.on_update(self._input(self._set_watchdog_off))
         with gui.add_folder("Presets"):
             self.preset = gui.add_dropdown("Preset", PRESETS, initial_value=PRESETS[0])
             self.preset.on_update(self._input(
@@ -159,10 +169,23 @@ class ControlPanel:
         self._show_target()
 
     def _reset(self) -> None:
+        """The arms home at rest, and the defaults of what a preset changes: the gains, the
+        control period, the watchdog on (the walls stay)."""
         with self._loop_held(resume=True):
             self.tele.reset()
+            self.tele.set_gains(**{name: getattr(DEFAULT_GAINS, name)
+                                   for name in Gains.field_names()})  # fmt: skip
+            if self.tele.control_period != DEFAULT_PERIOD:
+                self.tele.set_control_period(DEFAULT_PERIOD)
+            self.tele.set_limits(watchdog=True)
             self._restart()
             self._show_in_force()
+
+    def _set_watchdog_off(self, value) -> None:
+        off = c.flag(value, "watchdog off")
+        self.tele.set_limits(watchdog=not off)
+        if off:
+            self._notify(None, "Watchdog off (demonstration)", WATCHDOG_OFF)
 
     def _resume(self) -> None:
         """Leave a safe stop where the arms are; the gizmo goes to the hand's new target."""
@@ -197,6 +220,7 @@ class ControlPanel:
             (self.redundancy, tele.redundancy),
             (self.scale, float(tele.mapping.scale)),
             (self.clutch, bool(tele.clutched)),
+            (self.watchdog_off, not tele.limits.watchdog),
             (self.preset, self.preset_name),
         ], only)  # fmt: skip
 
@@ -237,7 +261,7 @@ class ControlPanel:
     def _download_scene(self, event) -> None:
         content = scene_to_json(self.tele).encode()
         target = event.client if event.client is not None else self.server
-        target.send_file_download("teleop_scene.json", content)
+        target.send_file_download("teleop_scene.json", content, save_immediately=True)
 
     def _load_scene_upload(self, event) -> None:
         uploaded = event.target.value

@@ -206,11 +206,14 @@ class TeleopApp(ControlPanel, WallsPanel):
             self.status.content = status_box(self.status_line(s))
             self.safety.content = self.safety_line(s)
 
-    @staticmethod
-    def safety_line(s) -> str:
-        """The safety folder's text: a safe stop and why, and the limits acting now."""
+    def safety_line(self, s) -> str:
+        """The safety folder's text: a safe stop and why (or that the watchdog is off), and
+        the limits acting now."""
         if s.safe_stop:
             head = f"**Safe-stopped:** {s.safe_stop}. Both arms are held; *Resume* or *Reset*."
+        elif not self.tele.limits.watchdog:
+            head = ("**Watchdog off (demonstration):** nothing will safe-stop the loop; the "
+                    f"motor limits act. Excess {s.watchdog_excess * 1e3:.1f} mJ.")  # fmt: skip
         else:
             head = f"Running; energy watchdog at {s.watchdog_excess * 1e3:.1f} mJ."
         acting = ", ".join(s.limits_active) if s.limits_active else "none"

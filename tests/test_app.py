@@ -19,6 +19,7 @@ from viser._scene_handles import TransformControlsEvent
 from app.cli import build
 from app.presets import PRESETS
 from conftest import Client, free_port
+from teleop_core.gains import Gains
 
 
 @pytest.fixture(scope="module")
@@ -368,4 +369,48 @@ def test_force_arrows_grow_with_the_log_of_the_force_and_say_their_value(running
         assert abs(float(shown[:-2]) - np.linalg.norm(s.contacts[0].force)) < 0.5
     finally:
         client.close()
+    app._apply_preset("Free motion")
+
+
+def test_the_presets_do_what_their_notes_say(running):
+    """The Euler-angle singularity's torques chatter until the limit watchdog stops the
+    loop near 2.8 s, while Euler parameters pass; the limit cycle trips the energy
+    watchdog at once, runs bounded with the watchdog off (the motor limits on), and Reset
+    returns to the default gains, period and watchdog."""
+    from app.presets import preset
+
+    tele, _, _, app, _ = running
+
+    def run(name, seconds):
+        app._apply_preset(name)
+        end, stopped = time.monotonic() + seconds, None
+        while time.monotonic() < end and stopped is None:
+            s = tele.state
+            stopped = (s.time, s.safe_stop) if s.safe_stop else None
+            time.sleep(0.02)
+        return stopped
+
+    assert "2.8 s" in preset("Singularity: Euler angles", np.zeros(3)).note
+    stopped = run("Singularity: Euler angles", 8.0)
+    assert stopped is not None and 2.0 < stopped[0] < 4.0 and "limit watchdog" in stopped[1]
+    assert run("Singularity: Euler parameters", 6.0) is None
+    stopped = run("Limit cycle at high gain", 3.0)
+    assert stopped is not None and stopped[0] < 0.2 and "energy watchdog" in stopped[1]
+    app._apply_preset("Limit cycle at high gain")
+    app._set_watchdog_off(True)
+    assert app.watchdog_off.value is False  # the control shows what is in force when asked
+    app._show_in_force()
+    assert app.watchdog_off.value is True
+    errors, end = [], time.monotonic() + 3.0
+    while time.monotonic() < end:
+        s = tele.state
+        assert s.safe_stop is None
+        errors.append(np.linalg.norm(s.error[:3]))
+        time.sleep(0.02)
+    late = np.array(errors[len(errors) // 2 :])
+    assert late.max() < 0.05 and late.max() - late.min() > 1e-3  # bounded, and oscillating
+    assert "Watchdog off" in app.safety_line(tele.state)
+    app._reset()
+    assert tele.gains.K_ps == Gains().K_ps and tele.control_period == 1e-3
+    assert tele.limits.watchdog and app.watchdog_off.value is False
     app._apply_preset("Free motion")
