@@ -20,6 +20,7 @@ from viser._gui_handles import UploadedFile
 
 from app import controls as c
 from app.controls import GAIN_SLIDERS
+from app.meshes import instant_glb
 from app.presets import PRESETS, preset
 from app.tab_view import TabViews
 from teleop_core import euler_parameters as ep
@@ -98,6 +99,7 @@ class ControlPanel:
             self.scale.on_update(self._input(self._set_scale))
         with gui.add_folder("Scene file"):
             gui.add_button("Download scene (JSON)").on_click(act(self._download_scene))
+            gui.add_button("Export 3-D scene (.glb)").on_click(act(self._export_glb))
             self.upload = gui.add_upload_button("Load scene (JSON)", mime_type="application/json")
             self.upload.on_upload(act(self._load_scene_upload))
 
@@ -262,6 +264,15 @@ class ControlPanel:
         content = scene_to_json(self.tele).encode()
         target = event.client if event.client is not None else self.server
         target.send_file_download("teleop_scene.json", content, save_immediately=True)
+
+    def _export_glb(self, event) -> None:
+        """This instant as a glTF binary (``app.meshes.instant_glb``), its arrows as the tab
+        that asked draws them."""
+        client = event.client
+        view = self.tabs[client.client_id] if client is not None else None
+        content = instant_glb(self.tele, view.drawn if view is not None else {})
+        (client or self.server).send_file_download("teleop_instant.glb", content,
+                                                   save_immediately=True)  # fmt: skip
 
     def _load_scene_upload(self, event) -> None:
         uploaded = event.target.value

@@ -28,44 +28,16 @@ GIZMO_REACH = 0.3  # m: the gizmo's arrows about the hand's target
 # site from in front of it. "both" frames both sites from the camera's own direction.
 VIEWS = {"start": (-30.0, 28.0), "operator": (-35.0, 25.0), "remote": (25.0, 25.0)}
 SITES = {"operator": ("master_", "desk"), "remote": ("slave_", "pedestal")}
-VISUAL_GROUP = 2  # the arms' geoms drawn (3: their collision shapes)
 GHOST = (120, 90, 230)  # the command's ghost: the artificial walls' purple, faint
 
 
 def tool_mesh(model, site: int):
-    """The visual geoms (spheres, capsules, cylinders, boxes) of the body that carries
-    ``site`` as one trimesh, in the site's frame: the tool as its arm draws it."""
-    import mujoco
-    import trimesh
+    """The drawn geoms of the body that carries ``site`` as one trimesh, in the site's
+    frame: the tool as its arm draws it."""
+    from app.meshes import body_mesh, pose
 
-    def pose(pos, quat) -> np.ndarray:
-        T = np.eye(4)
-        R = np.empty(9)
-        mujoco.mju_quat2Mat(R, quat)
-        T[:3, :3], T[:3, 3] = R.reshape(3, 3), pos
-        return T
-
-    body, kinds = model.site_bodyid[site], mujoco.mjtGeom
     to_site = np.linalg.inv(pose(model.site_pos[site], model.site_quat[site]))
-    parts = []
-    for g in range(model.ngeom):
-        if model.geom_bodyid[g] != body or model.geom_group[g] != VISUAL_GROUP:
-            continue
-        r, half = model.geom_size[g][0], model.geom_size[g][1]
-        kind = model.geom_type[g]
-        if kind == kinds.mjGEOM_SPHERE:
-            part = trimesh.creation.icosphere(subdivisions=2, radius=r)
-        elif kind == kinds.mjGEOM_CAPSULE:
-            part = trimesh.creation.capsule(height=2 * half, radius=r)
-        elif kind == kinds.mjGEOM_CYLINDER:
-            part = trimesh.creation.cylinder(radius=r, height=2 * half)
-        elif kind == kinds.mjGEOM_BOX:
-            part = trimesh.creation.box(extents=2 * model.geom_size[g])
-        else:
-            continue
-        part.apply_transform(to_site @ pose(model.geom_pos[g], model.geom_quat[g]))
-        parts.append(part)
-    return trimesh.util.concatenate(parts)
+    return body_mesh(model, model.site_bodyid[site], to_site)
 
 
 def site_corners(model, poses, site: str, furniture_top: float | None = None) -> np.ndarray:

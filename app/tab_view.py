@@ -99,6 +99,7 @@ class TabView:
         self.counts: dict[str, int] = {}
         self._arrows: dict[str, viser.ArrowsHandle] = {}
         self._labels: dict[str, list] = {}  # each kind's value labels, and their texts
+        self.drawn: dict[str, np.ndarray] = {}  # each kind's arrows (N, 2, 3) as last drawn
         self._lock = threading.Lock()  # the render thread and this tab's callbacks
         gui = client.gui
         with folder:
@@ -139,6 +140,7 @@ class TabView:
         with self._lock:
             for name, (origins, values) in frame_forces.items():
                 drawn = arrows(origins, values, mm_per_N, ending=name in ENDING_AT)
+                self.drawn[name] = drawn
                 self._set_arrows(name, drawn)
                 self._set_labels(name, drawn, values)
 

@@ -414,3 +414,48 @@ def test_the_presets_do_what_their_notes_say(running):
     assert tele.gains.K_ps == Gains().K_ps and tele.control_period == 1e-3
     assert tele.limits.watchdog and app.watchdog_off.value is False
     app._apply_preset("Free motion")
+
+
+def test_export_3d_scene_downloads_a_glb_of_the_instant(running):
+    """"Export 3-D scene" sends a glTF binary that trimesh loads back: both arms' links in
+    their pose, the furniture, each wall, and the force arrows this tab draws."""
+    import io
+
+    import trimesh
+
+    tele, server, _, app, port = running
+    client = Client(port)
+    try:
+        app._apply_preset("Push into a wall")
+        time.sleep(3.0)
+        app.render()
+        handle = next(h for h in server.gui._gui_input_handle_from_uuid.values()
+                      if getattr(h, "label", None) == "Export 3-D scene (.glb)")  # fmt: skip
+        mine = client.tab(app).client
+        with client._lock:
+            client.messages.clear()
+        for callback in list(handle._impl.update_cb):
+            callback(GuiEvent(client=mine, client_id=mine.client_id, target=handle))
+        deadline, parts = time.monotonic() + 10, []
+        while time.monotonic() < deadline:
+            with client._lock:
+                start = [m for m in client.messages if m["type"] == "FileTransferStartDownload"]
+                parts = [m for m in client.messages if m["type"] == "FileTransferPart"]
+            if start and len(parts) == start[0]["part_count"]:
+                break
+            time.sleep(0.1)
+        assert start and start[0]["filename"] == "teleop_instant.glb"
+        content = b"".join(m["content"] for m in sorted(parts, key=lambda m: m["part_index"]))
+        scene = trimesh.load(io.BytesIO(content), file_type="glb")
+        names = set(scene.geometry)
+        assert {"furniture", "master_link6", "slave_link7"} <= names
+        assert any(n.startswith("wall ") for n in names) and any(n.startswith("contact") for n in names)
+        for arm in ("master", "slave"):  # the tool where the arm is now
+            tool = getattr(tele.state, arm).tool_position
+            link = scene.geometry[f"{arm}_link{6 if arm == 'master' else 7}"]
+            T, _ = scene.graph[f"{arm}_link{6 if arm == 'master' else 7}"]
+            centre = trimesh.transform_points(link.vertices, T).mean(axis=0)
+            assert np.linalg.norm(centre - tool) < 0.25, (arm, centre, tool)
+    finally:
+        client.close()
+    app._apply_preset("Free motion")

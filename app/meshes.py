@@ -1,0 +1,125 @@
+"""The plant's geoms as trimesh meshes, for what viser's primitives and mjviser do not make:
+the command's ghost (the slave's tool, faint) and the 3-D scene a researcher exports
+(``scene_glb``: the instant's arms, furniture, walls and force arrows, as a glTF binary
+for a paper or a slide).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import trimesh
+
+VISUAL = (0, 2)  # the geom groups drawn: the furniture and the arms (3: collision shapes)
+ARROW_RADIUS = (0.006, 0.016, 0.035)  # m: shaft radius, head radius, head length (the app's)
+
+
+def pose(position, wxyz=None, matrix=None) -> np.ndarray:
+    """A 4 x 4 transform from a position and Euler parameters (or a rotation matrix)."""
+    T = np.eye(4)
+    if matrix is None:
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, np.asarray(wxyz, dtype=float))
+        matrix = R.reshape(3, 3)
+    T[:3, :3], T[:3, 3] = np.reshape(matrix, (3, 3)), position
+    return T
+
+
+def geom_mesh(model, g: int) -> trimesh.Trimesh | None:
+    """Geom ``g`` in its own frame (a sphere, capsule, cylinder or box; None for another
+    kind), coloured as the model colours it."""
+    kinds, size = mujoco.mjtGeom, model.geom_size[g]
+    kind = model.geom_type[g]
+    if kind == kinds.mjGEOM_SPHERE:
+        mesh = trimesh.creation.icosphere(subdivisions=2, radius=size[0])
+    elif kind == kinds.mjGEOM_CAPSULE:
+        mesh = trimesh.creation.capsule(height=2 * size[1], radius=size[0], count=[24, 12])
+    elif kind == kinds.mjGEOM_CYLINDER:
+        mesh = trimesh.creation.cylinder(radius=size[0], height=2 * size[1], sections=32)
+    elif kind == kinds.mjGEOM_BOX:
+        mesh = trimesh.creation.box(extents=2 * size)
+    else:
+        return None
+    mesh.visual.vertex_colors = np.round(255 * model.geom_rgba[g]).astype(np.uint8)  # (not
+    # face colours: trimesh turns those into vertex colours with SciPy, which is not needed)
+    return mesh
+
+
+def body_mesh(model, body: int, frame: np.ndarray | None = None) -> trimesh.Trimesh:
+    """The drawn geoms of ``body`` as one mesh, in the body's frame, or in ``frame`` (a 4 x 4
+    transform from it to the body's)."""
+    parts = []
+    for g in range(model.ngeom):
+        mesh = geom_mesh(model, g) if model.geom_bodyid[g] == body else None
+        if mesh is not None and model.geom_group[g] in VISUAL:
+            to = pose(model.geom_pos[g], model.geom_quat[g])
+            mesh.apply_transform(to if frame is None else frame @ to)
+            parts.append(mesh)
+    return trimesh.util.concatenate(parts)
+
+
+def arrow_mesh(start, end, color) -> trimesh.Trimesh | None:
+    """An arrow from ``start`` to ``end`` (m, world): a shaft and a cone, as the app draws."""
+    start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+    length = float(np.linalg.norm(end - start))
+    if length < 1e-6:
+        return None
+    shaft_r, head_r, head_l = ARROW_RADIUS
+    head_l = min(head_l, 0.5 * length)
+    shaft = trimesh.creation.cylinder(radius=shaft_r, height=length - head_l, sections=16)
+    shaft.apply_translation([0.0, 0.0, 0.5 * (length - head_l)])
+    head = trimesh.creation.cone(radius=head_r, height=head_l, sections=16)
+    head.apply_translation([0.0, 0.0, length - head_l])
+    arrow = trimesh.util.concatenate([shaft, head])
+    arrow.apply_transform(trimesh.geometry.align_vectors([0, 0, 1], (end - start) / length))
+    arrow.apply_translation(start)
+    arrow.visual.vertex_colors = (*color, 255)
+    return arrow
+
+
+def scene_glb(model, poses, walls=(), arrows=()) -> bytes:
+    """One instant as a glTF binary: every drawn geom in the bodies' ``poses``
+    (``Teleoperator.latest()``'s positions and rotation matrices), each wall a box
+    ``(name, centre, wxyz, dimensions, rgba)`` and each force an arrow ``(name, start,
+    end, rgb)`` (world, m). A node per body, wall and arrow, named."""
+    xpos, xmat = poses[0], np.reshape(poses[1], (-1, 3, 3))
+    scene = trimesh.Scene()
+    for b in range(model.nbody):
+        if not any(model.geom_bodyid[g] == b and model.geom_group[g] in VISUAL
+                   and geom_mesh(model, g) is not None for g in range(model.ngeom)):  # fmt: skip
+            continue
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}"
+        scene.add_geometry(body_mesh(model, b), geom_name="furniture" if b == 0 else name,
+                           transform=pose(xpos[b], matrix=xmat[b]))  # fmt: skip
+    for name, center, wxyz, dimensions, rgba in walls:
+        box = trimesh.creation.box(extents=dimensions)
+        box.visual.vertex_colors = rgba
+        scene.add_geometry(box, geom_name=name, transform=pose(center, wxyz))
+    for name, start, end, rgb in arrows:
+        arrow = arrow_mesh(start, end, rgb)
+        if arrow is not None:
+            scene.add_geometry(arrow, geom_name=name)
+    return scene.export(file_type="glb")
+
+
+def instant_glb(tele, drawn: dict) -> bytes:
+    """``tele``'s latest instant as a glTF binary (``scene_glb``): both arms in their pose,
+    the furniture, the walls as the app draws them, and the force arrows ``drawn``
+    (kind -> (N, 2, 3) start and end points, as a tab draws them)."""
+    from app.tab_view import COLORS as ARROW_COLORS
+    from app.walls_panel import COLORS as WALL_COLORS
+    from app.walls_panel import drawn_box
+
+    _, poses = tele.latest()
+    walls = []
+    for wall_id, wall in tele.walls.items():
+        center, dimensions = drawn_box(wall)
+        alpha = 150 if wall.kind == "environment" else 90
+        walls.append((f"wall {wall_id} ({wall.kind})", center, wall.wxyz, dimensions,
+                      (*WALL_COLORS[wall.kind], alpha)))  # fmt: skip
+    arrows = [(f"{kind} {i}", a[0], a[1], ARROW_COLORS[kind])
+              for kind, points in drawn.items() for i, a in enumerate(points)]  # fmt: skip
+    return scene_glb(tele.plant.model, poses, walls, arrows)
+
+
+__all__ = ["arrow_mesh", "body_mesh", "geom_mesh", "instant_glb", "pose", "scene_glb"]
