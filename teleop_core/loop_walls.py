@@ -158,10 +158,10 @@ class WallCommands:
             center=np.array([c for c, _ in boxes]).reshape(-1, 3),
             rotation=np.array([w.rotation for _, w in walls]).reshape(-1, 3, 3),
             half=0.5 * np.array([s for _, s in boxes]).reshape(-1, 3),
-            covers=np.array([
+            covers=np.array([  # bool with no wall too: the compiled loop's types stay the same
                 [w.kind == "environment" or w.covers == "arm" or g == shapes[-1] for g in shapes]
                 for _, w in walls
-            ]).reshape(-1, shapes.size),
+            ], dtype=bool).reshape(-1, shapes.size),
             stiffness=np.array([w.stiffness * self._ramp(i) for i, w in walls], dtype=float),
             damping=np.array([[guard if w.kind == "artificial" else w.damping for _ in shapes]
                               for _, w in walls], dtype=float).reshape(-1, shapes.size),

@@ -18,7 +18,8 @@ from app.cli import build
 CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
         "--disable-component-update", "--disable-sync", "--no-first-run"]  # fmt: skip
-# TELEOP_SCREENSHOT=1 refreshes the README's picture from this test
+# TELEOP_SCREENSHOT=1 refreshes the README's picture from this test (python -m app.screenshot
+# makes it and the animation, as test_the_readme_pictures_are_made_by_a_script does)
 SCREENSHOT = Path(__file__).resolve().parents[1] / "docs" / "screenshot.png"
 
 pytestmark = [
@@ -241,3 +242,24 @@ def test_the_start_view_frames_both_arms_clear_of_the_panel(page, demo, size, tm
         assert uv[:, 1].min() >= 0 and uv[:, 1].max() <= height, (site, uv[:, 1].min(), uv[:, 1].max())
     seen = image[int(0.2 * height) :, : int(panel)]
     assert len(master_pixels(seen)) > 150 and len(slave_pixels(seen)) > 400
+
+
+def test_the_readme_pictures_are_made_by_a_script(page, demo, tmp_path):
+    """``app.screenshot.capture`` (``python -m app.screenshot``) makes the README's picture
+    and animation: both arms, the slave on the table, the arrows with their values, and
+    no notice or warning over the scene."""
+    from PIL import Image
+
+    from app.screenshot import capture
+
+    tele, app, _ = demo
+    png, gif = capture(app, tele, page, tmp_path, frames=4)
+    assert page.locator(".mantine-Notification-root").count() == 0  # the notices dismissed
+    assert "warning" not in app.status_line(tele.state)
+    image = np.asarray(Image.open(png).convert("RGB"))
+    seen = image[:, : int(image.shape[1] * 0.7)]
+    assert len(master_pixels(seen)) > 150 and len(slave_pixels(seen)) > 400
+    assert tele.state.contacts and np.linalg.norm(tele.state.contact_force) > 5
+    with Image.open(gif) as animation:
+        assert animation.n_frames == 4 + 3
+    app._apply_preset("Free motion")

@@ -387,3 +387,19 @@ def test_a_tick_makes_few_new_arrays_in_every_mode():
     assert set(per_tick) == set(bench.MODES), run.stdout
     assert per_tick["default contact"] <= 16, per_tick
     assert max(per_tick.values()) <= 24, per_tick
+
+
+def test_the_first_wall_leaves_the_compiled_loops_types_as_they_were():
+    """The loop's arrays have the same numba types with no wall as with some, so the first
+    wall costs no compile on the simulation thread (a float 'covers' when empty made the
+    real-time demo fall a second behind at its first wall)."""
+    import numba
+
+    from teleop_core import Teleoperator
+
+    tele = Teleoperator()
+    tele.step(1)
+    before = numba.typeof(tele._loop_walls)
+    tele.add_wall(tele.state.slave.tool_position - [0, 0, 0.07], [0.5, 0.5, 0.1])
+    tele.step(1)
+    assert numba.typeof(tele._loop_walls) == before
