@@ -108,6 +108,27 @@ def build(host: str, port: int, scene: Path | None = None, control_period: float
     return tele, server, loop, app
 
 
+@contextlib.contextmanager
+def running_locally(scene: Path | None = None):
+    """The demo (``build``) on a free port of 127.0.0.1, its loop and renderer started:
+    ``(tele, server, loop, app, port)``; all stopped on leaving. For scripts and tests
+    that drive it (``app.screenshot``, ``app.load``)."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    tele, server, loop, app = build("127.0.0.1", port, scene)
+    loop.start()
+    app.start()
+    try:
+        yield tele, server, loop, app, port
+    finally:
+        app.stop()
+        loop.stop()
+        server.stop()
+
+
 def _kernels_cached() -> bool:
     """Whether numba's cache holds the compiled tick (``@njit(cache=True)`` writes it next to
     the source, or under ``NUMBA_CACHE_DIR``); it may still be stale."""

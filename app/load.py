@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import socket
 import subprocess
 import sys
 import time
@@ -44,14 +43,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--clients", type=int, default=20)
     p.add_argument("--seconds", type=float, default=60.0)
     args = p.parse_args(argv)
-    from app.cli import build
+    from app.cli import running_locally
 
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    tele, server, loop, app = build("127.0.0.1", port)
-    loop.start()
-    app.start()
+    with running_locally() as (tele, _, loop, app, port):
+        return _measure(args, tele, loop, app, port)
+
+
+def _measure(args, tele, loop, app, port) -> int:
     clients = subprocess.Popen(
         [sys.executable, "-c", _CLIENTS, str(port), str(args.clients), str(args.seconds + 5.0)],
         stdout=subprocess.PIPE, text=True,
@@ -64,9 +62,6 @@ def main(argv: list[str] | None = None) -> int:
     status = loop.status()
     counts = [int(c) for c in clients.communicate(timeout=60)[0].split()]
     connected = sum(c > 0 for c in counts)  # clients that received the scene's messages
-    app.stop()
-    loop.stop()
-    server.stop()
     result = {"clients": args.clients, "connected": connected, "seconds": wall,
               "real_time_factor": sim / wall, "max_lag_ms": status.max_lag * 1e3,
               "publish_hz": frames / wall, "messages_per_client_min": min(counts, default=0),

@@ -12,7 +12,6 @@ the arrows and their values in every frame. ``--out DIR`` writes elsewhere;
 from __future__ import annotations
 
 import argparse
-import socket
 import time
 from io import BytesIO
 from pathlib import Path
@@ -87,28 +86,17 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     from playwright.sync_api import sync_playwright
 
-    from app.cli import build
+    from app.cli import running_locally
 
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    tele, server, loop, app = build("127.0.0.1", port)
-    loop.start()
-    app.start()
-    try:
-        with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
-            page = browser.new_page(viewport={"width": SIZE[0], "height": SIZE[1]})
-            page.goto(f"http://127.0.0.1:{port}")
-            page.wait_for_selector("canvas", timeout=60_000)
-            time.sleep(8.0)  # the first frames, drawn in software
-            for path in capture(app, tele, page, args.out, args.frames):
-                print(f"wrote {path}")
-            browser.close()
-    finally:
-        app.stop()
-        loop.stop()
-        server.stop()
+    with running_locally() as (tele, _, _, app, port), sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+        page = browser.new_page(viewport={"width": SIZE[0], "height": SIZE[1]})
+        page.goto(f"http://127.0.0.1:{port}")
+        page.wait_for_selector("canvas", timeout=60_000)
+        time.sleep(8.0)  # the first frames, drawn in software
+        for path in capture(app, tele, page, args.out, args.frames):
+            print(f"wrote {path}")
+        browser.close()
     return 0
 
 

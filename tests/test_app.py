@@ -34,6 +34,13 @@ def running():
     server.stop()
 
 
+def pushing(app) -> None:
+    """The "Push into a wall" preset, the slave on the table after 3 s, and a frame drawn."""
+    app._apply_preset("Push into a wall")
+    time.sleep(3.0)
+    app.render()
+
+
 def click(button) -> None:
     for callback in list(button._impl.update_cb):
         callback(GuiEvent(client=None, client_id=None, target=button))
@@ -131,9 +138,7 @@ def test_a_frame_draws_arrows_for_every_force(running):
     tele, _, _, app, port = running
     client = Client(port)
     try:
-        app._apply_preset("Push into a wall")
-        time.sleep(3.0)
-        app.render()
+        pushing(app)
         counts = client.tab(app).counts
         assert counts["contact"] >= 1
         assert counts["reflected"] == 1 and counts["hand"] == 1
@@ -354,9 +359,7 @@ def test_force_arrows_grow_with_the_log_of_the_force_and_say_their_value(running
     tele, _, _, app, port = running
     client = Client(port)
     try:
-        app._apply_preset("Push into a wall")
-        time.sleep(3.0)
-        app.render()
+        pushing(app)
         s = tele.state
         contact = forces(s, {"handle": 0.05})["contact"]
         drawn = arrows(*contact, 10.0, ending=True)
@@ -426,9 +429,7 @@ def test_export_3d_scene_downloads_a_glb_of_the_instant(running):
     tele, server, _, app, port = running
     client = Client(port)
     try:
-        app._apply_preset("Push into a wall")
-        time.sleep(3.0)
-        app.render()
+        pushing(app)
         handle = next(h for h in server.gui._gui_input_handle_from_uuid.values()
                       if getattr(h, "label", None) == "Export 3-D scene (.glb)")  # fmt: skip
         mine = client.tab(app).client

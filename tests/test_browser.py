@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.cli import build
+from app.cli import running_locally
 
 CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
@@ -66,18 +66,8 @@ def screenshot(page) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def demo():
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    tele, server, loop, app = build("127.0.0.1", port)
-    loop.start()
-    app.start()
-    yield tele, app, f"http://127.0.0.1:{port}"
-    app.stop()
-    loop.stop()
-    server.stop()
+    with running_locally() as (tele, _, _, app, port):
+        yield tele, app, f"http://127.0.0.1:{port}"
 
 
 @pytest.fixture(scope="module")
