@@ -46,10 +46,12 @@ def main(argv: list[str] | None = None) -> int:
     from app.cli import running_locally
 
     with running_locally() as (tele, _, loop, app, port):
-        return _measure(args, tele, loop, app, port)
+        result = _measure(args, tele, loop, app, port)
+    print(json.dumps(result, indent=2))  # after the server has stopped (and said so)
+    return 0 if result["connected"] == args.clients and result["messages_per_client_min"] > 0 else 1
 
 
-def _measure(args, tele, loop, app, port) -> int:
+def _measure(args, tele, loop, app, port) -> dict:
     clients = subprocess.Popen(
         [sys.executable, "-c", _CLIENTS, str(port), str(args.clients), str(args.seconds + 5.0)],
         stdout=subprocess.PIPE, text=True,
@@ -66,8 +68,7 @@ def _measure(args, tele, loop, app, port) -> int:
               "real_time_factor": sim / wall, "max_lag_ms": status.max_lag * 1e3,
               "publish_hz": frames / wall, "messages_per_client_min": min(counts, default=0),
               "messages_per_client_max": max(counts, default=0)}  # fmt: skip
-    print(json.dumps(result, indent=2))
-    return 0 if connected == args.clients and min(counts, default=0) > 0 else 1
+    return result
 
 
 if __name__ == "__main__":

@@ -253,3 +253,34 @@ def test_the_readme_pictures_are_made_by_a_script(page, demo, tmp_path):
     with Image.open(gif) as animation:
         assert animation.n_frames == 4 + 3
     app._apply_preset("Free motion")
+
+
+ARROW_INPUT = ("xpath=//label[text()='Arrow length (mm per N)']"
+               "/ancestor::div[contains(@class, 'mantine-Flex-root')][1]//input")  # its number
+
+
+def test_one_tabs_arrow_length_leaves_another_tabs_alone(page, demo):
+    """Two browser tabs: the arrow length typed into one is that tab's own; the other's
+    control and arrows keep theirs."""
+    tele, app, url = demo
+    other = page.context.browser.new_page(viewport={"width": 1400, "height": 850})
+    try:
+        before = set(app.server.get_clients())
+        other.goto(url)
+        other.wait_for_selector("canvas", timeout=60_000)
+        deadline = time.time() + 60
+        while time.time() < deadline and not set(app.server.get_clients()) - before:
+            time.sleep(0.5)
+        mine = app.tabs[max(set(app.server.get_clients()) - before)]
+        field = other.locator(ARROW_INPUT).last
+        field.fill("30")
+        field.press("Enter")
+        deadline = time.time() + 20
+        while time.time() < deadline and mine.state.arrow_mm_per_N != 30.0:
+            time.sleep(0.2)
+        assert mine.state.arrow_mm_per_N == 30.0
+        others = [v for v in app.tabs.all() if v is not mine]
+        assert others and all(v.state.arrow_mm_per_N == 10.0 for v in others)
+        assert page.locator(ARROW_INPUT).last.input_value() == "10"
+    finally:
+        other.close()
