@@ -12,6 +12,7 @@ The View folder is only a place: each tab puts its own View controls in it
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import time
 
@@ -175,8 +176,7 @@ class ControlPanel:
         control period, the watchdog on (the walls stay)."""
         with self._loop_held(resume=True):
             self.tele.reset()
-            self.tele.set_gains(**{name: getattr(DEFAULT_GAINS, name)
-                                   for name in Gains.field_names()})  # fmt: skip
+            self.tele.set_gains(**dataclasses.asdict(DEFAULT_GAINS))
             if self.tele.control_period != DEFAULT_PERIOD:
                 self.tele.set_control_period(DEFAULT_PERIOD)
             self.tele.set_limits(watchdog=True)

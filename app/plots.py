@@ -4,9 +4,10 @@ are drawn from, and the stability map (a background study, one at a time:
 ``app.studies``).
 
 Every x axis is a number of seconds (or ms), not a date (uPlot's default scale is time):
-the live plots' is the time before now, fixed at the last ``PLOT_SECONDS``. Each y axis always spans at least a set range from zero (uPlot's soft limits), so that a
-steady value or micro-noise is drawn as the flat line it is, with ticks that read
-differently, not magnified into an oscillation.
+the live plots' is the time before now, fixed at the last ``PLOT_SECONDS``. Each y axis
+always spans at least a set range from zero (uPlot's soft limits), so that a steady
+value or micro-noise is drawn as the flat line it is, with ticks that read differently,
+not magnified into an oscillation. The forces are drawn in their arrows' colours.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from collections import deque
 import numpy as np
 
 from app.studies import OneAtATime
+from app.tab_view import COLORS as ARROW_COLORS
 from teleop_core.stability import max_stable_stiffness, passivity_bound
 
 PLOT_EVERY = 3  # frames between plot updates: 10 Hz is smooth, and a third of the traffic
@@ -32,8 +34,14 @@ def scales(least: float, signed: bool = False) -> dict:
     least ``least`` (from ``-least`` if ``signed``), wider when the data are (soft limits,
     mode 1: always held)."""
     low = {"soft": -least if signed else 0.0, "mode": 1, "pad": 0.05}
-    return {"x": {"time": False, "range": (-PLOT_SECONDS, 0.0)}, "y": {"range": {"min": low, "max": {"soft": least, "mode": 1,
-                                                                      "pad": 0.05}}}}  # fmt: skip
+    high = {"soft": least, "mode": 1, "pad": 0.05}
+    return {"x": {"time": False, "range": (-PLOT_SECONDS, 0.0)},
+            "y": {"range": {"min": low, "max": high}}}
+
+
+def rgb(force: str) -> str:
+    """The CSS colour of a force's arrows (``tab_view.COLORS``)."""
+    return "rgb({}, {}, {})".format(*ARROW_COLORS[force])
 
 
 def tracking_error(s) -> tuple[float, float]:
@@ -79,8 +87,8 @@ class Plots:
             title="Tracking error, slave vs mapped master", aspect=1.6, scales=scales(1.0),
         )  # fmt: skip
         self.plot_force = gui.add_uplot(
-            (np.zeros(1),) * 3, (t, {"label": "felt by operator (N)", "stroke": "red"},
-                                 {"label": "force_ratio x contact (N)", "stroke": "orange"}),
+            (np.zeros(1),) * 3, (t, {"label": "felt by operator (N)", "stroke": rgb("reflected")},
+                                 {"label": "force_ratio x contact (N)", "stroke": rgb("contact")}),
             title="Force reflection", aspect=1.6, scales=scales(1.0),
         )  # fmt: skip
         self.plot_energy = gui.add_uplot(

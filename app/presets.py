@@ -51,26 +51,30 @@ def preset(name: str, slave_tool) -> Preset:
     floor = {"kind": "environment", "center": (tool - [0, 0, 0.07]).tolist(),
              "size": [0.5, 0.5, 0.1], "stiffness": 5000.0, "damping": 200.0}  # fmt: skip
     if name == "Free motion":
-        return Preset(_base(), np.zeros(3), note="Drag the handle's gizmo: the slave follows at scale 2 (Plots: tracking error).")
+        return Preset(_base(), np.zeros(3), note="Drag the handle's gizmo: the slave follows "
+                                                 "at scale 2 (Plots: tracking error).")
     if name == "Push into a wall":
         return Preset(_base(walls=[floor]), np.array([0.0, 0.0, -0.03]),
-                      note="The slave presses on a table: the operator feels force_ratio times the contact force "
-                           "(the arrows' values; Plots: force reflection).")  # fmt: skip
+                      note="The slave presses on a table: the operator feels force_ratio times "
+                           "the contact force (the arrows' values; Plots: force reflection).")  # fmt: skip
     if name == "Artificial wall":
         plane = {"kind": "artificial", "plane": True, "center": (tool - [0, 0, 0.02]).tolist(),
                  "normal": [0, 0, 1], "stiffness": 5000.0, "damping": 200.0}  # fmt: skip
         return Preset(_base(walls=[plane]), np.array([0.0, 0.0, -0.06]),
-                      note="The hand pushes the command 10 cm past a virtual floor: the slave stops "
-                           "on it and the operator feels it (the orange arrow at the handle).")  # fmt: skip
+                      note="The hand pushes the command 10 cm past a virtual floor: the slave "
+                           "stops on it and the operator feels it (the orange arrow at the "
+                           "handle).")  # fmt: skip
     if name.startswith("Singularity"):
         angles = "euler_angles" if "angles" in name else "euler_parameters"
         scene = _base(gains=_gains(K_phand_rot=400.0, K_vhand_rot=3.0),
                       modes={"orientation": angles, "redundancy": "elbow"})  # fmt: skip
-        note = ("The handle pitches through 90 deg. Euler parameters have no singularity "
-                "there: the torques stay smooth (Plots: joint torques)." if angles == "euler_parameters"
-                else "The handle pitches through 90 deg, where the Euler angles' rate matrix is "
-                "singular: the slave's torques chatter (Plots: joint torques) until the limit "
-                "watchdog safe-stops the loop, near 2.8 s. That is the paper's point.")  # fmt: skip
+        if angles == "euler_parameters":
+            note = ("The handle pitches through 90 deg. Euler parameters have no singularity "
+                    "there: the torques stay smooth (Plots: joint torques).")
+        else:
+            note = ("The handle pitches through 90 deg, where the Euler angles' rate matrix is "
+                    "singular: the slave's torques chatter (Plots: joint torques) until the "
+                    "limit watchdog safe-stops the loop, near 2.8 s. That is the paper's point.")
         return Preset(scene, np.zeros(3), pitch=130.0, sweep=4.0, note=note)
     if name == "Limit cycle at high gain":
         scene = _base(gains=_gains(K_ps=10000.0, K_ps_rot=800.0), control_period=0.01)

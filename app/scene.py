@@ -45,7 +45,7 @@ def site_corners(model, poses, site: str, furniture_top: float | None = None) ->
     (``Teleoperator.latest()``'s: positions, rotation matrices): its arm's (bodies named
     with its prefix) and its furniture (``SITES``), or only the furniture's top
     ``furniture_top`` m."""
-    import mujoco
+    from app.meshes import pose
 
     xpos, xmat = poses[0], poses[1].reshape(-1, 3, 3)
     prefix, furniture = SITES[site]
@@ -53,15 +53,11 @@ def site_corners(model, poses, site: str, furniture_top: float | None = None) ->
     corners = []
     for g in range(model.ngeom):
         b = model.geom_bodyid[g]
-        body = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or ""
         furnishing = model.geom(g).name == furniture
-        if body.startswith(prefix) or furnishing:
-            R_geom = np.empty(9)
-            mujoco.mju_quat2Mat(R_geom, model.geom_quat[g])
-            R = xmat[b] @ R_geom.reshape(3, 3)
-            box = model.geom_aabb[g]  # centre, half sizes, in the geom's frame
-            local = box[:3] + signs * box[3:]
-            box = xpos[b] + xmat[b] @ model.geom_pos[g] + local @ R.T
+        if model.body(b).name.startswith(prefix) or furnishing:
+            T = pose(xpos[b], matrix=xmat[b]) @ pose(model.geom_pos[g], model.geom_quat[g])
+            aabb = model.geom_aabb[g]  # centre, half sizes, in the geom's frame
+            box = (aabb[:3] + signs * aabb[3:]) @ T[:3, :3].T + T[:3, 3]
             if furnishing and furniture_top is not None:
                 box[:, 2] = np.maximum(box[:, 2], box[:, 2].max() - furniture_top)
             corners.append(box)
@@ -103,20 +99,21 @@ def framed(points, azimuth: float, elevation: float, width: int, height: int,
         return bool(np.all(depth > 0.05) and np.all((u >= left) & (u <= right_edge))
                     and np.all(np.abs(v) <= half_h))  # fmt: skip
 
-    du, dv = panel / 2, 0.0  # the centre at the free part's middle, then what is drawn
-    for _ in range(4):
+    def nearest(du: float, dv: float) -> float:
+        """The nearest distance (m, to 1 mm) at which everything fits: a bisection."""
         near, far = 0.1, 50.0
         while far - near > 1e-3:
             middle = 0.5 * (near + far)
             near, far = (near, middle) if fits(middle, du, dv) else (middle, far)
-        _, u, v = drawn(far, du, dv)
+        return far
+
+    du, dv = panel / 2, 0.0  # the centre at the free part's middle, then what is drawn
+    for _ in range(4):
+        _, u, v = drawn(nearest(du, dv), du, dv)
         du += 0.5 * (u.min() + u.max()) - 0.5 * (left + right_edge)
         dv += 0.5 * (v.min() + v.max())
-    near, far = 0.1, 50.0  # the last fit, for the centring's last step
-    while far - near > 1e-3:
-        middle = 0.5 * (near + far)
-        near, far = (near, middle) if fits(middle, du, dv) else (middle, far)
-    return camera(far, du, dv)
+    return camera(nearest(du, dv), du, dv)
+
 
 class Scene:
     """The scene nodes over one ``Teleoperator``'s plant, and the master's reach."""
@@ -151,8 +148,8 @@ class Scene:
         self.command = s.add_mesh_simple("/commanded", ghost.vertices, ghost.faces, color=GHOST,
                                          opacity=0.3, position=home.commanded_position,
                                          wxyz=home.mapped_master_wxyz)  # fmt: skip
-        # both sites, framed left of the control panel of a 1400 x 850 window (each tab is
-        # framed for its own size as it connects: ``view``)
+        # both sites, framed left of the control panel of a 1400 x 850 window (the start
+        # view of every tab; its Camera buttons frame for its own size: ``view``)
         position, look_at = self.camera("start", 1400, 850, np.radians(75.0))
         server.initial_camera.position, server.initial_camera.look_at = position, look_at
 

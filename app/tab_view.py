@@ -6,8 +6,8 @@ own tab only. Each connection gets a ``TabView``: its own ``ViewState``, its own
 controls (``client.gui``, inside the shared View folder) and its own scene nodes for
 the arrows and the outline (``client.scene``: viser draws them for that tab only). The
 forces come from one snapshot per frame, the same for every tab; only their drawing
-differs. Each tab's camera starts framed for its own window (``Scene.view``), and its
-View buttons frame the operator's site, the remote site or both, or go back to the start.
+differs. Each tab's Camera buttons frame, for that tab's own window (``Scene.view``),
+the operator's site, the remote site or both, or go back to the start view.
 """
 
 from __future__ import annotations

@@ -39,6 +39,11 @@ def handle_offset(wall) -> np.ndarray:
     return np.array([half + GIZMO_BESIDE, 0.0, 0.0])
 
 
+def handle_position(wall) -> np.ndarray:
+    """The gizmo's place in the world (``handle_offset``)."""
+    return np.asarray(wall.center) + to_matrix(wall.wxyz) @ handle_offset(wall)
+
+
 def _same_pose(handle, position, wxyz) -> bool:
     q, p = np.asarray(handle.wxyz, dtype=float), np.asarray(handle.position, dtype=float)
     return bool(np.allclose(p, position) and (np.allclose(q, wxyz) or np.allclose(q, -wxyz)))
@@ -62,11 +67,12 @@ class WallsPanel:
         if kind == "environment":  # a table under the slave's tool, clear of its pedestal
             size = np.array([0.5, 0.5, 0.1])
             center = tool - [0.0, 0.0, 0.08]
-            reach = self._pedestal_reach(tool)
-            away = (tool[:2] - reach[:2]) / max(np.linalg.norm(tool[:2] - reach[:2]), 1e-9)
-            gap = np.linalg.norm(tool[:2] - reach[:2]) - reach[2] - CLEARANCE - 0.5 * size[0]
+            axis, radius = self._pedestal()
+            outward = tool[:2] - axis
+            distance = max(float(np.linalg.norm(outward)), 1e-9)
+            gap = distance - radius - CLEARANCE - 0.5 * size[0]  # m, the table's edge to it
             if gap < 0:  # the table's near edge would be over the pedestal: move it out
-                center[:2] += away * -gap
+                center[:2] -= gap * outward / distance
             wall_id = self._command(self.tele.add_wall, center, size, event=event)
         else:  # a virtual floor just under it
             wall_id = self._command(self.tele.add_wall, tool - [0.0, 0.0, 0.03], [0.4, 0.4, 0.02],
@@ -74,11 +80,11 @@ class WallsPanel:
         if wall_id is not None:
             self._sync_walls()
 
-    def _pedestal_reach(self, tool) -> np.ndarray:
-        """The slave's pedestal as (x, y, radius) in the world: its axis and its half-width."""
+    def _pedestal(self) -> tuple[np.ndarray, float]:
+        """The slave's pedestal: its axis (x, y) in the world (m) and its half-width (m)."""
         m, d = self.tele.plant.model, self.tele.plant.data
-        g = next(i for i in range(m.ngeom) if m.geom(i).name == "pedestal")
-        return np.array([d.geom_xpos[g][0], d.geom_xpos[g][1], max(m.geom_aabb[g][3:5])])
+        g = m.geom("pedestal").id
+        return d.geom_xpos[g][:2].copy(), float(max(m.geom_aabb[g][3:5]))
 
     def _sync_walls(self) -> None:
         """One box, gizmo and settings folder per wall, each showing the wall in force."""
@@ -105,9 +111,9 @@ class WallsPanel:
         box, gizmo, inputs = parts["box"], parts["gizmo"], parts["inputs"]
         box.position, box.wxyz = center, wall.wxyz
         box.dimensions = tuple(dimensions)
-        handle = np.asarray(wall.center) + to_matrix(wall.wxyz) @ handle_offset(wall)
-        if not _same_pose(gizmo, handle, wall.wxyz):
-            gizmo.position, gizmo.wxyz = handle, wall.wxyz
+        grip = handle_position(wall)
+        if not _same_pose(gizmo, grip, wall.wxyz):
+            gizmo.position, gizmo.wxyz = grip, wall.wxyz
         c.show_in_force([(handle, tuple(map(float, getattr(wall, field))) if field == "size"
                           else float(getattr(wall, field))) for field, handle in inputs.items()],
                         only)  # fmt: skip
@@ -120,18 +126,17 @@ class WallsPanel:
                         opacity=0.6 if wall.kind == "environment" else 0.35,  # arrows show
                         position=np.array(center), wxyz=np.array(wall.wxyz))  # fmt: skip
         # copies: viser writes later poses into these arrays
-        handle = np.asarray(wall.center) + to_matrix(wall.wxyz) @ handle_offset(wall)
         gizmo = s.add_transform_controls(f"/walls/{wall_id}/gizmo", scale=0.2,
-                                         position=np.array(handle), wxyz=np.array(wall.wxyz))  # fmt: skip
+                                         position=handle_position(wall), wxyz=np.array(wall.wxyz))  # fmt: skip
 
         def moved(event) -> None:
             try:
-                handle = np.array(c.numbers(tuple(event.target.position), "center", 3))
+                grip = np.array(c.numbers(tuple(event.target.position), "center", 3))
                 wxyz = c.unit_wxyz(event.target.wxyz)
                 wall = self.tele.walls.get(wall_id)
                 if wall is None:  # deleted meanwhile
                     return
-                center = handle - to_matrix(np.asarray(wxyz)) @ handle_offset(wall)
+                center = grip - to_matrix(np.asarray(wxyz)) @ handle_offset(wall)
             except ValueError as err:
                 self._notify(event, "Not applied", str(err))
             else:

@@ -10,7 +10,7 @@ Python they run compiled as well, so a test calls the very code the loop runs.
 A function whose results are arrays takes ``out=None``, as NumPy's do: given (the
 tick hands it its slots of the tick's output, ``layout.O_*``), it writes them there
 and makes no new array; numba compiles the ``out is None`` branch away. Each new array
-is a malloc and a free, some 30 ns: the tick went from 48 a tick to 15 so.
+is a malloc and a free, some 30 ns; so given, the default tick makes 15 new arrays, not 48.
 """
 
 from __future__ import annotations

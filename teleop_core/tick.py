@@ -94,7 +94,7 @@ def _rotate_back(R_b, A):
 def _gravity(xaxis, xanchor, subtree_com, xipos, ints, joints, bodies, n, P, kind, mass, weight,
              out):  # fmt: skip
     """An arm's holding torque, into ``out`` (n,); its joints and bodies are consecutive
-    (``integers``), the first of each at ``ints[joints]`` and ``ints[bodies]``."""
+    (``parameters.integers``), the first of each at ``ints[joints]`` and ``ints[bodies]``."""
     j, b = ints[joints], ints[bodies]
     return holding_torque(int(P[kind]), xaxis[j : j + n], xanchor[j : j + n],
                           subtree_com[b : b + n], P[mass : mass + n], xipos[b : b + n],
@@ -185,20 +185,20 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     elbow_des = P[lo.P_ELB_DES : lo.P_ELB_DES + 3]
     K_elb = P[lo.P_KELB : lo.P_KELB + 3]
     tau_null = out[lo.O_TAU_NS : lo.O_TAU_NS + ns]
-    tau_red = out[lo.O_TAU_S : lo.O_TAU_S + ns]  # the slave's torque is summed in place
+    tau_s = out[lo.O_TAU_S : lo.O_TAU_S + ns]  # the slave's torque (eq 17), eq 15's part first
     if int(P[lo.P_REDUNDANCY]) == NULL_SPACE:
         J_Minv = _rows_in_base(jac_minv, s0, ns, P, lo.P_ROT_S, lo.P_ALIGNED_S)  # J_sfr M^-1
         tau_null[:] = null_space_projection(mtv(J_elb, K_elb * (elbow_des - elbow)), J_sfr, J_Minv)
         for j in range(ns):
-            tau_red[j] = tau_null[j] - P[lo.P_KDAMP] * qd_s[j]
+            tau_s[j] = tau_null[j] - P[lo.P_KDAMP] * qd_s[j]
     else:  # eq 15 (K_elb is zero when the redundancy is off)
         tau_null[:] = 0.0
-        redundancy_torque(J_elb, elbow_des, elbow, K_elb, P[lo.P_KDAMP], qd_s, tau_red)
+        redundancy_torque(J_elb, elbow_des, elbow, K_elb, P[lo.P_KDAMP], qd_s, tau_s)
     grav_s = _gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_S, lo.I_BODIES_S,
                       ns, P, lo.P_GRAVITY_S, lo.P_MASS_S, lo.P_WEIGHT_S,
                       out[lo.O_GRAV_S : lo.O_GRAV_S + ns])  # fmt: skip
-    for j in range(ns):
-        out[lo.O_TAU_S + j] = grav_s[j] + tau_red[j] + tau_coupling[j]
+    for j in range(ns):  # plus gravity (eqs 13-14) and the coupling
+        tau_s[j] = grav_s[j] + tau_s[j] + tau_coupling[j]
     wrench = transmit(channel[1], channel[2], 1, on_command)
 
     # 3. The master's side, from the wrench received; and the operator's hand.

@@ -395,10 +395,10 @@ def test_the_presets_do_what_their_notes_say(running):
 
     assert "2.8 s" in preset("Singularity: Euler angles", np.zeros(3)).note
     stopped = run("Singularity: Euler angles", 8.0)
-    assert stopped is not None and 2.0 < stopped[0] < 4.0 and "limit watchdog" in stopped[1]
+    assert stopped is not None and 2.0 < stopped[0] < 4.0 and "limit watchdog" in stopped[1]  # s
     assert run("Singularity: Euler parameters", 6.0) is None
     stopped = run("Limit cycle at high gain", 3.0)
-    assert stopped is not None and stopped[0] < 0.2 and "energy watchdog" in stopped[1]
+    assert stopped is not None and stopped[0] < 0.2 and "energy watchdog" in stopped[1]  # s
     app._apply_preset("Limit cycle at high gain")
     app._set_watchdog_off(True)
     assert app.watchdog_off.value is False  # the control shows what is in force when asked
@@ -411,7 +411,7 @@ def test_the_presets_do_what_their_notes_say(running):
         errors.append(np.linalg.norm(s.error[:3]))
         time.sleep(0.02)
     late = np.array(errors[len(errors) // 2 :])
-    assert late.max() < 0.05 and late.max() - late.min() > 1e-3  # bounded, and oscillating
+    assert late.max() < 0.05 and late.max() - late.min() > 1e-3  # m: bounded, and oscillating
     assert "Watchdog off" in app.safety_line(tele.state)
     app._reset()
     assert tele.gains.K_ps == Gains().K_ps and tele.control_period == 1e-3

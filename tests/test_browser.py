@@ -118,6 +118,19 @@ def test_add_environment_wall_creates_it_in_the_simulation(page, demo):
     page.get_by_text("Control", exact=True).click()
 
 
+def open_tab(page, app, url: str, width: int = 1400, height: int = 850):
+    """Another tab in ``page``'s browser, at ``url``: (its page, its client id once viser
+    has it, within 60 s)."""
+    tab = page.context.browser.new_page(viewport={"width": width, "height": height})
+    before = set(app.server.get_clients())
+    tab.goto(url)
+    tab.wait_for_selector("canvas", timeout=60_000)
+    deadline = time.time() + 60
+    while time.time() < deadline and not set(app.server.get_clients()) - before:
+        time.sleep(0.5)
+    return tab, max(set(app.server.get_clients()) - before)
+
+
 def project(camera, points, width: int, height: int) -> np.ndarray:
     """World points (k, 3) to pixel (column, row), with viser's OpenCV camera convention."""
     from teleop_core.euler_parameters import to_matrix
@@ -196,16 +209,10 @@ def test_the_start_view_frames_both_arms_clear_of_the_panel(page, demo, size, tm
 
     tele, app, url = demo
     width, height = size
-    opened = page.context.browser.new_page(viewport={"width": width, "height": height})
+    opened, client_id = open_tab(page, app, url, width, height)
     try:
-        page = opened
-        before = set(app.server.get_clients())
-        page.goto(url)
-        page.wait_for_selector("canvas", timeout=60_000)
+        page, client = opened, app.server.get_clients()[client_id]
         deadline = time.time() + 60
-        while time.time() < deadline and not set(app.server.get_clients()) - before:
-            time.sleep(0.5)
-        client = app.server.get_clients()[max(set(app.server.get_clients()) - before)]
         while time.time() < deadline:  # software WebGL takes a while for the first frame
             image = screenshot(page)
             seen = image[int(0.2 * height) :, : int(0.6 * width)]
@@ -263,15 +270,9 @@ def test_one_tabs_arrow_length_leaves_another_tabs_alone(page, demo):
     """Two browser tabs: the arrow length typed into one is that tab's own; the other's
     control and arrows keep theirs."""
     tele, app, url = demo
-    other = page.context.browser.new_page(viewport={"width": 1400, "height": 850})
+    other, client_id = open_tab(page, app, url)
     try:
-        before = set(app.server.get_clients())
-        other.goto(url)
-        other.wait_for_selector("canvas", timeout=60_000)
-        deadline = time.time() + 60
-        while time.time() < deadline and not set(app.server.get_clients()) - before:
-            time.sleep(0.5)
-        mine = app.tabs[max(set(app.server.get_clients()) - before)]
+        mine = app.tabs[client_id]
         field = other.locator(ARROW_INPUT).last
         field.fill("30")
         field.press("Enter")
