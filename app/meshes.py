@@ -26,11 +26,16 @@ def pose(position, wxyz=None, matrix=None) -> np.ndarray:
 
 
 def geom_mesh(model, g: int) -> trimesh.Trimesh | None:
-    """Geom ``g`` in its own frame (a sphere, capsule, cylinder or box; None for another
-    kind), coloured as the model colours it."""
+    """Geom ``g`` in its own frame (a mesh, sphere, capsule, cylinder or box; None for
+    another kind), coloured as the model colours it."""
     kinds, size = mujoco.mjtGeom, model.geom_size[g]
     kind = model.geom_type[g]
-    if kind == kinds.mjGEOM_SPHERE:
+    if kind == kinds.mjGEOM_MESH:
+        k = model.geom_dataid[g]
+        v, f = model.mesh_vertadr[k], model.mesh_faceadr[k]
+        mesh = trimesh.Trimesh(model.mesh_vert[v : v + model.mesh_vertnum[k]],
+                               model.mesh_face[f : f + model.mesh_facenum[k]], process=False)  # fmt: skip
+    elif kind == kinds.mjGEOM_SPHERE:
         mesh = trimesh.creation.icosphere(subdivisions=2, radius=size[0])
     elif kind == kinds.mjGEOM_CAPSULE:
         mesh = trimesh.creation.capsule(height=2 * size[1], radius=size[0], count=[24, 12])

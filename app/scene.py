@@ -40,24 +40,40 @@ def tool_mesh(model, site: int):
     return body_mesh(model, model.site_bodyid[site], to_site)
 
 
+CORNERS = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T  # a box's, in half sizes
+
+
+def geom_corners(model, g: int, xpos, xmat) -> np.ndarray:
+    """The corners (8, 3) of geom ``g``'s bounding box in the world, its body at ``xpos``
+    (3,) turned by ``xmat`` (9,) (any geom: a mesh's frame is MuJoCo's, at its centroid)."""
+    from app.meshes import pose
+
+    T = pose(xpos, matrix=xmat) @ pose(model.geom_pos[g], model.geom_quat[g])
+    aabb = model.geom_aabb[g]  # centre, half sizes, in the geom's frame
+    return (aabb[:3] + CORNERS * aabb[3:]) @ T[:3, :3].T + T[:3, 3]
+
+
+def furniture_box(model, data, site: str) -> tuple[np.ndarray, np.ndarray]:
+    """The world box (lowest, highest corner; m) around a site's furniture (``SITES``)."""
+    g = model.geom(SITES[site][1]).id
+    b = model.geom_bodyid[g]
+    corners = geom_corners(model, g, data.xpos[b], data.xmat[b])
+    return corners.min(0), corners.max(0)
+
+
 def site_corners(model, poses, site: str, furniture_top: float | None = None) -> np.ndarray:
     """The corners (k, 3) of the bounding boxes of a site's geoms in the bodies' ``poses``
     (``Teleoperator.latest()``'s: positions, rotation matrices): its arm's (bodies named
     with its prefix) and its furniture (``SITES``), or only the furniture's top
     ``furniture_top`` m."""
-    from app.meshes import pose
-
-    xpos, xmat = poses[0], poses[1].reshape(-1, 3, 3)
+    xpos, xmat = poses[0], poses[1].reshape(-1, 9)
     prefix, furniture = SITES[site]
-    signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
     corners = []
     for g in range(model.ngeom):
         b = model.geom_bodyid[g]
         furnishing = model.geom(g).name == furniture
         if model.body(b).name.startswith(prefix) or furnishing:
-            T = pose(xpos[b], matrix=xmat[b]) @ pose(model.geom_pos[g], model.geom_quat[g])
-            aabb = model.geom_aabb[g]  # centre, half sizes, in the geom's frame
-            box = (aabb[:3] + signs * aabb[3:]) @ T[:3, :3].T + T[:3, 3]
+            box = geom_corners(model, g, xpos[b], xmat[b])
             if furnishing and furniture_top is not None:
                 box[:, 2] = np.maximum(box[:, 2], box[:, 2].max() - furniture_top)
             corners.append(box)
@@ -131,9 +147,8 @@ class Scene:
         m, d = tele.plant.model, tele.plant.data
         for site, text in (("operator", "Master (Kraft-style, approximate)"),
                            ("remote", "Slave (CESARm-style, approximate)")):  # fmt: skip
-            name = SITES[site][1]
-            g = next(i for i in range(m.ngeom) if (m.geom(i).name or "") == name)
-            front = d.geom_xpos[g] + [m.geom_aabb[g][3], 0.0, m.geom_aabb[g][5] - 0.04]
+            lo, hi = furniture_box(m, d, site)
+            front = np.array([hi[0], 0.5 * (lo[1] + hi[1]), hi[2] - 0.04])
             s.add_label(f"/labels/{site}", text, position=front, anchor="top-center",
                         depth_test=False)  # fmt: skip
         self.gizmo = s.add_transform_controls(
@@ -247,5 +262,6 @@ class Scene:
                 other.draw(s)
 
 
-__all__ = ["MASTER_REACH", "PANEL_PX", "SITES", "VIEWS", "Scene", "framed", "site_corners",
+__all__ = ["MASTER_REACH", "PANEL_PX", "SITES", "VIEWS", "Scene", "framed", "furniture_box",
+           "geom_corners", "site_corners",
            "tool_mesh"]

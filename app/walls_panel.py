@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from app import controls as c
+from app.scene import furniture_box
 from teleop_core.euler_parameters import to_matrix
 
 COLORS = {"environment": (150, 120, 90), "artificial": (120, 90, 230)}
@@ -82,9 +83,8 @@ class WallsPanel:
 
     def _pedestal(self) -> tuple[np.ndarray, float]:
         """The slave's pedestal: its axis (x, y) in the world (m) and its half-width (m)."""
-        m, d = self.tele.plant.model, self.tele.plant.data
-        g = m.geom("pedestal").id
-        return d.geom_xpos[g][:2].copy(), float(max(m.geom_aabb[g][3:5]))
+        lo, hi = furniture_box(self.tele.plant.model, self.tele.plant.data, "remote")
+        return 0.5 * (lo[:2] + hi[:2]), float(0.5 * max(hi[:2] - lo[:2]))
 
     def _sync_walls(self) -> None:
         """One box, gizmo and settings folder per wall, each showing the wall in force."""

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+from functools import partial
+
 import mujoco
 import numpy as np
 import pytest
+import trimesh
 
 from conftest import load_spec, random_q
 from teleop_core import assets
-from teleop_core.assets import build
+from teleop_core.assets import build, visuals
 from teleop_core.euler_parameters import to_matrix
 
 ARMS = {"kraft": "master_", "cesarm": "slave_"}
@@ -19,14 +22,53 @@ def load(name: str):
     return m, mujoco.MjData(m)
 
 
-def test_committed_mjcf_is_what_the_tables_build():
+def test_committed_mjcf_and_meshes_are_what_the_tables_build():
+    build.main(["--check"])  # SystemExit naming each stale or unbuilt file
     specs = {arm: load_spec(arm) for arm in build.ARMS}
-    expected = {f"{arm}.xml": build.build_mjcf(specs[arm]) for arm in build.ARMS}
-    expected["scene.xml"] = build.build_scene(specs)
-    for name, text in expected.items():
-        assert assets.path(name).read_text() == text, (
-            f"{name} is stale: run python -m teleop_core.assets.build"
-        )
+    assert assets.path("scene.xml").read_text() == build.build_scene(specs)
+
+
+def winding_number(mesh, points) -> np.ndarray:
+    """The generalised winding number of closed ``mesh`` at each of ``points`` (k, 3): 1
+    inside, 0 outside (the solid angle of every face, Van Oosterom and Strackee 1983)."""
+    a = mesh.triangles[None] - np.asarray(points)[:, None, None]  # (k, faces, 3, 3)
+    x, y, z = a[:, :, 0], a[:, :, 1], a[:, :, 2]
+    lx, ly, lz = (np.linalg.norm(v, axis=-1) for v in (x, y, z))
+    dot = partial(np.einsum, "kfi,kfi->kf")
+    det = dot(x, np.cross(y, z))
+    denominator = lx * ly * lz + dot(x, y) * lz + dot(y, z) * lx + dot(z, x) * ly
+    return 2 * np.arctan2(det, denominator).sum(axis=1) / (4 * np.pi)
+
+
+def test_winding_number_tells_inside_from_outside():
+    box = trimesh.creation.box(extents=(1.0, 2.0, 3.0))
+    w = winding_number(box, [[0, 0, 0], [0.45, 0.9, 1.4], [0.55, 0, 0], [0, 0, 1.6]])
+    np.testing.assert_allclose(w, [1, 1, 0, 0], atol=1e-9)
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_visual_meshes_are_closed_and_enclose_each_link(arm, request):
+    """Every visual mesh is watertight with its faces outward, and each link's meshes
+    together enclose its DH segments (a link with none: its joint's origin). The tool's
+    rounded end ends at the tool point, so the last 1% of the last segment is not asked."""
+    spec, dh = load_spec(arm), request.getfixturevalue(f"{arm}_dh")
+    meshes = visuals.arm_meshes(spec)
+    for name, mesh in meshes.items():
+        assert mesh.is_watertight and mesh.is_winding_consistent, name
+        assert mesh.volume > 0, name
+    for j in range(dh.n):
+        parts = [meshes[k] for k in (f"link{j + 1}", f"motor{j + 1}") if k in meshes]
+        if j == dh.n - 1:
+            parts += [meshes[k] for k in ("tool", "grip") if k in meshes]
+        body = trimesh.util.concatenate(parts)
+        s = np.linspace(0.0, 0.99 if j == dh.n - 1 else 1.0, 23)[:, None]
+        points = [start + s * (end - start) for start, end in visuals.segments(dh, j)]
+        points = np.vstack(points) if points else np.zeros((1, 3))
+        w = winding_number(body, points)
+        assert w.min() > 0.99, f"{arm} link {j + 1}: a point of its segment is outside"
+    furniture = visuals.furniture_mesh(spec)
+    assert furniture.is_watertight and furniture.volume > 0
+    assert furniture.bounds[1, 2] == pytest.approx(spec["model"]["furniture"]["height"])
 
 
 def test_scene_home_swivels_the_elbow_and_keeps_the_flange(cesarm_dh):

@@ -21,8 +21,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-MODELS = sorted(p.name for p in (ROOT / "assets").iterdir() if p.suffix in (".py", ".xml", ".json")
-                or p.name == "README.md")  # fmt: skip
+MODELS = sorted([p.name for p in (ROOT / "assets").iterdir()
+                 if p.suffix in (".py", ".xml", ".json") or p.name == "README.md"]
+                + [f"meshes/{p.name}" for p in (ROOT / "assets" / "meshes").glob("*.stl")])  # fmt: skip
 
 
 @pytest.fixture(scope="module")

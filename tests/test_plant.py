@@ -102,6 +102,7 @@ def test_the_speed_limits_come_from_the_scene_and_a_scene_without_them_is_refuse
         np.testing.assert_array_equal(arm.velocity_limit, expected)
     for name in ("kraft.xml", "cesarm.xml"):
         shutil.copy(assets.path(name), tmp_path / name)
+    shutil.copytree(assets.DIR / "meshes", tmp_path / "meshes")
     text = assets.SCENE.read_text()
     start, end = text.index("  <custom>"), text.index("</custom>") + len("</custom>")
     (tmp_path / "missing.xml").write_text(text[:start] + text[end:])
