@@ -4,64 +4,213 @@ Each tick the master's side sends its command, ``COMMAND`` (the mapped tool's po
 velocity, and whether the clutch holds), and the slave's side sends back the
 coupling's wrench on that command, ``WRENCH``. Each side computes its torque from its
 own arm and the last message it received (``controller``: ``slave_coupling`` and
-``master_torque``). A ``Channel`` carries each message through a ring of
-``delay + 1`` slots: what is received is what was sent ``delay`` ticks before. Today the
-delay is 0, the identity, and the loop is the paper's.
+``master_torque``).
+
+A ``Channel`` delays, jitters and drops the messages of each direction as a network
+would, sampled at the control period T. The message sent at tick k arrives at tick
+
+    a_k = max(k + round(d_k / T), a_(k-1)),   d_k = max(0, delay + jitter n_k),
+
+with n_k a standard normal draw cut at 4, unless it is lost (probability ``loss``).
+The max keeps the order: a message never overtakes the one before it, so a slow one
+holds back those behind it, and with a jitter of many ticks the mean delay is longer
+than ``delay`` (by about 1.2 ``jitter`` at 10 ms of jitter and T = 1 ms;
+``tests/test_channel.py``), as on a network that keeps order. The receiver
+holds the newest message that has arrived, so a lost one leaves the last in force.
+Each direction draws from its own stream (``splitmix64``), started from ``seed``, so
+a run is repeatable. At delay 0, no jitter and no loss, every message arrives in the
+tick it is sent, and the loop is the paper's.
+
+The arrays (``Channel.arrays``), as the compiled tick reads them: the two rings of
+sent messages, the arrival tick of each slot (-1: lost), the counters of each
+direction (``N_*``), the message each side holds, the random streams, the settings
+in ticks, and the last second's record (each tick's age of the message held, and
+whether the message sent was lost), from which ``Channel.figures`` measures.
 """
 
 from __future__ import annotations
+
+import math
+from typing import NamedTuple
 
 import numpy as np
 
 from teleop_core.compiled import jit
 
-__all__ = ["COMMAND_SIZE", "WRENCH_SIZE", "Channel", "advance", "transmit"]
+__all__ = ["COMMAND_SIZE", "DELAY_MAX", "JITTER_MAX", "LOSS_MAX", "SCHEMES", "WRENCH_SIZE",
+           "Channel", "ChannelFigures", "advance", "transmit"]  # fmt: skip
 
 # A command: x_c (3) m, q_c (4) wxyz, v_c (3) m/s, w_c (3) rad/s, hold (1); slave base frame
 C_X, C_Q, C_V, C_W, C_HOLD = 0, 3, 7, 10, 13
 COMMAND_SIZE = 14
 WRENCH_SIZE = 6  # [F_pos (N); W^T F_rot (N m)] on the command, slave base frame
 
+DELAY_MAX, JITTER_MAX, LOSS_MAX = 2.0, 0.5, 0.5  # s, s, probability
+SCHEMES = ("none",)  # what the channel's ports do about the delay (issue 14: tdpa, wave)
+TAIL = 4.0  # the jitter's normal draws are cut at this many standard deviations
+# a direction's counters: the tick now (the message being sent), the first message not
+# yet delivered, the message held (-1: none yet, the first one sent is taken as held for
+# ever before it), the arrival tick of the last message not lost
+N_NOW, N_NEXT, N_HELD, N_LAST = 0, 1, 2, 3
+S_DELAY, S_JITTER, S_LOSS = 0, 1, 2  # the settings, in ticks (and the probability)
+
+
+class ChannelFigures(NamedTuple):
+    """What the channel did over the last second (or since it started, if less)."""
+
+    delay: tuple[float, float]  # s: the set one-way delay; the mean age of the message held
+    delay_to_slave: tuple[float, float]  # s: mean and largest age of the command the slave held
+    delay_to_master: tuple[float, float]  # s: the same of the wrench the master held
+    loss: tuple[float, float]  # the share of messages lost: to the slave, to the master
+
 
 class Channel:
-    """Both directions of the link, each a ring of ``delay + 1`` messages.
+    """Both directions of the link (see the module): its settings and its arrays."""
 
-    ``to_slave`` carries commands, ``to_master`` wrenches; ``heads`` (2,) are the slots
-    written next. ``reset`` fills every slot with the given messages, so that a delayed
-    channel starts as if it had carried them for ever.
-    """
+    def __init__(self, delay: float = 0.0, jitter: float = 0.0, loss: float = 0.0,
+                 scheme: str = "none", seed: int = 0, control_period: float = 1e-3):  # fmt: skip
+        self.delay, self.jitter, self.loss = float(delay), float(jitter), float(loss)
+        self.scheme, self.seed, self.control_period = scheme, int(seed), float(control_period)
+        T = self.control_period
+        longest = round(self.delay / T) + math.ceil(TAIL * self.jitter / T) + 1
+        slots = longest + 1
+        self.to_slave = np.zeros((slots, COMMAND_SIZE))
+        self.to_master = np.zeros((slots, WRENCH_SIZE))
+        self.arrival = np.zeros((2, slots), dtype=np.int64)
+        self.counters = np.zeros((2, 4), dtype=np.int64)
+        self.held_command = np.zeros(COMMAND_SIZE)
+        self.held_wrench = np.zeros(WRENCH_SIZE)
+        self.streams = np.zeros(2, dtype=np.uint64)
+        self.in_ticks = np.array([round(self.delay / T), self.jitter / T, self.loss])
+        window = max(1, round(1.0 / T))
+        self.ages = np.zeros((2, window), dtype=np.int64)
+        self.lost = np.zeros((2, window), dtype=np.int64)
+        self.reset()
 
-    def __init__(self, delay: int = 0):
-        if delay != 0:
-            raise ValueError(f"channel delay must be 0 ticks for now, got {delay!r}")
-        self.delay = delay
-        self.to_slave = np.zeros((delay + 1, COMMAND_SIZE))
-        self.to_master = np.zeros((delay + 1, WRENCH_SIZE))
-        self.heads = np.zeros(2, dtype=np.int64)
+    @property
+    def settings(self) -> dict:
+        """The settings, as ``Teleoperator.set_channel`` takes them."""
+        return {"delay": self.delay, "jitter": self.jitter, "loss": self.loss,
+                "scheme": self.scheme, "seed": self.seed}  # fmt: skip
 
-    def reset(self, command=None, wrench=None) -> None:
-        self.to_slave[:] = 0.0 if command is None else command
-        self.to_master[:] = 0.0 if wrench is None else wrench
-        self.heads[:] = 0
+    @property
+    def direct(self) -> bool:
+        """Whether every message arrives in the tick it is sent: the paper's link."""
+        return self.delay < 0.5 * self.control_period and self.jitter == 0.0 and self.loss == 0.0
+
+    def reset(self) -> None:
+        """Empty the channel: each side takes the first message sent to it as held for
+        ever before it (a delayed channel starts as if it had carried that one always)."""
+        for a in (self.to_slave, self.to_master, self.held_command, self.held_wrench,
+                  self.ages, self.lost):  # fmt: skip
+            a[...] = 0
+        self.counters[:] = (0, 0, -1, -1)
+        self.streams[:] = [np.uint64(2 * self.seed + 1), np.uint64(2 * self.seed + 2)]
+        draw(self.arrays(), 0)
+        draw(self.arrays(), 1)
+
+    def arrays(self) -> tuple:
+        """The arrays ``transmit`` and ``advance`` read and write (see the module)."""
+        return (self.to_slave, self.to_master, self.arrival, self.counters, self.held_command,
+                self.held_wrench, self.streams, self.in_ticks, self.ages, self.lost)  # fmt: skip
+
+    def figures(self) -> ChannelFigures:
+        """The last second's record as ``ChannelFigures``."""
+        T = self.control_period
+        n = max(1, min(int(self.counters[0, N_NOW]), self.ages.shape[1]))
+        mean_s, most_s, mean_m, most_m, lost_s, lost_m = record_figures(self.ages, self.lost, n)
+        return ChannelFigures((self.delay, 0.5 * T * (mean_s + mean_m)), (T * mean_s, T * most_s),
+                              (T * mean_m, T * most_m), (lost_s, lost_m))  # fmt: skip
 
 
 @jit
-def transmit(ring, heads, direction, message):
-    """Send this tick's ``message`` into ``ring`` (direction 0: to the slave, 1: to the
-    master) and return what arrives now: the message sent ``len(ring) - 1`` ticks ago (a
-    view of its slot). The law evaluated again at the same instant (after a command)
-    sends again into the same slot, so each tick sends exactly one message; the slots
-    move on once per tick (``advance``), after its physics."""
-    slots = ring.shape[0]
-    head = heads[direction]
-    ring[head] = message
-    return ring[(head + 1) % slots]
-
-
-@jit
-def advance(to_slave, heads):
-    """The end of a tick: both directions' next messages go into their next slots (both
-    rings have ``len(to_slave)`` slots, ``Channel``'s ``delay + 1``)."""
-    slots = to_slave.shape[0]
+def record_figures(ages, lost, n):
+    """Each direction's mean and largest age (ticks) and share lost over the first ``n``
+    ticks of the record: (mean, largest) to the slave, the same to the master, then the
+    two shares lost (one pass, so that a snapshot pays a microsecond for it)."""
+    out = np.zeros(6)
     for direction in range(2):
-        heads[direction] = (heads[direction] + 1) % slots
+        total, most, dropped = 0, 0, 0
+        for k in range(n):
+            total += ages[direction, k]
+            most = max(most, ages[direction, k])
+            dropped += lost[direction, k]
+        out[2 * direction], out[2 * direction + 1] = total / n, most
+        out[4 + direction] = dropped / n
+    return out[0], out[1], out[2], out[3], out[4], out[5]
+
+
+@jit
+def splitmix64(streams, direction):
+    """The next uniform number in [0, 1) of a direction's stream (Steele, Lea and Flood
+    2014: SplitMix64), the stream's state moved on."""
+    z = streams[direction] + np.uint64(0x9E3779B97F4A7C15)
+    streams[direction] = z
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    z = z ^ (z >> np.uint64(31))
+    return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@jit
+def draw(channel, direction):
+    """When the message a direction sends at its tick now arrives (``arrival``'s slot):
+    the module's a_k, or -1 if it is lost. One draw per tick, whatever the law sends."""
+    arrival, counters, streams, settings = channel[2], channel[3], channel[6], channel[7]
+    now = counters[direction, N_NOW]
+    slot = now % arrival.shape[1]
+    if settings[S_LOSS] > 0.0 and splitmix64(streams, direction) < settings[S_LOSS]:
+        arrival[direction, slot] = -1
+        return
+    ticks = settings[S_DELAY]
+    if settings[S_JITTER] > 0.0:  # Box and Muller's normal draw, cut at TAIL
+        u = 1.0 - splitmix64(streams, direction)
+        n = math.sqrt(-2.0 * math.log(u)) * math.cos(2.0 * math.pi * splitmix64(streams, direction))
+        ticks += settings[S_JITTER] * min(TAIL, max(-TAIL, n))
+    a = now + int(math.floor(max(0.0, ticks) + 0.5))
+    a = max(a, counters[direction, N_LAST])
+    arrival[direction, slot] = a
+    counters[direction, N_LAST] = a
+
+
+@jit
+def transmit(channel, direction, message):
+    """Send this tick's ``message`` (direction 0: the command to the slave, 1: the wrench
+    to the master) and return what the receiving side holds now: the newest message
+    that has arrived. The law evaluated again at the same instant (after a command)
+    sends again into the same slot; the tick moves on once, after its physics
+    (``advance``)."""
+    ring, held = (channel[0], channel[4]) if direction == 0 else (channel[1], channel[5])
+    arrival, counters = channel[2], channel[3]
+    slots = ring.shape[0]
+    now = counters[direction, N_NOW]
+    ring[now % slots] = message
+    if now == 0 and counters[direction, N_HELD] < 0:  # the first: as if always held
+        held[:] = message
+    while counters[direction, N_NEXT] <= now:
+        k = counters[direction, N_NEXT]
+        a = arrival[direction, k % slots]
+        if a > now:
+            break
+        if a >= 0:  # arrived (a lost one is passed over)
+            counters[direction, N_HELD] = k
+            held[:] = ring[k % slots]
+        counters[direction, N_NEXT] = k + 1
+    if counters[direction, N_HELD] == now:  # sent and arrived this tick: its latest copy
+        held[:] = message
+    return held
+
+
+@jit
+def advance(channel):
+    """The end of a tick: each direction records the age of what it held and whether its
+    message was lost, moves to the next tick, and draws that tick's arrival."""
+    arrival, counters, ages, lost = channel[2], channel[3], channel[8], channel[9]
+    window = ages.shape[1]
+    for direction in range(2):
+        now = counters[direction, N_NOW]
+        held = counters[direction, N_HELD]
+        ages[direction, now % window] = now - max(held, 0)  # none yet: the first, held
+        lost[direction, now % window] = 1 if arrival[direction, now % arrival.shape[1]] < 0 else 0
+        counters[direction, N_NOW] = now + 1
+        draw(channel, direction)

@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-__all__ = ["CONTROL_PERIOD_RANGE", "ORIENTATIONS", "REDUNDANCIES", "choice", "finite_vector",
-           "timing"]  # fmt: skip
+__all__ = ["CONTROL_PERIOD_RANGE", "ORIENTATIONS", "REDUNDANCIES", "channel_settings", "choice",
+           "finite_vector", "timing"]  # fmt: skip
 
 CONTROL_PERIOD_RANGE = (0.2e-3, 20e-3)  # s
 MAX_PHYSICS_STEP = 0.5e-3  # s; the plant integrates at least this finely by default
@@ -49,3 +49,25 @@ def choice(value, name: str, options: tuple[str, ...]) -> str:
     if value not in options:
         raise ValueError(f"{name} must be one of {list(options)}, got {value!r}")
     return value
+
+
+def _seconds(value, name: str, high: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(value) or not 0.0 <= value <= high:
+        raise ValueError(f"{name} must be in [0, {high:g}], got {value!r}")
+    return float(value)
+
+
+def channel_settings(delay=0.0, jitter=0.0, loss=0.0, scheme="none", seed=0) -> dict:
+    """A channel's settings (``teleop_core.channel``), checked: ``delay`` one way and
+    ``jitter`` in s, ``loss`` a probability, ``scheme`` one of ``SCHEMES``, ``seed`` an
+    integer >= 0."""
+    from teleop_core.channel import DELAY_MAX, JITTER_MAX, LOSS_MAX, SCHEMES
+
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**62:
+        raise ValueError(f"seed must be an integer in [0, 2**62), got {seed!r}")
+    return {"delay": _seconds(delay, "delay (s)", DELAY_MAX),
+            "jitter": _seconds(jitter, "jitter (s)", JITTER_MAX),
+            "loss": _seconds(loss, "loss (probability)", LOSS_MAX),
+            "scheme": choice(scheme, "scheme", SCHEMES), "seed": int(seed)}  # fmt: skip

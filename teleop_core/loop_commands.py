@@ -20,7 +20,15 @@ import numpy as np
 from teleop_core import euler_parameters as ep
 from teleop_core import layout as lo
 from teleop_core import run as loop
-from teleop_core.checks import ORIENTATIONS, REDUNDANCIES, choice, finite_vector, timing
+from teleop_core.channel import Channel
+from teleop_core.checks import (
+    ORIENTATIONS,
+    REDUNDANCIES,
+    channel_settings,
+    choice,
+    finite_vector,
+    timing,
+)
 from teleop_core.gains import Gains
 from teleop_core.limits import Limits
 from teleop_core.owner import command
@@ -154,8 +162,29 @@ class SettingCommands:
     @command
     def _put_control_period(self, control_period: float, substeps: int) -> None:
         self._set_timing(control_period, substeps)
+        self._channel = Channel(**self._channel.settings, control_period=control_period)
         self._rebuild_walls()  # the artificial walls' guard damping depends on T
         self._pack_limits()  # and so does the largest stable damping
+
+    def set_channel(self, delay: float = 0.0, jitter: float = 0.0, loss: float = 0.0,
+                    scheme: str = "none", seed: int = 0) -> dict:  # fmt: skip
+        """Put a network between the two sides (``teleop_core.channel``): a one-way
+        ``delay`` (s, 0 to 2, the same each way), ``jitter`` (s: the standard deviation of
+        each message's delay about it; never reordered), ``loss`` (the probability that a
+        message is dropped, 0 to 0.5; the receiver holds the last one), the ``scheme`` of
+        its ports, and the ``seed`` of its random draws. The channel starts empty: each
+        side holds the first message sent to it until the next arrives. Returns the
+        settings; ``set_channel()`` is the paper's direct link again."""
+        settings = channel_settings(delay, jitter, loss, scheme, seed)
+        self._put_channel(settings)
+        return settings
+
+    @command
+    def _put_channel(self, settings: dict) -> None:
+        with self._accounting():
+            self._channel = Channel(**settings, control_period=self._control_period)
+            self._rebuild_walls()  # the compiled loop's bag holds the channel's arrays
+            self._watchdog.rearm()
 
     def set_mode(self, orientation: str | None = None, redundancy: str | None = None) -> None:
         """Switch the orientation error or the redundancy resolution at run time."""

@@ -114,7 +114,7 @@ class Snapshots:
                       d.subtree_com, d.xipos, d.geom_xpos, d.geom_xmat, self._jac_minv, self._ints,
                       self._parameters(), fixtures, faces, held, active, self._shape_args,
                       self._wall_args, self._contact_buffers,
-                      (channel.to_slave, channel.to_master, channel.heads),
+                      channel.arrays(),
                       out if previous is None else previous, previous is not None,
                       self._limit_pack, self._control_period, self._stop_scale(), out)  # fmt: skip
         self._ready = True
@@ -166,4 +166,5 @@ class Snapshots:
             redundancy=self._redundancy,
             safe_stop=self.safe_stop,
             watchdog_excess=self._watchdog.excess,
+            channel=None if self._channel.direct else self._channel.figures(),
         )

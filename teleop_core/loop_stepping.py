@@ -182,7 +182,7 @@ class Stepping:
                       " were a tick before, at rest. Lower the gains, the walls' stiffness or"
                       " the control period, then resume or reset")  # fmt: skip
         self._faces = ev.faces
-        advance(self._channel.to_slave, self._channel.heads)
+        advance(self._channel.arrays())
         self._rate_limited += ev.limit_flags & lo.LIMIT_TORQUE_RATE > 0
         self._previous = ev.out
         self._cache = None

@@ -196,7 +196,7 @@ class WallCommands:
         self._loop_walls = (self._fixture_arrays[0], self._faces_now, np.zeros((k, 2)),
                             np.zeros((k, ACTIVE_SIZE)), self._shape_args, self._wall_args,
                             self._contact_buffers,
-                            (channel.to_slave, channel.to_master, channel.heads))  # fmt: skip
+                            channel.arrays())  # fmt: skip
         self._faces, self._bag = faces, None  # the loop's parts anew
 
     def _ramp(self, wall_id: int) -> float:

@@ -162,7 +162,7 @@ def run(n, m, d, bag):
         # the tick's bookkeeping
         keep[K_POWER], keep[K_SINCE] = keep[K_SINCE] / T, 0.0  # the commands' power in it
         faces[:, :] = held
-        advance(channel[0], channel[2])  # the channel's next messages, into their next slots
+        advance(channel)  # the channel's next tick
         if int(out[lo.O_FLAGS]) & lo.LIMIT_TORQUE_RATE:
             keep[K_RATE] += 1.0
         keep[K_PREVIOUS] = 1 - previous

@@ -1,10 +1,11 @@
-"""Scene files: the walls, gains, mapping and modes of a session as JSON.
+"""Scene files: the walls, gains, mapping, modes and channel of a session as JSON.
 
     {"format": "teleop-scene", "version": 1,
      "gains": {"K_ps": 2500, "alpha": 0.5, ...},         # any Gains fields
      "mapping": {"scale": 2.0},
      "modes": {"orientation": "euler_parameters", "redundancy": "elbow"},
      "control_period": 0.001,                              # s
+     "channel": {"delay": 0.05, "jitter": 0, "loss": 0, "scheme": "none", "seed": 0},
      "walls": [{"kind": "environment", "center": [x, y, z], "size": [a, b, c],
                 "wxyz": [1, 0, 0, 0], "stiffness": 5000, "damping": 200},
                {"kind": "artificial", "plane": true, "center": [x, y, z],
@@ -30,7 +31,7 @@ __all__ = ["MAX_BYTES", "Scene", "apply_scene", "parse_scene", "scene_to_json"]
 
 FORMAT, VERSION = "teleop-scene", 1
 MAX_BYTES = 1_000_000  # a scene file is a few kB; anything near this is not one
-SECTIONS = {"format", "version", "gains", "mapping", "modes", "control_period", "walls"}
+SECTIONS = {"format", "version", "gains", "mapping", "modes", "control_period", "channel", "walls"}
 
 
 class Scene(NamedTuple):
@@ -40,6 +41,7 @@ class Scene(NamedTuple):
     redundancy: str | None
     control_period: float | None
     walls: tuple[Wall, ...] | None
+    channel: dict | None = None  # ``Teleoperator.set_channel``'s settings
 
 
 def _fail(field: str, problem: str):
@@ -146,7 +148,18 @@ def parse_scene(text: str | bytes, max_walls: int = 16) -> Scene:
         if len(data["walls"]) > max_walls:
             _fail("walls", f"at most {max_walls} walls, got {len(data['walls'])}")
         walls = tuple(_wall(entry, i) for i, entry in enumerate(data["walls"]))
-    return Scene(gains, scale, orientation, redundancy, control_period, walls)
+    channel = None
+    if "channel" in data:
+        from teleop_core.checks import channel_settings
+
+        names = ("delay", "jitter", "loss", "scheme", "seed")
+        if not isinstance(data["channel"], dict) or set(data["channel"]) - set(names):
+            _fail("channel", f"must be an object with keys among {list(names)}")
+        try:
+            channel = channel_settings(**data["channel"])
+        except ValueError as err:
+            _fail("channel", str(err))
+    return Scene(gains, scale, orientation, redundancy, control_period, walls, channel)
 
 
 def apply_scene(tele, scene: Scene) -> None:
@@ -184,6 +197,8 @@ def _set_scene(tele, scene: Scene) -> None:
         tele.set_mapping(scale=scene.scale)
     if scene.orientation or scene.redundancy:
         tele.set_mode(orientation=scene.orientation, redundancy=scene.redundancy)
+    if scene.channel is not None:
+        tele.set_channel(**scene.channel)
     if scene.walls is not None:
         for wall_id in list(tele.walls):
             tele.remove_wall(wall_id)
@@ -196,7 +211,7 @@ def _set_scene(tele, scene: Scene) -> None:
 
 
 def scene_to_json(tele) -> str:
-    """The session's walls, gains, mapping scale, modes and control period as JSON."""
+    """The session's walls, gains, mapping scale, modes, control period and channel as JSON."""
     g = tele.gains
     walls = []
     for w in tele.walls.values():
@@ -214,6 +229,7 @@ def scene_to_json(tele) -> str:
         "mapping": {"scale": tele.mapping.scale},
         "modes": {"orientation": tele.orientation, "redundancy": tele.redundancy},
         "control_period": tele.control_period,
+        "channel": tele.channel,
         "walls": walls,
     }
     data["gains"]["K_pselb"] = list(g.K_pselb)

@@ -22,6 +22,7 @@ from typing import NamedTuple
 import numpy as np
 
 from teleop_core import layout as lo
+from teleop_core.channel import ChannelFigures
 from teleop_core.lyapunov import LyapunovTerms
 from teleop_core.safety import active_limits
 from teleop_core.walls import Contact
@@ -123,6 +124,7 @@ class State:
     redundancy: str = "elbow"
     safe_stop: str | None = None  # why the loop is safe-stopped, or None while it runs
     watchdog_excess: float = 0.0  # J the loop has made that it was not given, lately
+    channel: ChannelFigures | None = None  # what the channel did lately; None: a direct link
 
     master = cached_property(lambda self: ArmState(self.numbers, self.names.arms[0]))
     slave = cached_property(lambda self: ArmState(self.numbers, self.names.arms[1]))

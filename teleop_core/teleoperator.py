@@ -34,7 +34,7 @@ from teleop_core.channel import Channel, advance
 from teleop_core.checks import CONTROL_PERIOD_RANGE as CONTROL_PERIOD_RANGE  # re-exported
 from teleop_core.checks import ORIENTATIONS as ORIENTATIONS  # re-exported
 from teleop_core.checks import REDUNDANCIES as REDUNDANCIES  # re-exported
-from teleop_core.checks import choice
+from teleop_core.checks import channel_settings, choice
 from teleop_core.evaluation import Evaluation as _Evaluation
 from teleop_core.evaluation import WallBoxes as _WallBoxes
 from teleop_core.fixtures import Fixture
@@ -59,6 +59,16 @@ __all__ = ["ORIENTATIONS", "REDUNDANCIES", "Teleoperator"]
 CHUNK = 64  # ticks ``step`` runs compiled before it lets a waiting command in
 
 
+def _channel_option(channel) -> dict:
+    """``Teleoperator``'s ``channel`` option, checked: None or a dict of ``set_channel``'s."""
+    if channel is None:
+        return channel_settings()
+    names = ("delay", "jitter", "loss", "scheme", "seed")
+    if not isinstance(channel, dict) or set(channel) - set(names):
+        raise ValueError(f"channel must be a dict with keys among {list(names)}, got {channel!r}")
+    return channel_settings(**channel)
+
+
 class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership):
     """The bilateral loop: Kraft-style master, CESARm-style slave, hand, walls, monitors.
 
@@ -69,14 +79,15 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership
     Kraft's passive wrist roll too, as the stability proof assumes), ``orientation``
     (``"euler_parameters"``, the paper's, or ``"euler_angles"`` for the comparison),
     ``redundancy`` (``"elbow"``: eq 15; ``"null_space"``: its dynamically consistent
-    projection, Khatib 1987; ``"off"``), ``max_walls``.
+    projection, Khatib 1987; ``"off"``), ``max_walls``, ``channel`` (a dict of
+    ``set_channel``'s settings: a delay, jitter and loss between the two sides).
     """
 
     def __init__(self, scene: str | Path | None = None, gains: Gains | None = None,
                  control_period: float = 1e-3, substeps: int | None = None,
                  scale: float = DEFAULT_SCALE, actuate_wrist_roll: bool = False,
                  orientation: str = "euler_parameters", redundancy: str = "elbow",
-                 max_walls: int = 16):  # fmt: skip
+                 max_walls: int = 16, channel: dict | None = None):  # fmt: skip
         if gains is not None and not isinstance(gains, Gains):
             raise ValueError(f"gains must be a teleop_core.Gains, got {type(gains).__name__}")
         if not isinstance(actuate_wrist_roll, bool):
@@ -108,7 +119,7 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership
         self._geom_names = [self._plant.geom_name(g) for g in self._plant.slave.collision_geoms]
         self._shapes = self._slave_shapes()
         self._wall_ramps: dict[int, float] = {}  # wall id: when it started ramping in
-        self._channel = Channel()
+        self._channel = Channel(**_channel_option(channel), control_period=self._control_period)
         self._rebuild_walls()
         self._limits = Limits.of(self._plant.master, self._plant.slave)
         self._watchdog = Watchdog()
@@ -122,9 +133,16 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership
         self._run(0)
         self._snapshot(self._current())
         self._lyapunov(self._current())
-        advance(np.zeros((1, 1)), np.zeros(2, dtype=np.int64))  # on scratch rings
+        scratch = Channel()  # and the channel's own, on a scratch one
+        advance(scratch.arrays())
+        scratch.figures()
 
     # ----------------------------------------------------------------- properties
+    @property
+    def channel(self) -> dict:
+        """The channel's settings (``set_channel``)."""
+        return self._channel.settings
+
     @property
     def control_period(self) -> float:
         """The control period T in seconds."""
@@ -200,6 +218,7 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership
         Walls, gains, modes and the scale are kept; the offset and clutch are re-indexed.
         """
         self._plant.reset()
+        self._channel.reset()
         self._mapping = self._home_mapping(self._mapping.scale)
         self._stop = None
         self._wall_ramps.clear()

@@ -114,7 +114,7 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     FixtureArrays``), ``faces``, ``held``
     and ``active`` as ``project_walls`` reads and fills them; ``shapes`` and ``walls``
     the arguments of ``contact.environment`` and ``contacts`` its buffers; ``channel``
-    (rings, heads) of a ``Channel``; ``previous``, ``has_previous``, ``lim``, ``T`` and
+    ``Channel.arrays()``; ``previous``, ``has_previous``, ``lim``, ``T`` and
     ``stop_scale`` as ``safety.enforce`` reads them.
     """
     m0, nm, s0, ns = ints[lo.I_DOF_M], ints[lo.I_N_M], ints[lo.I_DOF_S], ints[lo.I_N_S]
@@ -160,7 +160,7 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
             command[C_W + i] = twist[3 + i]
             for k in range(3):
                 command[C_V + i] += G[i, k] * twist[k]
-    received = transmit(channel[0], channel[2], 0, command)
+    received = transmit(channel, 0, command)
 
     # 2. The slave's side, from the command received.
     x_s, R_s, J_sfr = _arm_pose(site_xpos, site_xmat, jac, ints[lo.I_SITE_S], 6, s0, ns, P,
@@ -199,7 +199,7 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
                       out[lo.O_GRAV_S : lo.O_GRAV_S + ns])  # fmt: skip
     for j in range(ns):  # plus gravity (eqs 13-14) and the coupling
         tau_s[j] = grav_s[j] + tau_s[j] + tau_coupling[j]
-    wrench = transmit(channel[1], channel[2], 1, on_command)
+    wrench = transmit(channel, 1, on_command)
 
     # 3. The master's side, from the wrench received; and the operator's hand.
     tau_law_m, _, _ = master_torque(wrench, G, fix_force, alpha, sR, R_o, J_mfr, hold,

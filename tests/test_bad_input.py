@@ -117,6 +117,15 @@ BAD = {
     "period zero substeps": (api("set_control_period", 1e-3, 0), "substeps"),
     "mode unknown": (api("set_mode", orientation="rodrigues"), "orientation"),
     "redundancy unknown": (api("set_mode", redundancy="magic"), "redundancy"),
+    "delay negative": (api("set_channel", delay=-0.01), "delay"),
+    "delay too long": (api("set_channel", delay=5.0), "delay"),
+    "delay NaN": (api("set_channel", delay=np.nan), "delay"),
+    "delay text": (api("set_channel", delay="50 ms"), "delay"),
+    "jitter negative": (api("set_channel", delay=0.05, jitter=-1e-3), "jitter"),
+    "loss above half": (api("set_channel", loss=0.9), "loss"),
+    "scheme unknown": (api("set_channel", delay=0.05, scheme="magic"), "scheme"),
+    "seed negative": (api("set_channel", seed=-1), "seed"),
+    "seed float": (api("set_channel", seed=1.5), "seed"),
     "scale negative": (api("set_mapping", scale=-2.0), "scale"),
     "offset NaN": (api("set_mapping", offset=[np.nan, 0, 0]), "offset"),
     "elbow target shape": (api("set_elbow_target", [0, 0]), "position"),
@@ -141,6 +150,8 @@ BAD = {
     ),  # fmt: skip
     "scene unknown section": (scene(b'{"colours": {}}'), "unknown section"),
     "scene NaN period": (scene(b'{"control_period": NaN}'), "control_period"),
+    "scene channel delay": (scene(b'{"channel": {"delay": 9}}'), "delay"),
+    "scene channel key": (scene(b'{"channel": {"lag": 0.1}}'), "channel"),
     # the GUI
     "gui period": (gui(lambda a: a.period, 50.0), "control_period"),
     "gui gain negative": (gui(lambda a: a.gain_inputs["K_ps"], -100.0), "K_ps"),
@@ -174,7 +185,7 @@ def snapshot(tele):
     s = tele.state
     return (s.time, s.slave.q.copy(), s.master.q.copy(), s.hand_target_position.copy(),
             tele.gains, dict(tele.walls), tele.control_period, tele.limits, tele.mapping.scale,
-            tele.orientation, tele.redundancy, tele.clutched)  # fmt: skip
+            tele.orientation, tele.redundancy, tele.clutched, tele.channel)  # fmt: skip
 
 
 def test_the_table_is_long_enough():

@@ -266,21 +266,22 @@ def test_an_edited_source_drops_the_packages_compiled_caches(tmp_path):
 
 
 def test_the_channel_sends_one_message_a_tick_however_often_the_law_is_evaluated():
-    """A delayed channel (3 slots: 2 ticks) delivers, each tick, the last message sent 2
-    ticks before, though the law is evaluated three times at each instant (as a command
-    evaluates it again); its slots move on once per tick (``advance``)."""
-    from teleop_core.channel import COMMAND_SIZE, WRENCH_SIZE, advance, transmit
+    """A channel of 2 ticks' delay delivers, each tick, the last message sent 2 ticks
+    before, though the law is evaluated three times at each instant (as a command
+    evaluates it again); before the first arrives, each side holds the first message sent
+    to it. It moves on once per tick (``advance``)."""
+    from teleop_core.channel import COMMAND_SIZE, WRENCH_SIZE, Channel, advance, transmit
 
-    to_slave, to_master = np.zeros((3, COMMAND_SIZE)), np.zeros((3, WRENCH_SIZE))
-    heads = np.zeros(2, dtype=np.int64)
+    channel = Channel(delay=2e-3, control_period=1e-3)
+    arrays = channel.arrays()
     for tick in range(8):
         for again in range(3):
-            command = transmit(to_slave, heads, 0, np.full(COMMAND_SIZE, 10.0 * tick + again))
-            wrench = transmit(to_master, heads, 1, np.full(WRENCH_SIZE, -10.0 * tick - again))
-        sent = 10.0 * (tick - 2) + 2 if tick >= 2 else 0.0  # the last of its tick's three
+            command = transmit(arrays, 0, np.full(COMMAND_SIZE, 10.0 * tick + again))
+            wrench = transmit(arrays, 1, np.full(WRENCH_SIZE, -10.0 * tick - again))
+        sent = 10.0 * (tick - 2) + 2 if tick >= 2 else 2.0  # the last of its tick's three
         assert command[0] == sent and wrench[0] == -sent
-        advance(to_slave, heads)
-    assert heads.tolist() == [8 % 3, 8 % 3]
+        advance(arrays)
+    assert channel.counters[:, 0].tolist() == [8, 8]
 
 
 def test_a_borrowed_array_is_the_same_memory_without_its_reference_count():
