@@ -10,7 +10,10 @@ same model and walls with one control period's substeps, from the loop's state a
 torques, no control. Rows (``MODES``): the defaults (Euler parameters, elbow
 redundancy) in free space and on the table; an artificial wall ahead that the command
 presses on; ``orientation="euler_angles"``; ``redundancy="null_space"``; redundancy off;
-``clutch(True)``; all but the first on the table.
+``clutch(True)``; all but the first on the table; and a channel of 10 ms each way, 1 ms
+jitter and 1% loss, in free space with the energy watchdog off (the limits on): the
+paper's coupling is not passive across a delay, and at 10 ms it falls into a limit cycle
+after about 1.2 s even there, which the watchdog stops.
 
 Between those blocks, one ``step(BLOCK)`` (200 ticks, no state read: a headless
 script's call) timed whole, per tick. A row: median and p99 us per tick of ``step()``, the
@@ -64,6 +67,8 @@ MODES = {  # name: (Teleoperator options, on the table, artificial wall, clutch)
     "null space": ({"redundancy": "null_space"}, True, False, False),
     "redundancy off": ({"redundancy": "off"}, True, False, False),
     "clutch": ({}, True, False, True),
+    "channel 10 ms": ({"channel": {"delay": 0.01, "jitter": 0.001, "loss": 0.01}}, False, False,
+                      False),
 }
 # walls around the slave that it never reaches, m from the tool: ahead, left, right
 AROUND = ([0.5, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, -0.5, 0.0])
@@ -76,6 +81,8 @@ def build(mode: str, control_period: float = 1e-3, **options) -> Teleoperator:
     walls around the slave that it never reaches."""
     kwargs, table, artificial, clutch = MODES[mode]
     tele = Teleoperator(control_period=control_period, **kwargs, **options)
+    if "channel" in kwargs:  # its limit cycle would safe-stop the loop (see the module)
+        tele.set_limits(watchdog=False)
     s = tele.state
     tool = s.slave.tool_position  # world, m
     tele.add_wall(tool + [0.0, 0.0, -0.06 if table else -0.15], [0.4, 0.4, 0.1])

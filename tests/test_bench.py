@@ -14,7 +14,8 @@ import numpy as np
 from teleop_core import Teleoperator
 
 MODES = ("default free", "default contact", "artificial wall", "euler angles", "null space",
-         "redundancy off", "clutch")  # fmt: skip
+         "redundancy off", "clutch", "channel 10 ms")  # fmt: skip
+FREE = ("default free", "channel 10 ms")  # the modes off the table
 
 
 def bench(*args: str) -> str:
@@ -31,7 +32,7 @@ def test_the_benchmark_prints_a_row_per_mode_and_the_worst_ratio_last():
         assert float(median) > 0 and float(p99) >= float(median) and float(bare) > 0
         assert float(batch) > 0 and float(ratio) > 0
         assert float(batch_ratio) > 0
-        assert (int(contacts) >= 1) == (mode != "default free")  # the slave on the table
+        assert (int(contacts) >= 1) == (mode not in FREE)  # the slave on the table
         assert (float(artificial) > 0) == (mode == "artificial wall")
     assert any(re.fullmatch(r"default contact: x\d+\.\d\d bare; median [\d.]+%, p99 [\d.]+% "
                             r"of the 1 ms control period", line) for line in lines)  # fmt: skip
@@ -49,7 +50,7 @@ def test_the_benchmark_speaks_json_and_its_scenes_are_as_described():
         assert row["ratio"] == row["median_us"] / row["bare_median_us"]
         assert row["batch_ratio"] == row["batch_us"] / row["bare_median_us"] > 0
         assert row["walls"] == 4 and row["mujoco_contacts"] == 0  # walls are the controller's
-        in_contact = name != "default free"  # the slave on the table
+        in_contact = name not in FREE  # the slave on the table
         assert (row["contacts"] >= 1 and row["contact_force_N"] > 0) == in_contact, name
         assert (row["artificial_force_N"] > 0) == (name == "artificial wall"), name
     assert r["worst_ratio"] == max(row["ratio"] for row in r["modes"].values())
