@@ -178,3 +178,23 @@ def test_a_scene_file_carries_the_channel():
     assert other.channel == settings
     with pytest.raises(ValueError, match="channel: loss"):
         parse_scene('{"channel": {"loss": 0.7}}')
+
+
+def test_the_delay_study_tells_the_direct_link_from_a_delayed_one(tmp_path, capsys):
+    """``python -m teleop_core.delay_study``, short: at 0 ms the press settles with the
+    force reflected as force_ratio times the contact and no drift; at 50 ms the paper's
+    coupling oscillates and the watchdog stops it within 0.5 s; the plot is written."""
+    import json
+
+    from teleop_core import delay_study
+
+    png = tmp_path / "study.png"
+    delay_study.main(["--delays", "0", "50", "--press", "4", "--lift", "3", "--json",
+                      "--png", str(png)])  # fmt: skip
+    direct, delayed = json.loads(capsys.readouterr().out)["rows"]
+    assert direct["settled"] and direct["watchdog_stop_s"] is None
+    assert direct["felt_over_ratio_contact"] == pytest.approx(1.0, abs=0.05)
+    assert 5.0 < direct["contact_steady_N"] < 20.0 and direct["drift_mm"] < 1.0
+    assert not delayed["settled"] and delayed["motion"] > 0.5
+    assert delayed["watchdog_reason"] == "energy watchdog" and delayed["watchdog_stop_s"] < 0.5
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
