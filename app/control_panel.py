@@ -25,11 +25,27 @@ from app.meshes import instant_glb
 from app.presets import PRESETS, preset
 from app.tab_view import TabViews
 from teleop_core import euler_parameters as ep
+from teleop_core.channel import SCHEMES
 from teleop_core.gains import Gains
 from teleop_core.scene_file import MAX_BYTES, apply_scene, parse_scene, scene_to_json
 from teleop_core.teleoperator import ORIENTATIONS, REDUNDANCIES
 
 DEFAULT_GAINS, DEFAULT_PERIOD = Gains(), 1e-3  # what Reset returns to
+SCHEME_HINT = ("What the channel's ends do about the delay. none: the paper's coupling, "
+               "messages only delayed; it is not passive across a delay, and the energy "
+               "watchdog stops it. The passivity schemes (TDPA, wave variables) are not "
+               "built yet.")  # fmt: skip
+
+
+def channel_line(figures) -> str:
+    """The Channel folder's text: what the channel did over the last second
+    (``State.channel``), or that the link is direct."""
+    if figures is None:
+        return "Direct link: each message arrives in the tick it is sent."
+    (mean_s, most_s), (mean_m, most_m) = figures.delay_to_slave, figures.delay_to_master
+    return (f"Last second: commands {mean_s * 1e3:.0f} ms old (at most {most_s * 1e3:.0f}), "
+            f"wrenches {mean_m * 1e3:.0f} ms (at most {most_m * 1e3:.0f}); lost "
+            f"{figures.loss[0] * 100:.1f}% and {figures.loss[1] * 100:.1f}%.")
 WATCHDOG_OFF = ("Nothing will safe-stop the loop when it makes energy (the energy and limit "
                 "watchdogs are off); the motors' torque and speed limits still act. For "
                 "watching an instability, such as the limit cycle at high gain. Reset turns "
@@ -98,6 +114,16 @@ class ControlPanel:
                 lambda v: self.tele.set_mode(redundancy=c.choice(v, "redundancy", REDUNDANCIES))))  # fmt: skip
             self.scale = gui.add_slider("Position scale s", 0.5, 4.0, 0.1, self.tele.mapping.scale)
             self.scale.on_update(self._input(self._set_scale))
+        with gui.add_folder("Channel (time delay)"):
+            ch = self.tele.channel
+            self.delay = gui.add_slider("One-way delay (ms)", 0.0, 2000.0, 5.0, ch["delay"] * 1e3)
+            self.jitter = gui.add_slider("Jitter (ms)", 0.0, 100.0, 1.0, ch["jitter"] * 1e3)
+            self.loss = gui.add_slider("Loss (%)", 0.0, 50.0, 1.0, ch["loss"] * 100.0)
+            self.scheme = gui.add_dropdown("Scheme", SCHEMES, initial_value=ch["scheme"],
+                                           hint=SCHEME_HINT)  # fmt: skip
+            for handle in (self.delay, self.jitter, self.loss, self.scheme):
+                handle.on_update(self._input(lambda _: self._set_channel()))
+            self.channel_line = gui.add_markdown(channel_line(None))
         with gui.add_folder("Scene file"):
             gui.add_button("Download scene (JSON)").on_click(act(self._download_scene))
             gui.add_button("Export 3-D scene (.glb)").on_click(act(self._export_glb))
@@ -173,12 +199,13 @@ class ControlPanel:
 
     def _reset(self) -> None:
         """The arms home at rest, and the defaults of what a preset changes: the gains, the
-        control period, the watchdog on (the walls stay)."""
+        control period, the direct link, the watchdog on (the walls stay)."""
         with self._loop_held(resume=True):
             self.tele.reset()
             self.tele.set_gains(**dataclasses.asdict(DEFAULT_GAINS))
             if self.tele.control_period != DEFAULT_PERIOD:
                 self.tele.set_control_period(DEFAULT_PERIOD)
+            self.tele.set_channel()
             self.tele.set_limits(watchdog=True)
             self._restart()
             self._show_in_force()
@@ -205,6 +232,14 @@ class ControlPanel:
         value = c.number(value, name, lo, hi)
         self.tele.set_gains(**{name: (0.0, 0.0, value) if name == "K_pselb" else value})
 
+    def _set_channel(self) -> None:
+        """The Channel folder's four controls, read together, as ``set_channel``."""
+        self.tele.set_channel(delay=c.number(self.delay.value, "delay_ms", 0.0, 2000.0) * 1e-3,
+                              jitter=c.number(self.jitter.value, "jitter_ms", 0.0, 100.0) * 1e-3,
+                              loss=c.number(self.loss.value, "loss_percent", 0.0, 50.0) / 100.0,
+                              scheme=c.choice(self.scheme.value, "scheme", SCHEMES),
+                              seed=self.tele.channel["seed"])  # fmt: skip
+
     def _set_scale(self, value) -> None:
         self.tele.set_mapping(scale=c.number(value, "scale"))
         self.tabs.move_outline()
@@ -223,6 +258,10 @@ class ControlPanel:
             (self.scale, float(tele.mapping.scale)),
             (self.clutch, bool(tele.clutched)),
             (self.watchdog_off, not tele.limits.watchdog),
+            (self.delay, round(tele.channel["delay"] * 1e3, 3)),
+            (self.jitter, round(tele.channel["jitter"] * 1e3, 3)),
+            (self.loss, round(tele.channel["loss"] * 100.0, 3)),
+            (self.scheme, tele.channel["scheme"]),
             (self.preset, self.preset_name),
         ], only)  # fmt: skip
 

@@ -39,6 +39,7 @@ def _base(**changes) -> dict:
         "mapping": {"scale": 2.0},
         "modes": {"orientation": "euler_parameters", "redundancy": "elbow"},
         "control_period": 0.001,
+        "channel": {"delay": 0.0, "jitter": 0.0, "loss": 0.0, "scheme": "none", "seed": 0},
         "walls": [],
     }
     scene.update(changes)
@@ -82,6 +83,12 @@ def preset(name: str, slave_tool) -> Preset:
                       note="K_ps 10000 N/m sampled at 10 ms: the energy watchdog stops it at "
                            "0.04 s. Tick Safety, Watchdog off, to watch section XI's limit "
                            "cycle (Plots: tracking error); Reset returns to the defaults.")  # fmt: skip
+    if name == "Delay 100 ms, no compensation":
+        channel = {"delay": 0.1, "jitter": 0.0, "loss": 0.0, "scheme": "none", "seed": 0}
+        return Preset(_base(walls=[floor], channel=channel), np.array([0.0, 0.0, -0.03]),
+                      note="Push into a wall with each message 100 ms late: the paper's "
+                           "coupling bounces the slave on the table, and the energy watchdog "
+                           "safe-stops it within 0.2 s (Safety says why).")  # fmt: skip
     raise ValueError(f"unknown preset {name!r}; presets: {list(PRESETS)}")
 
 
@@ -92,4 +99,5 @@ PRESETS = (
     "Singularity: Euler parameters",
     "Singularity: Euler angles",
     "Limit cycle at high gain",
+    "Delay 100 ms, no compensation",
 )

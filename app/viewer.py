@@ -33,7 +33,7 @@ import numpy as np
 import viser
 
 from app import controls as c
-from app.control_panel import ControlPanel
+from app.control_panel import ControlPanel, channel_line
 from app.plots import Plots, tracking_error
 from app.presets import PRESETS
 from app.realtime import RealTimeLoop
@@ -205,6 +205,7 @@ class TeleopApp(ControlPanel, WallsPanel):
             self._status_at = now
             self.status.content = status_box(self.status_line(s))
             self.safety.content = self.safety_line(s)
+            self.channel_line.content = channel_line(s.channel)
 
     def safety_line(self, s) -> str:
         """The safety folder's text: a safe stop and why (or that the watchdog is off), and

@@ -213,9 +213,11 @@ class Stepping:
             self._stop_energy()
 
     def _stop_energy(self) -> None:
+        lower = "the gains or the control period" if self._channel.direct else (
+            "the channel's delay (the paper's coupling is not passive across one) or the gains")
         self.stop(f"energy watchdog: the loop made {self._watchdog.excess:.3g} J it was not "
                   f"given (limit {self._watchdog.limit:.3g} J) at t = {self._plant.time:.3f} s;"
-                  " lower the gains or the control period, then resume or reset")  # fmt: skip
+                  f" lower {lower}, then resume or reset")  # fmt: skip
 
     def _stop_chatter(self) -> None:
         window, share = CHATTER

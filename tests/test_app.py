@@ -460,3 +460,35 @@ def test_export_3d_scene_downloads_a_glb_of_the_instant(running):
     finally:
         client.close()
     app._apply_preset("Free motion")
+
+
+def test_the_channel_folder_and_the_delay_preset(running):
+    """The delay preset's note holds (the energy watchdog stops the loop within 0.2 s, and
+    Safety says why and what to lower); the folder reads what the channel did; its sliders
+    set the channel together; Reset returns to the direct link."""
+    from app.control_panel import channel_line
+    from app.presets import preset
+
+    tele, _, _, app, _ = running
+    assert "0.2 s" in preset("Delay 100 ms, no compensation", np.zeros(3)).note
+    app._apply_preset("Delay 100 ms, no compensation")
+    assert tele.channel["delay"] == 0.1 and app.delay.value == 100.0
+    end = time.monotonic() + 3.0
+    while time.monotonic() < end and tele.state.safe_stop is None:
+        time.sleep(0.02)
+    s = tele.state
+    assert s.safe_stop is not None and s.time < 0.2 and "energy watchdog" in s.safe_stop  # s
+    assert "delay" in app.safety_line(s)
+    assert channel_line(s.channel).startswith("Last second: commands")
+    assert "at most 100)" in channel_line(s.channel)  # ms: the delay, exactly
+    app._reset()
+    assert tele.channel["delay"] == 0.0 and app.delay.value == 0.0
+    assert channel_line(tele.state.channel) == channel_line(None)
+    for handle, value in ((app.delay, 20.0), (app.loss, 5.0)):
+        handle._impl.value = value
+        for callback in list(handle._impl.update_cb):
+            callback(GuiEvent(client=None, client_id=None, target=handle))
+    assert tele.channel == {"delay": 0.02, "jitter": 0.0, "loss": 0.05, "scheme": "none",
+                            "seed": 0}  # fmt: skip
+    app._reset()
+    app._apply_preset("Free motion")

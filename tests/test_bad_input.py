@@ -154,6 +154,10 @@ BAD = {
     "scene channel key": (scene(b'{"channel": {"lag": 0.1}}'), "channel"),
     # the GUI
     "gui period": (gui(lambda a: a.period, 50.0), "control_period"),
+    "gui delay negative": (gui(lambda a: a.delay, -5.0), "delay_ms"),
+    "gui delay NaN": (gui(lambda a: a.delay, float("nan")), "delay_ms"),
+    "gui loss too high": (gui(lambda a: a.loss, 80.0), "loss_percent"),
+    "gui scheme unknown": (gui(lambda a: a.scheme, "magic"), "scheme"),
     "gui gain negative": (gui(lambda a: a.gain_inputs["K_ps"], -100.0), "K_ps"),
     "gui alpha zero": (gui(lambda a: a.gain_inputs["alpha"], 0.0), "alpha"),
     "gui damping NaN": (gui(lambda a: a.gain_inputs["k_damp"], float("nan")), "k_damp"),
