@@ -95,8 +95,9 @@ class Channel:
 
     @property
     def direct(self) -> bool:
-        """Whether every message arrives in the tick it is sent: the paper's link."""
-        return self.delay < 0.5 * self.control_period and self.jitter == 0.0 and self.loss == 0.0
+        """Whether every message arrives in the tick it is sent: the paper's link (the delay
+        rounds to 0 ticks, as the channel counts it)."""
+        return self.in_ticks[S_DELAY] == 0 and self.jitter == 0.0 and self.loss == 0.0
 
     def reset(self) -> None:
         """Empty the channel: each side takes the first message sent to it as held for

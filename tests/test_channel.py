@@ -36,6 +36,13 @@ def test_a_message_arrives_exactly_round_delay_over_T_ticks_later(delay, T):
     np.testing.assert_array_equal(got[:, 1], expected)
 
 
+def test_a_direct_channel_is_one_whose_delay_rounds_to_no_tick():
+    assert Channel(delay=0.5e-3).direct and Channel(delay=0.4e-3).direct  # round(0.5) = 0
+    assert not Channel(delay=0.6e-3).direct and not Channel(loss=0.01).direct
+    assert not Channel(jitter=1e-4).direct
+    np.testing.assert_array_equal(received(Channel(delay=0.5e-3), 5)[:, 0], np.arange(5))
+
+
 def test_a_lost_message_leaves_the_last_one_held():
     channel = Channel(delay=0.01, loss=0.3, seed=7)
     got = received(channel, 5000)
