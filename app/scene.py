@@ -29,6 +29,7 @@ GIZMO_REACH = 0.3  # m: the gizmo's arrows about the hand's target
 VIEWS = {"start": (-30.0, 28.0), "operator": (-35.0, 25.0), "remote": (25.0, 25.0)}
 SITES = {"operator": ("master_", "desk"), "remote": ("slave_", "pedestal")}
 GHOST = (120, 90, 230)  # the command's ghost: the artificial walls' purple, faint
+SEEN = (90, 90, 90)  # the slave's tool as the master's side knows it across a delay, grey
 
 
 def tool_mesh(model, site: int):
@@ -163,6 +164,9 @@ class Scene:
         self.command = s.add_mesh_simple("/commanded", ghost.vertices, ghost.faces, color=GHOST,
                                          opacity=0.3, position=home.commanded_position,
                                          wxyz=home.mapped_master_wxyz)  # fmt: skip
+        # across a delayed channel: the slave's tool as the master's side knows it
+        self.seen = s.add_mesh_simple("/slave_as_seen", ghost.vertices, ghost.faces, color=SEEN,
+                                      opacity=0.35, visible=False)  # fmt: skip
         # both sites, framed left of the control panel of a 1400 x 850 window (the start
         # view of every tab; its Camera buttons frame for its own size: ``view``)
         position, look_at = self.camera("start", 1400, 850, np.radians(75.0))
@@ -258,6 +262,9 @@ class Scene:
             self.spring.points = np.array([[handle, s.hand_target_position]], dtype=np.float32)
             self.command.position = s.commanded_position
             self.command.wxyz = s.mapped_master_wxyz
+            self.seen.visible = s.channel is not None
+            if s.channel is not None:
+                self.seen.position, self.seen.wxyz = s.slave_as_seen_position, s.slave_as_seen_wxyz
             for other in others:
                 other.draw(s)
 

@@ -37,13 +37,15 @@ import numpy as np
 
 from teleop_core.compiled import jit
 
-__all__ = ["COMMAND_SIZE", "DELAY_MAX", "JITTER_MAX", "LOSS_MAX", "SCHEMES", "WRENCH_SIZE",
+__all__ = ["COMMAND_SIZE", "DELAY_MAX", "JITTER_MAX", "LOSS_MAX", "SCHEMES", "W_Q", "W_X", "WRENCH_SIZE",
            "Channel", "ChannelFigures", "advance", "transmit"]  # fmt: skip
 
 # A command: x_c (3) m, q_c (4) wxyz, v_c (3) m/s, w_c (3) rad/s, hold (1); slave base frame
 C_X, C_Q, C_V, C_W, C_HOLD = 0, 3, 7, 10, 13
 COMMAND_SIZE = 14
-WRENCH_SIZE = 6  # [F_pos (N); W^T F_rot (N m)] on the command, slave base frame
+# A wrench: [F_pos (N); W^T F_rot (N m)] on the command, then the slave's tool as it was
+# (m; wxyz: what the master's side knows of it, drawn as its ghost), slave base frame
+W_X, W_Q, WRENCH_SIZE = 6, 9, 13
 
 DELAY_MAX, JITTER_MAX, LOSS_MAX = 2.0, 0.5, 0.5  # s, s, probability
 SCHEMES = ("none",)  # what the channel's ports do about the delay (issue 14: tdpa, wave)

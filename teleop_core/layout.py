@@ -41,24 +41,27 @@ def _consecutive(*sizes: int) -> tuple[int, ...]:
 # tool's twist [v; w] (its base frame) and the mapped one's, the mapped tool's rotation
 # (3, 3), the artificial walls' G (3, 3) and force on the command (N), the coupling's
 # wrench F and the slave's coupling torque, the coupling's wrench on the command (the
-# message back, ``channel.WRENCH_SIZE``), the command (``channel.COMMAND_SIZE``).
+# message back, ``channel.WRENCH_SIZE``), the command (``channel.COMMAND_SIZE``); the
+# slave's tool as the wrench received says it was (m; wxyz).
 (O_TAU_M, O_TAU_S, O_TAU_H, O_TAU_ENV, O_E, O_EDOT, O_FH, O_EH, O_REFL, O_ART, O_XMAP,
  O_QMAP, O_EELB, O_QDM, O_QDS, O_XCMD, O_GRAV_M, O_GRAV_S, O_FLAGS, O_PORT, O_LAW, O_Q,
  O_TAU_NS, O_HAND_HELD, O_FIX_ENERGY, O_FIX_COUNT, O_CONTACTS, O_XM, O_QM, O_XS, O_QS,
  O_XELB, O_V, O_TWIST_M, O_TWIST, O_RMAP, O_G, O_FIX_F, O_F, O_TAU_C, O_WRENCH, O_COMMAND,
- O_SIZE) = _consecutive(
+ O_XSEEN, O_QSEEN, O_SIZE) = _consecutive(
     _A, _A, _A, _A, 6, 6, 6, 6, 6, 6, 3, 4, 3, _A, _A, 3, _A, _A, 1, 1, _B, _B, _A, 1, 1, 1,
-    1, 3, 4, 3, 4, 3, 4, 6, 6, 9, 9, 3, 6, _A, WRENCH_SIZE, COMMAND_SIZE)  # fmt: skip
+    1, 3, 4, 3, 4, 3, 4, 6, 6, 9, 9, 3, 6, _A, WRENCH_SIZE, COMMAND_SIZE, 3, 4)  # fmt: skip
 
 # A snapshot's numbers (``teleop_core.state``), after its copy of the tick's output: each
 # arm's tool (m; wxyz), the slave's elbow, the mapped master's pose, the command's point,
 # the elbow's error (m), and the hand's, the reflected and the artificial walls' wrenches
 # (N; N m), all in the world frame (``world.in_world``); the hand's target (m; wxyz), in
-# the world frame already; the arms' kinetic energies (J, ``world.kinetic``). Then, per
+# the world frame already; the arms' kinetic energies (J, ``world.kinetic``); the slave's
+# tool as the master's side knows it (m; wxyz). Then, per
 # contact, its point, force, depth, wall row and shape row; and per artificial wall the
 # command is in, its row, the surface point and its force (world: ``world.numbers``).
 W_XM, W_QM, W_XS, W_QS, W_XELB, W_XMAP, W_QMAP, W_XCMD = 0, 3, 7, 10, 14, 17, 20, 24
-W_EELB, W_FH, W_REFL, W_ART, W_XDES, W_QDES, W_KINETIC, W_SIZE = 27, 30, 36, 42, 48, 51, 55, 57
+W_EELB, W_FH, W_REFL, W_ART, W_XDES, W_QDES, W_KINETIC, W_XSEEN, W_QSEEN, W_SIZE = (
+    27, 30, 36, 42, 48, 51, 55, 57, 60, 64)  # fmt: skip
 C_POINT, C_FORCE, C_DEPTH, C_WALL, C_SHAPE, C_SIZE = 0, 3, 6, 7, 8, 9  # per contact
 A_ROW, A_POINT, A_FORCE, A_SIZE = 0, 1, 4, 7  # per artificial wall the command is in
 

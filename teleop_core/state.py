@@ -135,6 +135,9 @@ class State:
     mapped_master_wxyz = _view(W + lo.W_QMAP, 4)
     # (3,) m, world: the mapped master moved out of artificial walls
     commanded_position = _view(W + lo.W_XCMD, 3)
+    # (3,) m, world; (4,) wxyz: the slave's tool as the master's side knows it, a delay ago
+    slave_as_seen_position = _view(W + lo.W_XSEEN, 3)
+    slave_as_seen_wxyz = _view(W + lo.W_QSEEN, 4)
     hand_target_position = _view(W + lo.W_XDES, 3)  # (3,) m, world: x_des
     hand_target_wxyz = _view(W + lo.W_QDES, 4)  # (4,)
     hand_wrench = _view(W + lo.W_FH, 6)  # (6,) what the hand applies to the master, at its tool

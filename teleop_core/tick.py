@@ -26,7 +26,18 @@ from __future__ import annotations
 import numpy as np
 
 from teleop_core import layout as lo
-from teleop_core.channel import C_HOLD, C_Q, C_V, C_W, C_X, COMMAND_SIZE, transmit
+from teleop_core.channel import (
+    C_HOLD,
+    C_Q,
+    C_V,
+    C_W,
+    C_X,
+    COMMAND_SIZE,
+    W_Q,
+    W_X,
+    WRENCH_SIZE,
+    transmit,
+)
 from teleop_core.compiled import jit, mtv, mv
 from teleop_core.contact import environment
 from teleop_core.controller import (
@@ -199,7 +210,11 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
                       out[lo.O_GRAV_S : lo.O_GRAV_S + ns])  # fmt: skip
     for j in range(ns):  # plus gravity (eqs 13-14) and the coupling
         tau_s[j] = grav_s[j] + tau_s[j] + tau_coupling[j]
-    wrench = transmit(channel, 1, on_command)
+    message = out[lo.O_WRENCH : lo.O_WRENCH + WRENCH_SIZE]  # on_command, and the tool
+    message[W_X : W_X + 3], message[W_Q : W_Q + 4] = x_s, q_s
+    wrench = transmit(channel, 1, message)
+    out[lo.O_XSEEN : lo.O_XSEEN + 3] = wrench[W_X : W_X + 3]  # the slave as the master's
+    out[lo.O_QSEEN : lo.O_QSEEN + 4] = wrench[W_Q : W_Q + 4]  # side knows it, delayed
 
     # 3. The master's side, from the wrench received; and the operator's hand.
     tau_law_m, _, _ = master_torque(wrench, G, fix_force, alpha, sR, R_o, J_mfr, hold,

@@ -60,6 +60,8 @@ def in_world(P, snap):
     _vector(P, s[0], s[1], o, lo.O_XMAP, w, lo.W_XMAP, s[2])
     _orientation(P, s[0], s[1], o, lo.O_QMAP, w, lo.W_QMAP)
     _vector(P, s[0], s[1], o, lo.O_XCMD, w, lo.W_XCMD, s[2])
+    _vector(P, s[0], s[1], o, lo.O_XSEEN, w, lo.W_XSEEN, s[2])
+    _orientation(P, s[0], s[1], o, lo.O_QSEEN, w, lo.W_QSEEN)
     _vector(P, s[0], s[1], o, lo.O_EELB, w, lo.W_EELB, -1)
     for at, to in ((lo.O_FH, lo.W_FH), (lo.O_REFL, lo.W_REFL), (lo.O_ART, lo.W_ART)):
         _vector(P, m[0], m[1], o, at, w, to, -1)  # the wrenches on the master's tool

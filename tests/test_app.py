@@ -464,8 +464,9 @@ def test_export_3d_scene_downloads_a_glb_of_the_instant(running):
 
 def test_the_channel_folder_and_the_delay_preset(running):
     """The delay preset's note holds (the energy watchdog stops the loop within 0.2 s, and
-    Safety says why and what to lower); the folder reads what the channel did; its sliders
-    set the channel together; Reset returns to the direct link."""
+    Safety says why and what to lower); the folder reads what the channel did; the slave's
+    tool as the master's side knows it is drawn; the sliders set the channel together;
+    Reset returns to the direct link."""
     from app.control_panel import channel_line
     from app.presets import preset
 
@@ -481,8 +482,14 @@ def test_the_channel_folder_and_the_delay_preset(running):
     assert "delay" in app.safety_line(s)
     assert channel_line(s.channel).startswith("Last second: commands")
     assert "at most 100)" in channel_line(s.channel)  # ms: the delay, exactly
+    time.sleep(0.2)  # a frame or two: the slave as the master's side knows it, drawn
+    assert app.scene.seen.visible
+    latest = tele.latest()[0]  # (the arms settle as the safe stop holds them)
+    np.testing.assert_allclose(app.scene.seen.position, latest.slave_as_seen_position, atol=5e-3)
     app._reset()
     assert tele.channel["delay"] == 0.0 and app.delay.value == 0.0
+    time.sleep(0.2)
+    assert not app.scene.seen.visible
     assert channel_line(tele.state.channel) == channel_line(None)
     for handle, value in ((app.delay, 20.0), (app.loss, 5.0)):
         handle._impl.value = value

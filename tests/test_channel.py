@@ -205,3 +205,23 @@ def test_the_delay_study_tells_the_direct_link_from_a_delayed_one(tmp_path, caps
     assert not delayed["settled"] and delayed["motion"] > 0.5
     assert delayed["watchdog_reason"] == "energy watchdog" and delayed["watchdog_stop_s"] < 0.5
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_master_side_knows_the_slave_as_it_was_a_delay_ago():
+    """The wrench carries the slave's tool back: across 30 ms, what the master's side holds
+    of it is, bit for bit, where the tool was 30 ticks before; directly, where it is."""
+    D = 30
+    tele = Teleoperator(channel={"delay": D * 1e-3})
+    s = tele.state
+    tele.set_hand_target(s.hand_target_position + [0.0, 0.05, 0.0], s.hand_target_wxyz)
+    tool, seen = [], []
+    for _ in range(4 * D):
+        s = tele.state
+        tool.append(np.concatenate((s.slave.tool_position, s.slave.tool_wxyz)))
+        seen.append(np.concatenate((s.slave_as_seen_position, s.slave_as_seen_wxyz)))
+        tele.step(1)
+    tool, seen = np.array(tool), np.array(seen)
+    np.testing.assert_allclose(seen[D:], tool[:-D], atol=1e-12)
+    assert np.abs(tool[-1] - tool[0]).max() > 1e-3  # and the tool moved meanwhile
+    direct = Teleoperator().state
+    np.testing.assert_allclose(direct.slave_as_seen_position, direct.slave.tool_position, atol=1e-12)
