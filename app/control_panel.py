@@ -1,5 +1,7 @@
-"""The Control tab: the Run, View, Safety, Presets, Gains, Loop and modes and Scene file
-folders, the hand's gizmo, and the Teleoperator commands behind them.
+"""The Control tab: the Run, View, Safety, Gains and Loop and modes folders, the hand's
+gizmo, and the Teleoperator commands behind them; the tab's Presets, Channel and Scene
+file folders are ``SceneFiles``' (``app.scene_files``) and ``ChannelPanel``'s
+(``app.channel_panel``), built here in their places.
 
 A mixin of ``TeleopApp``, as ``WallsPanel`` is (it uses the app's ``tele``, ``server``,
 ``loop``, ``scene``, ``_home``, ``_script``, ``preset_name`` and its callbacks
@@ -13,39 +15,18 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import json
 import time
 
 import numpy as np
-from viser._gui_handles import UploadedFile
 
 from app import controls as c
 from app.controls import GAIN_SLIDERS
-from app.meshes import instant_glb
-from app.presets import PRESETS, preset
 from app.tab_view import TabViews
 from teleop_core import euler_parameters as ep
-from teleop_core.channel import SCHEMES
 from teleop_core.gains import Gains
-from teleop_core.scene_file import MAX_BYTES, apply_scene, parse_scene, scene_to_json
 from teleop_core.teleoperator import ORIENTATIONS, REDUNDANCIES
 
 DEFAULT_GAINS, DEFAULT_PERIOD = Gains(), 1e-3  # what Reset returns to
-SCHEME_HINT = ("What the channel's ends do about the delay. none: the paper's coupling, "
-               "messages only delayed; it is not passive across a delay, and the energy "
-               "watchdog stops it. The passivity schemes (TDPA, wave variables) are not "
-               "built yet.")  # fmt: skip
-
-
-def channel_line(figures) -> str:
-    """The Channel folder's text: what the channel did over the last second
-    (``State.channel``), or that the link is direct."""
-    if figures is None:
-        return "Direct link: each message arrives in the tick it is sent."
-    (mean_s, most_s), (mean_m, most_m) = figures.delay_to_slave, figures.delay_to_master
-    return (f"Last second: commands {mean_s * 1e3:.0f} ms old (at most {most_s * 1e3:.0f}), "
-            f"wrenches {mean_m * 1e3:.0f} ms (at most {most_m * 1e3:.0f}); lost "
-            f"{figures.loss[0] * 100:.1f}% and {figures.loss[1] * 100:.1f}%.")
 WATCHDOG_OFF = ("Nothing will safe-stop the loop when it makes energy (the energy and limit "
                 "watchdogs are off); the motors' torque and speed limits still act. For "
                 "watching an instability, such as the limit cycle at high gain. Reset turns "
@@ -87,14 +68,7 @@ class ControlPanel:
             self.watchdog_off = gui.add_checkbox("Watchdog off (demonstration)", False,
                                                  hint=WATCHDOG_OFF)  # fmt: skip
             self.watchdog_off.on_update(self._input(self._set_watchdog_off))
-        with gui.add_folder("Presets"):
-            self.preset = gui.add_dropdown("Preset", PRESETS, initial_value=PRESETS[0])
-            self.preset.on_update(self._input(
-                lambda v: setattr(self, "preset_name", c.choice(v, "preset", PRESETS))))  # fmt: skip
-            gui.add_button("Apply preset").on_click(
-                act(lambda _: self._apply_preset(self.preset_name))
-            )
-            self.preset_note = gui.add_markdown("")
+        self._build_presets_folder(gui, act)
         with gui.add_folder("Gains"):
             g = self.tele.gains
             self.gain_inputs = {}
@@ -114,22 +88,8 @@ class ControlPanel:
                 lambda v: self.tele.set_mode(redundancy=c.choice(v, "redundancy", REDUNDANCIES))))  # fmt: skip
             self.scale = gui.add_slider("Position scale s", 0.5, 4.0, 0.1, self.tele.mapping.scale)
             self.scale.on_update(self._input(self._set_scale))
-        with gui.add_folder("Channel (time delay)"):
-            ch = self.tele.channel
-            self.delay = gui.add_slider("One-way delay (ms)", 0.0, 2000.0, 5.0, ch["delay"] * 1e3)
-            self.jitter = gui.add_slider("Jitter (ms)", 0.0, 100.0, 1.0, ch["jitter"] * 1e3)
-            self.loss = gui.add_slider("Loss (%)", 0.0, 50.0, 1.0, ch["loss"] * 100.0)
-            self.scheme = gui.add_dropdown("Scheme", SCHEMES, initial_value=ch["scheme"],
-                                           hint=SCHEME_HINT)  # fmt: skip
-            for handle in (self.delay, self.jitter, self.loss, self.scheme):
-                handle.on_update(self._input(lambda _: self._set_channel()))
-            self.channel_line = gui.add_markdown(channel_line(None))
-        with gui.add_folder("Scene file"):
-            gui.add_button("Download scene (JSON)").on_click(act(self._download_scene))
-            gui.add_button("Export 3-D scene (.glb)").on_click(act(self._export_glb))
-            self.upload = gui.add_upload_button("Load scene (JSON)", mime_type="application/json")
-            self.upload.on_upload(act(self._load_scene_upload))
-
+        self._build_channel_folder(gui)
+        self._build_scene_file_folder(gui, act)
     # ------------------------------------------------------------- the hand target
     def _on_gizmo(self, event) -> None:
         self._script = None
@@ -232,14 +192,6 @@ class ControlPanel:
         value = c.number(value, name, lo, hi)
         self.tele.set_gains(**{name: (0.0, 0.0, value) if name == "K_pselb" else value})
 
-    def _set_channel(self) -> None:
-        """The Channel folder's four controls, read together, as ``set_channel``."""
-        self.tele.set_channel(delay=c.number(self.delay.value, "delay_ms", 0.0, 2000.0) * 1e-3,
-                              jitter=c.number(self.jitter.value, "jitter_ms", 0.0, 100.0) * 1e-3,
-                              loss=c.number(self.loss.value, "loss_percent", 0.0, 50.0) / 100.0,
-                              scheme=c.choice(self.scheme.value, "scheme", SCHEMES),
-                              seed=self.tele.channel["seed"])  # fmt: skip
-
     def _set_scale(self, value) -> None:
         self.tele.set_mapping(scale=c.number(value, "scale"))
         self.tabs.move_outline()
@@ -258,11 +210,8 @@ class ControlPanel:
             (self.scale, float(tele.mapping.scale)),
             (self.clutch, bool(tele.clutched)),
             (self.watchdog_off, not tele.limits.watchdog),
-            (self.delay, round(tele.channel["delay"] * 1e3, 3)),
-            (self.jitter, round(tele.channel["jitter"] * 1e3, 3)),
-            (self.loss, round(tele.channel["loss"] * 100.0, 3)),
-            (self.scheme, tele.channel["scheme"]),
             (self.preset, self.preset_name),
+            *self._channel_in_force(),
         ], only)  # fmt: skip
 
     def _sync_controls(self) -> None:
@@ -270,71 +219,5 @@ class ControlPanel:
         self._show_in_force()
         self.tabs.move_outline()
         self._sync_walls()
-
-    # ----------------------------------------------------- presets and scene files
-    def _apply_scene(self, scene) -> None:
-        """``apply_scene``, all or nothing: if it fails part-way, the scene before is restored."""
-        before = scene_to_json(self.tele)
-        try:
-            apply_scene(self.tele, scene)
-        except Exception:
-            if scene_to_json(self.tele) != before:
-                apply_scene(self.tele, parse_scene(before, max_walls=self.tele.plant.max_walls))
-            raise
-        finally:
-            self._sync_controls()
-
-    def _apply_preset(self, name: str, event=None) -> None:
-        p = preset(name, self._home.slave.tool_position)
-        scene = parse_scene(json.dumps(p.scene))
-        home = self._home
-        start_wxyz = home.hand_target_wxyz
-        with self._loop_held(resume=True):
-            self.tele.reset()
-            self._apply_scene(scene)
-            self._restart()
-            self.set_hand_target(home.hand_target_position + p.target, start_wxyz)
-        if p.sweep > 0:
-            self._script = (time.perf_counter(), home.hand_target_position + p.target, start_wxyz,
-                            p.pitch, p.sweep)  # fmt: skip
-        self.preset_note.content = p.note
-
-    def _download_scene(self, event) -> None:
-        content = scene_to_json(self.tele).encode()
-        target = event.client if event.client is not None else self.server
-        target.send_file_download("teleop_scene.json", content, save_immediately=True)
-
-    def _export_glb(self, event) -> None:
-        """This instant as a glTF binary (``app.meshes.instant_glb``), its arrows as the tab
-        that asked draws them."""
-        client = event.client
-        view = self.tabs[client.client_id] if client is not None else None
-        content = instant_glb(self.tele, view.drawn if view is not None else {})
-        (client or self.server).send_file_download("teleop_instant.glb", content,
-                                                   save_immediately=True)  # fmt: skip
-
-    def _load_scene_upload(self, event) -> None:
-        uploaded = event.target.value
-        if not isinstance(uploaded, UploadedFile) or not isinstance(uploaded.content, bytes):
-            raise ValueError("the upload is not a file")
-        self.load_scene_bytes(uploaded.content, event)
-
-    def load_scene_bytes(self, content: bytes, event=None) -> bool:
-        """Parse and apply a scene file; a bad one is refused with a message, changing nothing."""
-        if len(content) > MAX_BYTES:
-            self._notify(
-                event, "Scene not loaded", f"file of {len(content)} bytes is over the limit"
-            )
-            return False
-        try:
-            scene = parse_scene(content, max_walls=self.tele.plant.max_walls)
-            with self._loop_held(resume=False):
-                self._apply_scene(scene)
-        except Exception as err:  # noqa: BLE001 - any failure leaves the scene as it was
-            self._refused(event, "Scene not loaded", err)
-            return False
-        self._notify(event, "Scene loaded", f"{len(scene.walls or ())} walls", error=False)
-        return True
-
 
 __all__ = ["ControlPanel"]

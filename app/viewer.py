@@ -8,7 +8,9 @@ A thin view over ``teleop_core.Teleoperator``; no control law lives here. Data f
 latest snapshot and the bodies' poses once, and ``Scene.draw`` moves every viser node
 from them inside one ``server.atomic()``. What each part shows is in its own module:
 ``app.scene`` (the arms, the hand's gizmo, ghost and spring, the command, the master's
-reach), ``app.control_panel`` (the Control tab and its commands), ``app.walls_panel``
+reach), ``app.control_panel`` (the Control tab and its commands; its Presets and Scene
+file folders are ``app.scene_files``', its Channel folder ``app.channel_panel``'s),
+``app.walls_panel``
 (the Walls tab), ``app.plots`` (the Plots tab and the stability map) and
 ``app.tab_view`` (what each browser tab draws its own way).
 
@@ -33,11 +35,13 @@ import numpy as np
 import viser
 
 from app import controls as c
-from app.control_panel import ControlPanel, channel_line
+from app.channel_panel import ChannelPanel, channel_line
+from app.control_panel import ControlPanel
 from app.plots import Plots, tracking_error
 from app.presets import PRESETS
 from app.realtime import RealTimeLoop
 from app.scene import Scene
+from app.scene_files import SceneFiles
 from app.walls_panel import WallsPanel
 
 log = logging.getLogger(__name__)
@@ -61,7 +65,7 @@ KMC 9100-MC and the CESARm are not public; see `assets/README.md`.
 """
 
 
-class TeleopApp(ControlPanel, WallsPanel):
+class TeleopApp(ControlPanel, ChannelPanel, SceneFiles, WallsPanel):
     """The viser scene and GUI over one ``Teleoperator`` and its real-time loop."""
 
     def __init__(self, tele, server: viser.ViserServer, loop: RealTimeLoop):

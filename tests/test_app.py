@@ -467,7 +467,7 @@ def test_the_channel_folder_and_the_delay_preset(running):
     Safety says why and what to lower); the folder reads what the channel did; the slave's
     tool as the master's side knows it is drawn; the sliders set the channel together;
     Reset returns to the direct link."""
-    from app.control_panel import channel_line
+    from app.channel_panel import channel_line
     from app.presets import preset
 
     tele, _, _, app, _ = running
