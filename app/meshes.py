@@ -10,6 +10,8 @@ import mujoco
 import numpy as np
 import trimesh
 
+from teleop_core.euler_parameters import to_matrix
+
 VISUAL = (0, 2)  # the geom groups drawn: the furniture and the arms (3: collision shapes)
 ARROW_RADIUS = (0.006, 0.016, 0.035)  # m: shaft radius, head radius, head length (the app's)
 
@@ -17,11 +19,8 @@ ARROW_RADIUS = (0.006, 0.016, 0.035)  # m: shaft radius, head radius, head lengt
 def pose(position, wxyz=None, matrix=None) -> np.ndarray:
     """A 4 x 4 transform from a position and Euler parameters (or a rotation matrix)."""
     T = np.eye(4)
-    if matrix is None:
-        R = np.empty(9)
-        mujoco.mju_quat2Mat(R, np.asarray(wxyz, dtype=float))
-        matrix = R.reshape(3, 3)
-    T[:3, :3], T[:3, 3] = np.reshape(matrix, (3, 3)), position
+    T[:3, :3] = to_matrix(wxyz) if matrix is None else np.reshape(matrix, (3, 3))
+    T[:3, 3] = position
     return T
 
 

@@ -15,6 +15,8 @@ import numpy as np
 import viser
 from mjviser import ViserMujocoScene
 
+from app.meshes import body_mesh, pose
+
 MASTER_REACH = (0.12, 0.60)  # m from the master's shoulder: where the gizmo may go
 PANEL_PX = 400  # CSS px at the canvas's right that viser's control panel covers (384 + margin)
 # A browser reports its canvas in drawing pixels, which its adaptive resolution (0.75 to 1
@@ -30,25 +32,20 @@ VIEWS = {"start": (-30.0, 28.0), "operator": (-35.0, 25.0), "remote": (25.0, 25.
 SITES = {"operator": ("master_", "desk"), "remote": ("slave_", "pedestal")}
 GHOST = (120, 90, 230)  # the command's ghost: the artificial walls' purple, faint
 SEEN = (90, 90, 90)  # the slave's tool as the master's side knows it across a delay, grey
+CORNERS = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T  # a box's, in half sizes
 
 
 def tool_mesh(model, site: int):
     """The drawn geoms of the body that carries ``site`` as one trimesh, in the site's
     frame: the tool as its arm draws it."""
-    from app.meshes import body_mesh, pose
-
     to_site = np.linalg.inv(pose(model.site_pos[site], model.site_quat[site]))
     return body_mesh(model, model.site_bodyid[site], to_site)
 
-
-CORNERS = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T  # a box's, in half sizes
 
 
 def geom_corners(model, g: int, xpos, xmat) -> np.ndarray:
     """The corners (8, 3) of geom ``g``'s bounding box in the world, its body at ``xpos``
     (3,) turned by ``xmat`` (9,) (any geom: a mesh's frame is MuJoCo's, at its centroid)."""
-    from app.meshes import pose
-
     T = pose(xpos, matrix=xmat) @ pose(model.geom_pos[g], model.geom_quat[g])
     aabb = model.geom_aabb[g]  # centre, half sizes, in the geom's frame
     return (aabb[:3] + CORNERS * aabb[3:]) @ T[:3, :3].T + T[:3, 3]
@@ -262,13 +259,14 @@ class Scene:
             self.spring.points = np.array([[handle, s.hand_target_position]], dtype=np.float32)
             self.command.position = s.commanded_position
             self.command.wxyz = s.mapped_master_wxyz
-            self.seen.visible = s.channel is not None
-            if s.channel is not None:
+            delayed = s.channel is not None
+            if self.seen.visible != delayed:
+                self.seen.visible = delayed
+            if delayed:
                 self.seen.position, self.seen.wxyz = s.slave_as_seen_position, s.slave_as_seen_wxyz
             for other in others:
                 other.draw(s)
 
 
 __all__ = ["MASTER_REACH", "PANEL_PX", "SITES", "VIEWS", "Scene", "framed", "furniture_box",
-           "geom_corners", "site_corners",
-           "tool_mesh"]
+           "geom_corners", "site_corners", "tool_mesh"]

@@ -12,8 +12,9 @@ redundancy) in free space and on the table; an artificial wall ahead that the co
 presses on; ``orientation="euler_angles"``; ``redundancy="null_space"``; redundancy off;
 ``clutch(True)``; all but the first on the table; and a channel of 10 ms each way, 1 ms
 jitter and 1% loss, in free space with the energy watchdog off (the limits on): the
-paper's coupling is not passive across a delay, and at 10 ms it falls into a limit cycle
-after about 1.2 s even there, which the watchdog stops.
+paper's coupling is not passive across a delay, and at 10 ms it makes energy even there:
+with the watchdog turned on after the 1 s settle, the scene safe-stopped at t = 1.22 s
+(this machine, MuJoCo 4.1.0).
 
 Between those blocks, one ``step(BLOCK)`` (200 ticks, no state read: a headless
 script's call) timed whole, per tick. A row: median and p99 us per tick of ``step()``, the
@@ -59,16 +60,17 @@ BLOCK = 200  # ticks per interleaved block of one mode's loop, then of its bare 
 CHECK_EVERY, CHECK_CALLS = 3, 100  # ``--check``: blocks between its rounds; calls a mean
 RESYNC = 100  # bare steps between two copies of the loop's state (held torques drift)
 DEFAULT = "default contact"
-MODES = {  # name: (Teleoperator options, on the table, artificial wall, clutch)
-    "default free": ({}, False, False, False),
-    "default contact": ({}, True, False, False),
-    "artificial wall": ({}, True, True, False),
-    "euler angles": ({"orientation": "euler_angles"}, True, False, False),
-    "null space": ({"redundancy": "null_space"}, True, False, False),
-    "redundancy off": ({"redundancy": "off"}, True, False, False),
-    "clutch": ({}, True, False, True),
+# name: (Teleoperator options, on the table, artificial wall, clutch, energy watchdog on)
+MODES = {
+    "default free": ({}, False, False, False, True),
+    "default contact": ({}, True, False, False, True),
+    "artificial wall": ({}, True, True, False, True),
+    "euler angles": ({"orientation": "euler_angles"}, True, False, False, True),
+    "null space": ({"redundancy": "null_space"}, True, False, False, True),
+    "redundancy off": ({"redundancy": "off"}, True, False, False, True),
+    "clutch": ({}, True, False, True, True),
     "channel 10 ms": ({"channel": {"delay": 0.01, "jitter": 0.001, "loss": 0.01}}, False, False,
-                      False),
+                      False, False),  # its limit cycle would safe-stop the loop (the module)
 }
 # walls around the slave that it never reaches, m from the tool: ahead, left, right
 AROUND = ([0.5, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, -0.5, 0.0])
@@ -79,9 +81,9 @@ def build(mode: str, control_period: float = 1e-3, **options) -> Teleoperator:
     hand presses the slave onto (10 cm under, untouched, in free space), an artificial
     wall 5 cm ahead of the tool that the command presses on (artificial wall only), and
     walls around the slave that it never reaches."""
-    kwargs, table, artificial, clutch = MODES[mode]
+    kwargs, table, artificial, clutch, watchdog = MODES[mode]
     tele = Teleoperator(control_period=control_period, **kwargs, **options)
-    if "channel" in kwargs:  # its limit cycle would safe-stop the loop (see the module)
+    if not watchdog:
         tele.set_limits(watchdog=False)
     s = tele.state
     tool = s.slave.tool_position  # world, m

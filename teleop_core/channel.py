@@ -60,7 +60,6 @@ S_DELAY, S_JITTER, S_LOSS = 0, 1, 2  # the settings, in ticks (and the probabili
 class ChannelFigures(NamedTuple):
     """What the channel did over the last second (or since it started, if less)."""
 
-    delay: tuple[float, float]  # s: the set one-way delay; the mean age of the message held
     delay_to_slave: tuple[float, float]  # s: mean and largest age of the command the slave held
     delay_to_master: tuple[float, float]  # s: the same of the wrench the master held
     loss: tuple[float, float]  # the share of messages lost: to the slave, to the master
@@ -122,8 +121,8 @@ class Channel:
         T = self.control_period
         n = max(1, min(int(self.counters[0, N_NOW]), self.ages.shape[1]))
         mean_s, most_s, mean_m, most_m, lost_s, lost_m = record_figures(self.ages, self.lost, n)
-        return ChannelFigures((self.delay, 0.5 * T * (mean_s + mean_m)), (T * mean_s, T * most_s),
-                              (T * mean_m, T * most_m), (lost_s, lost_m))  # fmt: skip
+        return ChannelFigures((T * mean_s, T * most_s), (T * mean_m, T * most_m),
+                              (lost_s, lost_m))  # fmt: skip
 
 
 @jit

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-__all__ = ["CONTROL_PERIOD_RANGE", "ORIENTATIONS", "REDUNDANCIES", "channel_settings", "choice",
+__all__ = ["CONTROL_PERIOD_RANGE", "ORIENTATIONS", "REDUNDANCIES", "channel_mapping", "channel_settings", "choice",
            "finite_vector", "timing"]  # fmt: skip
 
 CONTROL_PERIOD_RANGE = (0.2e-3, 20e-3)  # s
@@ -57,6 +57,18 @@ def _seconds(value, name: str, high: float) -> float:
     if not math.isfinite(value) or not 0.0 <= value <= high:
         raise ValueError(f"{name} must be in [0, {high:g}], got {value!r}")
     return float(value)
+
+
+def channel_mapping(value) -> dict:
+    """A channel's settings given as a mapping (the ``channel`` option of ``Teleoperator``,
+    a scene file's ``"channel"``): None for the direct link, or a dict with keys among
+    ``channel_settings``' arguments, checked by it."""
+    if value is None:
+        return channel_settings()
+    names = ("delay", "jitter", "loss", "scheme", "seed")
+    if not isinstance(value, dict) or set(value) - set(names):
+        raise ValueError(f"channel must be a dict with keys among {list(names)}, got {value!r:.80}")
+    return channel_settings(**value)
 
 
 def channel_settings(delay=0.0, jitter=0.0, loss=0.0, scheme="none", seed=0) -> dict:

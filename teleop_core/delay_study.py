@@ -15,8 +15,8 @@ stops the loop. A row:
   contact force, both steady (1.0: the paper's transparency);
 - ``drift``: the mapped master's distance from the slave's tool over the last second of
   the lift, mm;
-- the energy the passivity controllers took out (J; 0 for ``"none"``);
-- ``watchdog``: when the watchdog stopped the loop in the second run, or ``-``.
+- ``watchdog``: when the watchdog stopped the loop in the second run (to the 10 ms
+  sample), or ``-``.
 
 ``--png FILE`` draws the contact force against time for each delay and scheme
 (matplotlib, the ``study`` extra); ``--json`` prints the rows. The figures are of this
@@ -66,9 +66,8 @@ def run(delay: float, scheme: str, watchdog: bool, press: float, lift: float) ->
                      float(np.linalg.norm(s.mapped_master_position - s.slave.tool_position))))  # fmt: skip
         if s.safe_stop is not None:
             break
-    dissipated = 0.0  # the passivity controllers' (``"none"`` has none: issue 14's TDPA next)
     return {"samples": np.array(rows), "safe_stop": tele.state.safe_stop,
-            "force_ratio": tele.gains.alpha * tele.mapping.scale, "dissipated": dissipated}  # fmt: skip
+            "force_ratio": tele.force_ratio}
 
 
 def row(delay_ms: float, scheme: str, press: float, lift: float) -> dict:
@@ -87,7 +86,6 @@ def row(delay_ms: float, scheme: str, press: float, lift: float) -> dict:
         "motion": motion, "settled": motion < SETTLED,
         "contact_peak_N": float(contact[t <= press].max()), "contact_steady_N": contact_steady,
         "felt_over_ratio_contact": felt_ratio, "drift_mm": 1e3 * float(gap[last].mean()),
-        "dissipated_J": free["dissipated"],
         "watchdog_stop_s": float(watched["samples"][-1, 0]) if stop else None,
         "watchdog_reason": stop.split(":")[0] if stop else None,
         "series": {"t": t.tolist(), "contact_N": contact.tolist()},
@@ -96,14 +94,14 @@ def row(delay_ms: float, scheme: str, press: float, lift: float) -> dict:
 
 def table(rows: list[dict]) -> str:
     lines = ["| delay ms | scheme | slave's motion rad/s | peak N | steady N | felt / ratio x contact "
-             "| drift mm | dissipated J | watchdog |", "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+             "| drift mm | watchdog |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in rows:
         motion = f"{r['motion']:.3f} ({'settled' if r['settled'] else 'oscillates'})"
         stop = (f"stops at {r['watchdog_stop_s']:.2f} s ({r['watchdog_reason']})"
                 if r["watchdog_stop_s"] is not None else "-")  # fmt: skip
         lines.append(f"| {r['delay_ms']:g} | {r['scheme']} | {motion} | {r['contact_peak_N']:.1f} | "
                      f"{r['contact_steady_N']:.1f} | {r['felt_over_ratio_contact']:.2f} | "
-                     f"{r['drift_mm']:.1f} | {r['dissipated_J']:.3f} | {stop} |")  # fmt: skip
+                     f"{r['drift_mm']:.1f} | {stop} |")  # fmt: skip
     return "\n".join(lines)
 
 

@@ -150,13 +150,12 @@ def parse_scene(text: str | bytes, max_walls: int = 16) -> Scene:
         walls = tuple(_wall(entry, i) for i, entry in enumerate(data["walls"]))
     channel = None
     if "channel" in data:
-        from teleop_core.checks import channel_settings
+        from teleop_core.checks import channel_mapping
 
-        names = ("delay", "jitter", "loss", "scheme", "seed")
-        if not isinstance(data["channel"], dict) or set(data["channel"]) - set(names):
-            _fail("channel", f"must be an object with keys among {list(names)}")
+        if not isinstance(data["channel"], dict):
+            _fail("channel", "must be an object of set_channel's settings")
         try:
-            channel = channel_settings(**data["channel"])
+            channel = channel_mapping(data["channel"])
         except ValueError as err:
             _fail("channel", str(err))
     return Scene(gains, scale, orientation, redundancy, control_period, walls, channel)

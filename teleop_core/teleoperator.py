@@ -34,7 +34,7 @@ from teleop_core.channel import Channel, advance
 from teleop_core.checks import CONTROL_PERIOD_RANGE as CONTROL_PERIOD_RANGE  # re-exported
 from teleop_core.checks import ORIENTATIONS as ORIENTATIONS  # re-exported
 from teleop_core.checks import REDUNDANCIES as REDUNDANCIES  # re-exported
-from teleop_core.checks import channel_settings, choice
+from teleop_core.checks import channel_mapping, choice
 from teleop_core.evaluation import Evaluation as _Evaluation
 from teleop_core.evaluation import WallBoxes as _WallBoxes
 from teleop_core.fixtures import Fixture
@@ -57,16 +57,6 @@ from teleop_core.walls import Wall
 __all__ = ["ORIENTATIONS", "REDUNDANCIES", "Teleoperator"]
 
 CHUNK = 64  # ticks ``step`` runs compiled before it lets a waiting command in
-
-
-def _channel_option(channel) -> dict:
-    """``Teleoperator``'s ``channel`` option, checked: None or a dict of ``set_channel``'s."""
-    if channel is None:
-        return channel_settings()
-    names = ("delay", "jitter", "loss", "scheme", "seed")
-    if not isinstance(channel, dict) or set(channel) - set(names):
-        raise ValueError(f"channel must be a dict with keys among {list(names)}, got {channel!r}")
-    return channel_settings(**channel)
 
 
 class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership):
@@ -119,7 +109,7 @@ class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership
         self._geom_names = [self._plant.geom_name(g) for g in self._plant.slave.collision_geoms]
         self._shapes = self._slave_shapes()
         self._wall_ramps: dict[int, float] = {}  # wall id: when it started ramping in
-        self._channel = Channel(**_channel_option(channel), control_period=self._control_period)
+        self._channel = Channel(**channel_mapping(channel), control_period=self._control_period)
         self._rebuild_walls()
         self._limits = Limits.of(self._plant.master, self._plant.slave)
         self._watchdog = Watchdog()
