@@ -1,7 +1,8 @@
 """The arms' and the furniture's visual meshes, made with trimesh from the JSON tables.
 
-``python -m teleop_core.assets.build`` writes them into ``assets/meshes/`` as binary STL,
-and the MJCF draws each as a visual geom (group 2). They are for drawing only: the
+``python -m teleop_core.assets.build`` writes them (``mesh_files``) into ``assets/meshes/``
+as binary STL (its ``--check`` compares them: ``same_stl``), and the MJCF draws each as a
+visual geom (group 2). They are for drawing only: the
 collision capsules the walls are checked against, and the mass properties, stay the
 JSON's.
 
@@ -185,10 +186,34 @@ def furniture_mesh(spec: dict) -> trimesh.Trimesh:
     return mesh.apply_translation((x, y, 0.0))
 
 
+def mesh_files(specs: dict) -> dict[str, trimesh.Trimesh]:
+    """Every mesh file of ``assets/meshes/`` by name, from the arms' specs (arm name: its
+    JSON): each arm's parts (``arm_meshes``), then each arm's furniture."""
+    files = {f"{arm}_{part}.stl": mesh for arm, spec in specs.items()
+             for part, mesh in arm_meshes(spec).items()}  # fmt: skip
+    for spec in specs.values():
+        files[f"{spec['model']['furniture']['kind']}.stl"] = furniture_mesh(spec)
+    return files
+
+
 def stl(mesh: trimesh.Trimesh) -> bytes:
     """The mesh as binary STL: a header of zeros, so the same mesh gives the same bytes."""
     return mesh.export(file_type="stl")
 
 
+def same_stl(path, mesh: trimesh.Trimesh) -> bool:
+    """Whether the STL at ``path`` (a ``Path``) holds ``mesh``'s triangles to 1 um (float32
+    STL, so an ulp of difference in another NumPy's trigonometry does not count)."""
+    if not path.exists():
+        return False
+    if path.read_bytes() == stl(mesh):
+        return True
+    committed = trimesh.load(path, file_type="stl", process=False)
+    return committed.triangles.shape == mesh.triangles.shape and bool(
+        np.allclose(committed.triangles, mesh.triangles, atol=1e-6, rtol=0.0)
+    )
+
+
 __all__ = ["along", "arm_meshes", "desk", "flange", "furniture_mesh", "grip", "housing",
-           "pedestal", "revolve", "rounded_tube", "segments", "stl", "tool_radius"]  # fmt: skip
+           "mesh_files", "pedestal", "revolve", "rounded_tube", "same_stl", "segments", "stl",
+           "tool_radius"]  # fmt: skip
