@@ -1,6 +1,8 @@
 """The Control tab's Channel (time delay) folder: the one-way delay, jitter, loss and
-scheme between the two sides (``Teleoperator.set_channel``), set together, and what
-the channel did over the last second (``State.channel``).
+scheme between the two sides (``Teleoperator.set_channel``), set together, what the
+channel did over the last second (``State.channel``), and two plots over the last
+``PLOT_SECONDS``: the passivity observers' energies and their controllers'
+dissipation, and the drift between the two sides.
 
 A mixin of ``TeleopApp``, as ``ControlPanel`` is (it uses the app's ``tele`` and
 ``_input``); ``ControlPanel`` builds the folder in its place and shows its values in
@@ -9,13 +11,20 @@ force with the others.
 
 from __future__ import annotations
 
+from collections import deque
+
+import numpy as np
+
 from app import controls as c
+from app.plots import PLOT_SECONDS, RENDER_HZ, scales
 from teleop_core.channel import SCHEMES
 
 SCHEME_HINT = ("What the channel's ends do about the delay. none: the paper's coupling, "
                "messages only delayed; it is not passive across a delay, and the energy "
-               "watchdog stops it. The passivity schemes (TDPA, wave variables) are not "
-               "built yet.")  # fmt: skip
+               "watchdog stops it. tdpa: the time-domain passivity approach; each side's "
+               "observer counts the energy it was sent and gave out, and its controller "
+               "takes out the excess. wave: wave variables; the channel carries waves, "
+               "which cannot make energy, and the arms feel it as a softer spring.")  # fmt: skip
 
 
 def channel_line(figures) -> str:
@@ -24,9 +33,20 @@ def channel_line(figures) -> str:
     if figures is None:
         return "Direct link: each message arrives in the tick it is sent."
     (mean_s, most_s), (mean_m, most_m) = figures.delay_to_slave, figures.delay_to_master
-    return (f"Last second: commands {mean_s * 1e3:.0f} ms old (at most {most_s * 1e3:.0f}), "
+    line = (f"Last second: commands {mean_s * 1e3:.0f} ms old (at most {most_s * 1e3:.0f}), "
             f"wrenches {mean_m * 1e3:.0f} ms (at most {most_m * 1e3:.0f}); lost "
             f"{figures.loss[0] * 100:.1f}% and {figures.loss[1] * 100:.1f}%.")
+    if figures.observed != (0.0, 0.0) or figures.dissipated != (0.0, 0.0):
+        line += (f"  \nObserved {figures.observed[0] * 1e3:.1f} and {figures.observed[1] * 1e3:.1f} mJ "
+                 f"(master's side, slave's); dissipated {figures.dissipated[0] * 1e3:.1f} and "
+                 f"{figures.dissipated[1] * 1e3:.1f} mJ.")  # fmt: skip
+    return line
+
+
+def drift_mm(s) -> float:
+    """The distance between the mapped master and the slave's tool (mm): how far apart
+    the two sides are (at rest, the drift a delay leaves)."""
+    return 1e3 * float(np.linalg.norm(s.mapped_master_position - s.slave.tool_position))
 
 
 class ChannelPanel:
@@ -41,14 +61,52 @@ class ChannelPanel:
             for handle in (self.delay, self.jitter, self.loss, self.scheme):
                 handle.on_update(self._input(lambda _: self._set_channel()))
             self.channel_line = gui.add_markdown(channel_line(None))
+            t = {"label": "t - now (s)"}
+            self.plot_channel_energy = gui.add_uplot(
+                (np.zeros(1),) * 5, (t, {"label": "observed, master's side (mJ)", "stroke": "blue"},
+                                     {"label": "observed, slave's side (mJ)", "stroke": "red"},
+                                     {"label": "dissipated, master's (mJ)", "stroke": "#8080ff"},
+                                     {"label": "dissipated, slave's (mJ)", "stroke": "#ff8080"}),
+                title="Passivity observers and their controllers", aspect=1.6,
+                scales=scales(1.0, signed=True),
+            )  # fmt: skip
+            self.plot_drift = gui.add_uplot(
+                (np.zeros(1),) * 2, (t, {"label": "mapped master to slave tool (mm)", "stroke": "black"}),
+                title="The two sides apart (drift at rest)", aspect=2.0, scales=scales(1.0),
+            )  # fmt: skip
+        self._channel_history = deque(maxlen=int(PLOT_SECONDS * RENDER_HZ))
+
+    def _record_channel(self, s) -> None:
+        """Record snapshot ``s``'s channel figures, each frame (a fresh history when the
+        clock went back: a reset, a preset, a scene)."""
+        h = self._channel_history
+        if h and s.time <= h[-1][0]:
+            if s.time == h[-1][0]:
+                return
+            h.clear()
+        (om, os_), (dm, ds) = ((0.0, 0.0), (0.0, 0.0)) if s.channel is None else (
+            s.channel.observed, s.channel.dissipated)
+        h.append((s.time, om * 1e3, os_ * 1e3, dm * 1e3, ds * 1e3, drift_mm(s)))
+
+    def _draw_channel(self) -> None:
+        """Redraw the folder's plots from the history."""
+        if not self._channel_history:
+            return
+        a = np.array(self._channel_history).T
+        ago = a[0] - a[0, -1]
+        self.plot_channel_energy.data = (ago, a[1], a[2], a[3], a[4])
+        self.plot_drift.data = (ago, a[5])
 
     def _set_channel(self) -> None:
-        """The Channel folder's four controls, read together, as ``set_channel``."""
+        """The Channel folder's four controls, read together, as ``set_channel`` (the
+        impedance and drift rate in force kept)."""
         self.tele.set_channel(delay=c.number(self.delay.value, "delay_ms", 0.0, 2000.0) * 1e-3,
                               jitter=c.number(self.jitter.value, "jitter_ms", 0.0, 100.0) * 1e-3,
                               loss=c.number(self.loss.value, "loss_percent", 0.0, 50.0) / 100.0,
                               scheme=c.choice(self.scheme.value, "scheme", SCHEMES),
-                              seed=self.tele.channel["seed"])  # fmt: skip
+                              seed=self.tele.channel["seed"],
+                              impedance=self.tele.channel["impedance"],
+                              drift_rate=self.tele.channel["drift_rate"])  # fmt: skip
 
     def _channel_in_force(self) -> list:
         """The folder's controls with the channel's settings in force (``c.show_in_force``)."""
@@ -57,4 +115,4 @@ class ChannelPanel:
                 (self.loss, round(ch["loss"] * 100.0, 3)), (self.scheme, ch["scheme"])]  # fmt: skip
 
 
-__all__ = ["ChannelPanel", "channel_line"]
+__all__ = ["ChannelPanel", "channel_line", "drift_mm"]

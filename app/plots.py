@@ -21,6 +21,7 @@ from app.studies import OneAtATime
 from app.tab_view import COLORS as ARROW_COLORS
 from teleop_core.stability import max_stable_stiffness, passivity_bound
 
+RENDER_HZ = 30.0  # frames a second the browser's view is drawn at (``TeleopApp.render``)
 PLOT_EVERY = 3  # frames between plot updates: 10 Hz is smooth, and a third of the traffic
 PLOT_SECONDS = 10.0
 STABILITY_PERIODS_MS = (0.5, 1.0, 2.0, 4.0, 8.0)
@@ -183,5 +184,5 @@ class Plots:
                         "in the Plots tab when it is ready", error=False)  # fmt: skip
 
 
-__all__ = ["PLOT_EVERY", "PLOT_SECONDS", "Plots", "log_points", "percent_of_limit", "scales",
+__all__ = ["PLOT_EVERY", "PLOT_SECONDS", "RENDER_HZ", "Plots", "log_points", "percent_of_limit", "scales",
            "tracking_error"]

@@ -89,6 +89,16 @@ def preset(name: str, slave_tool) -> Preset:
                       note="Push into a wall with each message 100 ms late: the paper's "
                            "coupling bounces the slave on the table, and the energy watchdog "
                            "safe-stops it within 0.2 s (Safety says why).")  # fmt: skip
+    for scheme, label in (("tdpa", "TDPA"), ("wave", "wave variables")):
+        if name == f"Delay 100 ms with {label}":
+            channel = {"delay": 0.1, "jitter": 0.0, "loss": 0.0, "scheme": scheme, "seed": 0}
+            how = ("each side's passivity controller takes out the energy the delay would make"
+                   if scheme == "tdpa" else "the waves cannot make energy, and the table feels "
+                   "softer")  # fmt: skip
+            return Preset(_base(walls=[floor], channel=channel), np.array([0.0, 0.0, -0.03]),
+                          note=f"The same push, 100 ms late each way, with {label}: {how}; "
+                               "nothing stops the loop (Channel: the observers' energy and "
+                               "the drift).")  # fmt: skip
     raise ValueError(f"unknown preset {name!r}; presets: {list(PRESETS)}")
 
 
@@ -100,4 +110,6 @@ PRESETS = (
     "Singularity: Euler angles",
     "Limit cycle at high gain",
     "Delay 100 ms, no compensation",
+    "Delay 100 ms with TDPA",
+    "Delay 100 ms with wave variables",
 )

@@ -37,7 +37,7 @@ import viser
 from app import controls as c
 from app.channel_panel import ChannelPanel, channel_line
 from app.control_panel import ControlPanel
-from app.plots import Plots, tracking_error
+from app.plots import RENDER_HZ, Plots, tracking_error
 from app.presets import PRESETS
 from app.realtime import RealTimeLoop
 from app.scene import Scene
@@ -46,7 +46,6 @@ from app.walls_panel import WallsPanel
 
 log = logging.getLogger(__name__)
 
-RENDER_HZ = 30.0
 CATCH_UP = 8  # late frames the render loop makes up for (a quarter of a second)
 STATUS_LINES = 5  # the status box's height, fixed: the controls below it never move
 TOAST_SECONDS = (4.0, 8.0)  # how long a notification stays: news, an error
@@ -203,6 +202,7 @@ class TeleopApp(ControlPanel, ChannelPanel, SceneFiles, WallsPanel):
         self._run_script()
         s, poses = self.tele.latest()  # one instant's, as the simulation thread published it
         self.scene.draw(s, poses, self.plots, self.tabs)
+        self._record_channel(s)
         self.frames += 1
         now = time.perf_counter()
         if now - self._status_at > 0.5:
@@ -210,6 +210,7 @@ class TeleopApp(ControlPanel, ChannelPanel, SceneFiles, WallsPanel):
             self.status.content = status_box(self.status_line(s))
             self.safety.content = self.safety_line(s)
             self.channel_line.content = channel_line(s.channel)
+            self._draw_channel()
 
     def safety_line(self, s) -> str:
         """The safety folder's text: a safe stop and why (or that the watchdog is off), and

@@ -14,7 +14,8 @@ presses on; ``orientation="euler_angles"``; ``redundancy="null_space"``; redunda
 jitter and 1% loss, in free space with the energy watchdog off (the limits on): the
 paper's coupling is not passive across a delay, and at 10 ms it makes energy even there:
 with the watchdog turned on after the 1 s settle, the scene safe-stopped at t = 1.22 s
-(this machine, MuJoCo 4.1.0).
+(this machine, MuJoCo 4.1.0); then the passivity schemes across 100 ms, 1 ms jitter and
+1% loss, on the table with the watchdog on (``tdpa``, ``wave``).
 
 Between those blocks, one ``step(BLOCK)`` (200 ticks, no state read: a headless
 script's call) timed whole, per tick. A row: median and p99 us per tick of ``step()``, the
@@ -71,6 +72,10 @@ MODES = {
     "clutch": ({}, True, False, True, True),
     "channel 10 ms": ({"channel": {"delay": 0.01, "jitter": 0.001, "loss": 0.01}}, False, False,
                       False, False),  # its limit cycle would safe-stop the loop (the module)
+    "tdpa 100 ms": ({"channel": {"delay": 0.1, "jitter": 0.001, "loss": 0.01, "scheme": "tdpa"}},
+                    True, False, False, True),
+    "wave 100 ms": ({"channel": {"delay": 0.1, "jitter": 0.001, "loss": 0.01, "scheme": "wave"}},
+                    True, False, False, True),
 }
 # walls around the slave that it never reaches, m from the tool: ahead, left, right
 AROUND = ([0.5, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, -0.5, 0.0])

@@ -37,24 +37,42 @@ import numpy as np
 
 from teleop_core.compiled import jit
 
-__all__ = ["COMMAND_SIZE", "DELAY_MAX", "JITTER_MAX", "LOSS_MAX", "SCHEMES", "W_Q", "W_X", "WRENCH_SIZE",
+__all__ = ["COMMAND_SIZE", "DELAY_MAX", "DRIFT_RATE_MAX", "IMPEDANCE_MAX", "JITTER_MAX", "LOSS_MAX",
+           "SCHEMES", "W_Q", "W_X", "WRENCH_SIZE",
            "Channel", "ChannelFigures", "advance", "transmit"]  # fmt: skip
 
-# A command: x_c (3) m, q_c (4) wxyz, v_c (3) m/s, w_c (3) rad/s, hold (1); slave base frame
-C_X, C_Q, C_V, C_W, C_HOLD = 0, 3, 7, 10, 13
-COMMAND_SIZE = 14
+# A command: x_c (3) m, q_c (4) wxyz, v_c (3) m/s, w_c (3) rad/s, hold (1), then the
+# scheme's: the wave u_m (6, ``wave``), the energy into the master's port (J, ``tdpa``);
+# slave base frame
+C_X, C_Q, C_V, C_W, C_HOLD, C_U, C_E = 0, 3, 7, 10, 13, 14, 20
+COMMAND_SIZE = 21
 # A wrench: [F_pos (N); W^T F_rot (N m)] on the command, then the slave's tool as it was
-# (m; wxyz: what the master's side knows of it, drawn as its ghost), slave base frame
-W_X, W_Q, WRENCH_SIZE = 6, 9, 13
+# (m; wxyz: what the master's side knows of it, drawn as its ghost), then the scheme's:
+# the wave v_s (``wave``) or the tool's twist (``tdpa``) (6), the energy into the
+# slave's port (J, ``tdpa``); slave base frame
+W_X, W_Q, W_V, W_E, WRENCH_SIZE = 6, 9, 13, 19, 20
 
 DELAY_MAX, JITTER_MAX, LOSS_MAX = 2.0, 0.5, 0.5  # s, s, probability
-SCHEMES = ("none",)  # what the channel's ports do about the delay (issue 14: tdpa, wave)
+IMPEDANCE_MAX, DRIFT_RATE_MAX = 1e5, 100.0  # N s/m (N m s/rad), 1/s
+SCHEMES = ("none", "tdpa", "wave")  # what the channel's ports do about the delay
+NONE, TDPA, WAVE = 0, 1, 2  # the scheme, as ``ports[Z_SCHEME]`` holds it
 TAIL = 4.0  # the jitter's normal draws are cut at this many standard deviations
 # a direction's counters: the tick now (the message being sent), the first message not
 # yet delivered, the message held (-1: none yet, the first one sent is taken as held for
 # ever before it), the arrival tick of the last message not lost
 N_NOW, N_NEXT, N_HELD, N_LAST = 0, 1, 2, 3
 S_DELAY, S_JITTER, S_LOSS = 0, 1, 2  # the settings, in ticks (and the probability)
+# The ports' numbers (``ports``): the slave's desired pose (m; wxyz) and the next tick's,
+# the same of the master's side (``tdpa``), the wave the master's side uses this tick
+# (``wave``), the energies (J, ``E_*``) committed and this tick's, the message each side
+# held at the last tick's end, 1 once the desired poses are set; the settings: the
+# scheme, the wave impedance (b, b_rot; 0: the coupling's dampers) and lambda (1/s)
+(Z_X, Z_Q, Z_XN, Z_QN, Z_XM, Z_QM, Z_XMN, Z_QMN, Z_VM, Z_E, Z_DE, Z_LAST, Z_INIT, Z_SCHEME,
+ Z_B, Z_LAMBDA, Z_SIZE) = (0, 3, 7, 10, 14, 17, 21, 24, 28, 34, 40, 46, 48, 49, 50, 52, 53)
+# the energies: into and out of the master's port, into and out of the slave's (``wave``:
+# the net energy into the master's and out of the slave's; ``tdpa``: each port's
+# observer's parts), what each side's controller dissipated
+E_M_IN, E_M_OUT, E_S_IN, E_S_OUT, E_PC_M, E_PC_S, E_SIZE = 0, 1, 2, 3, 4, 5, 6
 
 
 class ChannelFigures(NamedTuple):
@@ -63,15 +81,23 @@ class ChannelFigures(NamedTuple):
     delay_to_slave: tuple[float, float]  # s: mean and largest age of the command the slave held
     delay_to_master: tuple[float, float]  # s: the same of the wrench the master held
     loss: tuple[float, float]  # the share of messages lost: to the slave, to the master
+    # J, the passivity observers' energy (``tdpa``: the master's side's, the slave's;
+    # ``wave``: the channel's, both), and what each side's controller has dissipated
+    # since the channel started (``wave``: the slave's drift correction); 0 for ``none``
+    observed: tuple[float, float] = (0.0, 0.0)
+    dissipated: tuple[float, float] = (0.0, 0.0)
 
 
 class Channel:
     """Both directions of the link (see the module): its settings and its arrays."""
 
     def __init__(self, delay: float = 0.0, jitter: float = 0.0, loss: float = 0.0,
-                 scheme: str = "none", seed: int = 0, control_period: float = 1e-3):  # fmt: skip
+                 scheme: str = "none", seed: int = 0, control_period: float = 1e-3,
+                 impedance: tuple[float, float] | None = None, drift_rate: float = 2.0):  # fmt: skip
         self.delay, self.jitter, self.loss = float(delay), float(jitter), float(loss)
         self.scheme, self.seed, self.control_period = scheme, int(seed), float(control_period)
+        self.impedance = None if impedance is None else (float(impedance[0]), float(impedance[1]))
+        self.drift_rate = float(drift_rate)
         T = self.control_period
         longest = round(self.delay / T) + math.ceil(TAIL * self.jitter / T) + 1
         slots = longest + 1
@@ -86,19 +112,25 @@ class Channel:
         window = max(1, round(1.0 / T))
         self.ages = np.zeros((2, window), dtype=np.int64)
         self.lost = np.zeros((2, window), dtype=np.int64)
+        self.ports = np.zeros(Z_SIZE)
+        self.ports[Z_SCHEME] = SCHEMES.index(scheme)
+        self.ports[Z_B : Z_B + 2] = self.impedance or (0.0, 0.0)
+        self.ports[Z_LAMBDA] = self.drift_rate
         self.reset()
 
     @property
     def settings(self) -> dict:
         """The settings, as ``Teleoperator.set_channel`` takes them."""
         return {"delay": self.delay, "jitter": self.jitter, "loss": self.loss,
-                "scheme": self.scheme, "seed": self.seed}  # fmt: skip
+                "scheme": self.scheme, "seed": self.seed, "impedance": self.impedance,
+                "drift_rate": self.drift_rate}  # fmt: skip
 
     @property
     def direct(self) -> bool:
         """Whether every message arrives in the tick it is sent: the paper's link (the delay
         rounds to 0 ticks, as the channel counts it)."""
-        return self.in_ticks[S_DELAY] == 0 and self.jitter == 0.0 and self.loss == 0.0
+        return (self.in_ticks[S_DELAY] == 0 and self.jitter == 0.0 and self.loss == 0.0
+                and self.scheme == "none")
 
     def reset(self) -> None:
         """Empty the channel: each side takes the first message sent to it as held for
@@ -107,6 +139,9 @@ class Channel:
                   self.ages, self.lost):  # fmt: skip
             a[...] = 0
         self.counters[:] = (0, 0, -1, -1)
+        self.ports[:Z_SCHEME] = 0.0
+        self.ports[Z_Q] = self.ports[Z_QN] = self.ports[Z_QM] = self.ports[Z_QMN] = 1.0
+        self.ports[Z_LAST : Z_LAST + 2] = -1.0
         self.streams[:] = [np.uint64(2 * self.seed + 1), np.uint64(2 * self.seed + 2)]
         draw(self.arrays(), 0)
         draw(self.arrays(), 1)
@@ -114,7 +149,22 @@ class Channel:
     def arrays(self) -> tuple:
         """The arrays ``transmit`` and ``advance`` read and write (see the module)."""
         return (self.to_slave, self.to_master, self.arrival, self.counters, self.held_command,
-                self.held_wrench, self.streams, self.in_ticks, self.ages, self.lost)  # fmt: skip
+                self.held_wrench, self.streams, self.in_ticks, self.ages, self.lost,
+                self.ports)  # fmt: skip
+
+    def observed(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The passivity observers' energies and the controllers' dissipation (J, in the
+        slave's workspace; ``ChannelFigures.observed`` and ``dissipated``), since the
+        channel started."""
+        E = self.ports[Z_E : Z_E + E_SIZE]
+        if self.scheme == "wave":
+            held = float(E[E_M_IN] - E[E_S_OUT])
+            return (held, held), (0.0, float(E[E_PC_S]))
+        if self.scheme == "tdpa":
+            return ((float(self.held_wrench[W_E] - E[E_M_OUT]),
+                     float(self.held_command[C_E] - E[E_S_OUT])),
+                    (float(E[E_PC_M]), float(E[E_PC_S])))  # fmt: skip
+        return (0.0, 0.0), (0.0, 0.0)
 
     def figures(self) -> ChannelFigures:
         """The last second's record as ``ChannelFigures``."""
@@ -122,7 +172,7 @@ class Channel:
         n = max(1, min(int(self.counters[0, N_NOW]), self.ages.shape[1]))
         mean_s, most_s, mean_m, most_m, lost_s, lost_m = record_figures(self.ages, self.lost, n)
         return ChannelFigures((T * mean_s, T * most_s), (T * mean_m, T * most_m),
-                              (lost_s, lost_m))  # fmt: skip
+                              (lost_s, lost_m), *self.observed())  # fmt: skip
 
 
 @jit
@@ -216,3 +266,15 @@ def advance(channel):
         lost[direction, now % window] = 1 if arrival[direction, now % arrival.shape[1]] < 0 else 0
         counters[direction, N_NOW] = now + 1
         draw(channel, direction)
+    ports = channel[10]
+    if ports[Z_SCHEME] != NONE:  # the scheme's tick: its pose and energies move on
+        new = counters[1, N_HELD] != ports[Z_LAST + 1]
+        for i in range(6):  # the wave that arrived in this tick, for the next (else none)
+            ports[Z_VM + i] = channel[5][W_V + i] if new and ports[Z_SCHEME] == WAVE else 0.0
+        for i in range(7):
+            ports[Z_X + i] = ports[Z_XN + i]
+            ports[Z_XM + i] = ports[Z_XMN + i]
+        for i in range(E_SIZE):
+            ports[Z_E + i] += ports[Z_DE + i]
+        ports[Z_INIT] = 1.0
+    ports[Z_LAST], ports[Z_LAST + 1] = counters[0, N_HELD], counters[1, N_HELD]

@@ -51,7 +51,7 @@ def choice(value, name: str, options: tuple[str, ...]) -> str:
     return value
 
 
-def _seconds(value, name: str, high: float) -> float:
+def _number(value, name: str, high: float) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise ValueError(f"{name} must be a number, got {value!r}")
     if not math.isfinite(value) or not 0.0 <= value <= high:
@@ -65,21 +65,43 @@ def channel_mapping(value) -> dict:
     ``channel_settings``' arguments, checked by it."""
     if value is None:
         return channel_settings()
-    names = ("delay", "jitter", "loss", "scheme", "seed")
+    names = ("delay", "jitter", "loss", "scheme", "seed", "impedance", "drift_rate")
     if not isinstance(value, dict) or set(value) - set(names):
         raise ValueError(f"channel must be a dict with keys among {list(names)}, got {value!r:.80}")
     return channel_settings(**value)
 
 
-def channel_settings(delay=0.0, jitter=0.0, loss=0.0, scheme="none", seed=0) -> dict:
+def channel_settings(delay=0.0, jitter=0.0, loss=0.0, scheme="none", seed=0, impedance=None,
+                     drift_rate=2.0) -> dict:  # fmt: skip
     """A channel's settings (``teleop_core.channel``), checked: ``delay`` one way and
     ``jitter`` in s, ``loss`` a probability, ``scheme`` one of ``SCHEMES``, ``seed`` an
-    integer >= 0."""
-    from teleop_core.channel import DELAY_MAX, JITTER_MAX, LOSS_MAX, SCHEMES
+    integer >= 0, the wave ``impedance`` None (the coupling's dampers) or (b N s/m,
+    b_rot N m s/rad), each in (0, 1e5], and ``drift_rate`` (1/s, 0 to 100)."""
+    from teleop_core.channel import (
+        DELAY_MAX,
+        DRIFT_RATE_MAX,
+        IMPEDANCE_MAX,
+        JITTER_MAX,
+        LOSS_MAX,
+        SCHEMES,
+    )
 
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**62:
         raise ValueError(f"seed must be an integer in [0, 2**62), got {seed!r}")
-    return {"delay": _seconds(delay, "delay (s)", DELAY_MAX),
-            "jitter": _seconds(jitter, "jitter (s)", JITTER_MAX),
-            "loss": _seconds(loss, "loss (probability)", LOSS_MAX),
-            "scheme": choice(scheme, "scheme", SCHEMES), "seed": int(seed)}  # fmt: skip
+    return {"delay": _number(delay, "delay (s)", DELAY_MAX),
+            "jitter": _number(jitter, "jitter (s)", JITTER_MAX),
+            "loss": _number(loss, "loss (probability)", LOSS_MAX),
+            "scheme": choice(scheme, "scheme", SCHEMES), "seed": int(seed),
+            "impedance": _impedance(impedance, IMPEDANCE_MAX),
+            "drift_rate": _number(drift_rate, "drift_rate (1/s)", DRIFT_RATE_MAX)}  # fmt: skip
+
+
+def _impedance(value, high: float) -> tuple[float, float] | None:
+    if value is None:
+        return None
+    if isinstance(value, (str, bytes, dict)) or not hasattr(value, "__len__") or len(value) != 2:
+        raise ValueError(f"impedance must be None or (b N s/m, b_rot N m s/rad), got {value!r:.80}")
+    b = tuple(_number(v, "impedance", high) for v in value)
+    if min(b) <= 0.0:
+        raise ValueError(f"impedance must be positive, got {value!r:.80}")
+    return b

@@ -153,6 +153,24 @@ def mm(A, B, out=None):
 
 
 @jit
+def solve3(A, b, out):
+    """``A^-1 b`` for ``A`` (3, 3) and ``b`` (3,), into ``out`` (3,) (which may be ``b``):
+    Cramer's rule, no new array (for the small well-conditioned systems of the tick)."""
+    c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
+    c01 = A[1, 2] * A[2, 0] - A[1, 0] * A[2, 2]
+    c02 = A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]
+    det = A[0, 0] * c00 + A[0, 1] * c01 + A[0, 2] * c02
+    b0, b1, b2 = b[0], b[1], b[2]
+    out[0] = (b0 * c00 + b1 * (A[0, 2] * A[2, 1] - A[0, 1] * A[2, 2])
+              + b2 * (A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1])) / det
+    out[1] = (b0 * c01 + b1 * (A[0, 0] * A[2, 2] - A[0, 2] * A[2, 0])
+              + b2 * (A[0, 2] * A[1, 0] - A[0, 0] * A[1, 2])) / det
+    out[2] = (b0 * c02 + b1 * (A[0, 1] * A[2, 0] - A[0, 0] * A[2, 1])
+              + b2 * (A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0])) / det
+    return out
+
+
+@jit
 def solve(A, B):
     """``A^-1 B`` for ``A`` (n, n) and ``B`` (n, k): Gaussian elimination with partial
     pivoting (LAPACK's ``gesv``, which ``np.linalg.solve`` calls, does the same)."""

@@ -15,6 +15,10 @@ stops the loop. A row:
   contact force, both steady (1.0: the paper's transparency);
 - ``drift``: the mapped master's distance from the slave's tool over the last second of
   the lift, mm;
+- ``dissipated``: what the passivity controllers took out over the first run (J, the
+  master's side's and the slave's; ``wave``: its drift correction's), and ``lowest
+  observed``: the lowest energy their observers saw at any sample (J; a passive run
+  never goes below zero; ``none`` has no observer);
 - ``watchdog``: when the watchdog stopped the loop in the second run (to the 10 ms
   sample), or ``-``.
 
@@ -61,20 +65,24 @@ def run(delay: float, scheme: str, watchdog: bool, press: float, lift: float) ->
             lifted = True
         tele.step(SAMPLE)
         s = tele.state
+        observed = s.channel.observed if s.channel is not None else (0.0, 0.0)
         rows.append((s.time, float(np.linalg.norm(s.contact_force)), float(np.linalg.norm(s.reflected_wrench[:3])),
                      float(np.abs(s.slave.qd).max()),
-                     float(np.linalg.norm(s.mapped_master_position - s.slave.tool_position))))  # fmt: skip
+                     float(np.linalg.norm(s.mapped_master_position - s.slave.tool_position)),
+                     min(observed)))  # fmt: skip
         if s.safe_stop is not None:
             break
+    channel = tele.state.channel
     return {"samples": np.array(rows), "safe_stop": tele.state.safe_stop,
-            "force_ratio": tele.force_ratio}
+            "force_ratio": tele.force_ratio,
+            "dissipated": channel.dissipated if channel is not None else (0.0, 0.0)}  # fmt: skip
 
 
 def row(delay_ms: float, scheme: str, press: float, lift: float) -> dict:
     """Both runs of one delay and scheme, and their figures (see the module)."""
     free = run(delay_ms / 1e3, scheme, False, press, lift)
     watched = run(delay_ms / 1e3, scheme, True, press, lift)
-    t, contact, felt, speed, gap = free["samples"].T
+    t, contact, felt, speed, gap, observed = free["samples"].T
     steady = (t > press - STEADY) & (t <= press)
     last = t > press + lift - 1.0
     contact_steady = float(contact[steady].mean())
@@ -86,6 +94,7 @@ def row(delay_ms: float, scheme: str, press: float, lift: float) -> dict:
         "motion": motion, "settled": motion < SETTLED,
         "contact_peak_N": float(contact[t <= press].max()), "contact_steady_N": contact_steady,
         "felt_over_ratio_contact": felt_ratio, "drift_mm": 1e3 * float(gap[last].mean()),
+        "dissipated_J": list(free["dissipated"]), "lowest_observed_J": float(observed.min()),
         "watchdog_stop_s": float(watched["samples"][-1, 0]) if stop else None,
         "watchdog_reason": stop.split(":")[0] if stop else None,
         "series": {"t": t.tolist(), "contact_N": contact.tolist()},
@@ -94,14 +103,17 @@ def row(delay_ms: float, scheme: str, press: float, lift: float) -> dict:
 
 def table(rows: list[dict]) -> str:
     lines = ["| delay ms | scheme | slave's motion rad/s | peak N | steady N | felt / ratio x contact "
-             "| drift mm | watchdog |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+             "| drift mm | dissipated J (master, slave) | lowest observed J | watchdog |",
+             "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in rows:
         motion = f"{r['motion']:.3f} ({'settled' if r['settled'] else 'oscillates'})"
         stop = (f"stops at {r['watchdog_stop_s']:.2f} s ({r['watchdog_reason']})"
                 if r["watchdog_stop_s"] is not None else "-")  # fmt: skip
+        passive = "-" if r["scheme"] == "none" else f"{r['lowest_observed_J']:.2g}"
+        dissipated = "-" if r["scheme"] == "none" else "{:.3f}, {:.3f}".format(*r["dissipated_J"])
         lines.append(f"| {r['delay_ms']:g} | {r['scheme']} | {motion} | {r['contact_peak_N']:.1f} | "
                      f"{r['contact_steady_N']:.1f} | {r['felt_over_ratio_contact']:.2f} | "
-                     f"{r['drift_mm']:.1f} | {stop} |")  # fmt: skip
+                     f"{r['drift_mm']:.1f} | {dissipated} | {passive} | {stop} |")  # fmt: skip
     return "\n".join(lines)
 
 
@@ -113,15 +125,18 @@ def plot(rows: list[dict], path: str, press: float) -> None:
         import matplotlib.pyplot as plt
     except ImportError:
         raise SystemExit("--png needs matplotlib: pip install -e '.[study]'") from None
-    fig, ax = plt.subplots(figsize=(9, 4.5), dpi=120)
-    for r in rows:
-        ax.plot(r["series"]["t"], r["series"]["contact_N"], lw=1.0,
-                label=f"{r['delay_ms']:g} ms, {r['scheme']}")  # fmt: skip
-    ax.axvline(press, color="0.6", lw=0.8, ls="--")
-    ax.set_xlabel("t (s); the hand lifts at the dashed line")
-    ax.set_ylabel("contact force (N)")
-    ax.set_title("Pressing on a 5000 N/m table across a delay (energy watchdog off, limits on)")
-    ax.legend(fontsize=8, ncol=2)
+    schemes = list(dict.fromkeys(r["scheme"] for r in rows))
+    fig, axes = plt.subplots(len(schemes), 1, figsize=(9, 2.6 * len(schemes) + 0.6), dpi=120,
+                             sharex=True, sharey=True, squeeze=False)  # fmt: skip
+    for ax, scheme in zip(axes[:, 0], schemes):
+        for r in (r for r in rows if r["scheme"] == scheme):
+            ax.plot(r["series"]["t"], r["series"]["contact_N"], lw=1.0, label=f"{r['delay_ms']:g} ms")
+        ax.axvline(press, color="0.6", lw=0.8, ls="--")
+        ax.set_ylabel("contact force (N)")
+        ax.set_title(f'scheme "{scheme}"', fontsize=10)
+        ax.legend(fontsize=8, ncol=5, loc="upper right")
+    axes[-1, 0].set_xlabel("t (s); the hand lifts at the dashed line")
+    fig.suptitle("Pressing on a 5000 N/m table across a one-way delay (energy watchdog off, limits on)")
     fig.tight_layout()
     fig.savefig(path)
 

@@ -231,3 +231,37 @@ def w_matrix_unchecked(q_m, q_s) -> np.ndarray:
             AB = A[i][0] * B[0][j] + A[i][1] * B[1][j] + A[i][2] * B[2][j]
             W[i, j] = 0.5 * (e_s[i] * e_m[j] + AB)
     return W
+
+
+@jit
+def rotation_between_unchecked(q_from, q_to, out) -> np.ndarray:
+    """The rotation vector (rad, (3,) into ``out``, the base frame) that turns ``q_from``
+    into ``q_to`` the short way: the axis and angle of ``q_to q_from^-1``."""
+    a, b = q_to, q_from
+    r0 = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+    r1 = -a[0] * b[1] + a[1] * b[0] - a[2] * b[3] + a[3] * b[2]
+    r2 = -a[0] * b[2] + a[1] * b[3] + a[2] * b[0] - a[3] * b[1]
+    r3 = -a[0] * b[3] - a[1] * b[2] + a[2] * b[1] + a[3] * b[0]
+    if r0 < 0.0:
+        r0, r1, r2, r3 = -r0, -r1, -r2, -r3
+    s = math.sqrt(r1 * r1 + r2 * r2 + r3 * r3)
+    k = 2.0 * math.atan2(s, r0) / s if s > 0.0 else 2.0
+    out[0], out[1], out[2] = k * r1, k * r2, k * r3
+    return out
+
+
+@jit
+def turned_unchecked(q, rotation, out) -> np.ndarray:
+    """``q`` turned by the rotation vector ``rotation`` (rad, (3,), the base frame): the
+    unit ``exp(rotation / 2) q``, into ``out`` (4,)."""
+    angle = math.sqrt(rotation[0] ** 2 + rotation[1] ** 2 + rotation[2] ** 2)
+    c = math.cos(0.5 * angle)
+    k = math.sin(0.5 * angle) / angle if angle > 0.0 else 0.5
+    p = (c, k * rotation[0], k * rotation[1], k * rotation[2])
+    w = p[0] * q[0] - p[1] * q[1] - p[2] * q[2] - p[3] * q[3]
+    x = p[0] * q[1] + p[1] * q[0] + p[2] * q[3] - p[3] * q[2]
+    y = p[0] * q[2] - p[1] * q[3] + p[2] * q[0] + p[3] * q[1]
+    z = p[0] * q[3] + p[1] * q[2] - p[2] * q[1] + p[3] * q[0]
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    out[0], out[1], out[2], out[3] = w / n, x / n, y / n, z / n
+    return out

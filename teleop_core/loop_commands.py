@@ -167,15 +167,19 @@ class SettingCommands:
         self._pack_limits()  # and so does the largest stable damping
 
     def set_channel(self, delay: float = 0.0, jitter: float = 0.0, loss: float = 0.0,
-                    scheme: str = "none", seed: int = 0) -> dict:  # fmt: skip
+                    scheme: str = "none", seed: int = 0, impedance=None,
+                    drift_rate: float = 2.0) -> dict:  # fmt: skip
         """Put a network between the two sides (``teleop_core.channel``): a one-way
         ``delay`` (s, 0 to 2, the same each way), ``jitter`` (s: the standard deviation of
         each message's delay about it; never reordered), ``loss`` (the probability that a
         message is dropped, 0 to 0.5; the receiver holds the last one), the ``scheme`` of
-        its ports, and the ``seed`` of its random draws. The channel starts empty: each
-        side holds the first message sent to it until the next arrives. Returns the
-        settings; ``set_channel()`` is the paper's direct link again."""
-        settings = channel_settings(delay, jitter, loss, scheme, seed)
+        its ports (``"none"``: the paper's coupling; ``"tdpa"``: ``teleop_core.tdpa``;
+        ``"wave"``: ``teleop_core.wave``, with its ``impedance`` (b, b_rot), None for the
+        coupling's dampers), the schemes' ``drift_rate`` (1/s), and the ``seed`` of its
+        random draws. The channel starts empty: each side holds the first message sent
+        to it until the next arrives. Returns the settings; ``set_channel()`` is the
+        paper's direct link again."""
+        settings = channel_settings(delay, jitter, loss, scheme, seed, impedance, drift_rate)
         self._put_channel(settings)
         return settings
 

@@ -130,7 +130,8 @@ def run(n, m, d, bag):
             look = False
             v = lo.O_V
             elbow = out[v + 2]
-            total = out[v] + out[v + 1] + elbow + out[v + 3] + out[lo.O_FIX_ENERGY]
+            total = (out[v] + out[v + 1] + elbow + out[v + 3] + out[lo.O_FIX_ENERGY]
+                     + out[lo.O_CH_ENERGY])  # and what the channel's scheme holds
             stored = total - elbow if null_space else total
             X = keep[K_PORT] + out[lo.O_PORT] + stored - keep[K_ENERGY_IN]
             trips = 0

@@ -16,6 +16,12 @@ writes every torque and every number the snapshot needs into one output array
    master_torque``, eq 16) and the operator's hand (``controller.hand``, eq 24);
 4. the limits and the safe stop (``safety.enforce``).
 
+Across a channel with a passivity scheme (``Channel``'s ``scheme``) the sides change
+what they exchange, not how the tick runs: with ``"wave"`` the master sends a wave and
+feels the wave it gets back, and the slave's coupling pulls to a desired pose the waves
+move (``teleop_core.wave``); with ``"tdpa"`` each side runs the coupling to a desired
+pose that follows the other's, cut by its passivity controller (``teleop_core.tdpa``).
+
 No mode takes another path: a mode is a number in the parameters (``layout.P_*``,
 ``parameters.pack``). The conventions are the readable modules': Euler parameters ``wxyz``,
 positions in m, each arm's vectors in its base frame.
@@ -23,19 +29,31 @@ positions in m, each arm's vectors in its base frame.
 
 from __future__ import annotations
 
-import numpy as np
-
 from teleop_core import layout as lo
 from teleop_core.channel import (
+    C_E,
     C_HOLD,
     C_Q,
+    C_U,
     C_V,
     C_W,
     C_X,
     COMMAND_SIZE,
+    E_M_IN,
+    E_S_IN,
+    N_HELD,
+    TDPA,
+    W_E,
     W_Q,
+    W_V,
     W_X,
+    WAVE,
     WRENCH_SIZE,
+    Z_E,
+    Z_LAST,
+    Z_SCHEME,
+    Z_X,
+    Z_XM,
     transmit,
 )
 from teleop_core.compiled import jit, mtv, mv
@@ -49,67 +67,21 @@ from teleop_core.controller import (
 )
 from teleop_core.euler_parameters import from_matrix_unchecked
 from teleop_core.fixtures import project_walls
-from teleop_core.gravity import holding_torque
 from teleop_core.lyapunov import potential
 from teleop_core.mapping import map_pose
 from teleop_core.safety import enforce
+from teleop_core.sensing import arm_pose, gravity, rotate_back, rows_in_base
+from teleop_core.tdpa import EYE6
+from teleop_core.tdpa import held as tdpa_held
+from teleop_core.tdpa import port as tdpa_port
+from teleop_core.wave import held as wave_held
+from teleop_core.wave import impedance as wave_impedance
+from teleop_core.wave import master_port as wave_master
+from teleop_core.wave import slave_port, slave_return
 
 __all__ = ["ELBOW", "NULL_SPACE", "OFF", "evaluate"]
 
 ELBOW, NULL_SPACE, OFF = 0, 1, 2  # the redundancy resolution, as ``P_REDUNDANCY`` holds it
-
-
-@jit
-def _arm_pose(site_xpos, site_xmat, jac, site, rows, dof, n, P, p_base, rot_base, aligned, x):
-    """An arm's tool point (into ``x`` (3,)), rotation (3, 3) and force-reflecting Jacobian
-    (6, n) in its base frame, from MuJoCo's world-frame site pose and Jacobian rows
-    ``rows:rows + 6`` (the rotation and the Jacobian views of MuJoCo's when the base is the
-    world's)."""
-    for i in range(3):
-        x[i] = site_xpos[site, i] - P[p_base + i]
-    R = site_xmat[site].reshape(3, 3)
-    J = _rows_in_base(jac[rows : rows + 6], dof, n, P, rot_base, aligned)
-    if P[aligned] == 0.0:
-        R_b = P[rot_base : rot_base + 9].reshape(3, 3)
-        x[:] = mtv(R_b, x)
-        R = _rotate_back(R_b, R)
-    return x, R, J
-
-
-@jit
-def _rows_in_base(rows, dof, n, P, rot_base, aligned):
-    """Six Jacobian-like rows (world axes: 3 of position, 3 of rotation), an arm's columns
-    ``dof:dof + n``, in its base frame: a view of them if its base is the world's, else a
-    new array."""
-    J = rows[:, dof : dof + n]
-    if P[aligned] == 0.0:
-        R_b = P[rot_base : rot_base + 9].reshape(3, 3)
-        rotated = np.empty((6, n))
-        rotated[:3] = _rotate_back(R_b, J[:3])
-        rotated[3:] = _rotate_back(R_b, J[3:])
-        return rotated
-    return J
-
-
-@jit
-def _rotate_back(R_b, A):
-    """``R_b^T A`` for A (3, k)."""
-    out = np.empty(A.shape)
-    for i in range(3):
-        for j in range(A.shape[1]):
-            out[i, j] = R_b[0, i] * A[0, j] + R_b[1, i] * A[1, j] + R_b[2, i] * A[2, j]
-    return out
-
-
-@jit
-def _gravity(xaxis, xanchor, subtree_com, xipos, ints, joints, bodies, n, P, kind, mass, weight,
-             out):  # fmt: skip
-    """An arm's holding torque, into ``out`` (n,); its joints and bodies are consecutive
-    (``parameters.integers``), the first of each at ``ints[joints]`` and ``ints[bodies]``."""
-    j, b = ints[joints], ints[bodies]
-    return holding_torque(int(P[kind]), xaxis[j : j + n], xanchor[j : j + n],
-                          subtree_com[b : b + n], P[mass : mass + n], xipos[b : b + n],
-                          P[weight : weight + n], P[lo.P_G : lo.P_G + 3], out)  # fmt: skip
 
 
 @jit(inline=True)  # into ``run.run``'s one call of it
@@ -136,7 +108,7 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
 
     # 1. The master's side: its tool, mapped, out of the artificial walls, or held. Each
     # function writes its results into their slots of ``out`` (``layout.O_*``).
-    x_m, R_m, J_mfr = _arm_pose(site_xpos, site_xmat, jac, ints[lo.I_SITE_M], 0, m0, nm, P,
+    x_m, R_m, J_mfr = arm_pose(site_xpos, site_xmat, jac, ints[lo.I_SITE_M], 0, m0, nm, P,
                                 lo.P_BASE_M, lo.P_ROT_M, lo.P_ALIGNED_M,
                                 out[lo.O_XM : lo.O_XM + 3])  # fmt: skip
     q_m = from_matrix_unchecked(R_m, out[lo.O_QM : lo.O_QM + 4])
@@ -171,57 +143,90 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
             command[C_W + i] = twist[3 + i]
             for k in range(3):
                 command[C_V + i] += G[i, k] * twist[k]
+    ports = channel[10]  # the channel's scheme's (``wave``, ``tdpa``)
+    wave, tdpa = ports[Z_SCHEME] == WAVE, ports[Z_SCHEME] == TDPA
+    K_p, K_v, orientation = P[lo.P_KP : lo.P_KP + 6], P[lo.P_KV : lo.P_KV + 6], int(P[lo.P_ORIENTATION])
+    b = wave_impedance(ports, K_v)
+    felt = out[lo.O_FELT : lo.O_FELT + 6]  # the wrench the master's side feels, if a scheme's
+    if wave:  # the master's wave, from the wave it has received
+        out[lo.O_CH_POWER] = wave_master(ports, command[C_V : C_V + 6], b, command[C_U : C_U + 6], felt)
+    elif tdpa:  # the energy the master's port has put in, for the slave's observer
+        command[C_E] = ports[Z_E + E_M_IN]
     received = transmit(channel, 0, command)
 
     # 2. The slave's side, from the command received.
-    x_s, R_s, J_sfr = _arm_pose(site_xpos, site_xmat, jac, ints[lo.I_SITE_S], 6, s0, ns, P,
+    x_s, R_s, J_sfr = arm_pose(site_xpos, site_xmat, jac, ints[lo.I_SITE_S], 6, s0, ns, P,
                                 lo.P_BASE_S, lo.P_ROT_S, lo.P_ALIGNED_S,
                                 out[lo.O_XS : lo.O_XS + 3])  # fmt: skip
     q_s = from_matrix_unchecked(R_s, out[lo.O_QS : lo.O_QS + 4])
-    e, e_dot, _, tau_coupling, on_command = slave_coupling(
-        received[C_X : C_X + 3], received[C_Q : C_Q + 4], received[C_V : C_V + 3],
-        received[C_W : C_W + 3], x_s, q_s, J_sfr, qd_s,
-        P[lo.P_KP : lo.P_KP + 6], P[lo.P_KV : lo.P_KV + 6], int(P[lo.P_ORIENTATION]),
-        (out[lo.O_E : lo.O_E + 6], out[lo.O_EDOT : lo.O_EDOT + 6], out[lo.O_F : lo.O_F + 6],
-         out[lo.O_TAU_C : lo.O_TAU_C + ns], out[lo.O_WRENCH : lo.O_WRENCH + 6]),
-    )  # fmt: skip
+    coupling = (out[lo.O_E : lo.O_E + 6], out[lo.O_EDOT : lo.O_EDOT + 6], out[lo.O_F : lo.O_F + 6],
+                out[lo.O_TAU_C : lo.O_TAU_C + ns], out[lo.O_WRENCH : lo.O_WRENCH + 6])
+    x_c, q_c, xd_c = received[C_X : C_X + 3], received[C_Q : C_Q + 4], received[C_V : C_V + 6]
+    u_s = out[lo.O_WAVE_U : lo.O_WAVE_U + 6]
+    if tdpa:  # the coupling to a desired pose that follows the command, and the PC
+        tdpa_port(ports, Z_X, received[C_X : C_X + 7], xd_c, received[C_E], x_s, q_s, J_sfr, qd_s,
+                  out[lo.O_TWIST_S : lo.O_TWIST_S + 6], K_p, K_v, orientation, E_S_IN, T, coupling,
+                  out[lo.O_STEP : lo.O_STEP + 6])  # fmt: skip
+    else:
+        if wave:  # the coupling to x_sd, which the wave received moves
+            x_c, q_c, xd_c = slave_port(received, channel[3][0, N_HELD] != ports[Z_LAST], ports,
+                                        x_s, q_s, J_sfr, qd_s, out[lo.O_TWIST_S : lo.O_TWIST_S + 6],
+                                        K_p, K_v, orientation, b, u_s, out[lo.O_XDSD : lo.O_XDSD + 6])  # fmt: skip
+        slave_coupling(x_c, q_c, xd_c[:3], xd_c[3:], x_s, q_s, J_sfr, qd_s, K_p, K_v, orientation,
+                       coupling)  # fmt: skip
+    e, tau_coupling, on_command = coupling[0], coupling[3], coupling[4]
     elbow = out[lo.O_XELB : lo.O_XELB + 3]
     for i in range(3):
         elbow[i] = site_xpos[ints[lo.I_SITE_E], i] - P[lo.P_BASE_S + i]
     J_elb = jac[12:15, s0 : s0 + ns].copy()
     if P[lo.P_ALIGNED_S] == 0.0:
         elbow[:] = mtv(P[lo.P_ROT_S : lo.P_ROT_S + 9].reshape(3, 3), elbow)
-        J_elb = _rotate_back(P[lo.P_ROT_S : lo.P_ROT_S + 9].reshape(3, 3), J_elb)
+        J_elb = rotate_back(P[lo.P_ROT_S : lo.P_ROT_S + 9].reshape(3, 3), J_elb)
     J_elb[:, ints[lo.I_N_ELB] :] = 0.0
     elbow_des = P[lo.P_ELB_DES : lo.P_ELB_DES + 3]
     K_elb = P[lo.P_KELB : lo.P_KELB + 3]
     tau_null = out[lo.O_TAU_NS : lo.O_TAU_NS + ns]
     tau_s = out[lo.O_TAU_S : lo.O_TAU_S + ns]  # the slave's torque (eq 17), eq 15's part first
     if int(P[lo.P_REDUNDANCY]) == NULL_SPACE:
-        J_Minv = _rows_in_base(jac_minv, s0, ns, P, lo.P_ROT_S, lo.P_ALIGNED_S)  # J_sfr M^-1
+        J_Minv = rows_in_base(jac_minv, s0, ns, P, lo.P_ROT_S, lo.P_ALIGNED_S)  # J_sfr M^-1
         tau_null[:] = null_space_projection(mtv(J_elb, K_elb * (elbow_des - elbow)), J_sfr, J_Minv)
         for j in range(ns):
             tau_s[j] = tau_null[j] - P[lo.P_KDAMP] * qd_s[j]
     else:  # eq 15 (K_elb is zero when the redundancy is off)
         tau_null[:] = 0.0
         redundancy_torque(J_elb, elbow_des, elbow, K_elb, P[lo.P_KDAMP], qd_s, tau_s)
-    grav_s = _gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_S, lo.I_BODIES_S,
+    grav_s = gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_S, lo.I_BODIES_S,
                       ns, P, lo.P_GRAVITY_S, lo.P_MASS_S, lo.P_WEIGHT_S,
                       out[lo.O_GRAV_S : lo.O_GRAV_S + ns])  # fmt: skip
     for j in range(ns):  # plus gravity (eqs 13-14) and the coupling
         tau_s[j] = grav_s[j] + tau_s[j] + tau_coupling[j]
     message = out[lo.O_WRENCH : lo.O_WRENCH + WRENCH_SIZE]  # on_command, and the tool
     message[W_X : W_X + 3], message[W_Q : W_Q + 4] = x_s, q_s
+    if wave:  # the slave's wave back, the drift correction, and the next x_sd
+        slave_return(received, ports, u_s, xd_c, e, on_command, q_s, K_p, orientation, b,
+                     out[lo.O_CH_POWER], T, message[W_V : W_V + 6], out[lo.O_STEP : lo.O_STEP + 6])  # fmt: skip
+    elif tdpa:  # the slave's tool's twist and the energy into its port, for the master's side
+        message[W_V : W_V + 6] = out[lo.O_TWIST_S : lo.O_TWIST_S + 6]
+        message[W_E] = ports[Z_E + E_S_IN]
     wrench = transmit(channel, 1, message)
     out[lo.O_XSEEN : lo.O_XSEEN + 3] = wrench[W_X : W_X + 3]  # the slave as the master's
     out[lo.O_QSEEN : lo.O_QSEEN + 4] = wrench[W_Q : W_Q + 4]  # side knows it, delayed
 
     # 3. The master's side, from the wrench received; and the operator's hand.
-    tau_law_m, _, _ = master_torque(wrench, G, fix_force, alpha, sR, R_o, J_mfr, hold,
+    if tdpa:  # the master's side's coupling to the slave's tool received, and its PC
+        m = lo.O_MASTER_SIDE
+        tdpa_port(ports, Z_XM, wrench[W_X : W_X + 7], wrench[W_V : W_V + 6], wrench[W_E],
+                  command[C_X : C_X + 3], command[C_Q : C_Q + 4], EYE6, command[C_V : C_V + 6],
+                  out[m : m + 6], K_p, K_v, orientation, E_M_IN, T,
+                  (out[m + 6 : m + 12], out[m + 12 : m + 18], out[m + 18 : m + 24], felt,
+                   out[m + 24 : m + 30]), out[m + 30 : m + 36])  # fmt: skip
+    elif not wave:
+        felt = wrench[:6]
+    tau_law_m, _, _ = master_torque(felt, G, fix_force, alpha, sR, R_o, J_mfr, hold,
                                     (out[lo.O_TAU_M : lo.O_TAU_M + nm],
                                      out[lo.O_REFL : lo.O_REFL + 6],
                                      out[lo.O_ART : lo.O_ART + 6]))  # fmt: skip
-    grav_m = _gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_M, lo.I_BODIES_M,
+    grav_m = gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_M, lo.I_BODIES_M,
                       nm, P, lo.P_GRAVITY_M, lo.P_MASS_M, lo.P_WEIGHT_M,
                       out[lo.O_GRAV_M : lo.O_GRAV_M + nm])  # fmt: skip
     F_hand, e_h, hand_held = hand(
@@ -262,6 +267,11 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
         P[lo.P_PEAK_H : lo.P_PEAK_H + 2], out[lo.O_EELB : lo.O_EELB + 3], K_elb, contacts[4][:count],
         walls[3][contacts[0][:count]], alpha,
     )  # fmt: skip
+    out[lo.O_CH_ENERGY] = 0.0  # what the channel's network holds, weighted by alpha
+    if wave:
+        out[lo.O_CH_ENERGY] = alpha * wave_held(ports)
+    elif tdpa:  # the couplings are inside TDPA's network: its energy stands for their springs'
+        out[lo.O_CH_ENERGY] = tdpa_held(ports, out[lo.O_V] / alpha) * alpha
 
     # 4. The limits and the safe stop.
     enforce(out, previous, has_previous, lim, T, stop_scale, qpos, ints)

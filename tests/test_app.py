@@ -496,6 +496,34 @@ def test_the_channel_folder_and_the_delay_preset(running):
         for callback in list(handle._impl.update_cb):
             callback(GuiEvent(client=None, client_id=None, target=handle))
     assert tele.channel == {"delay": 0.02, "jitter": 0.0, "loss": 0.05, "scheme": "none",
-                            "seed": 0}  # fmt: skip
+                            "seed": 0, "impedance": None, "drift_rate": 2.0}  # fmt: skip
+    app._reset()
+    app._apply_preset("Free motion")
+
+
+@pytest.mark.parametrize("name", ["Delay 100 ms with TDPA", "Delay 100 ms with wave variables"])
+def test_the_passive_delay_presets_press_without_a_stop(running, name):
+    """The passivity schemes' presets do what their notes say: the same push across
+    100 ms, and nothing stops the loop (3 s of it, in real time); the Channel folder's
+    plots draw the observers' energy, never below -1 mJ, and the drift."""
+    from app.channel_panel import channel_line
+
+    tele, _, _, app, _ = running
+    app._apply_preset(name)
+    assert tele.channel["delay"] == 0.1 and tele.channel["scheme"] in ("tdpa", "wave")
+    end, pressed, lowest = time.monotonic() + 3.0, 0.0, 0.0
+    while time.monotonic() < end:
+        time.sleep(0.05)
+        s = tele.state
+        assert s.safe_stop is None, s.safe_stop
+        pressed = max(pressed, float(np.linalg.norm(s.contact_force)))
+        lowest = min(lowest, *s.channel.observed)
+    assert s.time > 2.0 and pressed > 5.0 and lowest > -1e-3
+    assert "Observed" in channel_line(s.channel)
+    time.sleep(0.6)  # the folder's plots redraw at the status line's pace
+    t, *observed = app.plot_channel_energy.data
+    assert len(t) > 30 and t[-1] == 0.0 and np.isfinite(observed).all()
+    t, drift = app.plot_drift.data
+    assert len(t) > 30 and np.all((drift >= 0.0) & (drift < 100.0))
     app._reset()
     app._apply_preset("Free motion")

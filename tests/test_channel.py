@@ -134,8 +134,10 @@ def test_set_channel_is_kept_and_refused_input_changes_nothing():
     tele = Teleoperator()
     settings = tele.set_channel(delay=0.1, jitter=0.002, loss=0.05, seed=4)
     assert tele.channel == settings == {"delay": 0.1, "jitter": 0.002, "loss": 0.05,
-                                        "scheme": "none", "seed": 4}  # fmt: skip
-    for bad in ({"delay": 2.5}, {"loss": -0.1}, {"scheme": "tdpa2"}, {"jitter": float("inf")}):
+                                        "scheme": "none", "seed": 4, "impedance": None,
+                                        "drift_rate": 2.0}  # fmt: skip
+    for bad in ({"delay": 2.5}, {"loss": -0.1}, {"scheme": "tdpa2"}, {"jitter": float("inf")},
+                {"impedance": (0.0, 5.0)}, {"impedance": 80.0}, {"drift_rate": -1.0}):  # fmt: skip
         with pytest.raises(ValueError, match=next(iter(bad))):
             tele.set_channel(**bad)
         assert tele.channel == settings
@@ -196,8 +198,8 @@ def test_the_delay_study_tells_the_direct_link_from_a_delayed_one(tmp_path, caps
     from teleop_core import delay_study
 
     png = tmp_path / "study.png"
-    delay_study.main(["--delays", "0", "50", "--press", "4", "--lift", "3", "--json",
-                      "--png", str(png)])  # fmt: skip
+    delay_study.main(["--delays", "0", "50", "--schemes", "none", "--press", "4", "--lift", "3",
+                      "--json", "--png", str(png)])  # fmt: skip
     direct, delayed = json.loads(capsys.readouterr().out)["rows"]
     assert direct["settled"] and direct["watchdog_stop_s"] is None
     assert direct["felt_over_ratio_contact"] == pytest.approx(1.0, abs=0.05)
