@@ -203,18 +203,22 @@ class Stepping:
         dt, self._watch_at = self._plant.time - self._watch_at, self._plant.time
         ev = self._current()
         terms = self._lyapunov(ev, kinetic=False)
-        stored = terms.total
+        total = terms.total + float(ev.out[lo.O_CH_ENERGY])  # and what the channel's scheme holds
+        stored = total
         if self._redundancy == "null_space":  # its projected elbow torque has no potential
             stored -= terms.elbow
         # The virtual elements' stored energy plus what they did on the arms, less what
         # the commands put in: constant for a passive law, rising if sampling makes energy.
         X = self._port_work + ev.port_work + stored - self._energy_in
-        if self._watchdog.check(X, dt, terms.total):
+        if self._watchdog.check(X, dt, total):
             self._stop_energy()
 
     def _stop_energy(self) -> None:
         lower = "the gains or the control period" if self._channel.direct else (
-            "the channel's delay (the paper's coupling is not passive across one) or the gains")
+            "the channel's delay (the paper's coupling is not passive across one; the schemes "
+            "tdpa and wave are) or the gains" if self._channel.scheme == "none" else
+            "the gains or the control period (the channel's scheme is passive; its sampling may "
+            "not be)")  # fmt: skip
         self.stop(f"energy watchdog: the loop made {self._watchdog.excess:.3g} J it was not "
                   f"given (limit {self._watchdog.limit:.3g} J) at t = {self._plant.time:.3f} s;"
                   f" lower {lower}, then resume or reset")  # fmt: skip

@@ -180,7 +180,8 @@ def test_a_scene_file_carries_the_channel():
     from teleop_core.scene_file import apply_scene, parse_scene, scene_to_json
 
     tele = Teleoperator()
-    settings = tele.set_channel(delay=0.2, jitter=0.01, loss=0.02, seed=8)
+    settings = tele.set_channel(delay=0.2, jitter=0.01, loss=0.02, seed=8, scheme="wave",
+                                impedance=(120.0, 6.0), drift_rate=1.5)  # fmt: skip
     text = scene_to_json(tele)
     other = Teleoperator()
     apply_scene(other, parse_scene(text))
