@@ -1,7 +1,13 @@
-"""The time-domain passivity approach: the channel's scheme ``"tdpa"`` (Hannaford and
-Ryu 2002; Ryu, Kwon and Hannaford 2004; Artigas, Ryu and Preusche 2010 for position-
-position architectures; Artigas et al. 2011 and Chawda and O'Malley 2015 for the
-position drift).
+"""The time-domain passivity approach: the channel's scheme ``"tdpa"``.
+
+Sources: B. Hannaford and J.-H. Ryu, "Time-domain passivity control of haptic
+interfaces", IEEE Trans. Robotics and Automation 18(1), 2002; J.-H. Ryu, D.-S. Kwon and
+B. Hannaford, "Stable teleoperation with time-domain passivity control", IEEE Trans.
+Robotics and Automation 20(2), 2004; J. Artigas, J.-H. Ryu and C. Preusche, "Time domain
+passivity control for position-position teleoperation architectures", Presence 19(5),
+2010; for the drift, V. Chawda and M. K. O'Malley, "Position synchronization in
+bilateral teleoperation under time-varying communication delays", IEEE/ASME Trans.
+Mechatronics 20(1), 2015.
 
 **The network.** Both sides run the coupling (eq 17) against the other's pose across
 the channel: the slave's side pulls its arm to a desired pose that follows the

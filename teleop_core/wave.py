@@ -1,4 +1,6 @@
-"""Wave variables: the channel's scheme ``"wave"`` (Niemeyer and Slotine 1991, 2004).
+"""Wave variables: the channel's scheme ``"wave"`` (G. Niemeyer and J.-J. E. Slotine,
+"Stable adaptive teleoperation", IEEE J. Oceanic Engineering 16(1), 1991; and
+"Telemanipulation with time delays", Int. J. Robotics Research 23(9), 2004).
 
 Each side turns its port's velocity and force into a wave, which the channel carries;
 a wave carries energy one way only, so a delay (or a lost message) cannot make any.
@@ -28,8 +30,9 @@ q_sd integrates w_sd (``euler_parameters.turned_unchecked``).
 **The impedance.** b is the coupling's own damper by default (``K_vs`` and ``K_vs_rot``):
 the operator feels the master's side as that damper in free space, the slave's side
 sees the same damper behind the wave, and over a one-way delay d the channel looks
-like a spring of stiffness ``b / d`` in series with the coupling (Niemeyer and Slotine
-2004, sec 4): soft at long delays, the loss of transparency the delay study measures.
+like a spring of stiffness ``b / d`` in series with the coupling (and a mass ``b d``;
+Niemeyer and Slotine 2004): soft at long delays, the loss of transparency the delay
+study measures (``python -m teleop_core.delay_study``).
 
 **The drift.** x_sd integrates velocities, so it wanders from the master's pose when
 the force each side feels differs (in contact, through the delay). Each tick x_sd
