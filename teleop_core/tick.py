@@ -109,8 +109,8 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     # 1. The master's side: its tool, mapped, out of the artificial walls, or held. Each
     # function writes its results into their slots of ``out`` (``layout.O_*``).
     x_m, R_m, J_mfr = arm_pose(site_xpos, site_xmat, jac, ints[lo.I_SITE_M], 0, m0, nm, P,
-                                lo.P_BASE_M, lo.P_ROT_M, lo.P_ALIGNED_M,
-                                out[lo.O_XM : lo.O_XM + 3])  # fmt: skip
+                               lo.P_BASE_M, lo.P_ROT_M, lo.P_ALIGNED_M,
+                               out[lo.O_XM : lo.O_XM + 3])  # fmt: skip
     q_m = from_matrix_unchecked(R_m, out[lo.O_QM : lo.O_QM + 4])
     twist_m = mv(J_mfr, qd_m, out[lo.O_TWIST_M : lo.O_TWIST_M + 6])  # [v; w], its base frame
     x_map, _, q_map, twist = map_pose(
@@ -156,8 +156,8 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
 
     # 2. The slave's side, from the command received.
     x_s, R_s, J_sfr = arm_pose(site_xpos, site_xmat, jac, ints[lo.I_SITE_S], 6, s0, ns, P,
-                                lo.P_BASE_S, lo.P_ROT_S, lo.P_ALIGNED_S,
-                                out[lo.O_XS : lo.O_XS + 3])  # fmt: skip
+                               lo.P_BASE_S, lo.P_ROT_S, lo.P_ALIGNED_S,
+                               out[lo.O_XS : lo.O_XS + 3])  # fmt: skip
     q_s = from_matrix_unchecked(R_s, out[lo.O_QS : lo.O_QS + 4])
     coupling = (out[lo.O_E : lo.O_E + 6], out[lo.O_EDOT : lo.O_EDOT + 6], out[lo.O_F : lo.O_F + 6],
                 out[lo.O_TAU_C : lo.O_TAU_C + ns], out[lo.O_WRENCH : lo.O_WRENCH + 6])
@@ -196,8 +196,8 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
         tau_null[:] = 0.0
         redundancy_torque(J_elb, elbow_des, elbow, K_elb, P[lo.P_KDAMP], qd_s, tau_s)
     grav_s = gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_S, lo.I_BODIES_S,
-                      ns, P, lo.P_GRAVITY_S, lo.P_MASS_S, lo.P_WEIGHT_S,
-                      out[lo.O_GRAV_S : lo.O_GRAV_S + ns])  # fmt: skip
+                     ns, P, lo.P_GRAVITY_S, lo.P_MASS_S, lo.P_WEIGHT_S,
+                     out[lo.O_GRAV_S : lo.O_GRAV_S + ns])  # fmt: skip
     for j in range(ns):  # plus gravity (eqs 13-14) and the coupling
         tau_s[j] = grav_s[j] + tau_s[j] + tau_coupling[j]
     message = out[lo.O_WRENCH : lo.O_WRENCH + WRENCH_SIZE]  # on_command, and the tool
@@ -227,8 +227,8 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
                                      out[lo.O_REFL : lo.O_REFL + 6],
                                      out[lo.O_ART : lo.O_ART + 6]))  # fmt: skip
     grav_m = gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_M, lo.I_BODIES_M,
-                      nm, P, lo.P_GRAVITY_M, lo.P_MASS_M, lo.P_WEIGHT_M,
-                      out[lo.O_GRAV_M : lo.O_GRAV_M + nm])  # fmt: skip
+                     nm, P, lo.P_GRAVITY_M, lo.P_MASS_M, lo.P_WEIGHT_M,
+                     out[lo.O_GRAV_M : lo.O_GRAV_M + nm])  # fmt: skip
     F_hand, e_h, hand_held = hand(
         P[lo.P_XDES : lo.P_XDES + 3], P[lo.P_QDES : lo.P_QDES + 4], x_m, q_m, twist_m,
         P[lo.P_KH : lo.P_KH + 6], P[lo.P_BH : lo.P_BH + 6], P[lo.P_PEAK_H : lo.P_PEAK_H + 2],

@@ -14,7 +14,7 @@ import numpy as np
 from teleop_core import Teleoperator
 
 MODES = ("default free", "default contact", "artificial wall", "euler angles", "null space",
-         "redundancy off", "clutch", "channel 10 ms")  # fmt: skip
+         "redundancy off", "clutch", "channel 10 ms", "tdpa 100 ms", "wave 100 ms")  # fmt: skip
 FREE = ("default free", "channel 10 ms")  # the modes off the table
 
 

@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 import pytest
+from test_channel import _pressing  # the hand pressing the slave onto a table
 
-from teleop_core import Teleoperator
 from teleop_core.controller import EULER_PARAMETERS, slave_coupling
 from teleop_core.euler_parameters import rotation_between_unchecked, turned_unchecked
 from teleop_core.tdpa import cut, shift
@@ -123,16 +123,6 @@ def test_rotation_between_and_turned_undo_each_other():
         assert np.linalg.norm(r) <= math.pi + 1e-12
         turned = turned_unchecked(a, r, np.empty(4))
         assert min(np.abs(turned - b).max(), np.abs(turned + b).max()) < 1e-12
-
-
-def _pressing(channel: dict, watchdog: bool = True) -> Teleoperator:
-    """The hand pressing the slave 3 cm into a 5000 N/m table under its tool."""
-    tele = Teleoperator(channel=channel)
-    tele.set_limits(watchdog=watchdog)
-    s = tele.state
-    tele.add_wall(s.slave.tool_position + [0.0, 0.0, -0.06], [0.4, 0.4, 0.1])
-    tele.set_hand_target(s.hand_target_position + [0.0, 0.0, -0.03], s.hand_target_wxyz)
-    return tele
 
 
 PRESS, LIFT = 6.0, 6.0  # s
