@@ -25,7 +25,9 @@ The arrays (``Channel.arrays``), as the compiled tick reads them: the two rings 
 sent messages, the arrival tick of each slot (-1: lost), the counters of each
 direction (``N_*``), the message each side holds, the random streams, the settings
 in ticks, and the last second's record (each tick's age of the message held, and
-whether the message sent was lost), from which ``Channel.figures`` measures.
+whether the message sent was lost), from which ``Channel.figures`` measures; and the
+``ports`` of its ``scheme`` (``"tdpa"``: ``teleop_core.tdpa``; ``"wave"``:
+``teleop_core.wave``), which the tick writes as this tick's and ``advance`` commits.
 """
 
 from __future__ import annotations
@@ -127,8 +129,9 @@ class Channel:
 
     @property
     def direct(self) -> bool:
-        """Whether every message arrives in the tick it is sent: the paper's link (the delay
-        rounds to 0 ticks, as the channel counts it)."""
+        """Whether every message arrives in the tick it is sent and the ends add nothing:
+        the paper's link (the delay rounds to 0 ticks, as the channel counts it, and the
+        scheme is ``"none"``)."""
         return (self.in_ticks[S_DELAY] == 0 and self.jitter == 0.0 and self.loss == 0.0
                 and self.scheme == "none")
 

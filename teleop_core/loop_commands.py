@@ -1,5 +1,6 @@
 """The settings commands of a ``Teleoperator``: the hand's target, gains, limits, the safe
-stop, the timing, the modes, the mapping, the elbow's target and the clutch.
+stop, the timing, the channel and the modes (the mapping, the elbow's target and the
+clutch are ``loop_workspace``'s).
 
 A mixin of ``Teleoperator`` (``teleop_core.teleoperator``), which owns the state these
 methods read and write. Each public method validates its input in full on the caller's
@@ -206,90 +207,6 @@ class SettingCommands:
             # What the watchdog counts as stored depends on the modes: start it afresh.
             self._watchdog.rearm()
             self._chatter[:] = 0.0
-
-    def set_mapping(self, scale: float | None = None, offset=None) -> None:
-        """Change the position scale s or the offset o of the workspace mapping, without a jump.
-
-        A new ``scale`` re-indexes the offset so that the mapped master stays where it is;
-        a new ``offset`` (m, in the slave's base frame) is ramped in at 0.1 m/s, and may
-        move by 10 m at most.
-        """
-        if scale is not None:
-            dataclasses.replace(self._mapping, scale=scale)  # validates scale, here
-        if offset is not None:
-            offset = finite_vector(offset, "offset", 3)
-            self._check_offset(offset)
-        self._put_mapping(scale, offset)
-
-    def _check_offset(self, goal) -> None:
-        if np.linalg.norm(goal - self._mapping.offset) > 10.0:
-            raise ValueError(f"offset must move by at most 10 m at once, got {goal.tolist()}")
-
-    @command
-    def _put_mapping(self, scale: float | None, goal) -> None:
-        mapping = self._mapping
-        if goal is not None:  # from the offset at the boundary
-            self._check_offset(goal)
-        if scale is not None:
-            x_m, _ = self._plant.master.tool_pose()
-            here = mapping.position(x_m)
-            trial = dataclasses.replace(mapping, scale=scale)  # validates scale
-            R = ep.to_matrix(trial.rotation)
-            mapping = dataclasses.replace(trial, offset=here - trial.scale * R @ x_m)
-        with self._accounting():
-            self._mapping = mapping
-        if goal is not None:
-            self._offset_goal = goal
-        elif scale is not None:
-            self._offset_goal = None
-
-    def set_elbow_target(self, position) -> None:
-        """Set the desired elbow position ``x_elb_des`` of eq 15 (m, world).
-
-        Only the components that ``K_pselb`` weights matter (by default the height).
-        """
-        self._put_elbow_target(finite_vector(position, "position", 3))
-
-    @command
-    def _put_elbow_target(self, p) -> None:
-        slave = self._plant.slave
-        with self._accounting():
-            self._elbow_target = slave.base_rotation.T @ (p - slave.base_position)
-
-    def clutch(self, engaged: bool) -> None:
-        """Index the master (Jansen et al.'s position-position systems call it a clutch).
-
-        Engaged: the slave holds its commanded pose and the master moves freely, feeling
-        nothing. Released: the mapping is re-indexed so that the master's new pose maps
-        onto the pose the slave holds, and nothing jumps.
-        """
-        if not isinstance(engaged, bool):
-            raise ValueError(f"engaged must be True or False, got {engaged!r}")
-        self._put_clutch(engaged)
-
-    @command
-    def _put_clutch(self, engaged: bool) -> None:
-        if engaged == self.clutched:
-            return
-        ev = self._current()
-        if engaged:
-            with self._accounting():
-                self._hold = (ev.commanded_position.copy(), ev.mapped_wxyz.copy())
-            return
-        self._index_onto(*self._hold)
-
-    def _index_onto(self, x_hold, q_hold) -> None:
-        """Re-index the mapping so that the master's pose maps onto ``x_hold, q_hold`` (the
-        slave's base frame), and let go of any hold."""
-        x_m, q_m = self._plant.master.tool_pose()
-        R_o = ep.to_matrix(self._mapping.rotation)
-        tool = ep.from_matrix(ep.to_matrix(q_m).T @ R_o.T @ ep.to_matrix(q_hold))
-        offset = x_hold - self._mapping.scale * R_o @ x_m
-        with self._accounting():
-            self._mapping = dataclasses.replace(self._mapping, offset=offset, tool_rotation=tool)
-            self._offset_goal = None
-            self._hold = None
-            self._faces = {}
 
     def _set_timing(self, control_period, substeps) -> None:
         control_period, substeps = timing(control_period, substeps)

@@ -47,6 +47,7 @@ from teleop_core.loop_walls import GUARD_DAMPING as GUARD_DAMPING  # re-exported
 from teleop_core.loop_walls import WALL_RAMP as WALL_RAMP  # re-exported
 from teleop_core.loop_walls import WORKING_VOLUME as WORKING_VOLUME  # re-exported
 from teleop_core.loop_walls import WallCommands
+from teleop_core.loop_workspace import WorkspaceCommands
 from teleop_core.mapping import DEFAULT_SCALE, WorkspaceMapping
 from teleop_core.owner import Ownership, command
 from teleop_core.plant import Plant
@@ -59,7 +60,7 @@ __all__ = ["ORIENTATIONS", "REDUNDANCIES", "Teleoperator"]
 CHUNK = 64  # ticks ``step`` runs compiled before it lets a waiting command in
 
 
-class Teleoperator(SettingCommands, WallCommands, Stepping, Snapshots, Ownership):
+class Teleoperator(SettingCommands, WorkspaceCommands, WallCommands, Stepping, Snapshots, Ownership):
     """The bilateral loop: Kraft-style master, CESARm-style slave, hand, walls, monitors.
 
     Options: ``scene`` (an MJCF path, default ``assets/scene.xml``), ``gains``
