@@ -193,20 +193,26 @@ def test_a_scene_file_carries_the_channel():
 def test_the_delay_study_tells_the_direct_link_from_a_delayed_one(tmp_path, capsys):
     """``python -m teleop_core.delay_study``, short: at 0 ms the press settles with the
     force reflected as force_ratio times the contact and no drift; at 50 ms the paper's
-    coupling oscillates and the watchdog stops it within 0.5 s; the plot is written."""
+    coupling oscillates and the watchdog stops it within 0.5 s, where wave variables
+    settle, never stopped, their observer never below zero and the force felt still
+    force_ratio times the contact; the plot is written."""
     import json
 
     from teleop_core import delay_study
 
     png = tmp_path / "study.png"
-    delay_study.main(["--delays", "0", "50", "--schemes", "none", "--press", "4", "--lift", "3",
-                      "--json", "--png", str(png)])  # fmt: skip
-    direct, delayed = json.loads(capsys.readouterr().out)["rows"]
+    delay_study.main(["--delays", "0", "50", "--schemes", "none", "wave", "--press", "4",
+                      "--lift", "3", "--json", "--png", str(png)])  # fmt: skip
+    direct, _, delayed, wave = json.loads(capsys.readouterr().out)["rows"]
+    assert (direct["scheme"], delayed["scheme"], wave["scheme"]) == ("none", "none", "wave")
     assert direct["settled"] and direct["watchdog_stop_s"] is None
     assert direct["felt_over_ratio_contact"] == pytest.approx(1.0, abs=0.05)
     assert 5.0 < direct["contact_steady_N"] < 20.0 and direct["drift_mm"] < 1.0
     assert not delayed["settled"] and delayed["motion"] > 0.5
     assert delayed["watchdog_reason"] == "energy watchdog" and delayed["watchdog_stop_s"] < 0.5
+    assert wave["settled"] and wave["watchdog_stop_s"] is None and wave["lowest_observed_J"] >= 0.0
+    assert wave["felt_over_ratio_contact"] == pytest.approx(1.0, abs=0.05)
+    assert wave["dissipated_J"][1] >= 0.0 and wave["drift_mm"] < 5.0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
