@@ -155,7 +155,7 @@ class Channel:
                 self.held_wrench, self.streams, self.in_ticks, self.ages, self.lost,
                 self.ports)  # fmt: skip
 
-    def observed(self) -> tuple[tuple[float, float], tuple[float, float]]:
+    def energies(self) -> tuple[tuple[float, float], tuple[float, float]]:
         """The passivity observers' energies and the controllers' dissipation (J, in the
         slave's workspace; ``ChannelFigures.observed`` and ``dissipated``), since the
         channel started."""
@@ -175,7 +175,7 @@ class Channel:
         n = max(1, min(int(self.counters[0, N_NOW]), self.ages.shape[1]))
         mean_s, most_s, mean_m, most_m, lost_s, lost_m = record_figures(self.ages, self.lost, n)
         return ChannelFigures((T * mean_s, T * most_s), (T * mean_m, T * most_m),
-                              (lost_s, lost_m), *self.observed())  # fmt: skip
+                              (lost_s, lost_m), *self.energies())  # fmt: skip
 
 
 @jit
