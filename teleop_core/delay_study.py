@@ -22,7 +22,9 @@ stops the loop. A row:
 - ``watchdog``: when the watchdog stopped the loop in the second run (to the 10 ms
   sample), or ``-``.
 
-``--png FILE`` draws the contact force against time for each delay and scheme
+``--gain NAME=VALUE`` (repeatable) runs every case with that gain changed (``Gains``'
+names: ``--gain K_vs_rot=15``). ``--png FILE`` draws the contact force against time
+for each delay and scheme
 (matplotlib, the ``study`` extra); ``--json`` prints the rows. The figures are of this
 machine and this MuJoCo: the script prints both.
 """
@@ -37,7 +39,7 @@ import sys
 import mujoco
 import numpy as np
 
-from teleop_core import Teleoperator
+from teleop_core import Gains, Teleoperator
 from teleop_core.channel import SCHEMES
 
 DELAYS_MS = (0, 10, 50, 200, 500)
@@ -48,9 +50,13 @@ SETTLED = 0.05  # rad/s: the slave's fastest joint at rest
 STEADY = 2.0  # s: the end of the press that the steady figures are of
 
 
-def run(delay: float, scheme: str, watchdog: bool, press: float, lift: float) -> dict:
-    """One experiment (see the module): samples every ``SAMPLE`` ticks, and the stop."""
+def run(delay: float, scheme: str, watchdog: bool, press: float, lift: float,
+        gains: dict | None = None) -> dict:  # fmt: skip
+    """One experiment (see the module): samples every ``SAMPLE`` ticks, and the stop;
+    ``gains`` as ``Teleoperator.set_gains`` takes them (None: the defaults)."""
     tele = Teleoperator(channel={"delay": delay, "scheme": scheme})
+    if gains:
+        tele.set_gains(**gains)
     tele.set_limits(watchdog=watchdog)
     s = tele.state
     tele.add_wall(s.slave.tool_position - [0.0, 0.0, TABLE["below"]], TABLE["size"],
@@ -78,10 +84,10 @@ def run(delay: float, scheme: str, watchdog: bool, press: float, lift: float) ->
             "dissipated": channel.dissipated if channel is not None else (0.0, 0.0)}  # fmt: skip
 
 
-def row(delay_ms: float, scheme: str, press: float, lift: float) -> dict:
+def row(delay_ms: float, scheme: str, press: float, lift: float, gains: dict | None = None) -> dict:
     """Both runs of one delay and scheme, and their figures (see the module)."""
-    free = run(delay_ms / 1e3, scheme, False, press, lift)
-    watched = run(delay_ms / 1e3, scheme, True, press, lift)
+    free = run(delay_ms / 1e3, scheme, False, press, lift, gains)
+    watched = run(delay_ms / 1e3, scheme, True, press, lift, gains)
     t, contact, felt, speed, gap, observed = free["samples"].T
     steady = (t > press - STEADY) & (t <= press)
     last = t > press + lift - 1.0
@@ -149,10 +155,23 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--lift", type=float, default=5.0, help="s after the lift")
     p.add_argument("--png", help="write the contact force plot here")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    p.add_argument("--gain", action="append", default=[], metavar="NAME=VALUE",
+                   help="a gain other than its default (Gains' names), for every run; repeatable")
     args = p.parse_args(argv)
     if args.press < 3.0 or args.lift < 1.0:
         p.error("--press must be at least 3 s and --lift at least 1 s (the figures' windows)")
-    rows = [row(d, scheme, args.press, args.lift) for d in args.delays for scheme in args.schemes]
+    gains = {}
+    for item in args.gain:
+        name, _, value = item.partition("=")
+        try:
+            gains[name] = float(value)
+        except ValueError:
+            p.error(f"--gain takes NAME=VALUE with a number, got {item!r}")
+    try:
+        Gains(**gains)
+    except (TypeError, ValueError) as err:
+        p.error(f"--gain: {err}")
+    rows = [row(d, scheme, args.press, args.lift, gains) for d in args.delays for scheme in args.schemes]
     if args.png:
         plot(rows, args.png, args.press)
     if args.json:
@@ -160,8 +179,9 @@ def main(argv: list[str] | None = None) -> None:
             r.pop("series")
         print(json.dumps({"machine": platform.machine(), "mujoco": mujoco.__version__, "rows": rows}, indent=2))
         return
+    changed = "".join(f", {name} = {value:g}" for name, value in gains.items())
     print(f"{platform.machine()}, CPython {platform.python_version()}, MuJoCo {mujoco.__version__}; "
-          f"press {args.press:g} s, lift {args.lift:g} s, T = 1 ms")  # fmt: skip
+          f"press {args.press:g} s, lift {args.lift:g} s, T = 1 ms{changed}")  # fmt: skip
     print(table(rows))
     if args.png:
         print(f"wrote {args.png}", file=sys.stderr)

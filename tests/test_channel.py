@@ -234,3 +234,13 @@ def test_the_master_side_knows_the_slave_as_it_was_a_delay_ago():
     assert np.abs(tool[-1] - tool[0]).max() > 1e-3  # and the tool moved meanwhile
     direct = Teleoperator().state
     np.testing.assert_allclose(direct.slave_as_seen_position, direct.slave.tool_position, atol=1e-12)
+
+
+def test_the_delay_study_refuses_a_gain_it_cannot_set(capsys):
+    from teleop_core import delay_study
+
+    for bad, says in ((["--gain", "K_vs_rot=fast"], "NAME=VALUE"), (["--gain", "K_vx=1"], "K_vx"),
+                      (["--gain", "K_ps=-5"], "K_ps")):  # fmt: skip
+        with pytest.raises(SystemExit):
+            delay_study.main(["--delays", "0", *bad])
+        assert says in capsys.readouterr().err
