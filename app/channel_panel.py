@@ -16,7 +16,7 @@ from collections import deque
 import numpy as np
 
 from app import controls as c
-from app.plots import PLOT_SECONDS, RENDER_HZ, scales
+from app.plots import PLOT_SECONDS, RENDER_HZ, is_new, scales
 from teleop_core.channel import SCHEMES
 
 SCHEME_HINT = ("What the channel's ends do about the delay. none: the paper's coupling, "
@@ -41,12 +41,6 @@ def channel_line(figures) -> str:
                  f"(master's side, slave's); dissipated {figures.dissipated[0] * 1e3:.1f} and "
                  f"{figures.dissipated[1] * 1e3:.1f} mJ.")  # fmt: skip
     return line
-
-
-def drift_mm(s) -> float:
-    """The distance between the mapped master and the slave's tool (mm): how far apart
-    the two sides are (at rest, the drift a delay leaves)."""
-    return 1e3 * float(np.linalg.norm(s.mapped_master_position - s.slave.tool_position))
 
 
 class ChannelPanel:
@@ -77,16 +71,13 @@ class ChannelPanel:
         self._channel_history = deque(maxlen=int(PLOT_SECONDS * RENDER_HZ))
 
     def _record_channel(self, s) -> None:
-        """Record snapshot ``s``'s channel figures, each frame (a fresh history when the
-        clock went back: a reset, a preset, a scene)."""
-        h = self._channel_history
-        if h and s.time <= h[-1][0]:
-            if s.time == h[-1][0]:
-                return
-            h.clear()
+        """Record snapshot ``s``'s channel figures (J as mJ, m as mm), each frame
+        (``plots.is_new``: none while paused, afresh after a reset)."""
+        if not is_new(self._channel_history, s.time):
+            return
         (om, os_), (dm, ds) = ((0.0, 0.0), (0.0, 0.0)) if s.channel is None else (
             s.channel.observed, s.channel.dissipated)
-        h.append((s.time, om * 1e3, os_ * 1e3, dm * 1e3, ds * 1e3, drift_mm(s)))
+        self._channel_history.append((s.time, om * 1e3, os_ * 1e3, dm * 1e3, ds * 1e3, s.separation * 1e3))
 
     def _draw_channel(self) -> None:
         """Redraw the folder's plots from the history."""
@@ -115,4 +106,4 @@ class ChannelPanel:
                 (self.loss, round(ch["loss"] * 100.0, 3)), (self.scheme, ch["scheme"])]  # fmt: skip
 
 
-__all__ = ["ChannelPanel", "channel_line", "drift_mm"]
+__all__ = ["ChannelPanel", "channel_line"]

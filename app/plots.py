@@ -59,6 +59,18 @@ def percent_of_limit(torque, limit) -> np.ndarray:
                      out=np.zeros(limit.shape), where=limit > 0)  # fmt: skip
 
 
+def is_new(history, t: float, *others) -> bool:
+    """Whether a snapshot at time ``t`` (s) belongs in ``history`` (a deque of rows, time
+    first): not while the clock stands (paused); when it went back (a reset, a preset, a
+    scene loaded), yes, with ``history`` and the ``others`` emptied first."""
+    if history and t <= history[-1][0]:
+        if t == history[-1][0]:
+            return False
+        for h in (history, *others):
+            h.clear()
+    return True
+
+
 def log_points(periods, *columns) -> tuple[np.ndarray, ...]:
     """The periods, and the columns, where every column is positive and finite: what a
     log-log plot can draw (a boundary of 0, nothing stable, has no place on it)."""
@@ -130,14 +142,9 @@ class Plots:
         self._frames += 1
 
     def _record(self, s) -> None:
-        """Append ``s`` to the history: nothing while the clock stands (paused), and a fresh
-        history when it went back (a reset, a preset, a scene loaded)."""
-        if self._history and s.time <= self._history[-1][0]:
-            if s.time == self._history[-1][0]:
-                return
-            self._history.clear()
-            for torques in self._torques.values():
-                torques.clear()
+        """Append ``s`` to the history (``is_new``: none while paused, afresh after a reset)."""
+        if not is_new(self._history, s.time, *self._torques.values()):
+            return
         ratio = self.tele.force_ratio
         self._history.append((
             s.time, *tracking_error(s), np.linalg.norm(s.reflected_wrench[:3]),
@@ -184,5 +191,5 @@ class Plots:
                         "in the Plots tab when it is ready", error=False)  # fmt: skip
 
 
-__all__ = ["PLOT_EVERY", "PLOT_SECONDS", "RENDER_HZ", "Plots", "log_points", "percent_of_limit", "scales",
-           "tracking_error"]
+__all__ = ["PLOT_EVERY", "PLOT_SECONDS", "RENDER_HZ", "Plots", "is_new", "log_points",
+           "percent_of_limit", "scales", "tracking_error"]

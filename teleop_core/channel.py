@@ -257,6 +257,14 @@ def transmit(channel, direction, message):
 
 
 @jit
+def arrived(channel, direction):
+    """Whether the message a side holds (direction 0: the slave's command, 1: the
+    master's wrench) arrived in this tick, not held from the last: what a scheme that
+    must use each message once asks (``wave``)."""
+    return channel[3][direction, N_HELD] != channel[10][Z_LAST + direction]
+
+
+@jit
 def advance(channel):
     """The end of a tick: each direction records the age of what it held and whether its
     message was lost, moves to the next tick, and draws that tick's arrival."""
@@ -271,7 +279,7 @@ def advance(channel):
         draw(channel, direction)
     ports = channel[10]
     if ports[Z_SCHEME] != NONE:  # the scheme's tick: its pose and energies move on
-        new = counters[1, N_HELD] != ports[Z_LAST + 1]
+        new = arrived(channel, 1)
         for i in range(6):  # the wave that arrived in this tick, for the next (else none)
             ports[Z_VM + i] = channel[5][W_V + i] if new and ports[Z_SCHEME] == WAVE else 0.0
         for i in range(7):

@@ -3,6 +3,7 @@ anything is queued (``teleop_core.owner``), by the commands of ``loop_commands``
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
@@ -65,7 +66,7 @@ def channel_mapping(value) -> dict:
     ``channel_settings``' arguments, checked by it."""
     if value is None:
         return channel_settings()
-    names = ("delay", "jitter", "loss", "scheme", "seed", "impedance", "drift_rate")
+    names = tuple(inspect.signature(channel_settings).parameters)
     if not isinstance(value, dict) or set(value) - set(names):
         raise ValueError(f"channel must be a dict with keys among {list(names)}, got {value!r:.80}")
     return channel_settings(**value)

@@ -74,7 +74,7 @@ def run(delay: float, scheme: str, watchdog: bool, press: float, lift: float,
         observed = s.channel.observed if s.channel is not None else (0.0, 0.0)
         rows.append((s.time, float(np.linalg.norm(s.contact_force)), float(np.linalg.norm(s.reflected_wrench[:3])),
                      float(np.abs(s.slave.qd).max()),
-                     float(np.linalg.norm(s.mapped_master_position - s.slave.tool_position)),
+                     s.separation,
                      min(observed)))  # fmt: skip
         if s.safe_stop is not None:
             break

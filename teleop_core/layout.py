@@ -43,18 +43,20 @@ def _consecutive(*sizes: int) -> tuple[int, ...]:
 # wrench F and the slave's coupling torque, the coupling's wrench on the command (the
 # message back, ``channel.WRENCH_SIZE``), the command (``channel.COMMAND_SIZE``); the
 # slave's tool as the wrench received says it was (m; wxyz). The channel's scheme's: the
-# wrench the master's side feels (``wave``), the wave the slave's side used, the desired
-# pose's twist and its drift step, the master's port power (W), and what the channel
-# holds (J, weighted by alpha as the slave's energies are).
+# wrench the master's side feels (``wave``, ``tdpa``), the wave the slave's side used,
+# the desired pose's twist and its step (``wave``; the step is ``tdpa``'s too), what the
+# channel's network holds (J, weighted by alpha as the slave's energies are), the slave
+# tool's twist, and the master's side's coupling (``tdpa``: the command's twist, e,
+# e_dot, F, the wrench on its desired pose, its step).
 (O_TAU_M, O_TAU_S, O_TAU_H, O_TAU_ENV, O_E, O_EDOT, O_FH, O_EH, O_REFL, O_ART, O_XMAP,
  O_QMAP, O_EELB, O_QDM, O_QDS, O_XCMD, O_GRAV_M, O_GRAV_S, O_FLAGS, O_PORT, O_LAW, O_Q,
  O_TAU_NS, O_HAND_HELD, O_FIX_ENERGY, O_FIX_COUNT, O_CONTACTS, O_XM, O_QM, O_XS, O_QS,
  O_XELB, O_V, O_TWIST_M, O_TWIST, O_RMAP, O_G, O_FIX_F, O_F, O_TAU_C, O_WRENCH, O_COMMAND,
- O_XSEEN, O_QSEEN, O_FELT, O_WAVE_U, O_XDSD, O_STEP, O_CH_POWER, O_CH_ENERGY, O_TWIST_S,
+ O_XSEEN, O_QSEEN, O_FELT, O_WAVE_U, O_XDSD, O_STEP, O_CH_ENERGY, O_TWIST_S,
  O_MASTER_SIDE, O_SIZE) = _consecutive(
     _A, _A, _A, _A, 6, 6, 6, 6, 6, 6, 3, 4, 3, _A, _A, 3, _A, _A, 1, 1, _B, _B, _A, 1, 1, 1,
     1, 3, 4, 3, 4, 3, 4, 6, 6, 9, 9, 3, 6, _A, WRENCH_SIZE, COMMAND_SIZE, 3, 4, 6, 6, 6, 6, 1,
-    1, 6, 36)  # fmt: skip
+    6, 36)  # fmt: skip
 
 # A snapshot's numbers (``teleop_core.state``), after its copy of the tick's output: each
 # arm's tool (m; wxyz), the slave's elbow, the mapped master's pose, the command's point,

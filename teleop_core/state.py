@@ -192,6 +192,12 @@ class State:
         return total
 
     @cached_property
+    def separation(self) -> float:
+        """m, the mapped master's distance from the slave's tool: how far apart the two
+        sides are (at rest, the drift a delay leaves)."""
+        return float(np.linalg.norm(self.mapped_master_position - self.slave.tool_position))
+
+    @cached_property
     def lyapunov_terms(self) -> LyapunovTerms:
         """Eq 22's terms (J) at this instant (``lyapunov.LyapunovTerms``)."""
         n, k = self.numbers, W + lo.W_KINETIC

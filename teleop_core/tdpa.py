@@ -75,8 +75,9 @@ EYE6 = np.eye(6)  # the master's side's "Jacobian": its port is the command's tw
 def cut(tau, qd, twist, W, T, J):
     """The PC on one arm's port (see the module): ``tau`` (n,), the network's torque on the
     arm, cut in place so that its energy this tick, ``tau . qd T``, leaves the observer
-    ``W`` (J) at zero at least; ``twist`` = ``J qd`` (6,). Returns ``(mu, energy out,
-    energy in, dissipated)``, the energies of this tick (J)."""
+    ``W`` (J) at zero or above; ``twist`` = ``J qd`` (6,). Returns ``(mu, energy out,
+    energy in, dissipated)``: the damper on the twist (N s/m on its rows of position,
+    N m s/rad on those of orientation) and the energies of this tick (J)."""
     P = 0.0
     for j in range(qd.shape[0]):
         P += tau[j] * qd[j]
@@ -141,9 +142,9 @@ def port(ports, at, pose_recv, twist_recv, energy_recv, x_arm, q_arm, J, qd, twi
 
     The coupling (eq 17, ``controller.slave_coupling``, its results into ``parts``) pulls
     the arm (its pose ``x_arm``, ``q_arm``, Jacobian ``J`` (6, n) and joint speeds ``qd``;
-    its twist into ``twist``; ``step`` (6,) its scratch) to the desired pose ``ports[at : at + 7]`` (x; wxyz), at the
-    twist received; the PC cuts it against the other side's E_in received, less this
-    side's E_out. ``energy_at``: this side's ``E_*_IN`` (its ``E_*_OUT`` follows it).
+    its twist into ``twist``; ``step`` (6,) its scratch) to the desired pose
+    ``ports[at : at + 7]`` (m; wxyz), at the twist received; the PC cuts it against the
+    other side's E_in received, less this side's E_out. ``energy_at``: this side's ``E_*_IN`` (its ``E_*_OUT`` follows it).
     Writes this tick's energies and the next desired pose into ``ports`` (``Z_DE``; ``at
     + 7``); the desired pose starts at the first pose received. Returns the cut torque.
     """
@@ -165,9 +166,9 @@ def port(ports, at, pose_recv, twist_recv, energy_recv, x_arm, q_arm, J, qd, twi
 
 
 @jit
-def held(ports, coupling):
-    """What the network holds (J, weighted as ``coupling`` is), as its observers measure
-    it, less the coupling spring's ``coupling`` (J), which it holds and the watchdog
-    already counts: the energy put in at both ports less what they gave out."""
+def held(ports):
+    """What the network holds (J, in the slave's workspace), as its observers measure
+    it: the energy put in at both ports less what they gave out. It holds the couplings'
+    springs, and what the controllers dissipated."""
     E = ports[Z_E : Z_E + E_SIZE]
-    return E[E_M_IN] + E[E_S_IN] - E[E_M_OUT] - E[E_S_OUT] - coupling
+    return E[E_M_IN] + E[E_S_IN] - E[E_M_OUT] - E[E_S_OUT]

@@ -41,7 +41,6 @@ from teleop_core.channel import (
     COMMAND_SIZE,
     E_M_IN,
     E_S_IN,
-    N_HELD,
     TDPA,
     W_E,
     W_Q,
@@ -50,10 +49,10 @@ from teleop_core.channel import (
     WAVE,
     WRENCH_SIZE,
     Z_E,
-    Z_LAST,
     Z_SCHEME,
     Z_X,
     Z_XM,
+    arrived,
     transmit,
 )
 from teleop_core.compiled import jit, mtv, mv
@@ -149,7 +148,7 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     b = wave_impedance(ports, K_v)
     felt = out[lo.O_FELT : lo.O_FELT + 6]  # the wrench the master's side feels, if a scheme's
     if wave:  # the master's wave, from the wave it has received
-        out[lo.O_CH_POWER] = wave_master(ports, command[C_V : C_V + 6], b, command[C_U : C_U + 6], felt)
+        wave_master(ports, command[C_V : C_V + 6], b, T, command[C_U : C_U + 6], felt)
     elif tdpa:  # the energy the master's port has put in, for the slave's observer
         command[C_E] = ports[Z_E + E_M_IN]
     received = transmit(channel, 0, command)
@@ -169,7 +168,7 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
                   out[lo.O_STEP : lo.O_STEP + 6])  # fmt: skip
     else:
         if wave:  # the coupling to x_sd, which the wave received moves
-            x_c, q_c, xd_c = slave_port(received, channel[3][0, N_HELD] != ports[Z_LAST], ports,
+            x_c, q_c, xd_c = slave_port(received, arrived(channel, 0), ports,
                                         x_s, q_s, J_sfr, qd_s, out[lo.O_TWIST_S : lo.O_TWIST_S + 6],
                                         K_p, K_v, orientation, b, u_s, out[lo.O_XDSD : lo.O_XDSD + 6])  # fmt: skip
         slave_coupling(x_c, q_c, xd_c[:3], xd_c[3:], x_s, q_s, J_sfr, qd_s, K_p, K_v, orientation,
@@ -203,8 +202,8 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     message = out[lo.O_WRENCH : lo.O_WRENCH + WRENCH_SIZE]  # on_command, and the tool
     message[W_X : W_X + 3], message[W_Q : W_Q + 4] = x_s, q_s
     if wave:  # the slave's wave back, the drift correction, and the next x_sd
-        slave_return(received, ports, u_s, xd_c, e, on_command, q_s, K_p, orientation, b,
-                     out[lo.O_CH_POWER], T, message[W_V : W_V + 6], out[lo.O_STEP : lo.O_STEP + 6])  # fmt: skip
+        slave_return(received, ports, u_s, xd_c, e, on_command, q_s, K_p, orientation, b, T,
+                     message[W_V : W_V + 6], out[lo.O_STEP : lo.O_STEP + 6])  # fmt: skip
     elif tdpa:  # the slave's tool's twist and the energy into its port, for the master's side
         message[W_V : W_V + 6] = out[lo.O_TWIST_S : lo.O_TWIST_S + 6]
         message[W_E] = ports[Z_E + E_S_IN]
@@ -271,7 +270,7 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     if wave:
         out[lo.O_CH_ENERGY] = alpha * wave_held(ports)
     elif tdpa:  # the couplings are inside TDPA's network: its energy stands for their springs'
-        out[lo.O_CH_ENERGY] = tdpa_held(ports, out[lo.O_V] / alpha) * alpha
+        out[lo.O_CH_ENERGY] = alpha * tdpa_held(ports) - out[lo.O_V]
 
     # 4. The limits and the safe stop.
     enforce(out, previous, has_previous, lim, T, stop_scale, qpos, ints)

@@ -167,8 +167,7 @@ def slave_port(received, new, ports, x_s, q_s, J_sfr, qd_s, twist_s, K_p, K_v, o
     """The slave's side before its coupling: the wave ``u_s`` used this tick (the one
     received if ``new``, else none), and the desired pose (x_sd, q_sd) and its twist
     ``xd_sd`` (``slave_velocity``; the tool's twist into ``twist_s``) the coupling pulls the
-    arm to (``ports``: the channel's,
-    x_sd set to the first command's pose on the first tick)."""
+    arm to (``ports``: the channel's; x_sd starts at the first command's pose)."""
     if ports[Z_INIT] == 0.0:
         ports[Z_X : Z_X + 7] = received[C_X : C_X + 7]
     u_s[:] = 0.0
@@ -181,15 +180,14 @@ def slave_port(received, new, ports, x_s, q_s, J_sfr, qd_s, twist_s, K_p, K_v, o
 
 
 @jit
-def slave_return(received, ports, u_s, xd_sd, e, on_command, q_s, K_p, orientation, b,
-                 master_power, T, v_s, step):  # fmt: skip
+def slave_return(received, ports, u_s, xd_sd, e, on_command, q_s, K_p, orientation, b, T, v_s,
+                 step):  # fmt: skip
     """The slave's side after its coupling: the wave back ``v_s``, the drift step, the next
-    tick's x_sd and this tick's energies, with the master's port's power ``master_power``
-    (W, ``master_port``'s) (``ports``: ``Z_XN``, ``Z_QN``, ``Z_DE``)."""
+    tick's x_sd, and the energies (J) its port and its drift correction took out this
+    tick (``ports``: ``Z_XN``, ``Z_QN``, ``Z_DE``)."""
     x_sd, q_sd = ports[Z_X : Z_X + 3], ports[Z_Q : Z_Q + 4]
     corrected = drift(x_sd, q_sd, received[C_X : C_X + 3], received[C_Q : C_Q + 4], e, q_s,
                       K_p, orientation, ports[Z_LAMBDA] * T, step)  # fmt: skip
-    ports[Z_DE + E_M_IN] = T * master_power
     ports[Z_DE + E_S_OUT] = T * returned_wave(u_s, on_command, xd_sd, b, v_s) + corrected
     ports[Z_DE + E_PC_S] = -corrected
     for i in range(3):
@@ -207,11 +205,11 @@ def impedance(ports, K_v):
 
 
 @jit
-def master_port(ports, twist, b, u_m, felt):
+def master_port(ports, twist, b, T, u_m, felt):
     """The master's side before it sends: its wave ``u_m`` and the wrench it feels
     (``master_wave``) from the wave that arrived by the last tick's end (``Z_VM``), and
-    the energy its port puts in this tick (``ports``' ``Z_DE``)."""
-    return master_wave(twist, ports[Z_VM : Z_VM + 6], b, u_m, felt)
+    the energy (J) its port puts in this tick, into ``ports``' ``Z_DE``."""
+    ports[Z_DE + E_M_IN] = T * master_wave(twist, ports[Z_VM : Z_VM + 6], b, u_m, felt)
 
 
 @jit

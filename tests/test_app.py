@@ -518,7 +518,7 @@ def test_the_passive_delay_presets_press_without_a_stop(running, name):
         assert s.safe_stop is None, s.safe_stop
         pressed = max(pressed, float(np.linalg.norm(s.contact_force)))
         lowest = min(lowest, *s.channel.observed)
-    assert s.time > 2.0 and pressed > 5.0 and lowest > -1e-3
+    assert s.time > 2.0 and pressed > 5.0 and lowest > -1e-3  # s, N, J
     assert "Observed" in channel_line(s.channel)
     time.sleep(0.6)  # the folder's plots redraw at the status line's pace
     t, *observed = app.plot_channel_energy.data

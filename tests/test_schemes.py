@@ -149,7 +149,7 @@ def test_a_passive_scheme_presses_and_lifts_across_a_delay_without_a_stop(scheme
         if k < round(PRESS / 0.01):
             pressed = max(pressed, float(np.linalg.norm(s.contact_force)))
     assert lowest > -1e-3
-    assert pressed > 5.0  # it did press
+    assert pressed > 5.0  # N: it did press
     gap = np.linalg.norm(s.mapped_master_position - s.slave.tool_position)
     assert gap < DRIFT_BOUND, gap
     if scheme == "tdpa":
