@@ -1,4 +1,4 @@
-"""The arm models: MJCF files of the Kraft-style master and the CESARm-style slave, and the scene.
+"""The arm models: the library's tables and MJCF files, and the default pair's scene.
 
 Installed as the package ``teleop_core.assets``, and in a source checkout reached
 under that name through the symlink ``teleop_core/assets -> ../assets``; ``path(name)``
@@ -11,6 +11,7 @@ from pathlib import Path
 
 DIR = Path(__file__).resolve().parent
 SCENE = DIR / "scene.xml"
+DEFAULT_PAIR = ("kraft", "cesarm")  # the paper's master and slave: ``scene.xml``'s arms
 
 
 def path(name: str) -> Path:

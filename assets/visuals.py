@@ -191,8 +191,8 @@ def mesh_files(specs: dict) -> dict[str, trimesh.Trimesh]:
     JSON): each arm's parts (``arm_meshes``), then each arm's furniture."""
     files = {f"{arm}_{part}.stl": mesh for arm, spec in specs.items()
              for part, mesh in arm_meshes(spec).items()}  # fmt: skip
-    for spec in specs.values():
-        files[f"{spec['model']['furniture']['kind']}.stl"] = furniture_mesh(spec)
+    for arm, spec in specs.items():
+        files[f"{arm}_{spec['model']['furniture']['kind']}.stl"] = furniture_mesh(spec)
     return files
 
 

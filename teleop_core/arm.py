@@ -20,6 +20,17 @@ __all__ = ["COLLISION_GROUP", "Arm"]
 COLLISION_GROUP = 3  # the geom group of the arms' collision shapes (assets/README.md)
 
 
+def motor_limit(model: mujoco.MjModel, a: int) -> float:
+    """A motor's torque limit (N m): the smaller of its ``ctrlrange`` times its gear and its
+    ``forcerange``, whichever it limits; 0 if neither."""
+    bounds = []
+    if model.actuator_ctrllimited[a]:
+        bounds.append(abs(model.actuator_gear[a, 0]) * np.abs(model.actuator_ctrlrange[a]).min())
+    if model.actuator_forcelimited[a]:
+        bounds.append(np.abs(model.actuator_forcerange[a]).min())
+    return float(min(bounds)) if bounds else 0.0
+
+
 def _as_slice(indices: np.ndarray):
     """A slice for consecutive indices (a view when indexing), else the indices themselves."""
     if indices.size and np.all(np.diff(indices) == 1):
@@ -53,10 +64,15 @@ class Arm:
         self.qpos_adr = model.jnt_qposadr[self.joint_ids].copy()
         self.dof_adr = model.jnt_dofadr[self.joint_ids].copy()
         self.body_ids = model.jnt_bodyid[self.joint_ids].copy()
-        self.base_id = model.body(f"{prefix}base").id
+        self.base_id = self._root(int(self.body_ids[0]))
         self.tool_site_id = model.site(f"{prefix}{tool_site}").id
-        self.elbow_site_id = model.site(f"{prefix}{elbow_site}").id if elbow_site else None
-        self.elbow_joints = self._joints_moving_site(self.elbow_site_id) if elbow_site else 0
+        # an arm without the elbow site asked for (a 6-DOF arm, or a 7-DOF one run in the
+        # null-space mode) has none: its "elbow" is its tool, moved by none of its joints
+        self.has_elbow = bool(elbow_site) and mujoco.mj_name2id(
+            model, mujoco.mjtObj.mjOBJ_SITE, f"{prefix}{elbow_site}") >= 0  # fmt: skip
+        self.elbow_site_id = (model.site(f"{prefix}{elbow_site}").id if self.has_elbow
+                              else None if not elbow_site else self.tool_site_id)  # fmt: skip
+        self.elbow_joints = self._joints_moving_site(self.elbow_site_id) if self.has_elbow else 0
         acts = {
             int(model.actuator_trnid[a, 0]): a
             for a in range(model.nu)
@@ -64,12 +80,8 @@ class Arm:
         }
         self.actuator_ids = np.array([acts.get(int(j), -1) for j in self.joint_ids])
         self.actuated = self.actuator_ids >= 0
-        self.torque_limit = np.array(
-            [
-                model.actuator_ctrlrange[a, 1] * abs(model.actuator_gear[a, 0]) if a >= 0 else 0.0
-                for a in self.actuator_ids
-            ]
-        )
+        self.torque_limit = np.array([motor_limit(model, a) if a >= 0 else 0.0
+                                      for a in self.actuator_ids])  # fmt: skip
         self.velocity_limit = self._numeric("qd_max", "its joint speed limits, rad/s")
         self._gravity_weight = model.body_mass[self.body_ids] * (
             1.0 - model.body_gravcomp[self.body_ids]
@@ -96,6 +108,13 @@ class Arm:
             g for g in range(model.ngeom)
             if model.geom_group[g] == COLLISION_GROUP and model.geom_bodyid[g] in set(self.body_ids)
         ])  # fmt: skip
+
+    def _root(self, body: int) -> int:
+        """The arm's base: the outermost of the prefixed bodies that carry its first joint."""
+        parent = int(self.model.body_parentid[body])
+        while parent > 0 and self.model.body(parent).name.startswith(self.prefix):
+            body, parent = parent, int(self.model.body_parentid[parent])
+        return body
 
     def _joints_moving_site(self, site_id: int) -> int:
         """How many of the arm's joints, counted from the base, move a site.
@@ -269,11 +288,38 @@ class Arm:
         moving = np.searchsorted(self.body_ids, m.geom_bodyid[geoms]) + 1
         return half_length, m.geom_size[geoms, 0].copy(), moving.astype(np.int64)
 
-    def lightest_cartesian_mass(self) -> float:
-        """The smallest eigenvalue (kg) of the tool's translational inertia ``(J M^-1 J^T)^-1``."""
-        J = self.tool_jacobian()[:3]
-        inverse = J @ np.linalg.solve(self.mass_matrix(), J.T)
-        return float(1.0 / np.linalg.eigvalsh(inverse).max())
+    def lightest_cartesian_mass(self, rows: slice = slice(0, 3)) -> float:
+        """The smallest eigenvalue of the tool's inertia ``(J M^-1 J^T)^-1`` on the
+        Jacobian's ``rows``: translational (kg) by default, ``slice(3, 6)`` rotational
+        (kg m^2)."""
+        J = self.tool_jacobian()[rows]
+        return float(1.0 / np.linalg.eigvalsh(J @ np.linalg.solve(self.mass_matrix(), J.T))[-1])
+
+    def check_not_singular(self) -> None:
+        """Refuse a 6- or 7-joint arm whose tool is at a singularity here (at home: its
+        gains could not be derived, nor its tool held in every direction)."""
+        if self.n >= 6:
+            sigma = np.linalg.svd(self.tool_jacobian(), compute_uv=False)
+            if sigma[-1] <= 1e-6 * sigma[0]:
+                raise ValueError(f"arm {self.prefix!r}: its tool is at a singularity at home "
+                                 "(its Jacobian has lost rank): give it a home pose away "
+                                 "from singularities")  # fmt: skip
+
+    def peak_force(self) -> float:
+        """The force (N) the arm's motors can push its tool with along every axis of its
+        base at the current pose: for each axis, the force whose ``J^T f`` first meets a
+        motor's torque limit; the smallest of the three, to two significant figures."""
+        tau = np.where(self.torque_limit > 0.0, self.torque_limit, np.inf)
+        loads = np.abs(self.tool_jacobian()[:3].T) / tau[:, None]  # per unit force, per axis
+        return float(f"{1.0 / loads.max(axis=0).max():.2g}")
+
+    def elbow_height_mass(self) -> float:
+        """The elbow's inertia (kg) against a vertical force: ``1 / (J M^-1 J^T)_zz`` of the
+        elbow point's Jacobian (eq 15's ``J_red``); 0 for an arm without an elbow."""
+        if not self.has_elbow:
+            return 0.0
+        J = self.elbow_jacobian()
+        return float(1.0 / (J @ np.linalg.solve(self.mass_matrix(), J.T))[2, 2])
 
     def mass_matrix(self) -> np.ndarray:
         """Joint-space mass matrix including rotor armature, kg m^2, (n, n)."""

@@ -196,6 +196,17 @@ def null_space_projection(tau0, J, J_Minv):
 
 
 @jit
+def self_motion_damping(J, qd, k):
+    """The damping of a redundant arm's self-motion alone: ``-k (I - J^T (J J^T)^-1 J) qd``
+    (N m, (n,)), with J the tool's (6, n) Jacobian. The projector is symmetric and positive
+    semi-definite, so the torque only takes energy out (``qd . tau <= 0``), and it makes
+    no static force at the tool (``(J J^T)^-1 J tau = 0``). A redundant master's
+    counterpart of eq 15's damping: the hand holds its tool, this holds the rest."""
+    z = solve(mm(J, J.T), mv(J, qd).reshape(-1, 1))
+    return -k * (qd - mtv(J, z[:, 0]))
+
+
+@jit
 def held_spring(force, peak):
     """An isotropic spring's force ``f = k x`` (N, (3,)) held to the magnitude ``peak``
     along its own direction; and whether that bound acted.

@@ -84,6 +84,23 @@ def run(delay: float, scheme: str, watchdog: bool, press: float, lift: float,
             "dissipated": channel.dissipated if channel is not None else (0.0, 0.0)}  # fmt: skip
 
 
+def gain_arguments(parser, items) -> dict:
+    """``--gain NAME=VALUE`` arguments as ``set_gains``' keywords, each checked by
+    ``Gains``; a bad one ends the command with ``parser.error``."""
+    gains = {}
+    for item in items:
+        name, _, value = item.partition("=")
+        try:
+            gains[name] = float(value)
+        except ValueError:
+            parser.error(f"--gain takes NAME=VALUE with a number, got {item!r}")
+    try:
+        Gains(**gains)
+    except (TypeError, ValueError) as err:
+        parser.error(f"--gain: {err}")
+    return gains
+
+
 def row(delay_ms: float, scheme: str, press: float, lift: float, gains: dict | None = None) -> dict:
     """Both runs of one delay and scheme, and their figures (see the module)."""
     free = run(delay_ms / 1e3, scheme, False, press, lift, gains)
@@ -160,17 +177,7 @@ def main(argv: list[str] | None = None) -> None:
     args = p.parse_args(argv)
     if args.press < 3.0 or args.lift < 1.0:
         p.error("--press must be at least 3 s and --lift at least 1 s (the figures' windows)")
-    gains = {}
-    for item in args.gain:
-        name, _, value = item.partition("=")
-        try:
-            gains[name] = float(value)
-        except ValueError:
-            p.error(f"--gain takes NAME=VALUE with a number, got {item!r}")
-    try:
-        Gains(**gains)
-    except (TypeError, ValueError) as err:
-        p.error(f"--gain: {err}")
+    gains = gain_arguments(p, args.gain)
     rows = [row(d, scheme, args.press, args.lift, gains) for d in args.delays for scheme in args.schemes]
     if args.png:
         plot(rows, args.png, args.press)

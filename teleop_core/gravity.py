@@ -7,7 +7,7 @@ mass and mass of everything it carries (the arm from joint j on),
 
 What the actuators must supply: a counterbalance carries the share MuJoCo's
 ``gravcomp`` gives it, so an arm is one of three kinds: ``NONE`` (counterbalanced, as
-the Kraft master: no torque), ``PLAIN`` (no counterbalance: MuJoCo's subtree centres
+a replica master with counterweights: no torque), ``PLAIN`` (no counterbalance: MuJoCo's subtree centres
 of mass carry the sums) and ``MIXED`` (each body weighted by its uncompensated share).
 Compiled (``teleop_core.compiled``): the loop runs ``holding_torque``.
 """

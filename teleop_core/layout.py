@@ -84,13 +84,14 @@ LIMIT_REFLECTED_FORCE, LIMIT_VELOCITY, LIMIT_HAND = 8, 16, 32
 # gains; the targets, gravity and the hand's bound; the base rotations and whether each is
 # the identity; the clutch (1.0 when held, the pose held); the modes (``controller.
 # EULER_*``; ``tick.ELBOW``, ...); each arm's gravity (``gravity.NONE``, ``PLAIN`` or
-# ``MIXED``), subtree masses and weights; the master's stiffness K_pm = alpha K_ps (eq 16).
+# ``MIXED``), subtree masses and weights; the master's stiffness K_pm = alpha K_ps (eq 16);
+# a redundant master's self-motion damping (``controller.self_motion_damping``).
 (P_BASE_M, P_BASE_S, P_OFFSET, P_SR, P_RO, P_RT, P_KP, P_KV, P_ALPHA, P_KH, P_BH, P_KELB,
  P_KDAMP, P_ELB_DES, P_XDES, P_QDES, P_G, P_PEAK_H, P_ROT_M, P_ROT_S, P_ALIGNED_M,
  P_ALIGNED_S, P_HOLD, P_XHOLD, P_QHOLD, P_ORIENTATION, P_REDUNDANCY, P_GRAVITY_M,
- P_GRAVITY_S, P_MASS_M, P_MASS_S, P_WEIGHT_M, P_WEIGHT_S, P_KPM, P_SIZE) = _consecutive(
+ P_GRAVITY_S, P_MASS_M, P_MASS_S, P_WEIGHT_M, P_WEIGHT_S, P_KPM, P_KDAMP_M, P_SIZE) = _consecutive(
     3, 3, 3, 9, 9, 9, 6, 6, 1, 6, 6, 3, 1, 3, 3, 4, 3, 2, 9, 9, 1, 1, 1, 3, 4, 1, 1, 1, 1,
-    _A, _A, _A, _A, 6)  # fmt: skip
+    _A, _A, _A, _A, 6, 1)  # fmt: skip
 
 # The integers of ``tick.evaluate``: site ids, dof ranges and sizes, then each arm's joint
 # and body ids.

@@ -1,13 +1,11 @@
 """The actuator and operator limits the loop keeps to.
 
 ``Limits`` are the numbers the compiled ``enforce`` enforces on every tick:
-joint torques (ROBOTS.md's ``tau_peak`` of the Kraft-style master, ``tau_max`` of
-the CESARm-style slave), how fast a torque may change (from zero to full in
-``torque_rise_time``; Franka allows 1 N m/ms), the force reflected to the operator's
-hand (25 N, a Kraft-class peak), and joint speeds (the slave's ``qd_max`` from
-ROBOTS.md; the master's, which ROBOTS.md does not give, are an assumption in
-``assets/kraft.json``; the scene carries both as ``<numeric name="{prefix}qd_max">``, which
-``Arm.velocity_limit`` reads).
+joint torques (each arm's motors', from its table or MJCF), how fast a torque may
+change (from zero to full in ``torque_rise_time``; Franka allows 1 N m/ms), the force
+reflected to the operator's hand (by default the master's peak force at home,
+``Arm.peak_force``), and joint speeds (each arm's ``qd_max``: the scene carries them as
+``<numeric name="{prefix}qd_max">``, which ``Arm.velocity_limit`` reads).
 """
 
 from __future__ import annotations
@@ -83,13 +81,15 @@ class Limits:
     def of(cls, master, slave, **fields) -> Limits:
         """The defaults for the plant's arms: their motors' torque limits (a passive joint
         gets its arm's smallest), their joints' speed limits (``Arm.velocity_limit``, from
-        the model)."""
+        the model), and the master's peak force at home as the reflected force's bound
+        (``Arm.peak_force``)."""
 
         def torques(arm):
             tau = np.array(arm.torque_limit, dtype=float)
             tau[tau <= 0.0] = tau[tau > 0.0].min()
             return tau
 
+        fields.setdefault("reflected_force", master.peak_force())
         return cls(torques(master), torques(slave), master.velocity_limit, slave.velocity_limit,
                    **fields)  # fmt: skip
 

@@ -18,6 +18,7 @@ import dataclasses
 
 import numpy as np
 
+from teleop_core import arms
 from teleop_core import euler_parameters as ep
 from teleop_core import layout as lo
 from teleop_core import run as loop
@@ -196,7 +197,7 @@ class SettingCommands:
         if orientation is not None:
             choice(orientation, "orientation", ORIENTATIONS)
         if redundancy is not None:
-            choice(redundancy, "redundancy", REDUNDANCIES)
+            arms.redundancy(self._plant.slave, choice(redundancy, "redundancy", REDUNDANCIES))
         self._put_mode(orientation, redundancy)
 
     @command

@@ -9,6 +9,7 @@ import numpy as np
 
 from teleop_core import layout as lo
 from teleop_core.controller import orientation_gains
+from teleop_core.gains import NOMINAL_PERIOD, SAMPLED
 from teleop_core.tick import OFF
 
 __all__ = ["integers", "pack"]
@@ -65,8 +66,11 @@ def pack(plant, mapping, gains, orientation: int, redundancy: int, target, elbow
     put(lo.P_KPM, gains.alpha * P[lo.P_KP : lo.P_KP + 6])
     put(lo.P_KH, gains.stiffness_hand())
     put(lo.P_BH, gains.damping_hand())
-    put(lo.P_KELB, np.zeros(3) if redundancy == OFF else gains.K_pselb)
+    put(lo.P_KELB, np.zeros(3) if redundancy == OFF or not slave.has_elbow else gains.K_pselb)
     put(lo.P_KDAMP, gains.k_damp)
+    # a redundant master's self-motion damping: k_damp, bounded by the master's joint
+    # inertia as ``gains.for_arms`` bounds k_damp by the slave's
+    put(lo.P_KDAMP_M, min(gains.k_damp, SAMPLED * master.home_inertia / NOMINAL_PERIOD))
     put(lo.P_ELB_DES, elbow_target)
     put(lo.P_XDES, target[0])
     put(lo.P_QDES, target[1])

@@ -75,6 +75,8 @@ class Plant:
         self._report: str | None = None  # what went wrong, until ``advance`` returns it
         self._keep_walls()
         self.reset()
+        for arm in (self.master, self.slave):  # kg m^2: each arm's lightest joint, at home
+            arm.home_inertia = float(np.diag(arm.mass_matrix()).min())
 
     def _keep_walls(self) -> None:
         """Remember where the walls are, to put them back if MuJoCo resets its data."""
@@ -249,8 +251,8 @@ def actuate(out, ctrl, qfrc_applied, dofs_m, motors_m, dofs_s, motors_s, drive_p
     """Hold one tick's torques: the controllers' through the motors (``ctrl``, clamped by
     MuJoCo to their ranges; ``motors_*`` each joint's actuator, -1 for none), the hand's
     (master) and the walls' (slave) as external joint torques (``qfrc_applied``), and a
-    passive master joint's law torque only when ``drive_passive`` (an idealised actuator,
-    as the stability proof assumes)."""
+    passive joint's law torque only when ``drive_passive`` (an idealised actuator, as the
+    stability proof assumes)."""
     qfrc_applied[:] = 0.0
     for j in range(dofs_m.shape[0]):
         tau = out[lo.O_TAU_M + j]
@@ -262,4 +264,6 @@ def actuate(out, ctrl, qfrc_applied, dofs_m, motors_m, dofs_s, motors_s, drive_p
     for j in range(dofs_s.shape[0]):
         if motors_s[j] >= 0:
             ctrl[motors_s[j]] = out[lo.O_TAU_S + j]
+        elif drive_passive:
+            qfrc_applied[dofs_s[j]] = out[lo.O_TAU_S + j]
         qfrc_applied[dofs_s[j]] += out[lo.O_TAU_ENV + j]

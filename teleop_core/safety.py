@@ -7,7 +7,7 @@ paper's proof (eqs 22 and 28). The law is a set of virtual springs and dampers: 
 energy stored in its springs, plus the work its held torques have done on the arms
 (``enforce``'s port work), less the energy the operator's commands put in, is
 the excess X; a passive law never raises it. The port is every joint the law computes
-a torque for, the Kraft's passive wrist roll too: the plant drops that torque, after
+a torque for, a passive joint too (a master's undriven wrist roll): the plant drops that torque, after
 the law, but the coupling spring's energy still changes as the roll turns, by the work
 of the torque the law computed there. The watchdog keeps a reference that follows X
 down at once and creeps up at ``leak`` W (slow numerical drift); the law

@@ -9,8 +9,8 @@ each period: ``tau = -K q - D v`` with the joint-space stiffness and damping
 
 where ``C = [-J_m, J_s]`` maps joint motion to the error e (rotation rows halved:
 ``de = 1/2 dtheta`` near alignment, DESIGN.md eq 21), ``A = diag(alpha, 1)`` weights
-the master's share (eq 16), ``H`` is the master's ``J_mfr`` and the wrist roll that
-the Kraft does not drive feels only the hand. The exact zero-order-hold step of
+the master's share (eq 16), ``H`` is the master's ``J_mfr`` and a master's joint
+without a motor feels only the hand. The exact zero-order-hold step of
 ``M qdd = tau`` is
 
     q+ = q + T v - T^2/2 M^-1 (K q + D v),    v+ = v - T M^-1 (K q + D v),

@@ -1,6 +1,7 @@
-"""Scene files: the walls, gains, mapping, modes and channel of a session as JSON.
+"""Scene files: the arms, walls, gains, mapping, modes and channel of a session as JSON.
 
     {"format": "teleop-scene", "version": 1,
+     "arms": {"master": "kraft", "slave": "cesarm"},      # library names or file paths
      "gains": {"K_ps": 2500, "alpha": 0.5, ...},         # any Gains fields
      "mapping": {"scale": 2.0},
      "modes": {"orientation": "euler_parameters", "redundancy": "elbow"},
@@ -14,7 +15,9 @@
 Every section is optional. ``parse_scene`` checks the whole file first and raises
 ``ValueError`` naming the field; only a file that passes is applied, by
 ``apply_scene``, so a bad file changes nothing. Positions are metres in the world
-frame, stiffness N/m, damping N s/m.
+frame, stiffness N/m, damping N s/m. The arms are fixed when a ``Teleoperator`` is made:
+``build`` makes one from a file, arms and all; ``apply_scene`` refuses a file for other
+arms than the session's; ``with_arms`` makes the session again with other arms.
 """
 
 from __future__ import annotations
@@ -23,15 +26,18 @@ import json
 import math
 from typing import NamedTuple
 
+from teleop_core.arms import DEFAULT_MASTER, DEFAULT_SLAVE, resolve
 from teleop_core.gains import Gains
 from teleop_core.mapping import SCALE_RANGE
 from teleop_core.walls import Wall
 
-__all__ = ["MAX_BYTES", "Scene", "apply_scene", "parse_scene", "scene_to_json"]
+__all__ = ["MAX_BYTES", "Scene", "apply_scene", "build", "parse_scene", "scene_to_json",
+           "with_arms"]
 
 FORMAT, VERSION = "teleop-scene", 1
 MAX_BYTES = 1_000_000  # a scene file is a few kB; anything near this is not one
-SECTIONS = {"format", "version", "gains", "mapping", "modes", "control_period", "channel", "walls"}
+SECTIONS = {"format", "version", "arms", "gains", "mapping", "modes", "control_period", "channel",
+            "walls"}
 
 
 class Scene(NamedTuple):
@@ -42,6 +48,7 @@ class Scene(NamedTuple):
     control_period: float | None
     walls: tuple[Wall, ...] | None
     channel: dict | None = None  # ``Teleoperator.set_channel``'s settings
+    arms: tuple[str, str] | None = None  # the master's and the slave's ``ArmSource.key``
 
 
 def _fail(field: str, problem: str):
@@ -96,6 +103,20 @@ def parse_scene(text: str | bytes, max_walls: int = 16) -> Scene:
         _fail("format", f"must be {FORMAT!r}, got {data.get('format')!r}")
     if data.get("version", VERSION) != VERSION:
         _fail("version", f"must be {VERSION}, got {data.get('version')!r}")
+
+    arms = None
+    if "arms" in data:
+        entry = data["arms"]
+        if (not isinstance(entry, dict) or set(entry) - {"master", "slave"}
+                or not all(isinstance(v, str) for v in entry.values())):  # fmt: skip
+            _fail("arms", 'must be an object like {"master": "kraft", "slave": "cesarm"}')
+        keys = []
+        for role, default in (("master", DEFAULT_MASTER), ("slave", DEFAULT_SLAVE)):
+            try:
+                keys.append(resolve(entry.get(role, default)).key)
+            except ValueError as err:
+                _fail(f"arms.{role}", str(err))
+        arms = tuple(keys)
 
     gains = None
     if "gains" in data:
@@ -158,7 +179,7 @@ def parse_scene(text: str | bytes, max_walls: int = 16) -> Scene:
             channel = channel_mapping(data["channel"])
         except ValueError as err:
             _fail("channel", str(err))
-    return Scene(gains, scale, orientation, redundancy, control_period, walls, channel)
+    return Scene(gains, scale, orientation, redundancy, control_period, walls, channel, arms)
 
 
 def apply_scene(tele, scene: Scene) -> None:
@@ -170,6 +191,11 @@ def apply_scene(tele, scene: Scene) -> None:
     two ticks (``tele.batch()``), and should a command still fail half-way, the scene as
     it was is put back before the error is raised.
     """
+    if scene.arms is not None and tuple(scene.arms) != tele.arms:
+        running = "its own scene's" if tele.arms is None else " and ".join(tele.arms)
+        _fail("arms", f"the file is for the master {scene.arms[0]} and the slave "
+                      f"{scene.arms[1]}, the session runs {running}: start from the file "
+                      "(teleop-demo --scene, scene_file.build) or switch the arms first")  # fmt: skip
     if scene.walls is not None:
         if len(scene.walls) > tele.plant.max_walls:
             _fail("walls", f"at most {tele.plant.max_walls} walls, got {len(scene.walls)}")
@@ -202,15 +228,54 @@ def _set_scene(tele, scene: Scene) -> None:
         for wall_id in list(tele.walls):
             tele.remove_wall(wall_id)
         for w in scene.walls:
-            if w.is_plane:
-                tele.add_plane(w.center, w.normal, stiffness=w.stiffness, damping=w.damping,
-                               kind=w.kind, covers=w.covers)  # fmt: skip
-            else:
-                tele.add_wall(w.center, w.size, w.wxyz, w.stiffness, w.damping, w.kind, w.covers)
+            _add_wall(tele, w)
+
+
+def _add_wall(tele, w: Wall) -> int:
+    if w.is_plane:
+        return tele.add_plane(w.center, w.normal, stiffness=w.stiffness, damping=w.damping,
+                              kind=w.kind, covers=w.covers)  # fmt: skip
+    return tele.add_wall(w.center, w.size, w.wxyz, w.stiffness, w.damping, w.kind, w.covers)
+
+
+def build(scene: Scene, **options):
+    """A ``Teleoperator`` made for a scene file: its arms (the default pair if it names
+    none) and control period, then the rest applied. ``options`` go to ``Teleoperator``."""
+    from teleop_core.teleoperator import Teleoperator
+
+    master, slave = scene.arms or (DEFAULT_MASTER, DEFAULT_SLAVE)
+    options = {"master": master, "slave": slave, **options}
+    if scene.control_period is not None:
+        options["control_period"] = scene.control_period
+    tele = Teleoperator(**options)
+    apply_scene(tele, scene)
+    return tele
+
+
+def with_arms(tele, master, slave):
+    """The session again with other arms: a new ``Teleoperator`` with the master and the
+    slave given, the old one's control period, orientation mode, channel and walls, and the
+    gains, mapping and redundancy the new pair derives. Returns it and, for each wall that
+    does not fit the new slave's workspace, why it was left out."""
+    from teleop_core.teleoperator import Teleoperator
+
+    old = parse_scene(scene_to_json(tele), tele.plant.max_walls)
+    new = Teleoperator(master=master, slave=slave, control_period=tele.control_period,
+                       orientation=tele.orientation, channel=tele.channel,
+                       max_walls=tele.plant.max_walls)  # fmt: skip
+    left_out = []
+    for i, wall in enumerate(old.walls):
+        try:
+            new.check_wall(wall)
+            _add_wall(new, wall)
+        except ValueError as err:
+            left_out.append(f"wall {i + 1} ({wall.kind}): {err}")
+    return new, left_out
 
 
 def scene_to_json(tele) -> str:
-    """The session's walls, gains, mapping scale, modes, control period and channel as JSON."""
+    """The session's arms, walls, gains, mapping scale, modes, control period and channel
+    as JSON."""
     g = tele.gains
     walls = []
     for w in tele.walls.values():
@@ -232,4 +297,6 @@ def scene_to_json(tele) -> str:
         "walls": walls,
     }
     data["gains"]["K_pselb"] = list(g.K_pselb)
+    if tele.arms is not None:  # a loop made from its own scene has no arms to name
+        data["arms"] = {"master": tele.arms[0], "slave": tele.arms[1]}
     return json.dumps(data, indent=2)

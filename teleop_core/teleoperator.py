@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from teleop_core import arms, parameters
 from teleop_core import euler_parameters as ep
-from teleop_core import parameters
 from teleop_core.channel import Channel, advance
 from teleop_core.checks import CONTROL_PERIOD_RANGE as CONTROL_PERIOD_RANGE  # re-exported
 from teleop_core.checks import ORIENTATIONS as ORIENTATIONS  # re-exported
@@ -38,7 +38,7 @@ from teleop_core.checks import channel_mapping, choice
 from teleop_core.evaluation import Evaluation as _Evaluation
 from teleop_core.evaluation import WallBoxes as _WallBoxes
 from teleop_core.fixtures import Fixture
-from teleop_core.gains import Gains
+from teleop_core.gains import Gains, for_arms
 from teleop_core.limits import Limits
 from teleop_core.loop_commands import SettingCommands
 from teleop_core.loop_snapshot import Snapshots
@@ -48,7 +48,7 @@ from teleop_core.loop_walls import WALL_RAMP as WALL_RAMP  # re-exported
 from teleop_core.loop_walls import WORKING_VOLUME as WORKING_VOLUME  # re-exported
 from teleop_core.loop_walls import WallCommands
 from teleop_core.loop_workspace import WorkspaceCommands
-from teleop_core.mapping import DEFAULT_SCALE, WorkspaceMapping
+from teleop_core.mapping import WorkspaceMapping
 from teleop_core.owner import Ownership, command
 from teleop_core.plant import Plant
 from teleop_core.safety import Watchdog, stop_scale
@@ -61,24 +61,29 @@ CHUNK = 64  # ticks ``step`` runs compiled before it lets a waiting command in
 
 
 class Teleoperator(SettingCommands, WorkspaceCommands, WallCommands, Stepping, Snapshots, Ownership):
-    """The bilateral loop: Kraft-style master, CESARm-style slave, hand, walls, monitors.
+    """The bilateral loop: a master, a slave, the hand, walls, monitors.
 
-    Options: ``scene`` (an MJCF path, default ``assets/scene.xml``), ``gains``
-    (``Gains``), ``control_period`` (s, in [0.2, 20] ms), ``substeps`` (physics steps
-    per tick, default the fewest that keep the physics step <= 0.5 ms), ``scale``
-    (position scale s of the workspace mapping), ``actuate_wrist_roll`` (drive the
-    Kraft's passive wrist roll too, as the stability proof assumes), ``orientation``
+    Options: ``master`` and ``slave`` (an arm of ``teleop_core.arms.available()``, a JSON
+    table's or an MJCF file's path; default ``assets.DEFAULT_PAIR``, the paper's pair) or ``scene`` (an MJCF path of both, with ``master_``/``slave_`` prefixes),
+    ``gains`` (``Gains``; default derived from the pair, ``gains.for_arms``),
+    ``control_period`` (s, in [0.2, 20] ms), ``substeps`` (physics steps per tick,
+    default the fewest that keep the physics step <= 0.5 ms), ``scale`` (position scale s
+    of the workspace mapping; default from the ratio of the reaches, ``arms.reach_scale``),
+    ``actuate_wrist_roll`` (drive an arm's joints without a motor too, such as a
+    replica master's wrist roll, as the stability proof assumes), ``orientation``
     (``"euler_parameters"``, the paper's, or ``"euler_angles"`` for the comparison),
     ``redundancy`` (``"elbow"``: eq 15; ``"null_space"``: its dynamically consistent
-    projection, Khatib 1987; ``"off"``), ``max_walls``, ``channel`` (a dict of
-    ``set_channel``'s settings: a delay, jitter and loss between the two sides).
+    projection, Khatib 1987; ``"off"``; default ``arms.redundancy``'s for the slave),
+    ``max_walls``, ``channel`` (a dict of ``set_channel``'s settings: a delay, jitter
+    and loss between the two sides).
     """
 
     def __init__(self, scene: str | Path | None = None, gains: Gains | None = None,
                  control_period: float = 1e-3, substeps: int | None = None,
-                 scale: float = DEFAULT_SCALE, actuate_wrist_roll: bool = False,
-                 orientation: str = "euler_parameters", redundancy: str = "elbow",
-                 max_walls: int = 16, channel: dict | None = None):  # fmt: skip
+                 scale: float | None = None, actuate_wrist_roll: bool = False,
+                 orientation: str = "euler_parameters", redundancy: str | None = None,
+                 max_walls: int = 16, channel: dict | None = None,
+                 master=None, slave=None):  # fmt: skip
         if gains is not None and not isinstance(gains, Gains):
             raise ValueError(f"gains must be a teleop_core.Gains, got {type(gains).__name__}")
         if not isinstance(actuate_wrist_roll, bool):
@@ -86,12 +91,22 @@ class Teleoperator(SettingCommands, WorkspaceCommands, WallCommands, Stepping, S
                 f"actuate_wrist_roll must be True or False, got {actuate_wrist_roll!r}"
             )
         self._orientation = choice(orientation, "orientation", ORIENTATIONS)
-        self._redundancy = choice(redundancy, "redundancy", REDUNDANCIES)
+        if redundancy is not None:
+            choice(redundancy, "redundancy", REDUNDANCIES)
+        self._arms, scene = arms.pair(scene, master, slave)
         self._lock = threading.RLock()
         self._init_ownership()
         self._plant = Plant(scene, max_walls=max_walls)
         self._ints = parameters.integers(self._plant)  # refuses arms the layout is not built for
-        self._gains = gains or Gains()
+        self._redundancy = arms.redundancy(self._plant.slave, redundancy,
+                                           self._arms[1] if self._arms else None)  # fmt: skip
+        arms.check_pair(self._plant, actuate_wrist_roll)
+        self._set_timing(control_period, substeps)
+        if scale is None:
+            scale = arms.reach_scale(self._plant.master, self._plant.slave)
+        self._defaults = {"gains": for_arms(self._plant.master, self._plant.slave, scale),
+                          "scale": scale, "redundancy": self._redundancy}  # fmt: skip
+        self._gains = gains or self._defaults["gains"]
         self._cache_gains()
         self._actuate_wrist_roll = actuate_wrist_roll
         self._walls: dict[int, Wall] = {}
@@ -102,9 +117,6 @@ class Teleoperator(SettingCommands, WorkspaceCommands, WallCommands, Stepping, S
         self._contact_buffers = (np.zeros(room, np.int64), np.zeros(room, np.int64),
                                  np.zeros((room, 3)), np.zeros((room, 3)), np.zeros(room))  # fmt: skip
         self._next_wall_id = 0
-        self._control_period = 1e-3
-        self._substeps = 2
-        self._set_timing(control_period, substeps)
         self._mapping = self._home_mapping(scale)
         self._slave_mass = self._plant.slave.lightest_cartesian_mass()
         self._geom_names = [self._plant.geom_name(g) for g in self._plant.slave.collision_geoms]
@@ -129,6 +141,28 @@ class Teleoperator(SettingCommands, WorkspaceCommands, WallCommands, Stepping, S
         scratch.figures()
 
     # ----------------------------------------------------------------- properties
+    @property
+    def arms(self) -> tuple[str, str] | None:
+        """The master's and the slave's names (the library's, or the files' paths); None
+        for a loop made from a ``scene``."""
+        return None if self._arms is None else (self._arms[0].key, self._arms[1].key)
+
+    @property
+    def arm_titles(self) -> tuple[str, str]:
+        """The master's and the slave's titles (their tables'), or their roles'."""
+        return ("master", "slave") if self._arms is None else tuple(a.title for a in self._arms)
+
+    @property
+    def arm_labels(self) -> tuple[str, str]:
+        """The master's and the slave's short names (``ArmSource.label``), or their roles'."""
+        return ("master", "slave") if self._arms is None else tuple(a.label for a in self._arms)
+
+    @property
+    def defaults(self) -> dict:
+        """What the pair derives (``gains``, ``scale``, ``redundancy``): what was in force at
+        the start unless given, and what the app's Reset and presets start from."""
+        return dict(self._defaults)
+
     @property
     def channel(self) -> dict:
         """The channel's settings (``set_channel``)."""

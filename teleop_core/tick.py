@@ -62,6 +62,7 @@ from teleop_core.controller import (
     master_torque,
     null_space_projection,
     redundancy_torque,
+    self_motion_damping,
     slave_coupling,
 )
 from teleop_core.euler_parameters import from_matrix_unchecked
@@ -225,6 +226,8 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
                                     (out[lo.O_TAU_M : lo.O_TAU_M + nm],
                                      out[lo.O_REFL : lo.O_REFL + 6],
                                      out[lo.O_ART : lo.O_ART + 6]))  # fmt: skip
+    if nm > 6:  # a redundant master: its self-motion damped, its tool left to the hand
+        tau_law_m += self_motion_damping(J_mfr, qd_m, P[lo.P_KDAMP_M])
     grav_m = gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_M, lo.I_BODIES_M,
                      nm, P, lo.P_GRAVITY_M, lo.P_MASS_M, lo.P_WEIGHT_M,
                      out[lo.O_GRAV_M : lo.O_GRAV_M + nm])  # fmt: skip

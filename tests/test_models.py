@@ -24,8 +24,8 @@ def load(name: str):
 
 def test_committed_mjcf_and_meshes_are_what_the_tables_build():
     build.main(["--check"])  # SystemExit naming each stale or unbuilt file
-    specs = {arm: load_spec(arm) for arm in build.ARMS}
-    assert assets.path("scene.xml").read_text() == build.build_scene(specs)
+    arms = {role: build.scene_arm(load_spec(arm)) for role, arm in build.DEFAULT_PAIR.items()}
+    assert assets.path("scene.xml").read_text() == build.build_scene(arms)
 
 
 def winding_number(mesh, points) -> np.ndarray:
