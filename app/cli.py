@@ -54,8 +54,9 @@ def _scene(text: str) -> Path:
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="teleop-demo",
-        description="Bilateral stiffness-controlled teleoperation of a Kraft-style master and a "
-        "CESARm-style slave (Jansen et al., ORNL 1990), in the browser.",
+        description="Bilateral stiffness-controlled teleoperation with dissimilar arms (Jansen "
+        "et al., ORNL 1990), in the browser: by default a 6-DOF replica master and a 7-DOF "
+        "redundant slave, or any pair of the arm library (--master, --slave).",
     )
     p.add_argument("--host", default="127.0.0.1",
                    help="address to listen on (default 127.0.0.1, this machine only; anything "
@@ -63,33 +64,71 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=_port, default=8080, help="port to listen on (default 8080)")
     p.add_argument("--scene", type=_scene, default=None,
                    help="a scene file (JSON: walls, gains, mapping, modes) to start from")  # fmt: skip
+    p.add_argument("--master", type=_arm, default=None, metavar="NAME_OR_PATH",
+                   help=f"the master arm: one of {', '.join(_arm_names())}, or a .json table "
+                        f"or an MJCF .xml file (default {_default_pair()[0]})")  # fmt: skip
+    p.add_argument("--slave", type=_arm, default=None, metavar="NAME_OR_PATH",
+                   help=f"the slave arm, likewise (default {_default_pair()[1]})")
     p.add_argument("--control-period", type=_period, default=1e-3, metavar="SECONDS",
                    help="control period T in seconds, 0.0002 to 0.02 (default 0.001, 1 kHz)")  # fmt: skip
     return p
 
 
-def build(host: str, port: int, scene: Path | None = None, control_period: float = 1e-3):
-    """Make the Teleoperator, its real-time loop, the viser server and the app (not started).
+def _arm_names() -> tuple[str, ...]:
+    from teleop_core.arms import available
 
-    Raises ValueError for a bad scene file, before any server is started.
+    return available()
+
+
+def _default_pair() -> tuple[str, str]:
+    from teleop_core.assets import DEFAULT_PAIR
+
+    return DEFAULT_PAIR
+
+
+def _arm(text: str):
+    """A library name or a file, checked now so that a bad one is refused before the server."""
+    from teleop_core.arms import resolve
+
+    try:
+        return resolve(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def build(host: str, port: int, scene: Path | None = None, control_period: float = 1e-3,
+          master=None, slave=None):  # fmt: skip
+    """Make the Teleoperator, its real-time loop, the viser server and the app (not
+    started; ``app.session`` starts, stops and switches them). A scene file that names its
+    arms (``scene_file``) gives them, unless ``master`` or ``slave`` disagree.
+
+    Raises ValueError for a bad scene file or arm, before any server is started.
     """
     import viser
 
     from app.guard import install as install_guard
-    from app.realtime import RealTimeLoop
-    from app.viewer import TeleopApp
+    from app.session import Session
     from teleop_core import Teleoperator
+    from teleop_core.arms import resolve
     from teleop_core.scene_file import apply_scene, parse_scene
 
+    parsed = parse_scene(scene.read_bytes()) if scene is not None else None
+    if parsed is not None and parsed.arms is not None:  # the file's arms, unless told others
+        for role, given, recorded in zip(("master", "slave"), (master, slave), parsed.arms,
+                                         strict=True):  # fmt: skip
+            if given is not None and resolve(given).key != recorded:
+                raise ValueError(f"the scene file is for the {role} {recorded}, but --{role} "
+                                 f"says {resolve(given).key}")  # fmt: skip
+        master, slave = parsed.arms
     # Run the demo ahead of a browser on the same machine, where the OS allows it: every
     # thread started from here on inherits this (a simulator's usual privilege).
     with contextlib.suppress(OSError):
         os.setpriority(os.PRIO_PROCESS, 0, -5)
     # The first start compiles the kernels: say so at once, or if a stale cache makes it slow.
     with _said_if_slow(COMPILING, after=5.0 if _kernels_cached() else 0.0):
-        tele = Teleoperator(control_period=control_period)
-    if scene is not None:
-        apply_scene(tele, parse_scene(scene.read_bytes(), max_walls=tele.plant.max_walls))
+        tele = Teleoperator(control_period=control_period, master=master, slave=slave)
+    if parsed is not None:
+        apply_scene(tele, parsed)
     server = viser.ViserServer(host=host, port=port, label="Teleoperation (Jansen et al. 1990)",
                                verbose=False)  # fmt: skip
     server.gui.configure_theme(show_share_button=False, control_width="large")
@@ -98,14 +137,12 @@ def build(host: str, port: int, scene: Path | None = None, control_period: float
     # Hand the interpreter between threads every 0.5 ms (Python's default is 5 ms), so the
     # simulation thread is never kept waiting long by viser's or the renderer's work.
     sys.setswitchinterval(0.0005)
-    loop = RealTimeLoop(tele)
-    app = TeleopApp(tele, server, loop)
-    app.guard = guard
+    session = Session(server, guard, tele)
     # Everything made so far lives as long as the server: keep the collector from walking
     # it again (a full collection of it held every thread for up to 0.1 s).
     gc.collect()
     gc.freeze()
-    return tele, server, loop, app
+    return tele, server, session.loop, session.app
 
 
 @contextlib.contextmanager
@@ -119,13 +156,11 @@ def running_locally(scene: Path | None = None):
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     tele, server, loop, app = build("127.0.0.1", port, scene)
-    loop.start()
-    app.start()
+    app.session.start()
     try:
         yield tele, server, loop, app, port
     finally:
-        app.stop()
-        loop.stop()
+        app.session.stop()
         server.stop()
 
 
@@ -179,7 +214,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"WARNING: listening on {args.host}: anyone who can reach this machine on port "
               f"{args.port} can drive the arms.", file=sys.stderr)  # fmt: skip
     try:
-        tele, server, loop, app = build(args.host, args.port, args.scene, args.control_period)
+        tele, server, loop, app = build(args.host, args.port, args.scene, args.control_period,
+                                        args.master, args.slave)
     except ValueError as err:
         print(f"teleop-demo: {err}", file=sys.stderr)
         return 2
@@ -189,8 +225,7 @@ def main(argv: list[str] | None = None) -> int:
     done = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):  # before the URL: a stop may follow at once
         signal.signal(sig, lambda *_: done.set())
-    loop.start()
-    app.start()
+    app.session.start()
     url_host = "127.0.0.1" if args.host in ("0.0.0.0", "::") else args.host
     print(
         f"Teleoperation demo at http://{url_host}:{server.get_port()}  (Ctrl-C to stop)", flush=True
@@ -198,8 +233,7 @@ def main(argv: list[str] | None = None) -> int:
     while not done.wait(0.2):  # a timed wait lets the signal handlers run
         pass
     print("stopping...", flush=True)
-    app.stop()
-    loop.stop()
+    app.session.stop()
     server.stop()
     return 0
 

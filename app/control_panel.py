@@ -23,10 +23,9 @@ from app import controls as c
 from app.controls import GAIN_SLIDERS
 from app.tab_view import TabViews
 from teleop_core import euler_parameters as ep
-from teleop_core.gains import Gains
 from teleop_core.teleoperator import ORIENTATIONS, REDUNDANCIES
 
-DEFAULT_GAINS, DEFAULT_PERIOD = Gains(), 1e-3  # what Reset returns to
+DEFAULT_PERIOD = 1e-3  # what Reset returns to, with the pair's own gains
 WATCHDOG_OFF = ("Nothing will safe-stop the loop when it makes energy (the energy and limit "
                 "watchdogs are off); the motors' torque and speed limits still act. For "
                 "watching an instability, such as the limit cycle at high gain. Reset turns "
@@ -61,19 +60,23 @@ class ControlPanel:
             self.resume_button = gui.add_button("Resume from the safe stop")
             self.resume_button.on_click(act(lambda _: self._resume()))
             lim = self.tele.limits
-            self.force_limit = gui.add_slider("Reflected force limit (N)", 1.0, 100.0, 1.0,
+            top = min(1000.0, max(100.0, 2.0 * lim.reflected_force))  # a strong master's too
+            self.force_limit = gui.add_slider("Reflected force limit (N)", 1.0, top, 1.0,
                                               lim.reflected_force)  # fmt: skip
             self.force_limit.on_update(self._input(lambda v: self.tele.set_limits(
-                reflected_force=c.number(v, "reflected_force"))))  # fmt: skip
+                reflected_force=c.number(v, "reflected_force", 1.0, top))))  # fmt: skip
             self.watchdog_off = gui.add_checkbox("Watchdog off (demonstration)", False,
                                                  hint=WATCHDOG_OFF)  # fmt: skip
             self.watchdog_off.on_update(self._input(self._set_watchdog_off))
+        self._build_arms_folder(gui)
         self._build_presets_folder(gui, act)
         with gui.add_folder("Gains"):
             g = self.tele.gains
-            self.gain_inputs = {}
-            for name, (label, lo, hi, step) in GAIN_SLIDERS.items():
+            self.gain_inputs, self._gain_ranges = {}, {}
+            for name in GAIN_SLIDERS:
                 value = g.K_pselb[2] if name == "K_pselb" else getattr(g, name)
+                label, lo, hi, step = c.gain_slider(name, value)  # around the pair's own
+                self._gain_ranges[name] = (lo, hi)
                 self.gain_inputs[name] = handle = gui.add_slider(label, lo, hi, step, value)
                 handle.on_update(self._input(lambda v, n=name: self._set_gain(n, v)))
         with gui.add_folder("Loop and modes"):
@@ -86,7 +89,8 @@ class ControlPanel:
                 lambda v: self.tele.set_mode(orientation=c.choice(v, "orientation", ORIENTATIONS))))  # fmt: skip
             self.redundancy.on_update(self._input(
                 lambda v: self.tele.set_mode(redundancy=c.choice(v, "redundancy", REDUNDANCIES))))  # fmt: skip
-            self.scale = gui.add_slider("Position scale s", 0.5, 4.0, 0.1, self.tele.mapping.scale)
+            self.scale = gui.add_slider("Position scale s", *c.RANGES["scale"], 0.1,
+                                        self.tele.mapping.scale)  # fmt: skip
             self.scale.on_update(self._input(self._set_scale))
         self._build_channel_folder(gui)
         self._build_scene_file_folder(gui, act)
@@ -162,7 +166,7 @@ class ControlPanel:
         control period, the direct link, the watchdog on (the walls stay)."""
         with self._loop_held(resume=True):
             self.tele.reset()
-            self.tele.set_gains(**dataclasses.asdict(DEFAULT_GAINS))
+            self.tele.set_gains(**dataclasses.asdict(self.tele.defaults["gains"]))
             if self.tele.control_period != DEFAULT_PERIOD:
                 self.tele.set_control_period(DEFAULT_PERIOD)
             self.tele.set_channel()
@@ -188,7 +192,7 @@ class ControlPanel:
 
     # -------------------------------------------------------------------- settings
     def _set_gain(self, name: str, value) -> None:
-        _, lo, hi, _ = GAIN_SLIDERS[name]
+        lo, hi = self._gain_ranges[name]
         value = c.number(value, name, lo, hi)
         self.tele.set_gains(**{name: (0.0, 0.0, value) if name == "K_pselb" else value})
 

@@ -36,12 +36,24 @@ GAIN_SLIDERS = {
     "K_pselb": ("Elbow height K (N/m)", 0.0, 3000.0, 10.0),
     "k_damp": ("k_damp (N m s/rad)", 0.0, 20.0, 0.1),
 }
+
+
+def gain_slider(name: str, value: float) -> tuple[str, float, float, float]:
+    """A gain's slider (label, min, max, step): ``GAIN_SLIDERS``', or, for a pair whose
+    derived gain lies outside it, a range of two decades from the gain's own decade."""
+    label, lo, hi, step = GAIN_SLIDERS[name]
+    if lo <= value <= hi and (value == 0.0 or value >= step):
+        return label, lo, hi, step
+    decade = 10.0 ** math.floor(math.log10(value))
+    return label, decade, 100.0 * decade, decade / 10.0
+
+
 # the other numeric controls: name -> (min, max)
 RANGES = {
     "arrow_mm_per_N": (1.0, 50.0),
     "reflected_force": (1.0, 100.0),
     "control_period_ms": (0.2, 20.0),
-    "scale": (0.5, 4.0),
+    "scale": (0.1, 10.0),  # the mapping's own range
     "wall_size": (0.001, 20.0),
     "stiffness": (1.0, 1e6),
     "damping": (0.0, 1e5),
@@ -134,5 +146,5 @@ def show(handle, value) -> None:
             )
 
 
-__all__ = ["GAIN_SLIDERS", "RANGES", "ViewState", "choice", "flag", "number", "numbers",
+__all__ = ["GAIN_SLIDERS", "RANGES", "gain_slider", "ViewState", "choice", "flag", "number", "numbers",
            "show", "show_in_force", "unit_wxyz", "writing", "writing_back"]  # fmt: skip

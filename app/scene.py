@@ -29,7 +29,7 @@ GIZMO_REACH = 0.3  # m: the gizmo's arrows about the hand's target
 # frames): the start view, from in front and to the operator's side, both sites; each
 # site from in front of it. "both" frames both sites from the camera's own direction.
 VIEWS = {"start": (-30.0, 28.0), "operator": (-35.0, 25.0), "remote": (25.0, 25.0)}
-SITES = {"operator": ("master_", "desk"), "remote": ("slave_", "pedestal")}
+SITES = {"operator": ("master_", "master_furniture"), "remote": ("slave_", "slave_furniture")}
 GHOST = (120, 90, 230)  # the command's ghost: the artificial walls' purple, faint
 SEEN = (90, 90, 90)  # the slave's tool as the master's side knows it across a delay, grey
 CORNERS = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T  # a box's, in half sizes
@@ -143,8 +143,8 @@ class Scene:
                    position=(0.0, 0.0, 0.001))  # fmt: skip
         # each label on the front of its arm's furniture, drawn over the geometry
         m, d = tele.plant.model, tele.plant.data
-        for site, text in (("operator", "Master (Kraft-style, approximate)"),
-                           ("remote", "Slave (CESARm-style, approximate)")):  # fmt: skip
+        for site, text in (("operator", f"Master: {tele.arm_labels[0]}"),
+                           ("remote", f"Slave: {tele.arm_labels[1]}")):  # fmt: skip
             lo, hi = furniture_box(m, d, site)
             front = np.array([hi[0], 0.5 * (lo[1] + hi[1]), hi[2] - 0.04])
             s.add_label(f"/labels/{site}", text, position=front, anchor="top-center",

@@ -52,7 +52,7 @@ class SceneFiles:
             self._sync_controls()
 
     def _apply_preset(self, name: str, event=None) -> None:
-        p = preset(name, self._home.slave.tool_position)
+        p = preset(name, self._home.slave.tool_position, self.tele.defaults)
         scene = parse_scene(json.dumps(p.scene))
         home = self._home
         start_wxyz = home.hand_target_wxyz
@@ -95,6 +95,9 @@ class SceneFiles:
             return False
         try:
             scene = parse_scene(content, max_walls=self.tele.plant.max_walls)
+            if scene.arms is not None and tuple(scene.arms) != self.tele.arms:
+                self._load_with_arms(scene, content, event)  # switches, then loads
+                return True
             with self._loop_held(resume=False):
                 self._apply_scene(scene)
         except Exception as err:  # noqa: BLE001 - any failure leaves the scene as it was

@@ -35,6 +35,7 @@ import numpy as np
 import viser
 
 from app import controls as c
+from app.arms_panel import ArmsPanel
 from app.channel_panel import ChannelPanel, channel_line
 from app.control_panel import ControlPanel
 from app.plots import RENDER_HZ, Plots, tracking_error
@@ -55,16 +56,18 @@ ABOUT = """\
 J. F. Jansen, R. Kress, S. Babcock and W. Hamel, Oak Ridge National Laboratory,
 CONF-9008103-1, IEEE International Conference on Systems Engineering, 1990.
 
-A 6-DOF Kraft-style master and a 7-DOF CESARm-style slave, both under Cartesian
-stiffness control with an Euler-parameter orientation error. Drag the handle's gizmo:
-it is the target of a spring/dashpot hand that pulls the master; the slave follows.
+By default a 6-DOF Kraft-style master and a 7-DOF CESARm-style slave, both under
+Cartesian stiffness control with an Euler-parameter orientation error; the Arms folder
+(Control tab) picks any pair of the library instead. Drag the handle's gizmo: it is the
+target of a spring/dashpot hand that pulls the master; the slave follows.
 
 **The arm models are approximations.** The real dimensions and masses of the Kraft
-KMC 9100-MC and the CESARm are not public; see `assets/README.md`.
+KMC 9100-MC and the CESARm are not public, and the library's other arms are marked
+where they are approximate; see `assets/README.md`.
 """
 
 
-class TeleopApp(ControlPanel, ChannelPanel, SceneFiles, WallsPanel):
+class TeleopApp(ControlPanel, ArmsPanel, ChannelPanel, SceneFiles, WallsPanel):
     """The viser scene and GUI over one ``Teleoperator`` and its real-time loop."""
 
     def __init__(self, tele, server: viser.ViserServer, loop: RealTimeLoop):
@@ -78,6 +81,7 @@ class TeleopApp(ControlPanel, ChannelPanel, SceneFiles, WallsPanel):
         self.last_notification: tuple[str, str] | None = None
         self._toasts: dict[int, object] = {}  # each client's notification showing, if any
         self._toasts_lock = threading.Lock()
+        self.session = None  # the ``app.session.Session`` that runs this app, if any
         home = tele.state
         self._home = home
         self.scene = Scene(server, tele, home)

@@ -25,3 +25,17 @@ def test_headless_example_runs_and_reflects_the_contact_force():
     assert contact > 1.0
     assert abs(reflected / (tele.force_ratio * contact) - 1.0) < 0.05
     assert s.lyapunov <= s.energy_in
+
+
+def test_any_pair_example_runs_and_lists_the_library():
+    text = README.read_text()
+    code = re.search(r"## Any pair of arms\n.*?```python\n(.*?)```", text, re.S).group(1)
+    namespace: dict = {}
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102 - our own docs
+    from teleop_core import arms
+
+    listed = re.search(r"print\(arms.available\(\)\)\s+# (\(.*?\))", code).group(1)
+    assert listed == str(arms.available())
+    assert namespace["tele"].arms == ("puma560", "panda")

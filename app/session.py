@@ -1,0 +1,90 @@
+"""The demo's one server and what runs on it now: a ``Teleoperator``, its real-time loop
+and the app over them. ``Session.switch`` replaces all three with another pair of arms
+(``teleop_core.scene_file.with_arms``: the walls, channel, period and orientation mode
+kept where they fit; gains, mapping and redundancy derived for the new pair), and redraws
+the browser's scene and panels for it.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+from app.realtime import RealTimeLoop
+from app.viewer import TeleopApp
+from teleop_core.scene_file import with_arms
+
+log = logging.getLogger(__name__)
+
+__all__ = ["Session"]
+
+
+class Session:
+    def __init__(self, server, guard, tele):
+        self.server, self.guard = server, guard
+        self._lock = threading.Lock()  # one switch at a time
+        self.switches = 0  # switches done, for tests and scripts that wait on one
+        self.tele, self.loop, self.app = self._over(tele)
+
+    def _over(self, tele):
+        loop = RealTimeLoop(tele)
+        app = TeleopApp(tele, self.server, loop)
+        app.guard, app.session = self.guard, self
+        return tele, loop, app
+
+    def _redraw(self, tele) -> None:
+        """The browser's scene and panels cleared, and drawn again over ``tele``."""
+        with self.server.atomic():
+            self.server.scene.reset()
+            self.server.gui.reset()
+        self.tele, self.loop, self.app = self._over(tele)
+
+    def start(self) -> None:
+        self.loop.start()
+        self.app.start()
+
+    def stop(self) -> None:
+        self.app.stop()
+        self.loop.stop()
+
+    def switch_later(self, master, slave, event=None) -> None:
+        """``switch`` on a thread of its own: for a GUI callback, which must return soon."""
+        threading.Thread(target=self.switch, args=(master, slave, event), name="switch-arms",
+                         daemon=True).start()  # fmt: skip
+
+    def switch(self, master, slave, event=None) -> bool:
+        """Run another pair of arms. A pair that cannot be made is refused with a message
+        and the session runs on unchanged. Returns whether it switched."""
+        with self._lock:
+            old_app = self.app
+            try:
+                tele, left_out = with_arms(self.tele, master, slave)
+            except Exception as err:  # noqa: BLE001 - a bad arm file must not stop the demo
+                old_app._refused(event, "Arms not changed", err)
+                old_app._show_arms()
+                return False
+            paused, old = self.loop.paused, self.tele
+            self.stop()
+            try:
+                self._redraw(tele)
+            except Exception:  # noqa: BLE001 - a drawing failure: back to the pair before
+                log.exception("the app for %s failed; the session runs on with %s",
+                              tele.arms, old.arms)  # fmt: skip
+                self._redraw(old)
+                self.start()
+                self.app._notify(None, "Arms not changed", "drawing the new pair failed (see the "
+                                 "server's log); the session runs on as it was")  # fmt: skip
+                return False
+            if paused:
+                self.loop.pause()
+            self.start()
+            self.switches += 1
+        kept = len(tele.walls)
+        body = (f"Master: {tele.arm_titles[0]}. Slave: {tele.arm_titles[1]}. Gains, scale "
+                f"({tele.mapping.scale:g}) and redundancy ({tele.redundancy}) derived for the "
+                f"pair; {kept} wall{'s' * (kept != 1)} kept.")  # fmt: skip
+        if left_out:
+            body += " Left out: " + "; ".join(left_out)
+        self.app._notify(None, "Arms changed", body, error=bool(left_out))
+        log.info("arms switched to %s", tele.arms)
+        return True
