@@ -25,9 +25,6 @@ class Preset(NamedTuple):
     note: str = ""
 
 
-DEFAULTS = {"gains": Gains(), "scale": 2.0, "redundancy": "elbow"}  # the default pair's
-
-
 def _gains(defaults: dict, **changes) -> dict:
     g = defaults["gains"]
     out = {name: getattr(g, name) for name in Gains.field_names()}
@@ -49,13 +46,13 @@ def _base(defaults: dict, **changes) -> dict:
     return scene
 
 
-def preset(name: str, slave_tool, defaults: dict | None = None) -> Preset:
+def preset(name: str, slave_tool, defaults: dict) -> Preset:
     """The preset ``name`` with its walls placed about the slave's home tool point (m, world),
-    from the pair's ``defaults`` (``Teleoperator.defaults``: by default the default pair's).
+    from the pair's ``defaults`` (``Teleoperator.defaults``).
     Its gains are the pair's own, as changed by the preset (4 times their stiffness for
     the limit cycle)."""
     tool = np.asarray(slave_tool, dtype=float)
-    d = defaults or DEFAULTS
+    d = defaults
     floor = {"kind": "environment", "center": (tool - [0, 0, 0.07]).tolist(),
              "size": [0.5, 0.5, 0.1], "stiffness": 5000.0, "damping": 200.0}  # fmt: skip
     if name == "Free motion":

@@ -24,7 +24,7 @@ import numpy as np
 
 from teleop_core import assets
 from teleop_core.assets import visuals
-from teleop_core.assets.scene_template import SCENE
+from teleop_core.assets.scene_template import SCENE, SITE, SITES
 from teleop_core.dh import DHTable
 from teleop_core.euler_parameters import from_matrix, to_matrix
 from teleop_core.jacobians import force_reflecting_jacobian, point_jacobian
@@ -238,12 +238,17 @@ def build_scene(arms: dict, meshdir: str = "meshes") -> str:
     qpos = np.concatenate((master["home"], slave["home"]))
     custom = "\n".join(f'    <numeric name="{role}_qd_max" data="{_fmt(arm["qd_max"])}"/>'
                        for role, arm in arms.items() if not arm.get("numeric_in_file"))  # fmt: skip
-    fields = {f"{role}_{key}": value for role, arm in arms.items() for key, value in arm.items()}
-    fields.update(master_height=_fmt(master["height"]), slave_height=_fmt(slave["height"]))
+    sites = "\n".join(
+        SITE.format(place=place, role=role, name=arms[role]["name"], kind=arms[role]["kind"],
+                    y=y, rgba=rgba, frame=frame, height=_fmt(arms[role]["height"]),
+                    root=arms[role]["root"])
+        for role, (place, frame, y, rgba) in SITES.items()
+    )  # fmt: skip
     return SCENE.format(home=_fmt(qpos), ctrl=_fmt(np.zeros(master["nu"] + slave["nu"])),
-                        custom=custom, meshdir=meshdir, **fields)  # fmt: skip
-
-
+                        custom=custom, meshdir=meshdir, sites=sites, master_title=master["title"],
+                        slave_title=slave["title"], master_furniture=master["furniture"],
+                        slave_furniture=slave["furniture"], master_file=master["file"],
+                        slave_file=slave["file"])  # fmt: skip
 
 
 def library() -> tuple[str, ...]:

@@ -1,5 +1,6 @@
 """The scene's MJCF, to be filled in by ``build.build_scene``: two arms, each attached with
-its prefix on its furniture, the floor, lights and the keyframe of both."""
+its prefix on its furniture (``SITE``, once per role, placed as ``SITES`` says), the
+floor, lights and the keyframe of both."""
 
 SCENE = """<mujoco model="teleoperation">
   <!-- The master at an operator station and the slave at a remote site 3 m away, both
@@ -36,20 +37,7 @@ SCENE = """<mujoco model="teleoperation">
     <geom name="floor" size="0 0 0.05" type="plane" material="groundplane" contype="0"
       conaffinity="0"/>
 
-    <!-- Operator station: the master ({master_name}) on its {master_kind}. -->
-    <geom name="master_furniture" type="mesh" mesh="master_furniture" pos="0 -1.5 0"
-      rgba="0.45 0.35 0.25 1" contype="0" conaffinity="0" density="0"/>
-    <frame name="operator_station" pos="0 -1.5 {master_height}">
-      <attach model="master" body="{master_root}" prefix="master_"/>
-    </frame>
-
-    <!-- Remote site: the slave ({slave_name}) on its {slave_kind}. -->
-    <geom name="slave_furniture" type="mesh" mesh="slave_furniture" pos="0 1.5 0"
-      rgba="0.3 0.3 0.32 1" contype="0" conaffinity="0" density="0"/>
-    <frame name="remote_site" pos="0 1.5 {slave_height}">
-      <attach model="slave" body="{slave_root}" prefix="slave_"/>
-    </frame>
-  </worldbody>
+{sites}  </worldbody>
 
   <custom>
     <!-- Each arm's joint speed limits (rad/s), from its JSON table: the loop's limits
@@ -64,3 +52,15 @@ SCENE = """<mujoco model="teleoperation">
   </keyframe>
 </mujoco>
 """
+
+SITE = """    <!-- {place}: the {role} ({name}) on its {kind}. -->
+    <geom name="{role}_furniture" type="mesh" mesh="{role}_furniture" pos="0 {y} 0"
+      rgba="{rgba}" contype="0" conaffinity="0" density="0"/>
+    <frame name="{frame}" pos="0 {y} {height}">
+      <attach model="{role}" body="{root}" prefix="{role}_"/>
+    </frame>
+"""
+
+# role: (what the site is called, its frame's name, its y in the world (m), its furniture's colour)
+SITES = {"master": ("Operator station", "operator_station", "-1.5", "0.45 0.35 0.25 1"),
+         "slave": ("Remote site", "remote_site", "1.5", "0.3 0.3 0.32 1")}

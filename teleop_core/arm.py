@@ -99,11 +99,10 @@ class Arm:
         self._p_base = data.xpos[self.base_id].copy()
         self._R_base = data.xmat[self.base_id].reshape(3, 3).copy()
         self._aligned = bool(np.allclose(self._R_base, np.eye(3), atol=1e-12))
-        self._ctrl = _as_slice(self.actuator_ids[self.actuated])
-        self._passive = self.dof_adr[~self.actuated]
         self._M = np.zeros((model.nv, model.nv))
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
+        self.home_inertia = float("nan")  # kg m^2, its lightest joint's at home: Plant sets it
         self.collision_geoms = np.array([
             g for g in range(model.ngeom)
             if model.geom_group[g] == COLLISION_GROUP and model.geom_bodyid[g] in set(self.body_ids)
@@ -136,16 +135,6 @@ class Arm:
     def n(self) -> int:
         return self.joint_ids.size
 
-    @property
-    def reach(self) -> float:
-        """How far the tool can be from the base at most (m): the lengths of the chain's
-        links (each body's offset from its parent, from the base out) and the tool's offset
-        on the last, added up."""
-        m = self.model
-        links = m.body_pos[self.body_ids]
-        tool = m.site_pos[self.tool_site_id]
-        return float(np.linalg.norm(links, axis=1).sum() + np.linalg.norm(tool))
-
     def _numeric(self, name: str, what: str) -> np.ndarray:
         """The model's custom numeric ``{prefix}{name}``: one number per joint."""
         key = f"{self.prefix}{name}"
@@ -158,10 +147,6 @@ class Arm:
             raise ValueError(f"<numeric name={key!r}> must be {self.n} positive numbers ({what}),"
                              f" got {data.tolist()}")  # fmt: skip
         return data
-
-    def frame(self) -> tuple[np.ndarray, np.ndarray, bool]:
-        """The base's world position, rotation and whether its axes are the world's."""
-        return self._p_base, self._R_base, self._aligned
 
     @property
     def aligned(self) -> bool:
@@ -257,25 +242,6 @@ class Arm:
             J[3:] = self._R_base.T @ self._jacr[:, self._dofs]
         return J
 
-    def apply_torque(self, tau, drive_unactuated: bool = False) -> None:
-        """Command joint torques (N m, (n,)), held until the next call.
-
-        Actuated joints go through their MuJoCo motors (``ctrl``, clamped to
-        ``ctrlrange``); unactuated ones receive their torque only when
-        ``drive_unactuated`` (an idealised actuator, as the stability proof assumes).
-        """
-        self.data.ctrl[self._ctrl] = tau[self.actuated]
-        if self._passive.size:
-            self.data.qfrc_applied[self._passive] = tau[~self.actuated] if drive_unactuated else 0.0
-
-    def apply_external(self, tau) -> None:
-        """Add joint torques (N m, (n,)) from forces the world exerts on the arm (hand, walls).
-
-        They go in ``qfrc_applied`` next to any idealised-actuator torque and are not
-        clamped. Call ``Plant.clear_external()`` first each tick.
-        """
-        self.data.qfrc_applied[self._dofs] += tau
-
     def collision_shapes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Each collision geom as (half length, radius, joints moving it): capsules along
         their local z, spheres with half length 0. Other shapes are refused."""
@@ -287,39 +253,6 @@ class Arm:
         half_length = np.where(types == capsule, m.geom_size[geoms, 1], 0.0)
         moving = np.searchsorted(self.body_ids, m.geom_bodyid[geoms]) + 1
         return half_length, m.geom_size[geoms, 0].copy(), moving.astype(np.int64)
-
-    def lightest_cartesian_mass(self, rows: slice = slice(0, 3)) -> float:
-        """The smallest eigenvalue of the tool's inertia ``(J M^-1 J^T)^-1`` on the
-        Jacobian's ``rows``: translational (kg) by default, ``slice(3, 6)`` rotational
-        (kg m^2)."""
-        J = self.tool_jacobian()[rows]
-        return float(1.0 / np.linalg.eigvalsh(J @ np.linalg.solve(self.mass_matrix(), J.T))[-1])
-
-    def check_not_singular(self) -> None:
-        """Refuse a 6- or 7-joint arm whose tool is at a singularity here (at home: its
-        gains could not be derived, nor its tool held in every direction)."""
-        if self.n >= 6:
-            sigma = np.linalg.svd(self.tool_jacobian(), compute_uv=False)
-            if sigma[-1] <= 1e-6 * sigma[0]:
-                raise ValueError(f"arm {self.prefix!r}: its tool is at a singularity at home "
-                                 "(its Jacobian has lost rank): give it a home pose away "
-                                 "from singularities")  # fmt: skip
-
-    def peak_force(self) -> float:
-        """The force (N) the arm's motors can push its tool with along every axis of its
-        base at the current pose: for each axis, the force whose ``J^T f`` first meets a
-        motor's torque limit; the smallest of the three, to two significant figures."""
-        tau = np.where(self.torque_limit > 0.0, self.torque_limit, np.inf)
-        loads = np.abs(self.tool_jacobian()[:3].T) / tau[:, None]  # per unit force, per axis
-        return float(f"{1.0 / loads.max(axis=0).max():.2g}")
-
-    def elbow_height_mass(self) -> float:
-        """The elbow's inertia (kg) against a vertical force: ``1 / (J M^-1 J^T)_zz`` of the
-        elbow point's Jacobian (eq 15's ``J_red``); 0 for an arm without an elbow."""
-        if not self.has_elbow:
-            return 0.0
-        J = self.elbow_jacobian()
-        return float(1.0 / (J @ np.linalg.solve(self.mass_matrix(), J.T))[2, 2])
 
     def mass_matrix(self) -> np.ndarray:
         """Joint-space mass matrix including rotor armature, kg m^2, (n, n)."""

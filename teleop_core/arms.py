@@ -28,6 +28,7 @@ import numpy as np
 
 from teleop_core import assets
 from teleop_core.arm import motor_limit
+from teleop_core.arm_figures import check_not_singular, reach
 
 __all__ = ["ArmSource", "DEFAULT_MASTER", "DEFAULT_SLAVE", "available", "check_pair", "pair",
            "reach_scale", "redundancy", "resolve", "scene"]
@@ -261,10 +262,10 @@ def redundancy(slave, requested: str | None, source: ArmSource | None = None) ->
 
 
 def reach_scale(master, slave) -> float:
-    """The mapping's default position scale: the ratio of the reaches (``Arm.reach``),
+    """The mapping's default position scale: the ratio of the reaches (``arm_figures.reach``),
     rounded down to a half (to a tenth below 1), so that the slave's whole workspace is
     reached near the master's comfortable middle."""
-    ratio = slave.reach / master.reach
+    ratio = reach(slave) / reach(master)
     step = 0.5 if ratio >= 1.0 else 0.1
     return round(float(min(10.0, max(0.1, step * np.floor(ratio / step + 1e-9)))), 6)
 
@@ -273,10 +274,10 @@ def check_pair(plant, drive_passive: bool) -> None:
     """Refuse a pair the loop cannot run: a slave with a joint no motor drives, unless
     ``drive_passive`` drives it as an idealised actuator (the coupling cannot hold it
     otherwise; a passive joint is fine on the master, where the operator's hand moves
-    it), and an arm whose tool is at a singularity at home (``Arm.check_not_singular``)."""
+    it), and an arm whose tool is at a singularity at home (``arm_figures.check_not_singular``)."""
     slave = plant.slave
-    plant.master.check_not_singular()
-    slave.check_not_singular()
+    check_not_singular(plant.master)
+    check_not_singular(slave)
     passive = [name for name, driven in zip(slave.joint_names, slave.actuated, strict=True)
                if not driven]  # fmt: skip
     if passive and not drive_passive:

@@ -16,6 +16,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from teleop_core.arm_figures import elbow_height_mass, lightest_cartesian_mass
+
 __all__ = ["Gains", "RULE", "for_arms"]
 
 # The rule that derives a pair's default gains (``for_arms``): each loop's natural
@@ -142,7 +144,7 @@ def for_arms(master, slave, scale: float, control_period: float = NOMINAL_PERIOD
     studies vary is the period, not the gains).
 
     1. Each loop gets the natural frequency and damping ratio of ``RULE`` on its arm's
-       lightest Cartesian inertia at home (``Arm.lightest_cartesian_mass``): the slave's
+       lightest Cartesian inertia at home (``arm_figures.lightest_cartesian_mass``): the slave's
        coupling on the slave's (m_s, I_s), the operator's hand on the master's (m_m, I_m),
        the elbow's height on the elbow's vertical mass.
     2. No loop's frequency may pass ``SAMPLED / T`` rad/s, and no damping B may pass
@@ -160,8 +162,8 @@ def for_arms(master, slave, scale: float, control_period: float = NOMINAL_PERIOD
     Values are rounded to two significant figures. For the default pair
     (``assets.DEFAULT_PAIR``) this gives the class defaults back.
     """
-    m_s, I_s = slave.lightest_cartesian_mass(), slave.lightest_cartesian_mass(slice(3, 6))
-    m_m, I_m = master.lightest_cartesian_mass(), master.lightest_cartesian_mass(slice(3, 6))
+    m_s, I_s = lightest_cartesian_mass(slave), lightest_cartesian_mass(slave, slice(3, 6))
+    m_m, I_m = lightest_cartesian_mass(master), lightest_cartesian_mass(master, slice(3, 6))
     T = control_period
     w_max = SAMPLED / T
 
@@ -175,7 +177,7 @@ def for_arms(master, slave, scale: float, control_period: float = NOMINAL_PERIOD
     K_ps_rot, K_vs_rot = loop(I_s, "slave_rot")
     K_phand, K_vhand = loop(m_m, "hand")
     K_phand_rot, K_vhand_rot = loop(I_m, "hand_rot")
-    K_elb, _ = (loop(slave.elbow_height_mass(), "elbow", ELBOW_SHARE * K_ps) if slave.has_elbow
+    K_elb, _ = (loop(elbow_height_mass(slave), "elbow", ELBOW_SHARE * K_ps) if slave.has_elbow
                 else (0.0, 0.0))  # fmt: skip
     k_damp = _round(K_DAMP_RATE * slave.home_inertia)
     alpha = min(alpha, m_m * w_max**2 / (K_ps * scale**2), I_m * w_max**2 / K_ps_rot,

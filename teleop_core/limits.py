@@ -4,7 +4,7 @@
 joint torques (each arm's motors', from its table or MJCF), how fast a torque may
 change (from zero to full in ``torque_rise_time``; Franka allows 1 N m/ms), the force
 reflected to the operator's hand (by default the master's peak force at home,
-``Arm.peak_force``), and joint speeds (each arm's ``qd_max``: the scene carries them as
+``arm_figures.peak_force``), and joint speeds (each arm's ``qd_max``: the scene carries them as
 ``<numeric name="{prefix}qd_max">``, which ``Arm.velocity_limit`` reads).
 """
 
@@ -16,6 +16,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from teleop_core import layout as lo
+from teleop_core.arm_figures import peak_force
 
 __all__ = ["Limits"]
 
@@ -82,14 +83,14 @@ class Limits:
         """The defaults for the plant's arms: their motors' torque limits (a passive joint
         gets its arm's smallest), their joints' speed limits (``Arm.velocity_limit``, from
         the model), and the master's peak force at home as the reflected force's bound
-        (``Arm.peak_force``)."""
+        (``arm_figures.peak_force``)."""
 
         def torques(arm):
             tau = np.array(arm.torque_limit, dtype=float)
             tau[tau <= 0.0] = tau[tau > 0.0].min()
             return tau
 
-        fields.setdefault("reflected_force", master.peak_force())
+        fields.setdefault("reflected_force", peak_force(master))
         return cls(torques(master), torques(slave), master.velocity_limit, slave.velocity_limit,
                    **fields)  # fmt: skip
 

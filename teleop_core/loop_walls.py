@@ -14,6 +14,7 @@ import dataclasses
 
 import numpy as np
 
+from teleop_core.arm_figures import reach
 from teleop_core.evaluation import Shapes, WallBoxes
 from teleop_core.fixtures import ACTIVE_SIZE, Fixture, FixtureArrays
 from teleop_core.owner import command
@@ -25,7 +26,7 @@ __all__ = ["GUARD_DAMPING", "WALL_RAMP", "WORKING_VOLUME", "WallCommands"]
 GUARD_DAMPING = 1.0  # the slave-side guard of artificial walls damps at m_slave / T (N s/m)
 WALL_RAMP = 0.5  # s over which a wall placed into the slave ramps its stiffness in
 # The working volume: hand targets lie within 3 master reaches of the master's base, wall
-# centres within 5 slave reaches of the slave's base (``Arm.reach``: 0.79 m and 1.70 m, so
+# centres within 5 slave reaches of the slave's base (``arm_figures.reach``: 0.79 m and 1.70 m, so
 # 2.37 m and 8.50 m).
 WORKING_VOLUME = {"hand": 3.0, "wall": 5.0}
 
@@ -101,7 +102,7 @@ class WallCommands:
     def _check_in_volume(self, point, arm, kind: str, name: str) -> None:
         """Refuse a point (m, world) outside ``arm``'s working volume for ``kind``: the ball
         of ``WORKING_VOLUME[kind]`` times its reach about its base."""
-        radius = WORKING_VOLUME[kind] * arm.reach
+        radius = WORKING_VOLUME[kind] * reach(arm)
         distance = float(np.linalg.norm(point - arm.base_position))
         if not distance <= radius:
             raise ValueError(

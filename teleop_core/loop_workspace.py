@@ -15,6 +15,7 @@ import numpy as np
 
 from teleop_core import euler_parameters as ep
 from teleop_core.checks import finite_vector
+from teleop_core.mapping import WorkspaceMapping
 from teleop_core.owner import command
 
 __all__ = ["WorkspaceCommands"]
@@ -22,6 +23,15 @@ __all__ = ["WorkspaceCommands"]
 
 class WorkspaceCommands:
     """``Teleoperator``'s workspace commands (a mixin)."""
+
+    def _home_mapping(self, scale: float) -> WorkspaceMapping:
+        """The mapping that makes the two tools' poses coincide now (the arms at home)."""
+        master, slave = self._plant.master, self._plant.slave
+        x_m, q_m = master.tool_pose()
+        x_s, q_s = slave.tool_pose()
+        R = slave.base_rotation.T @ master.base_rotation  # master base axes into slave base axes
+        return WorkspaceMapping.aligning(x_m, q_m, x_s, q_s, scale=scale,
+                                         rotation=ep.from_matrix(R))  # fmt: skip
 
     def set_mapping(self, scale: float | None = None, offset=None) -> None:
         """Change the position scale s or the offset o of the workspace mapping, without a jump.

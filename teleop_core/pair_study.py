@@ -25,6 +25,7 @@ import sys
 import numpy as np
 
 from teleop_core import euler_parameters as ep
+from teleop_core.arm_figures import lightest_cartesian_mass
 from teleop_core.arms import available, resolve
 from teleop_core.checks import REDUNDANCIES
 from teleop_core.delay_study import gain_arguments
@@ -78,7 +79,7 @@ def case2(master: str, slave: str, seconds: float = 6.0, gains: dict | None = No
     _, R = plant.slave.tool_frame()
     R_tool = plant.slave.base_rotation @ R
     axis = R_tool[:, 2]  # the tool's axis in the world
-    damping = min(200.0, 0.5 * plant.slave.lightest_cartesian_mass() / tele.control_period)
+    damping = min(200.0, 0.5 * lightest_cartesian_mass(plant.slave) / tele.control_period)
     wall = tele.add_wall(s.slave.tool_position + (0.02 + 0.05) * axis, [0.2, 0.2, 0.1],
                          ep.from_matrix(R_tool), stiffness=5000.0, damping=damping)  # fmt: skip
     m = tele.mapping  # the master's move that maps onto PRESS along the axis

@@ -68,8 +68,9 @@ def pack(plant, mapping, gains, orientation: int, redundancy: int, target, elbow
     put(lo.P_BH, gains.damping_hand())
     put(lo.P_KELB, np.zeros(3) if redundancy == OFF or not slave.has_elbow else gains.K_pselb)
     put(lo.P_KDAMP, gains.k_damp)
-    # a redundant master's self-motion damping: k_damp, bounded by the master's joint
-    # inertia as ``gains.for_arms`` bounds k_damp by the slave's
+    # a redundant master's self-motion damping (N m s/rad): k_damp, at most ``SAMPLED`` times
+    # the master's lightest joint inertia over the nominal period (a damper held over a
+    # period is unstable from 2 M / T)
     put(lo.P_KDAMP_M, min(gains.k_damp, SAMPLED * master.home_inertia / NOMINAL_PERIOD))
     put(lo.P_ELB_DES, elbow_target)
     put(lo.P_XDES, target[0])

@@ -18,6 +18,7 @@ import numpy as np
 from teleop_core import assets
 from teleop_core import layout as lo
 from teleop_core.arm import Arm
+from teleop_core.arm_figures import lightest_joint_inertia
 from teleop_core.compiled import jit
 
 __all__ = ["Arm", "Plant", "actuate"]
@@ -75,8 +76,8 @@ class Plant:
         self._report: str | None = None  # what went wrong, until ``advance`` returns it
         self._keep_walls()
         self.reset()
-        for arm in (self.master, self.slave):  # kg m^2: each arm's lightest joint, at home
-            arm.home_inertia = float(np.diag(arm.mass_matrix()).min())
+        for arm in (self.master, self.slave):  # at home now: what the defaults start from
+            arm.home_inertia = lightest_joint_inertia(arm)
 
     def _keep_walls(self) -> None:
         """Remember where the walls are, to put them back if MuJoCo resets its data."""
@@ -203,14 +204,10 @@ class Plant:
     def hold_torques(self, out: np.ndarray, drive_passive: bool = False) -> None:
         """Hold one tick's torques (``out`` in ``layout.O_*``) until the next: the
         controllers' through the motors, the hand's and the walls' as external joint
-        torques, and the master's passive joints' only when ``drive_passive``
-        (``actuate``)."""
+        torques, and the passive joints' only when ``drive_passive`` (``actuate``)."""
         d, m, s = self.data, self.master, self.slave
         actuate(out, d.ctrl, d.qfrc_applied, m.dof_adr, m.actuator_ids, s.dof_adr,
                 s.actuator_ids, drive_passive)  # fmt: skip
-
-    def clear_external(self) -> None:
-        self.data.qfrc_applied[:] = 0.0
 
     def set_wall(self, slot: int, center, wxyz, size) -> None:
         """Place wall box ``slot`` (world center m, wxyz, full edge lengths m)."""

@@ -259,12 +259,11 @@ def with_arms(tele, master, slave):
     does not fit the new slave's workspace, why it was left out."""
     from teleop_core.teleoperator import Teleoperator
 
-    old = parse_scene(scene_to_json(tele), tele.plant.max_walls)
     new = Teleoperator(master=master, slave=slave, control_period=tele.control_period,
                        orientation=tele.orientation, channel=tele.channel,
                        max_walls=tele.plant.max_walls)  # fmt: skip
     left_out = []
-    for i, wall in enumerate(old.walls):
+    for i, wall in enumerate(tele.walls.values()):
         try:
             new.check_wall(wall)
             _add_wall(new, wall)

@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from teleop_core import arms, parameters
 from teleop_core import euler_parameters as ep
+from teleop_core.arm_figures import lightest_cartesian_mass
 from teleop_core.channel import Channel, advance
 from teleop_core.checks import CONTROL_PERIOD_RANGE as CONTROL_PERIOD_RANGE  # re-exported
 from teleop_core.checks import ORIENTATIONS as ORIENTATIONS  # re-exported
@@ -38,8 +38,9 @@ from teleop_core.checks import channel_mapping, choice
 from teleop_core.evaluation import Evaluation as _Evaluation
 from teleop_core.evaluation import WallBoxes as _WallBoxes
 from teleop_core.fixtures import Fixture
-from teleop_core.gains import Gains, for_arms
+from teleop_core.gains import Gains
 from teleop_core.limits import Limits
+from teleop_core.loop_arms import PairOfArms
 from teleop_core.loop_commands import SettingCommands
 from teleop_core.loop_snapshot import Snapshots
 from teleop_core.loop_stepping import STOP_RAMP, Stepping
@@ -60,7 +61,8 @@ __all__ = ["ORIENTATIONS", "REDUNDANCIES", "Teleoperator"]
 CHUNK = 64  # ticks ``step`` runs compiled before it lets a waiting command in
 
 
-class Teleoperator(SettingCommands, WorkspaceCommands, WallCommands, Stepping, Snapshots, Ownership):
+class Teleoperator(PairOfArms, SettingCommands, WorkspaceCommands, WallCommands, Stepping,
+                   Snapshots, Ownership):  # fmt: skip
     """The bilateral loop: a master, a slave, the hand, walls, monitors.
 
     Options: ``master`` and ``slave`` (an arm of ``teleop_core.arms.available()``, a JSON
@@ -93,19 +95,11 @@ class Teleoperator(SettingCommands, WorkspaceCommands, WallCommands, Stepping, S
         self._orientation = choice(orientation, "orientation", ORIENTATIONS)
         if redundancy is not None:
             choice(redundancy, "redundancy", REDUNDANCIES)
-        self._arms, scene = arms.pair(scene, master, slave)
         self._lock = threading.RLock()
         self._init_ownership()
-        self._plant = Plant(scene, max_walls=max_walls)
-        self._ints = parameters.integers(self._plant)  # refuses arms the layout is not built for
-        self._redundancy = arms.redundancy(self._plant.slave, redundancy,
-                                           self._arms[1] if self._arms else None)  # fmt: skip
-        arms.check_pair(self._plant, actuate_wrist_roll)
+        self._open_arms(scene, master, slave, redundancy, actuate_wrist_roll, max_walls)
         self._set_timing(control_period, substeps)
-        if scale is None:
-            scale = arms.reach_scale(self._plant.master, self._plant.slave)
-        self._defaults = {"gains": for_arms(self._plant.master, self._plant.slave, scale),
-                          "scale": scale, "redundancy": self._redundancy}  # fmt: skip
+        scale = self._derive_defaults(scale)
         self._gains = gains or self._defaults["gains"]
         self._cache_gains()
         self._actuate_wrist_roll = actuate_wrist_roll
@@ -118,7 +112,7 @@ class Teleoperator(SettingCommands, WorkspaceCommands, WallCommands, Stepping, S
                                  np.zeros((room, 3)), np.zeros((room, 3)), np.zeros(room))  # fmt: skip
         self._next_wall_id = 0
         self._mapping = self._home_mapping(scale)
-        self._slave_mass = self._plant.slave.lightest_cartesian_mass()
+        self._slave_mass = lightest_cartesian_mass(self._plant.slave)
         self._geom_names = [self._plant.geom_name(g) for g in self._plant.slave.collision_geoms]
         self._shapes = self._slave_shapes()
         self._wall_ramps: dict[int, float] = {}  # wall id: when it started ramping in
@@ -141,28 +135,6 @@ class Teleoperator(SettingCommands, WorkspaceCommands, WallCommands, Stepping, S
         scratch.figures()
 
     # ----------------------------------------------------------------- properties
-    @property
-    def arms(self) -> tuple[str, str] | None:
-        """The master's and the slave's names (the library's, or the files' paths); None
-        for a loop made from a ``scene``."""
-        return None if self._arms is None else (self._arms[0].key, self._arms[1].key)
-
-    @property
-    def arm_titles(self) -> tuple[str, str]:
-        """The master's and the slave's titles (their tables'), or their roles'."""
-        return ("master", "slave") if self._arms is None else tuple(a.title for a in self._arms)
-
-    @property
-    def arm_labels(self) -> tuple[str, str]:
-        """The master's and the slave's short names (``ArmSource.label``), or their roles'."""
-        return ("master", "slave") if self._arms is None else tuple(a.label for a in self._arms)
-
-    @property
-    def defaults(self) -> dict:
-        """What the pair derives (``gains``, ``scale``, ``redundancy``): what was in force at
-        the start unless given, and what the app's Reset and presets start from."""
-        return dict(self._defaults)
-
     @property
     def channel(self) -> dict:
         """The channel's settings (``set_channel``)."""
@@ -291,15 +263,6 @@ class Teleoperator(SettingCommands, WorkspaceCommands, WallCommands, Stepping, S
             return self._snapshot(self._current())
 
     # ------------------------------------------------------------------- internals
-    def _home_mapping(self, scale: float) -> WorkspaceMapping:
-        master, slave = self._plant.master, self._plant.slave
-        x_m, q_m = master.tool_pose()
-        x_s, q_s = slave.tool_pose()
-        R = slave.base_rotation.T @ master.base_rotation  # master base axes into slave base axes
-        return WorkspaceMapping.aligning(
-            x_m, q_m, x_s, q_s, scale=scale, rotation=ep.from_matrix(R)
-        )
-
     def _reset_operator(self) -> None:
         master = self._plant.master
         x_m, q_m = master.tool_pose()

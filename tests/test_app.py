@@ -393,7 +393,7 @@ def test_the_presets_do_what_their_notes_say(running):
             time.sleep(0.02)
         return stopped
 
-    assert "2.8 s" in preset("Singularity: Euler angles", np.zeros(3)).note
+    assert "2.8 s" in preset("Singularity: Euler angles", np.zeros(3), tele.defaults).note
     stopped = run("Singularity: Euler angles", 8.0)
     assert stopped is not None and 2.0 < stopped[0] < 4.0 and "limit watchdog" in stopped[1]  # s
     assert run("Singularity: Euler parameters", 6.0) is None
@@ -471,7 +471,7 @@ def test_the_channel_folder_and_the_delay_preset(running):
     from app.presets import preset
 
     tele, _, _, app, _ = running
-    assert "0.2 s" in preset("Delay 100 ms, no compensation", np.zeros(3)).note
+    assert "0.2 s" in preset("Delay 100 ms, no compensation", np.zeros(3), tele.defaults).note
     app._apply_preset("Delay 100 ms, no compensation")
     assert tele.channel["delay"] == 0.1 and app.delay.value == 100.0
     end = time.monotonic() + 3.0

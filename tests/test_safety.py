@@ -16,7 +16,7 @@ from teleop_core.teleoperator import STOP_RAMP, WALL_RAMP
 
 def with_preset(name: str) -> Teleoperator:
     tele = Teleoperator()
-    p = preset(name, tele.state.slave.tool_position)
+    p = preset(name, tele.state.slave.tool_position, tele.defaults)
     apply_scene(tele, parse_scene(json.dumps(p.scene).encode()))
     s = tele.state
     tele.set_hand_target(s.hand_target_position + p.target, s.hand_target_wxyz)
