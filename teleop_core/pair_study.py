@@ -5,9 +5,9 @@ Each pair runs with the gains it derives (``gains.for_arms``) and its default ma
 - case 1, free space: the hand's target steps 5 cm and 20 deg; after 5 s the slave's
   error to the mapped master (mm, deg), and how much L rose in all while the target
   stood still, as a share of L(0) (read every 0.1 s);
-- case 2, contact: a 5000 N/m wall 2 cm beyond the slave's tool across its tool axis, the
-  hand's target moved so that the mapped master goes 4 cm along that axis, with the
-  reflected-force clamp lifted (and a slave's passive joint driven); after 6 s the contact force (N) and the reflected force
+- case 2, contact: a 5000 N/m table 2 cm under the slave's tool, the hand's target moved
+  so that the mapped master goes 4 cm down, with the reflected-force clamp lifted (and a
+  slave's passive joint driven); after 6 s the contact force (N) and the reflected force
   over ``force_ratio`` times it. The wall's damping is 200 N s/m, or half the slave's
   lightest Cartesian mass over T where that is less (a damper held over a period is
   unstable from 2 m / T).
@@ -34,7 +34,7 @@ from teleop_core.teleoperator import Teleoperator
 __all__ = ["case1", "case2", "main", "passes"]
 
 STEP, TURN = 0.05, 20.0  # m and deg of case 1's step
-PRESS = 0.04  # m, how far case 2 sends the mapped master along the slave's tool axis
+PRESS = 0.04  # m, how far down case 2 sends the mapped master
 
 
 def _made(master, slave, gains: dict | None, **options) -> Teleoperator:
@@ -76,14 +76,12 @@ def case2(master: str, slave: str, seconds: float = 6.0, gains: dict | None = No
     tele = _made(master, slave, gains, actuate_wrist_roll=resolve(slave).passive, **options)
     tele.set_limits(reflected_force=1000.0)
     plant, s = tele.plant, tele.state
-    _, R = plant.slave.tool_frame()
-    R_tool = plant.slave.base_rotation @ R
-    axis = R_tool[:, 2]  # the tool's axis in the world
+    down = np.array([0.0, 0.0, -1.0])  # in the world
     damping = min(200.0, 0.5 * lightest_cartesian_mass(plant.slave) / tele.control_period)
-    wall = tele.add_wall(s.slave.tool_position + (0.02 + 0.05) * axis, [0.2, 0.2, 0.1],
-                         ep.from_matrix(R_tool), stiffness=5000.0, damping=damping)  # fmt: skip
-    m = tele.mapping  # the master's move that maps onto PRESS along the axis
-    move = plant.master.base_rotation @ m.rotation_matrix.T @ plant.slave.base_rotation.T @ axis
+    wall = tele.add_wall(s.slave.tool_position + (0.02 + 0.05) * down, [0.2, 0.2, 0.1],
+                         stiffness=5000.0, damping=damping)  # fmt: skip
+    m = tele.mapping  # the master's move that maps onto PRESS down
+    move = plant.master.base_rotation @ m.rotation_matrix.T @ plant.slave.base_rotation.T @ down
     tele.set_hand_target(s.hand_target_position + PRESS / m.scale * move, s.hand_target_wxyz)
     tele.step(round(seconds / tele.control_period))
     s = tele.state

@@ -17,12 +17,12 @@ from teleop_core.dh import DHTable
 from teleop_core.jacobians import force_reflecting_jacobian
 
 LIBRARY = ("cesarm", "haptic6", "iiwa14", "kraft", "panda", "puma560")
-# Every pair of the library meets case 1 and case 2 with the gains it derives, as
-# ``python -m teleop_core.pair_study`` prints them (the README's table), but two, said so
-# there: the haptic master on the CESARm-style slave misses case 1 (eq 15's elbow pulls
-# on the tool), and the CESARm-style master on the haptic slave case 2 (0.82).
+# Every pair of the library meets case 2 with the gains it derives, and case 1 but one,
+# as ``python -m teleop_core.pair_study`` prints them (the README's table), said so there:
+# the haptic master on the CESARm-style slave misses case 1 (eq 15's elbow pulls on the
+# tool).
 PAIRS = [(m, s) for m in LIBRARY for s in LIBRARY]
-NOT_YET_1, NOT_YET_2 = {("haptic6", "cesarm")}, {("cesarm", "haptic6")}
+NOT_YET_1 = {("haptic6", "cesarm")}
 
 
 def test_the_library_lists_every_arm_table():
@@ -68,21 +68,21 @@ def test_case1_each_pair_converges_and_L_never_rises(master, slave):
     assert r["L_rise"] <= 0.005, r
 
 
-@pytest.mark.parametrize(("master", "slave"), [p for p in PAIRS if p not in NOT_YET_2])
+@pytest.mark.parametrize(("master", "slave"), PAIRS)
 def test_case2_each_pair_reflects_the_contact_at_force_ratio(master, slave):
-    """A 5000 N/m wall across the slave's tool axis, pressed 2 cm: the reflected force is
+    """A 5000 N/m table under the slave's tool, pressed 2 cm: the reflected force is
     force_ratio times the contact force, to 5%, with the reflected-force clamp lifted."""
     r = pair_study.case2(master, slave)
     assert r["stop"] is None and r["only_the_wall"], r
-    assert r["contact_N"] > 0.05, r  # N: the haptic slave presses with 0.09 N
+    assert r["contact_N"] > 0.1, r  # N: the haptic slave presses with 0.32 N
     assert r["ratio"] == pytest.approx(1.0, abs=0.05), r
 
 
-def test_the_pairs_not_yet_meeting_the_cases_are_measured_as_such():
+def test_the_pair_not_yet_meeting_case1_is_measured_as_such():
     """The README's "not yet" is measured, not assumed: the haptic master on the CESARm
-    misses case 1's 1 mm, the CESARm on the haptic slave case 2's 5%."""
+    misses case 1's 1 mm, and meets it with the redundancy off."""
     assert pair_study.case1("haptic6", "cesarm")["error_mm"] > 1.0
-    assert pair_study.case2("cesarm", "haptic6")["ratio"] < 0.95
+    assert pair_study.case1("haptic6", "cesarm", redundancy="off")["error_mm"] < 1.0
 
 
 ARM_MJCF = """
