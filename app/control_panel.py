@@ -94,6 +94,7 @@ class ControlPanel:
             self.scale.on_update(self._input(self._set_scale))
         self._build_channel_folder(gui)
         self._build_scene_file_folder(gui, act)
+        self._build_recording_folder(gui, act)
     # ------------------------------------------------------------- the hand target
     def _on_gizmo(self, event) -> None:
         self._script = None

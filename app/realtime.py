@@ -1,4 +1,6 @@
-"""The simulation thread: keeps simulated time equal to wall time at the control period.
+"""The simulation thread: keeps simulated time equal to wall time at the control period
+(times ``speed``, and stepping a ``replayer`` instead of the loop, while a recording
+replays: ``app.replay_session``).
 
 It steps the ``Teleoperator`` in small batches whenever the simulation has fallen
 behind the wall clock, and sleeps otherwise. It measures the real-time factor, the
@@ -62,6 +64,9 @@ class RealTimeLoop:
         self._warning: str | None = None
         self._warning_at = 0.0
         self._reanchor = True
+        self.replayer = None  # a ``teleop_core.replay.Replayer`` to step instead, if any
+        self.speed = 1.0  # simulated seconds per wall second
+        self._seek: int | None = None  # a tick the replay should step on to, now
 
     def start(self) -> None:
         self._stop.clear()
@@ -86,6 +91,15 @@ class RealTimeLoop:
         forget the figures of the run before (``status`` reports none until it has)."""
         self._warning = None
         self._reanchor = True
+
+    def set_speed(self, speed: float) -> None:
+        """Run ``speed`` simulated seconds per wall second (a replay's 0.25 to 4)."""
+        self.speed = float(speed)
+        self._reanchor = True
+
+    def seek(self, tick: int) -> None:
+        """Step the replay on to ``tick`` at once (on this loop's thread), playing or not."""
+        self._seek = int(tick)
 
     @property
     def paused(self) -> bool:
@@ -124,9 +138,28 @@ class RealTimeLoop:
         finally:
             self.tele.disown()
 
+    def _advance(self, n: int) -> bool:
+        """Run n ticks, of the replay if there is one; False at the replay's end (paused)."""
+        replayer = self.replayer
+        if replayer is None:
+            self.tele.step(n)
+            return True
+        left = replayer.end - replayer.tick
+        if left <= 0:
+            self.tele.publish()  # the replay's last instant is what the browser shows
+            self._paused.set()
+            return False
+        replayer.run_to(replayer.tick + min(n, left))
+        return True
+
     def _loop(self) -> None:
         wall0 = sim0 = expected = 0.0
         while not self._stop.is_set():
+            if self._seek is not None and self.replayer is not None:
+                tick, self._seek = self._seek, None
+                self.replayer.run_to(tick)
+                self.tele.publish()
+                self._reanchor = True
             if self._paused.is_set():
                 self._reanchor = True
                 self._samples.clear()
@@ -142,7 +175,7 @@ class RealTimeLoop:
                 self._samples.clear()
                 self._reanchor = False  # last: until here, status() reports nothing
             now = self._clock()
-            lag = (now - wall0) - (sim - sim0)
+            lag = (now - wall0) * self.speed - (sim - sim0)  # s of simulated time
             self._lag = max(lag, 0.0)
             if lag > MAX_LAG:
                 self._warning = f"fell {lag * 1e3:.0f} ms behind wall time; skipped ahead"
@@ -157,7 +190,8 @@ class RealTimeLoop:
             self._max_lag = max(self._max_lag, lag)
             n = max(1, min(int(lag / T), int(MAX_BATCH / T) or 1))
             try:
-                self.tele.step(n)
+                if not self._advance(n):
+                    continue
             except Exception as err:  # noqa: BLE001 - the server must stay up
                 self._error = f"{type(err).__name__}: {err}"
                 log.error("simulation paused: %s\n%s", self._error, traceback.format_exc())

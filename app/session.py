@@ -11,6 +11,7 @@ import logging
 import threading
 
 from app.realtime import RealTimeLoop
+from app.replay_session import REFUSAL, ReplaySession
 from app.viewer import TeleopApp
 from teleop_core.scene_file import with_arms
 
@@ -19,25 +20,30 @@ log = logging.getLogger(__name__)
 __all__ = ["Session"]
 
 
-class Session:
+class Session(ReplaySession):
     def __init__(self, server, guard, tele):
         self.server, self.guard = server, guard
         self._lock = threading.Lock()  # one switch at a time
         self.switches = 0  # switches done, for tests and scripts that wait on one
+        self.recording = None  # the last recording made in this session (to download)
+        self.replay = None  # (Replayer, file name) while a recording is replayed
+        self.replays = 0  # replays started (a load, or a seek back), for tests and scripts
         self.tele, self.loop, self.app = self._over(tele)
 
-    def _over(self, tele):
+    def _over(self, tele, replayer=None):
         loop = RealTimeLoop(tele)
-        app = TeleopApp(tele, self.server, loop)
-        app.guard, app.session = self.guard, self
+        loop.replayer = replayer
+        app = TeleopApp(tele, self.server, loop, session=self)
+        app.guard = self.guard
         return tele, loop, app
 
-    def _redraw(self, tele) -> None:
-        """The browser's scene and panels cleared, and drawn again over ``tele``."""
+    def _redraw(self, tele, replayer=None) -> None:
+        """The browser's scene and panels cleared, and drawn again over ``tele`` (stepped by
+        ``replayer`` if given)."""
         with self.server.atomic():
             self.server.scene.reset()
             self.server.gui.reset()
-        self.tele, self.loop, self.app = self._over(tele)
+        self.tele, self.loop, self.app = self._over(tele, replayer)
 
     def start(self) -> None:
         self.loop.start()
@@ -58,6 +64,8 @@ class Session:
         with self._lock:
             old_app = self.app
             try:
+                if self.replay is not None:
+                    raise ValueError(REFUSAL)
                 tele, left_out = with_arms(self.tele, master, slave)
             except Exception as err:  # noqa: BLE001 - a bad arm file must not stop the demo
                 old_app._refused(event, "Arms not changed", err)

@@ -41,6 +41,7 @@ from app.control_panel import ControlPanel
 from app.plots import RENDER_HZ, Plots, tracking_error
 from app.presets import PRESETS
 from app.realtime import RealTimeLoop
+from app.recording_panel import RecordingPanel
 from app.scene import Scene
 from app.scene_files import SceneFiles
 from app.walls_panel import WallsPanel
@@ -67,10 +68,10 @@ where they are approximate; see `assets/README.md`.
 """
 
 
-class TeleopApp(ControlPanel, ArmsPanel, ChannelPanel, SceneFiles, WallsPanel):
+class TeleopApp(ControlPanel, ArmsPanel, ChannelPanel, SceneFiles, WallsPanel, RecordingPanel):
     """The viser scene and GUI over one ``Teleoperator`` and its real-time loop."""
 
-    def __init__(self, tele, server: viser.ViserServer, loop: RealTimeLoop):
+    def __init__(self, tele, server: viser.ViserServer, loop: RealTimeLoop, session=None):
         self.tele, self.server, self.loop = tele, server, loop
         self._stop = threading.Event()
         self.preset_name = PRESETS[0]
@@ -81,7 +82,7 @@ class TeleopApp(ControlPanel, ArmsPanel, ChannelPanel, SceneFiles, WallsPanel):
         self.last_notification: tuple[str, str] | None = None
         self._toasts: dict[int, object] = {}  # each client's notification showing, if any
         self._toasts_lock = threading.Lock()
-        self.session = None  # the ``app.session.Session`` that runs this app, if any
+        self.session = session  # the ``app.session.Session`` that runs this app, if any
         home = tele.state
         self._home = home
         self.scene = Scene(server, tele, home)
@@ -215,6 +216,7 @@ class TeleopApp(ControlPanel, ArmsPanel, ChannelPanel, SceneFiles, WallsPanel):
             self.safety.content = self.safety_line(s)
             self.channel_line.content = channel_line(s.channel)
             self._draw_channel()
+            self._show_recording()
 
     def safety_line(self, s) -> str:
         """The safety folder's text: a safe stop and why (or that the watchdog is off), and

@@ -48,6 +48,14 @@ class Snapshots:
         self._invalidate()
         self._energy_in += self._lyapunov(self._current()).total - before
 
+    def body_poses(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Copies of every body's world position (nbody, 3) and rotation (nbody, 3, 3), and
+        the mocap bodies' positions and wxyz, taken between ticks: for drawing."""
+        with self._lock:
+            d = self._plant.data
+            return (d.xpos.copy(), d.xmat.reshape(-1, 3, 3).copy(), d.mocap_pos.copy(),
+                    d.mocap_quat.copy())  # fmt: skip
+
     def _ensure_sensed(self) -> None:
         if not self._sensed:
             self._plant.sense()

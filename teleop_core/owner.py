@@ -36,14 +36,31 @@ WAIT = 0.05  # s a queued command's caller waits before it looks whether the own
 def command(method):
     """Mark a ``Teleoperator`` method a command: run at the next tick boundary by the
     loop's owner if another thread owns it (the caller waits for it), else here. Either way
-    it runs with the loop's lock held, so its body takes no lock of its own."""
+    it runs with the loop's lock held, so its body takes no lock of its own. A command
+    that succeeds, and was not called by another, is journaled with the tick it ran at
+    (``loop_recording``)."""
+    name = method.__name__
 
     @functools.wraps(method)
-    def run(self, *args, **kwargs):
+    def journaled(self, *args):
+        depth = self._command_depth
+        self._command_depth = depth + 1
+        try:
+            result = method(self, *args)
+        finally:
+            self._command_depth = depth
+        if depth == 0:
+            self._journal_command(name, args)
+        return result
+
+    @functools.wraps(method)
+    def run(self, *args):
+        if self._refusal is not None and self._owner != threading.get_ident():
+            raise ValueError(self._refusal)
         if self._runs_here():
             with self._lock:
-                return method(self, *args, **kwargs)
-        return self._submit(method, args, kwargs)
+                return journaled(self, *args)
+        return self._submit(journaled, args, {})
 
     return run
 
@@ -58,6 +75,8 @@ class Ownership:
         self._published = None  # (State, body poses) the owner published last
         self._published_at = -float("inf")  # its perf_counter time
         self._held = threading.local()  # .depth: this thread's batch() nesting
+        self._command_depth = 0  # how deep in commands the loop's lock holder is
+        self._refusal: str | None = None  # why commands from other threads are refused
 
     def own(self) -> None:
         """Make the calling thread the loop's owner (see ``teleop_core.owner``)."""
@@ -73,6 +92,17 @@ class Ownership:
                 raise ValueError("only the thread that owns the loop can let it go")
             self._owner, self._published = None, None
             self._serve()
+
+    def refuse_commands(self, why: str | None) -> None:
+        """Refuse every command from a thread other than the owner's with ``ValueError(why)``
+        (a replay drives the loop meanwhile); None accepts them again."""
+        self._refusal = why
+
+    def publish(self) -> None:
+        """Publish this instant's snapshot now (the owner, before it stops stepping a while)."""
+        if self._owner == threading.get_ident():
+            with self._lock:
+                self._publish()
 
     def serve(self) -> None:
         """Run the queued commands now (the owner, while it does not step)."""

@@ -42,6 +42,7 @@ from teleop_core.gains import Gains
 from teleop_core.limits import Limits
 from teleop_core.loop_arms import PairOfArms
 from teleop_core.loop_commands import SettingCommands
+from teleop_core.loop_recording import Recordings
 from teleop_core.loop_snapshot import Snapshots
 from teleop_core.loop_stepping import STOP_RAMP, Stepping
 from teleop_core.loop_walls import GUARD_DAMPING as GUARD_DAMPING  # re-exported
@@ -62,7 +63,7 @@ CHUNK = 64  # ticks ``step`` runs compiled before it lets a waiting command in
 
 
 class Teleoperator(PairOfArms, SettingCommands, WorkspaceCommands, WallCommands, Stepping,
-                   Snapshots, Ownership):  # fmt: skip
+                   Snapshots, Ownership, Recordings):  # fmt: skip
     """The bilateral loop: a master, a slave, the hand, walls, monitors.
 
     Options: ``master`` and ``slave`` (an arm of ``teleop_core.arms.available()``, a JSON
@@ -98,6 +99,12 @@ class Teleoperator(PairOfArms, SettingCommands, WorkspaceCommands, WallCommands,
         self._lock = threading.RLock()
         self._init_ownership()
         self._open_arms(scene, master, slave, redundancy, actuate_wrist_roll, max_walls)
+        keys = self.arms or (None, None)  # the arms by the names a replay finds them by
+        self._init_recording({"master": keys[0], "slave": keys[1], "gains": gains,
+                              "control_period": control_period, "substeps": substeps,
+                              "scale": scale, "actuate_wrist_roll": actuate_wrist_roll,
+                              "orientation": orientation, "redundancy": redundancy,
+                              "max_walls": max_walls, "channel": channel})  # fmt: skip
         self._set_timing(control_period, substeps)
         scale = self._derive_defaults(scale)
         self._gains = gains or self._defaults["gains"]
@@ -223,14 +230,6 @@ class Teleoperator(PairOfArms, SettingCommands, WorkspaceCommands, WallCommands,
         self._pack_limits()
         self._reset_operator()
 
-    def body_poses(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Copies of every body's world position (nbody, 3) and rotation (nbody, 3, 3), and
-        the mocap bodies' positions and wxyz, taken between ticks: for drawing."""
-        with self._lock:
-            d = self._plant.data
-            return (d.xpos.copy(), d.xmat.reshape(-1, 3, 3).copy(), d.mocap_pos.copy(),
-                    d.mocap_quat.copy())  # fmt: skip
-
     def step(self, n: int = 1) -> None:
         """Run n control ticks (n * control_period of simulated time)."""
         # (an int first, cheaply: this runs once a tick in a ``step()`` loop)
@@ -243,10 +242,12 @@ class Teleoperator(PairOfArms, SettingCommands, WorkspaceCommands, WallCommands,
                 if mine and self._queue:  # a tick boundary: the commands waiting, now
                     self._serve()
                 if self._offset_goal is None and not self._wall_ramps and not plant.troubled:
-                    left -= self._run(left if left < CHUNK else CHUNK)
+                    done = self._run(left if left < CHUNK else CHUNK)
                 else:  # a command still ramping in, or MuJoCo's trouble to report: in Python
                     self._tick()
-                    left -= 1
+                    done = 1
+                left -= done
+                self._ticks += done
         if mine:
             self._publish_if_due()
 
@@ -269,6 +270,7 @@ class Teleoperator(PairOfArms, SettingCommands, WorkspaceCommands, WallCommands,
         R_b = master.base_rotation
         self._target_position = master.base_position + R_b @ x_m
         self._target_wxyz = ep.from_matrix(R_b @ ep.to_matrix(q_m))
+        self._hand_home = self._target_position.copy(), self._target_wxyz.copy()
         self._target_base_key = None
         self._elbow_target = self._plant.slave.elbow_position()
         self._offset_goal: np.ndarray | None = None  # an offset being ramped in

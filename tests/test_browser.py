@@ -285,3 +285,46 @@ def test_one_tabs_arrow_length_leaves_another_tabs_alone(page, demo):
         assert page.locator(ARROW_INPUT).last.input_value() == "10"
     finally:
         other.close()
+
+
+def test_record_download_and_load_in_a_new_server_replays_it_exactly(page, demo, tmp_path):
+    """Last in this module (the replay replaces the demo's loop): Record and Stop in the
+    browser, Download recording, then Load recording in another server's page; played to
+    its end, its joints are the recording's own, to the bit."""
+    from app.cli import running_locally
+    from teleop_core.recording import Recording
+
+    tele, app, _ = demo
+    page.get_by_text("Control", exact=True).click()
+    page.get_by_role("button", name="Record", exact=True).click()
+    deadline = time.time() + 20
+    while tele.recording is None and time.time() < deadline:
+        time.sleep(0.1)
+    t0 = tele.time
+    while tele.time < t0 + 1.0:
+        time.sleep(0.1)
+    page.get_by_role("button", name="Stop recording").click()
+    with page.expect_download(timeout=30_000) as download:
+        page.get_by_role("button", name="Download recording").click()
+    path = tmp_path / "session.json"
+    download.value.save_as(path)
+    recording = Recording.load(path)
+    assert recording.seconds >= 1.0
+    browser = page.context.browser
+    page.close()  # the last test here: one page at a time rendering in software
+    with running_locally() as (_, _, _, other, port):
+        tab = browser.new_page(viewport={"width": 1000, "height": 700})
+        tab.goto(f"http://127.0.0.1:{port}")
+        tab.wait_for_selector("canvas", timeout=60_000)
+        with tab.expect_file_chooser(timeout=30_000) as chooser:
+            tab.get_by_role("button", name="Load recording", exact=True).click()
+        chooser.value.set_files(str(path))
+        session = other.session
+        deadline = time.time() + 60
+        while time.time() < deadline and not (session.replay and session.loop.paused):
+            time.sleep(0.2)
+        replayer = session.replay[0]
+        assert replayer.tick == recording.header["end_tick"]
+        assert replayer.deviation() == 0.0
+        tab.get_by_role("button", name="Take over here").wait_for(timeout=30_000)
+        tab.close()

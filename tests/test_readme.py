@@ -39,3 +39,15 @@ def test_any_pair_example_runs_and_lists_the_library():
     listed = re.search(r"print\(arms.available\(\)\)\s+# (\(.*?\))", code).group(1)
     assert listed == str(arms.available())
     assert namespace["tele"].arms == ("puma560", "panda")
+
+
+def test_record_example_replays_exactly_and_exports(tmp_path, monkeypatch):
+    text = README.read_text()
+    code = re.search(r"## Record, replay and export\n.*?```python\n(.*?)```", text, re.S).group(1)
+    monkeypatch.chdir(tmp_path)
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, "README.md", "exec"), {})  # noqa: S102 - our own docs
+    assert out.getvalue().strip() == "0.0"
+    assert (tmp_path / "press.recording.json").stat().st_size < 200_000
+    assert (tmp_path / "press.parquet").exists()
