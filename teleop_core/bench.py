@@ -28,7 +28,8 @@ conaffinity, the walls are the controller's; the 12 wall slots of 16 left parked
 ``--check``: the same scenes timed again with ``timeit`` in CPU time (the median of means
 of 100 calls, one round of every mode every ``CHECK_EVERY`` blocks, in the same minutes
 as the rows): each mode's step and bare step, and their ratio against the row's.
-``--realtime S``: S s at T = 0.2 ms (5 kHz), headless, through ``step(n)`` as fast as it
+Then what the command journal (``loop_recording``) costs a tick when a hand target is
+set before every step (``bench_checks.recording_cost``). ``--realtime S``: S s at T = 0.2 ms (5 kHz), headless, through ``step(n)`` as fast as it
 goes: the real-time factor. ``--json``: everything, with the machine and versions.
 The timings are of this machine, now: run it, do not assert it.
 """
@@ -53,6 +54,7 @@ from teleop_core.bench_checks import (
     check_calls,
     plant_features,
     realtime_factor,
+    recording_cost,
     timeit_each,
 )
 
@@ -209,6 +211,7 @@ def run(ticks: int = 20_000, realtime: float = 0.0, plant: bool = False,
         r["plant"] = plant_features(teles[DEFAULT], build(DEFAULT, max_walls=4))
     if checked is not None:
         r["check"] = checked
+    r["recording"] = recording_cost(build(DEFAULT), min(ticks, 4000))
     if realtime > 0:
         factor = realtime_factor(build(DEFAULT, 0.2e-3), realtime)  # 5 kHz
         r["realtime_s"], r["realtime_factor_5khz"] = realtime, factor
@@ -255,6 +258,12 @@ def report(r: dict) -> None:
     if "realtime_factor_5khz" in r:
         print(f"real-time factor at T = 0.2 ms (5 kHz), {r['realtime_s']:g} s: "
               f"{r['realtime_factor_5khz']:.2f}")  # fmt: skip
+    rec = r["recording"]
+    print(f"recording ({r['default_mode']}, a hand target before every step()): "
+          f"{rec['journaled_us']:.1f} us a tick journaled, {rec['unjournaled_us']:.1f} us not: "
+          f"{rec['share']:+.1%} of a tick; the journal alone {rec['journal_us']:.2f} us a "
+          f"command, {rec['journal_us'] / r['modes'][DEFAULT]['median_us']:.1%} of a "
+          "tick without one")  # fmt: skip
     print(f"tick/bare ratio (worst mode): {r['worst_ratio']:.2f}")
 
 

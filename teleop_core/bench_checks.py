@@ -105,3 +105,31 @@ def realtime_factor(tele: Teleoperator, seconds: float) -> float:
     t0, s0 = time.perf_counter(), tele.time
     tele.step(int(round(seconds / tele.control_period)))
     return (tele.time - s0) / (time.perf_counter() - t0)
+
+
+def recording_cost(tele: Teleoperator, ticks: int, block: int = 200) -> dict:
+    """What journaling costs a loop driven as hard as a script can: a hand target set
+    before every ``step()`` (a browser's drag sends some 60 a second), timed tick by tick
+    in blocks taking turns with the journal on and off; the medians (us) and the share of
+    a tick the journal adds."""
+    s = tele.state
+    p0, q0 = np.array(s.hand_target_position), np.array(s.hand_target_wxyz)
+    journal, times, k = tele._journal, {True: [], False: []}, 0
+    for b in range(max(2, ticks // block)):
+        on = b % 2 == 0
+        tele._journal = journal if on else None
+        for _ in range(block):
+            k += 1
+            target = p0 + [0.002 * np.sin(k / 500), 0.0, 0.0]
+            t0 = time.perf_counter()
+            tele.set_hand_target(target, q0)
+            tele.step(1)
+            times[on].append(time.perf_counter() - t0)
+    tele._journal = []  # and the journal's own cost, a command at a time, on a scratch one
+    calls = 10_000
+    each = timeit.timeit(lambda: tele._journal_command("_put_hand_target", (p0, q0)),
+                         number=calls) / calls  # fmt: skip
+    tele._journal = journal
+    on, off = float(np.median(times[True])), float(np.median(times[False]))
+    return {"journaled_us": 1e6 * on, "unjournaled_us": 1e6 * off, "share": on / off - 1.0,
+            "journal_us": 1e6 * each}  # fmt: skip
