@@ -262,8 +262,8 @@ def report(r: dict) -> None:
     print(f"recording ({r['default_mode']}, a hand target before every step()): "
           f"{rec['journaled_us']:.1f} us a tick journaled, {rec['unjournaled_us']:.1f} us not: "
           f"{rec['share']:+.1%} of a tick; the journal alone {rec['journal_us']:.2f} us a "
-          f"command, {rec['journal_us'] / r['modes'][DEFAULT]['median_us']:.1%} of a "
-          "tick without one")  # fmt: skip
+          f"command: at a drag's 60 a second, "
+          f"{0.06 * rec['journal_us'] / r['modes'][DEFAULT]['median_us']:.1%} of a tick")  # fmt: skip
     print(f"tick/bare ratio (worst mode): {r['worst_ratio']:.2f}")
 
 

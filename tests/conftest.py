@@ -130,3 +130,16 @@ class Client:
         """The app's ``TabView`` for this client (found by the uuid of its arrow slider)."""
         mine = self.control("Arrow length (mm per N)")
         return next(v for v in app.tabs.all() if v.arrow_scale._impl.uuid == mine)
+
+
+@pytest.fixture
+def session():
+    """The demo's session (``app.session.Session``) on a free loopback port, started;
+    stopped with its server afterwards."""
+    from app.cli import build
+
+    _, server, _, app = build("127.0.0.1", free_port())
+    app.session.start()
+    yield app.session
+    app.session.stop()
+    server.stop()

@@ -8,22 +8,10 @@ import subprocess
 import sys
 import time
 
-import pytest
 from viser._gui_handles import GuiEvent
 
-from app.cli import build
-from conftest import free_port
 from teleop_core import Teleoperator
 from teleop_core.scene_file import scene_to_json
-
-
-@pytest.fixture
-def session():
-    tele, server, loop, app = build("127.0.0.1", free_port())
-    app.session.start()
-    yield app.session
-    app.session.stop()
-    server.stop()
 
 
 def choose(handle, value) -> None:

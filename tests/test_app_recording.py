@@ -9,18 +9,7 @@ import pytest
 from test_app_arms import choose, wait_for
 from viser._gui_handles import GuiEvent, UploadedFile
 
-from app.cli import build
-from conftest import free_port
 from teleop_core.recording import Recording
-
-
-@pytest.fixture
-def session():
-    tele, server, loop, app = build("127.0.0.1", free_port())
-    app.session.start()
-    yield app.session
-    app.session.stop()
-    server.stop()
 
 
 def click(handle) -> None:
