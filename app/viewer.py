@@ -217,6 +217,7 @@ class TeleopApp(ControlPanel, ArmsPanel, ChannelPanel, SceneFiles, WallsPanel, R
             self.channel_line.content = channel_line(s.channel)
             self._draw_channel()
             self._show_recording()
+            self._draw_walls_if_changed()
 
     def safety_line(self, s) -> str:
         """The safety folder's text: a safe stop and why (or that the watchdog is off), and

@@ -54,6 +54,7 @@ class WallsPanel:
     def _build_walls_panel(self) -> None:
         gui = self.server.gui
         self._walls: dict[int, dict] = {}
+        self._walls_drawn: dict[int, int] | None = None  # the walls drawn last, by identity
         self.add_environment_button = gui.add_button("Add environment wall")
         self.add_environment_button.on_click(
             self._action(lambda e: self._add_wall("environment", e))
@@ -85,6 +86,14 @@ class WallsPanel:
         """The slave's pedestal: its axis (x, y) in the world (m) and its half-width (m)."""
         lo, hi = furniture_box(self.tele.plant.model, self.tele.plant.data, "remote")
         return 0.5 * (lo[:2] + hi[:2]), float(0.5 * max(hi[:2] - lo[:2]))
+
+    def _draw_walls_if_changed(self) -> None:
+        """Draw the walls anew when the loop's are not those drawn last: walls that came with
+        the loop (a switch of arms kept them, a replay added them), not through this panel."""
+        walls = {wall_id: id(wall) for wall_id, wall in self.tele.walls.items()}
+        if walls != self._walls_drawn:
+            self._walls_drawn = walls
+            self._sync_walls()
 
     def _sync_walls(self) -> None:
         """One box, gizmo and settings folder per wall, each showing the wall in force."""

@@ -42,6 +42,7 @@ def test_the_arms_dropdown_switches_the_pair_and_keeps_the_walls(session):
     t0 = new.time
     wait_for(lambda: new.time > t0 + 0.2)  # the new loop runs
     wait_for(lambda: app.frames > 3)  # and the new app draws
+    wait_for(lambda: len(app._walls) == 1)  # the wall it kept among what it draws
 
 
 def test_a_pair_that_cannot_be_made_changes_nothing(session, tmp_path):

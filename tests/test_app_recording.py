@@ -38,12 +38,16 @@ def recorded(session, seconds=1.0):
 
 
 def test_record_then_load_replays_with_a_timeline_then_take_over(session):
+    tele = session.tele
+    tele.add_wall(tele.state.slave.tool_position - [0, 0, 0.07], [0.4, 0.4, 0.1])
     recording = recorded(session)
     live = session.tele
     upload(session.app.load_recording, recording.to_json().encode())
     wait_for(lambda: session.replays == 1)
     replay, app = session.tele, session.app
     assert replay is not live and app.timeline is not None
+    assert len(replay.walls) == 1
+    wait_for(lambda: len(app._walls) == 1)  # the replay's wall, drawn
     with pytest.raises(ValueError, match="replaying"):
         replay.set_gains(alpha=1.0)  # from this thread: refused while it replays
     wait_for(lambda: session.loop.paused)  # played to its end, and stopped there
