@@ -9,7 +9,7 @@ A mixin of ``TeleopApp`` (it uses the app's ``tele``, ``server``, ``loop``, ``se
 from __future__ import annotations
 
 from app import controls as c
-from teleop_core.recording import MAX_BYTES, Recording
+from teleop_core.recording import Recording
 
 __all__ = ["SPEEDS", "RecordingPanel"]
 
@@ -73,9 +73,7 @@ class RecordingPanel:
 
     def _load_recording(self, event) -> None:
         upload = event.target.value
-        if len(upload.content) > MAX_BYTES:
-            raise ValueError(f"recording: over the {MAX_BYTES} bytes a recording may have")
-        recording = Recording.parse(upload.content)  # refused here, with its reason
+        recording = Recording.parse(upload.content)  # refused here, with its reason (size too)
         self.session.play_later(recording, upload.name or FILE, event)
 
     def _toggle_play(self) -> None:
@@ -90,9 +88,7 @@ class RecordingPanel:
         self.session.seek(c.number(value, "time", 0.0, replayer.recording.seconds))
 
     def _replay_time(self) -> float:
-        replayer, _ = self.session.replay
-        h = replayer.recording.header
-        return max(0.0, (replayer.tick - h["start_tick"]) * h["control_period"])
+        return self.session.replay[0].seconds
 
     def _show_recording(self) -> None:
         """The folder's lines, every half second: the time recorded, the replay's time."""
@@ -102,10 +98,9 @@ class RecordingPanel:
         elif self._last() is not None:
             self.record_line.content = f"Recorded {self._last().seconds:.1f} s."
         if self.timeline is not None:
-            t = self._replay_time()
-            c.show(self.timeline, round(t, 2))
-            total = self.session.replay[0].recording.seconds
             replayer = self.session.replay[0]
+            t, total = replayer.seconds, replayer.recording.seconds
+            c.show(self.timeline, round(t, 2))
             state = "paused" if self.loop.paused else f"playing at {self.loop.speed:g}x"
             if replayer.tick == replayer.end:
                 state = (f"at its end; the joints are {replayer.deviation():.1g} rad from the "

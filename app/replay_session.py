@@ -5,8 +5,8 @@ A mixin of ``app.session.Session``. Loading a recording makes its loop again
 (``teleop_core.replay.Replayer``) and runs the session over it: the real-time loop steps
 the replay (``RealTimeLoop.replayer``) at the timeline's speed, and every command from
 the browser is refused meanwhile (``Teleoperator.refuse_commands``). Seeking forward
-steps the replay on at once; seeking back makes it again from its start (it runs at the
-compiled loop's speed, some 50 times real time). "Take over here" lets the commands in
+steps the replay on at once; seeking back makes it again from its start, at the compiled
+loop's speed. "Take over here" lets the commands in
 again and runs on live from that instant. A file that cannot be replayed is refused with
 a message, and the session runs on unchanged.
 """
@@ -63,8 +63,7 @@ class ReplaySession:
         if self.replay is None:
             return
         replayer, name = self.replay
-        h = replayer.recording.header
-        tick = min(h["end_tick"], h["start_tick"] + round(seconds / h["control_period"]))
+        tick = replayer.tick_at(seconds)
         if tick >= replayer.tick:
             self.loop.seek(tick)
         else:

@@ -29,8 +29,9 @@ conaffinity, the walls are the controller's; the 12 wall slots of 16 left parked
 of 100 calls, one round of every mode every ``CHECK_EVERY`` blocks, in the same minutes
 as the rows): each mode's step and bare step, and their ratio against the row's.
 Then what the command journal (``loop_recording``) costs a tick when a hand target is
-set before every step (``bench_checks.recording_cost``). ``--realtime S``: S s at T = 0.2 ms (5 kHz), headless, through ``step(n)`` as fast as it
-goes: the real-time factor. ``--json``: everything, with the machine and versions.
+set before every step (``bench_checks.recording_cost``). ``--realtime S``: S s at
+T = 0.2 ms (5 kHz), headless, through ``step(n)`` as fast as it goes: the real-time
+factor. ``--json``: everything, with the machine and versions.
 The timings are of this machine, now: run it, do not assert it.
 """
 

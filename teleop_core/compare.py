@@ -24,7 +24,7 @@ import sys
 
 import numpy as np
 
-from teleop_core.export import signals
+from teleop_core.export import read
 from teleop_core.gains import Gains
 from teleop_core.recording import Recording
 from teleop_core.replay import Replayer
@@ -71,8 +71,9 @@ def _number(name: str, text: str) -> float:
 
 def figures(recording: Recording, overrides: dict, every: int = 1) -> tuple[dict, dict]:
     """A variant's figures (the module docstring) and its signals."""
-    s = signals(recording, NAMES, every, **overrides)
-    ratio_of = Replayer(recording, **overrides).tele.force_ratio  # at the start
+    replayer = Replayer(recording, **overrides)
+    ratio_of = replayer.tele.force_ratio  # as the loop was made
+    s = read(replayer, NAMES, every)
     e = 1e3 * np.linalg.norm(np.column_stack([s[f"error_{k}"] for k in "xyz"]), axis=1)
     contact = np.linalg.norm(np.column_stack([s[f"contact_force_{k}"] for k in "xyz"]), axis=1)
     felt = np.linalg.norm(np.column_stack([s[f"reflected_wrench_f{k}"] for k in "xyz"]), axis=1)

@@ -38,7 +38,7 @@ import numpy as np
 
 from teleop_core.replay import Replayer
 
-__all__ = ["SIGNALS", "export", "signals"]
+__all__ = ["SIGNALS", "export", "read", "signals"]
 
 _AXES, _QUAT = ("x", "y", "z"), ("w", "x", "y", "z")
 _TWIST, _WRENCH = ("x", "y", "z", "rx", "ry", "rz"), ("fx", "fy", "fz", "mx", "my", "mz")
@@ -77,13 +77,23 @@ def signals(recording, names=None, every: int = 1, **overrides) -> dict[str, np.
     """The recording's signals (``SIGNALS``'s names; default all) every ``every`` ticks of
     its window, replayed (with ``overrides`` as ``Teleoperator.replay`` takes them):
     column name -> array."""
+    names = _checked(names, every)
+    return read(Replayer(recording, **overrides), names, every)
+
+
+def _checked(names, every: int) -> list[str]:
     names = list(SIGNALS) if names is None else list(names)
     unknown = [n for n in names if n not in SIGNALS]
     if unknown:
         raise ValueError(f"unknown signal(s) {unknown}; valid: {list(SIGNALS)}")
     if isinstance(every, bool) or not isinstance(every, int) or every < 1:
         raise ValueError(f"every must be a whole number of ticks >= 1, got {every!r}")
-    replayer = Replayer(recording, **overrides)
+    return names
+
+
+def read(replayer: Replayer, names=None, every: int = 1) -> dict[str, np.ndarray]:
+    """``signals`` of a replay not yet stepped into its window (``Replayer``)."""
+    names = _checked(names, every)
     n = {"master": replayer.tele.plant.master.n, "slave": replayer.tele.plant.slave.n}
     rows: dict[str, list] = {name: [] for name in names}
     for tick in range(replayer.start, replayer.end + 1, every):
@@ -95,7 +105,7 @@ def signals(recording, names=None, every: int = 1, **overrides) -> dict[str, np.
     for name in names:
         columns = _columns(name, SIGNALS[name][0], n)
         values = rows[name]
-        if len(columns) == 1 and SIGNALS[name][0] is None:
+        if SIGNALS[name][0] is None:
             table[name] = np.array(values)
         else:
             block = np.array(values, dtype=float).reshape(len(values), len(columns))

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import threading
 
 import numpy as np
 
@@ -72,8 +71,7 @@ class SettingCommands:
         """``with tele.batch():`` the commands given inside take effect together, at the
         same tick boundary (no tick runs between them): they run at once on this thread,
         the loop held meanwhile (``teleop_core.owner``)."""
-        if self._refusal is not None and self._owner != threading.get_ident():
-            raise ValueError(self._refusal)
+        self._check_accepted()
         with self._lock:
             self._held.depth = getattr(self._held, "depth", 0) + 1
             try:

@@ -32,7 +32,7 @@ class Recordings:
     def _init_recording(self, options: dict) -> None:
         gains = options.get("gains")
         if isinstance(gains, Gains):
-            options["gains"] = {f.name: getattr(gains, f.name) for f in dataclasses.fields(gains)}
+            options["gains"] = dataclasses.asdict(gains)
         self._made_with = {k: rec.encode(v) for k, v in options.items()}
         self._journal: list | None = []  # [tick, name, encoded args] of each command run
         self._ticks = 0  # ticks run since the loop was made
@@ -96,7 +96,7 @@ class Recordings:
 
     @classmethod
     def replay(cls, recording: rec.Recording, **overrides):
-        """The recorded run made again (``teleop_core.replay.replay``): with no overrides
+        """The recorded run made again (``teleop_core.replay.Replayer``): with no overrides
         exactly, else the operator's own hand motion under other ``gains``, ``channel``,
         ``master``, ``slave``, ``orientation`` or ``redundancy``. Returns the loop at the
         recording's end."""

@@ -55,8 +55,7 @@ def command(method):
 
     @functools.wraps(method)
     def run(self, *args):
-        if self._refusal is not None and self._owner != threading.get_ident():
-            raise ValueError(self._refusal)
+        self._check_accepted()
         if self._runs_here():
             with self._lock:
                 return journaled(self, *args)
@@ -97,6 +96,11 @@ class Ownership:
         """Refuse every command from a thread other than the owner's with ``ValueError(why)``
         (a replay drives the loop meanwhile); None accepts them again."""
         self._refusal = why
+
+    def _check_accepted(self) -> None:
+        """ValueError if commands from this thread are refused (``refuse_commands``)."""
+        if self._refusal is not None and self._owner != threading.get_ident():
+            raise ValueError(self._refusal)
 
     def publish(self) -> None:
         """Publish this instant's snapshot now (the owner, before it stops stepping a while)."""

@@ -200,10 +200,10 @@ def _header(doc: dict) -> dict:
               "end_tick": int, "end_q": dict}  # fmt: skip
     for name, kind in fields.items():
         value = doc.get(name)
-        if not isinstance(value, kind) or isinstance(value, bool):
-            if not (kind is float and isinstance(value, int) and not isinstance(value, bool)):
-                raise ValueError(f"recording: '{name}' missing or not a "
-                                 f"{'number' if kind is float else kind.__name__}")  # fmt: skip
+        accepted = (int, float) if kind is float else kind  # a JSON number may read as an int
+        if isinstance(value, bool) or not isinstance(value, accepted):
+            raise ValueError(f"recording: '{name}' missing or not a "
+                             f"{'number' if kind is float else kind.__name__}")  # fmt: skip
     for role in ("master", "slave"):
         arm = doc["arms"].get(role)
         if not (isinstance(arm, dict) and isinstance(arm.get("name"), str)

@@ -66,7 +66,7 @@ class Replayer:
                 _check_model(role, h["arms"][role])
         gains = overrides.get("gains")
         if isinstance(gains, Gains):
-            gains = {f.name: getattr(gains, f.name) for f in dataclasses.fields(gains)}
+            gains = dataclasses.asdict(gains)
         if gains is not None and not isinstance(gains, dict):
             raise ValueError(f"replay: gains must be a dict of fields or a Gains, got {gains!r}")
         self._gains = gains or {}
@@ -89,6 +89,17 @@ class Replayer:
     def tick(self) -> int:
         """Ticks run since the loop was made."""
         return self.tele._ticks
+
+    @property
+    def seconds(self) -> float:
+        """How far into the recorded window the replay is (s; 0 before it)."""
+        h = self.recording.header
+        return max(0.0, (self.tick - self.start) * h["control_period"])
+
+    def tick_at(self, seconds: float) -> int:
+        """The tick ``seconds`` into the recorded window (held to its end)."""
+        period = self.recording.header["control_period"]
+        return min(self.end, self.start + round(seconds / period))
 
     def deviation(self) -> float:
         """At the recording's end: the largest difference (rad) of a joint angle from the
