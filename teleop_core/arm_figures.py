@@ -9,12 +9,15 @@ whether its tool is at a singularity. ``gains.for_arms``, ``Limits.of`` and
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 __all__ = ["check_not_singular", "elbow_height_mass", "lightest_cartesian_mass",
            "lightest_joint_inertia", "peak_force", "reach"]
 
 
+@functools.lru_cache(maxsize=64)  # per arm (its model does not change): asked per command
 def reach(arm) -> float:
     """How far the tool can be from the base at most (m): the lengths of the chain's links
     (each body's offset from its parent, from the base out) and the tool's offset on the

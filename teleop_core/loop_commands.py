@@ -64,7 +64,16 @@ class SettingCommands:
         added = self._hand_potential() - before
         self._energy_in += added
         self._energy_since_tick += added
-        self._invalidate()
+        if self._params is None:
+            self._invalidate()
+            return
+        # The compiled loop reads x_des and q_des from its parameters by reference: they
+        # move in place, and the loop's parts stay built (a rebuild costs ~0.4 ms a tick).
+        x, q = self._target_in_master_base()
+        self._params[lo.P_XDES : lo.P_XDES + 3] = x
+        self._params[lo.P_QDES : lo.P_QDES + 4] = q
+        self._cache = None
+        self._ready = False
 
     @contextlib.contextmanager
     def batch(self):

@@ -84,7 +84,8 @@ class Snapshots:
             master = self._plant.master
             R_b = master.base_rotation
             position = R_b.T @ (self._target_position - master.base_position)
-            self._target_base = position, ep.from_matrix(R_b.T @ ep.to_matrix(self._target_wxyz))
+            turned = R_b.T @ ep.to_matrix(self._target_wxyz)  # a rotation: needs no check
+            self._target_base = position, ep.from_matrix_unchecked(turned)
             self._target_base_key = (self._target_position, self._target_wxyz)
         return self._target_base
 
