@@ -13,7 +13,8 @@ For each variant over the recorded window:
 - peak contact force (N); energy: what the hand put in over the window (J), and the
   largest L (J); safe stop: the first one's reason, if any.
 
-The table is printed in Markdown; ``--png`` plots the contact force, the force felt and
+The variants run as one study (``teleop_core.study``: ``--backend``, on every core by
+default). The table is printed in Markdown; ``--png`` plots the contact force, the force felt and
 the tracking error against time, a line per variant (needs matplotlib).
 """
 
@@ -24,6 +25,7 @@ import sys
 
 import numpy as np
 
+from teleop_core import study
 from teleop_core.export import read
 from teleop_core.gains import Gains
 from teleop_core.recording import Recording
@@ -96,12 +98,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--vary", metavar="NAME=V1,V2", help="the setting to vary, and its values")
     p.add_argument("--every", type=int, default=1, help="read every N ticks (default 1)")
     p.add_argument("--png", help="write the plot here")
+    study.add_arguments(p)
     args = p.parse_args(argv)
     try:
         recording = Recording.load(args.recording)
         runs = variants(recording, args.vary)
-        results = [(label, *figures(recording, o, args.every)) for label, o in runs]
-    except (OSError, ValueError) as err:
+        tasks = [dict(recording=recording, overrides=o, every=args.every) for _, o in runs]
+        backend = args.backend if len(tasks) > 1 else "serial"  # one replay: no pool for it
+        done = study.run(figures, tasks, backend, workers=args.workers, address=args.address)
+        results = [(label, *one) for (label, _), one in zip(runs, done)]
+    except (OSError, ValueError, RuntimeError) as err:
         p.error(str(err))
     print("| variant | tracking error RMS / max mm | force felt / (force_ratio x contact) | "
           "peak contact N | energy in J | largest L J | safe stop |")

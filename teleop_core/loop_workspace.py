@@ -69,6 +69,16 @@ class WorkspaceCommands:
         elif scale is not None:
             self._offset_goal = None
 
+    def master_direction(self, direction) -> np.ndarray:
+        """The master's world direction (unit) that the mapping takes to ``direction``
+        (the slave's world): where the master moves for the slave to move that way."""
+        d = finite_vector(direction, "direction", 3)
+        if not np.any(d):
+            raise ValueError("direction must be a nonzero vector, got [0, 0, 0]")
+        plant, m = self._plant, self._mapping
+        move = plant.master.base_rotation @ m.rotation_matrix.T @ plant.slave.base_rotation.T @ d
+        return move / np.linalg.norm(move)
+
     def set_elbow_target(self, position) -> None:
         """Set the desired elbow position ``x_elb_des`` of eq 15 (m, world).
 

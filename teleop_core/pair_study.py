@@ -80,9 +80,9 @@ def case2(master: str, slave: str, seconds: float = 6.0, gains: dict | None = No
     damping = min(200.0, 0.5 * lightest_cartesian_mass(plant.slave) / tele.control_period)
     wall = tele.add_wall(s.slave.tool_position + (0.02 + 0.05) * down, [0.2, 0.2, 0.1],
                          stiffness=5000.0, damping=damping)  # fmt: skip
-    m = tele.mapping  # the master's move that maps onto PRESS down
-    move = plant.master.base_rotation @ m.rotation_matrix.T @ plant.slave.base_rotation.T @ down
-    tele.set_hand_target(s.hand_target_position + PRESS / m.scale * move, s.hand_target_wxyz)
+    move = tele.master_direction(down)  # the master's move that maps onto PRESS down
+    tele.set_hand_target(s.hand_target_position + PRESS / tele.mapping.scale * move,
+                         s.hand_target_wxyz)  # fmt: skip
     tele.step(round(seconds / tele.control_period))
     s = tele.state
     contact = float(np.linalg.norm(s.contact_force))

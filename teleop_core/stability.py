@@ -29,6 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from teleop_core import study
 from teleop_core.gains import Gains
 from teleop_core.sampled_bound import (
     K_MAX,
@@ -59,6 +60,7 @@ DIVERGED = 2.0  # a run whose L peaks above this many times its energy budget di
 GROWING = 2.0  # ... or whose late kinetic energy is this many times its earlier one
 DECAYED = 0.8  # a run decays when its late kinetic energy is below this share of the earlier
 QUIET = 1e-3  # ... or below this share of its energy budget (a ringing that has died out)
+TABLE_GAP = 0.005  # m, between the slave's tool and the table of a run with a wall
 K_MIN = 100.0  # N/m, the softest K_ps the bisection tries (the stiffest: K_MAX)
 
 
@@ -106,17 +108,32 @@ def default_window(control_period: float) -> float:
 
 
 # -------------------------------------------------------------------------- simulation
-def classify_run(gains: Gains, control_period: float, seconds: float | None = None) -> Run:
+def classify_run(gains: Gains, control_period: float, seconds: float | None = None,
+                 wall: tuple[float, float] | None = None, channel: dict | None = None,
+                 arms: tuple[str, str] | None = None) -> Run:  # fmt: skip
     """Nudge the hand's target 1 cm and run ``seconds`` (default ``default_window``) with
-    the watchdog off; classify the run as decaying, limit cycle or divergent."""
+    the watchdog off; classify the run as decaying, limit cycle or divergent.
+
+    ``wall`` (K_e N/m, B_e N s/m): the slave's tool starts ``TABLE_GAP`` above a table
+    of that stiffness and damping, and the nudge (down) presses it in (``teleop_core.zwidth``); otherwise the
+    nudge is along x in free space. ``channel``: ``set_channel``'s settings (a delay and
+    its scheme). ``arms``: the (master, slave) pair; the default pair if None."""
     from teleop_core.teleoperator import Teleoperator
 
     T = _period(control_period)
     seconds = default_window(T) if seconds is None else float(seconds)
-    tele = Teleoperator(gains=gains, control_period=T)
+    master, slave = arms or (None, None)
+    tele = Teleoperator(gains=gains, control_period=T, master=master, slave=slave)
     tele.set_limits(watchdog=False)
+    if channel:
+        tele.set_channel(**channel)
     s = tele.state
-    tele.set_hand_target(s.hand_target_position + [0.01, 0.0, 0.0], s.hand_target_wxyz)
+    nudge = np.array([0.01, 0.0, 0.0])
+    if wall is not None:
+        top = s.slave.tool_position - [0.0, 0.0, TABLE_GAP]  # a table 20 cm square, 10 cm deep
+        tele.add_wall(top - [0.0, 0.0, 0.05], [0.2, 0.2, 0.1], stiffness=wall[0], damping=wall[1])
+        nudge = 0.01 * tele.master_direction([0.0, 0.0, -1.0])
+    tele.set_hand_target(s.hand_target_position + nudge, s.hand_target_wxyz)
     budget = s.lyapunov + tele.state.energy_in
     every = max(1, int(round(0.002 / T)))
     samples = max(8, int(round(seconds / T / every)))
@@ -206,12 +223,18 @@ def divergence_stiffness(control_period: float, gains: Gains | None = None,
 
 
 def stability_map(stiffness, control_period, gains: Gains | None = None,
-                  seconds: float | None = None) -> StabilityMap:  # fmt: skip
-    """Every run of a grid of K_ps (N/m) and T (s), classified, for a stability plot."""
+                  seconds: float | None = None, backend: str = "local",
+                  **options) -> StabilityMap:  # fmt: skip
+    """Every run of a grid of K_ps (N/m) and T (s), classified, for a stability plot; the
+    runs on ``backend`` with ``options`` (``teleop_core.study.run``'s)."""
     g = gains or Gains()
     K = np.asarray(stiffness, dtype=float)
     T = np.asarray(control_period, dtype=float)
-    runs = [[classify_run(_with_stiffness(g, k), float(t), seconds) for k in K] for t in T]
+    points = [(_period(float(t)), float(k)) for t in T for k in K]  # checked before any run
+    flat = study.run(classify_run, [dict(gains=_with_stiffness(g, k), control_period=t,
+                                         seconds=seconds) for t, k in points],
+                     backend, **options)  # fmt: skip
+    runs = [flat[i * K.size : (i + 1) * K.size] for i in range(T.size)]
     return StabilityMap(
         K, T, np.array([[r.peak for r in row] for row in runs]),
         np.array([passivity_bound(float(t), g) for t in T]),
@@ -221,7 +244,7 @@ def stability_map(stiffness, control_period, gains: Gains | None = None,
 
 
 # ------------------------------------------------------------------------------- CLI
-MEASURED = """measured at the defaults (MuJoCo 4.1.0, K_ps in N/m, brackets to 10%):
+MEASURED = """measured at the defaults (MuJoCo 4.2.0, K_ps in N/m, brackets to 10%):
   T ms    bound   decays up to        diverges from
   0.5     316k    above 1M            above 1M
   1       158k    345k-376k           376k-410k
@@ -230,7 +253,7 @@ MEASURED = """measured at the defaults (MuJoCo 4.1.0, K_ps in N/m, brackets to 1
   4        39k    51k-56k             51k-56k
   4.5        0    43k-47k             43k-47k
   5          0    none (below 100)    30k-33k
-  6          0    none (below 100)    20k-22k
+  6          0    none (below 100)    12.8k-14k
   8          0    none (below 100)    7.0k-7.6k
   10, 20     0    none (below 100)    below 100
 From about 5 ms the master's wrist rings under its damping alone (a limit cycle at
@@ -247,7 +270,7 @@ def main(argv: list[str] | None = None) -> int:
         "the decaying runs (max_stable_stiffness) and of the bounded ones "
         "(divergence_stiffness; between the two the loop holds a limit cycle). Each "
         "simulated edge is a bracket [stable, unstable] in N/m; runs nudge the hand 1 cm "
-        "with the energy watchdog off. Takes a few minutes.",
+        "with the energy watchdog off. The runs go to every core (--backend); about 25 s on two.",
         epilog=MEASURED,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -256,18 +279,36 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rtol", type=float, default=0.1, help="bisection bracket (default 0.1)")
     p.add_argument("--seconds", type=float, default=None,
                    help="simulated seconds per run (default: 2 s, or 300 periods)")  # fmt: skip
+    p.add_argument("--png", help="also run the map of K_ps by T and draw it here")
+    p.add_argument("--stiffness", type=float, nargs=3, default=(1e3, 1e6, 16),
+                   metavar=("LO", "HI", "N"), help="the map's K_ps, N/m (default 1e3 1e6 16)")  # fmt: skip
+    study.add_arguments(p)
     args = p.parse_args(argv)
+    options = dict(workers=args.workers, address=args.address, progress=True)
+    try:
+        edges = [dict(control_period=ms * 1e-3, seconds=args.seconds, rtol=args.rtol)
+                 for ms in args.periods]  # fmt: skip
+        stable = study.run(max_stable_stiffness, edges, args.backend, **options)
+        bounded = study.run(divergence_stiffness, edges, args.backend, **options)
+    except (ValueError, RuntimeError) as err:
+        p.error(str(err))
     print(f"K_ps boundary at the default gains (MuJoCo {mujoco.__version__}), N/m")
     print(f"{'T ms':>5} {'bound':>9} {'decaying up to':>22} {'diverges from':>22}")
-    for ms in args.periods:
-        T = ms * 1e-3
-        st = max_stable_stiffness(T, seconds=args.seconds, rtol=args.rtol)
-        dv = divergence_stiffness(T, seconds=args.seconds, rtol=args.rtol)
+    for ms, st, dv in zip(args.periods, stable, bounded):
 
         def bracket(e: StabilityEstimate) -> str:
             return f"[{e.stable:9.4g}, {e.unstable:9.4g}]"
 
         print(f"{ms:5g} {st.bound:9.4g} {bracket(st):>22} {bracket(dv):>22}", flush=True)
+    if args.png:
+        from teleop_core.stability_plot import plot
+
+        lo, hi, n = args.stiffness
+        m = stability_map(np.geomspace(lo, hi, int(n)), np.array(args.periods) * 1e-3,
+                          seconds=args.seconds, backend=args.backend, **options)  # fmt: skip
+        plot(m, stable, args.png)
+        kinds = {k: int((m.kind == k).sum()) for k in (DECAYING, LIMIT_CYCLE, DIVERGENT)}
+        print(f"map: {m.kind.size} runs, {kinds}; wrote {args.png}")
     return 0
 
 
