@@ -277,15 +277,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--plant", action="store_true",
                    help="also measure what the bare step spends on features the scene never uses")  # fmt: skip
     p.add_argument("--check", action="store_true", help="also time every mode with timeit")
-    p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.add_argument("--json", nargs="?", const="-", metavar="PATH",
+                   help="print the results as JSON instead; with a PATH, print the report "
+                   "and write the JSON there")  # fmt: skip
     args = p.parse_args(argv)
     if args.ticks < 100:
         p.error("--ticks must be at least 100")
     r = run(args.ticks, args.realtime, args.plant, args.check)
-    if args.json:
+    if args.json == "-":
         print(json.dumps(r, indent=2))
-    else:
-        report(r)
+        return 0
+    report(r)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(r, f, indent=2)
     return 0
 
 

@@ -10,6 +10,7 @@ import sys
 
 import mujoco
 import numpy as np
+import pytest
 
 from teleop_core import Teleoperator
 
@@ -23,8 +24,17 @@ def bench(*args: str) -> str:
                           capture_output=True, text=True, check=True, timeout=600).stdout  # fmt: skip
 
 
-def test_the_benchmark_prints_a_row_per_mode_and_the_worst_ratio_last():
-    lines = bench("--ticks", "150").strip().splitlines()
+@pytest.fixture(scope="module")
+def ran(tmp_path_factory) -> tuple[str, dict]:
+    """One run of the benchmark (it compiles for a minute): its report and its JSON."""
+    path = tmp_path_factory.mktemp("bench") / "bench.json"
+    report = bench("--ticks", "150", "--plant", "--check", "--realtime", "0.02", "--json",
+                   str(path))  # fmt: skip
+    return report, json.loads(path.read_text())
+
+
+def test_the_benchmark_prints_a_row_per_mode_and_the_worst_ratio_last(ran):
+    lines = ran[0].strip().splitlines()
     for mode in MODES:
         row = [line for line in lines if line.startswith(f"{mode} ")]
         assert len(row) == 1, mode
@@ -39,8 +49,8 @@ def test_the_benchmark_prints_a_row_per_mode_and_the_worst_ratio_last():
     assert re.fullmatch(r"tick/bare ratio \(worst mode\): \d+\.\d\d", lines[-1])
 
 
-def test_the_benchmark_speaks_json_and_its_scenes_are_as_described():
-    r = json.loads(bench("--ticks", "150", "--json", "--plant", "--check", "--realtime", "0.02"))
+def test_the_benchmark_speaks_json_and_its_scenes_are_as_described(ran):
+    r = ran[1]
     assert r["mujoco"] == mujoco.__version__ and platform.python_version() in r["python"]
     assert platform.machine() in r["machine"] and r["substeps"] == 2 and r["ticks"] == 150
     assert list(r["modes"]) == list(MODES) and r["default_mode"] == "default contact"
@@ -76,3 +86,28 @@ def test_a_target_command_takes_effect_at_the_next_tick():
     J = tele.plant.master.tool_jacobian()
     force = np.linalg.lstsq(J.T, applied, rcond=None)[0][:3]  # the wrench behind the torque
     assert force[0] > 0.02 * tele.gains.K_phand * 0.9  # N: about K_phand x 2 cm, pulling +x
+
+
+def test_a_target_command_keeps_the_loops_parts_and_the_same_motion():
+    """A hand target moves in the compiled loop's parameters in place: the loop's parts
+    are not built again, and the motion is, bit for bit, what a rebuild makes."""
+
+    def run(rebuild: bool) -> np.ndarray:
+        tele = Teleoperator()
+        s = tele.state
+        tele.add_wall(s.slave.tool_position - [0.0, 0.0, 0.055], [0.2, 0.2, 0.1])
+        p, w = s.hand_target_position, s.hand_target_wxyz
+        tele.step(1)
+        for i in range(300):
+            built = tele._bag
+            tele.set_hand_target(p + [0.01 * np.sin(i / 30), 0.0, -0.03 * min(1.0, i / 100)], w)
+            if rebuild:
+                tele._invalidate()
+            else:
+                assert tele._bag is built  # kept
+            tele.step(1)
+        s = tele.state
+        assert len(s.contacts) >= 1  # on the table
+        return np.concatenate([s.master.q, s.slave.q, s.master.qd, s.slave.qd, [s.lyapunov]])
+
+    np.testing.assert_array_equal(run(False), run(True))
