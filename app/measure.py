@@ -3,7 +3,9 @@
 Starts the app on a free port, connects one headless Chromium (Playwright, Debian's
 ``/usr/bin/chromium``), lets it run with the plots streaming, and prints the
 real-time factor over the run, the worst lag behind wall time, and the rate at which
-the scene was published. ``--seconds`` (default 60) and ``--control-period``.
+the scene was published. ``--seconds`` (default 60) and ``--control-period``. With
+``--study NAME`` ("Stability map", "Transparency" or "Z-width") the run is instead the
+time that study takes, started as its button starts it: the loop's figures while it runs.
 
 First, for comparison, it measures the machine itself: a process that does nothing but
 wake every control period (``--baseline-seconds``, default 20) and records how far
@@ -52,6 +54,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--baseline-seconds", type=float, default=20.0,
                    help="how long to measure the idle machine's own lag first (0: skip)")  # fmt: skip
+    p.add_argument("--study", choices=["Stability map", "Transparency", "Z-width"],
+                   help="measure while this study of the Plots tab runs")  # fmt: skip
     args = p.parse_args(argv)
     idle_lag = (
         machine_lag(args.control_period, args.baseline_seconds)
@@ -76,7 +80,13 @@ def main(argv: list[str] | None = None) -> int:
         time.sleep(5.0)  # the page has the scene; the loop has settled
         loop.reset_counters()
         frames0, sim0, wall0 = app.frames, tele.time, time.perf_counter()
-        time.sleep(args.seconds)
+        if args.study:
+            studies = app.plots.studies
+            studies._start(args.study, None)
+            while studies.running and time.perf_counter() - wall0 < 600:
+                time.sleep(0.05)
+        else:
+            time.sleep(args.seconds)
         frames, sim, wall = app.frames - frames0, tele.time - sim0, time.perf_counter() - wall0
         status = loop.status()
         browser.close()
@@ -86,7 +96,8 @@ def main(argv: list[str] | None = None) -> int:
     result = {"seconds": wall, "control_period_s": args.control_period,
               "real_time_factor": sim / wall, "max_lag_ms": status.max_lag * 1e3,
               "publish_hz": frames / wall, "control_rate_hz": status.control_rate,
-              "idle_process_max_lag_ms": None if idle_lag is None else idle_lag * 1e3}  # fmt: skip
+              "idle_process_max_lag_ms": None if idle_lag is None else idle_lag * 1e3,
+              "study": args.study, "notification": app.last_notification}  # fmt: skip
     print(json.dumps(result, indent=2))
     return 0
 

@@ -1,7 +1,7 @@
 """The Plots tab: the tracking error, the force reflection, the energy and each arm's joint
 torques against their limits over the last ``PLOT_SECONDS`` (uPlot), the history they
-are drawn from, and the stability map (a background study, one at a time:
-``app.studies``).
+are drawn from, and the studies' buttons and pictures (``app.studies``: the stability
+map, transparency and Z-width, in the background, one at a time).
 
 Every x axis is a number of seconds (or ms), not a date (uPlot's default scale is time):
 the live plots' is the time before now, fixed at the last ``PLOT_SECONDS``. Each y axis
@@ -12,19 +12,16 @@ not magnified into an oscillation. The forces are drawn in their arrows' colours
 
 from __future__ import annotations
 
-import time
 from collections import deque
 
 import numpy as np
 
-from app.studies import OneAtATime
+from app.studies import Studies
 from app.tab_view import COLORS as ARROW_COLORS
-from teleop_core.stability import max_stable_stiffness, passivity_bound
 
 RENDER_HZ = 30.0  # frames a second the browser's view is drawn at (``TeleopApp.render``)
 PLOT_EVERY = 3  # frames between plot updates: 10 Hz is smooth, and a third of the traffic
 PLOT_SECONDS = 10.0
-STABILITY_PERIODS_MS = (0.5, 1.0, 2.0, 4.0, 8.0)
 JOINT_COLOURS = ("#e6194b", "#3cb44b", "#4363d8", "#f58231", "#911eb4", "#42d4f4", "#f032e6",
                  "#9a6324", "#469990", "#808000", "#000075", "#a9a9a9")  # fmt: skip
 LIMIT = {"stroke": "gray", "dash": [6, 4], "width": 1}
@@ -79,7 +76,7 @@ def log_points(periods, *columns) -> tuple[np.ndarray, ...]:
 
 
 class Plots:
-    """The plots, their history of snapshots, and the stability map's button and study.
+    """The plots, their history of snapshots, and the studies (``app.studies.Studies``).
 
     ``app`` is the ``TeleopApp``: its ``tele``, its ``server`` and the callbacks that report
     to clients (``_action``, ``_notify``, ``_refused``). ``frame_rate`` is how often
@@ -91,7 +88,6 @@ class Plots:
         self._torques = {arm: deque(maxlen=int(PLOT_SECONDS * frame_rate))
                          for arm in ("master", "slave")}  # fmt: skip
         self._frames = 0
-        self._study = OneAtATime("stability-map")
         gui = app.server.gui
         t = {"label": "t - now (s)"}
         self.plot_error = gui.add_uplot(
@@ -122,8 +118,7 @@ class Plots:
                 title=f"The {arm}'s joint torques commanded, % of each joint's limit",
                 aspect=1.6, scales=scales(100.0, signed=True),
             )  # fmt: skip
-        self.stability_button = gui.add_button("Compute stability map (a few seconds)")
-        self.stability_button.on_click(app._action(self._stability_map))
+        self.studies = Studies(app, gui, self.show_stability)
         self.plot_stability = gui.add_uplot(
             (np.array([1.0, 2.0]), np.ones(2), np.ones(2), np.ones(2)),
             ({"label": "T (ms)"}, {"label": "passivity bound K_ps (N/m)", "stroke": "gray"},
@@ -166,29 +161,11 @@ class Plots:
         for arm, plot in self.plot_torque.items():
             plot.data = (ago, *np.array(self._torques[arm]).T, bound, -bound)
 
-    def _stability_map(self, event) -> None:
-        app = self.app
-
-        def work() -> None:
-            start = time.perf_counter()
-            gains = self.tele.gains
-            periods = np.array(STABILITY_PERIODS_MS)
-            bound = [passivity_bound(T * 1e-3, gains) for T in periods]
-            sim = [max_stable_stiffness(T * 1e-3, gains, seconds=0.8, rtol=0.2).confirmed
-                   for T in periods]  # fmt: skip
-            shown = log_points(periods, bound, sim)
-            self.plot_stability.data = (*shown, np.full(shown[0].size, gains.K_ps))
-            self.plot_stability.visible = True
-            left = [f"{T:g}" for T in periods if T not in shown[0]]
-            nothing = f"; at T = {', '.join(left)} ms nothing is stable" if left else ""
-            app._notify(event, "Stability map ready", f"in {time.perf_counter() - start:.1f} s, "
-                        f"in the Plots tab{nothing}", error=False)  # fmt: skip
-
-        if not self._study.start(
-            work, lambda err: app._refused(event, "Stability map failed", err)
-        ):
-            app._notify(event, "Stability map", "one is being computed already; it will appear "
-                        "in the Plots tab when it is ready", error=False)  # fmt: skip
+    def show_stability(self, periods, bounds, sims) -> None:
+        """Draw the stability map (``app.studies``'s): the periods with a boundary."""
+        shown = log_points(periods, bounds, sims)
+        self.plot_stability.data = (*shown, np.full(shown[0].size, self.tele.gains.K_ps))
+        self.plot_stability.visible = True
 
 
 __all__ = ["PLOT_EVERY", "PLOT_SECONDS", "RENDER_HZ", "Plots", "is_new", "log_points",

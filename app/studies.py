@@ -1,17 +1,32 @@
-"""Background studies (the stability map): one at a time, on their own thread.
+"""The Plots tab's studies: "Stability map", "Transparency" and "Z-width", each run in
+the background on every core (``teleop_core.study``'s local backend, its workers at a
+lower priority than the loop), one at a time, with a progress line and a cancel button;
+each shows its picture when it is done.
 
-Each press of "Compute stability map" used to start another heavy thread; twenty
-presses took the real-time factor to 0.1 and the memory from 322 to 927 MB. Now a
-press while a study runs is answered "one is running" and starts nothing.
+Each press used to start another heavy thread; twenty presses took the real-time factor
+to 0.1 and the memory from 322 to 927 MB. Now a press while a study runs is answered
+"one is running" and starts nothing.
 """
 
 from __future__ import annotations
 
 import logging
 import threading
+import time
 from collections.abc import Callable
 
+import numpy as np
+
+from teleop_core import study, transparency, zwidth
+from teleop_core.stability import max_stable_stiffness, passivity_bound
+
 log = logging.getLogger(__name__)
+
+__all__ = ["OneAtATime", "STABILITY_PERIODS_MS", "Studies", "WORK", "picture"]
+
+STABILITY_PERIODS_MS = (0.5, 1.0, 2.0, 4.0, 8.0)
+ZWIDTH_GRID = (10, 8)  # walls: K_e by B_e, over zwidth.grid's ranges
+ZWIDTH_SECONDS = 1.0  # s a wall
 
 
 class OneAtATime:
@@ -48,4 +63,112 @@ class OneAtATime:
         return True
 
 
-__all__ = ["OneAtATime"]
+def picture(fig) -> np.ndarray:
+    """A matplotlib figure as an RGB image (h, w, 3), the figure closed."""
+    import matplotlib.pyplot as plt
+
+    fig.canvas.draw()
+    image = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    plt.close(fig)
+    return image
+
+
+def stability_work(tele, **options):
+    """The highest stable K_ps at each of ``STABILITY_PERIODS_MS``: (periods, bounds, sims)."""
+    gains, periods = tele.gains, np.array(STABILITY_PERIODS_MS)
+    sims = study.run(max_stable_stiffness, [dict(control_period=T * 1e-3, gains=gains,
+                                                 seconds=0.8, rtol=0.2) for T in periods],
+                     "local", **options)  # fmt: skip
+    return periods, [passivity_bound(T * 1e-3, gains) for T in periods], [s.confirmed for s in sims]
+
+
+def transparency_work(tele, **options):
+    results = transparency.transparency(tele.control_period, gains=tele.gains, arms=tele.arms,
+                                        backend="local", **options)  # fmt: skip
+    return picture(transparency.plot(results)), [transparency.summary(r) for r in results]
+
+
+def zwidth_work(tele, **options):
+    z = zwidth.zwidth(zwidth.grid(*ZWIDTH_GRID), tele.control_period, gains=tele.gains,
+                      seconds=ZWIDTH_SECONDS, arms=tele.arms, backend="local", **options)  # fmt: skip
+    return picture(zwidth.plot(z)), [z.summary()]
+
+
+WORK = {"Stability map": stability_work, "Transparency": transparency_work,
+        "Z-width": zwidth_work}  # fmt: skip
+
+
+class Studies:
+    """The three buttons, the progress line and bar, the cancel button, and a picture per
+    study. ``app`` is the ``TeleopApp`` (its ``tele``, ``_action``, ``_notify``,
+    ``_refused``); ``show_stability(periods, bounds, sims)`` draws the stability map."""
+
+    def __init__(self, app, gui, show_stability: Callable):
+        self.app, self._show_stability = app, show_stability
+        self._runner = OneAtATime("study")
+        self._cancel = threading.Event()
+        self.buttons = {}
+        for name in WORK:
+            self.buttons[name] = gui.add_button(name, hint=f"Run the {name.lower()} study in "
+                                                "the background, on every core")  # fmt: skip
+            self.buttons[name].on_click(app._action(lambda event, n=name: self._start(n, event)))
+        self.progress_line = gui.add_markdown("", visible=False)
+        self.progress_bar = gui.add_progress_bar(0.0, visible=False)
+        self.cancel_button = gui.add_button("Cancel study", visible=False, color="red")
+        self.cancel_button.on_click(app._action(lambda event: self._cancel.set()))
+        self.images = {name: gui.add_image(np.zeros((2, 2, 3), np.uint8), label=name,
+                                           visible=False) for name in ("Transparency", "Z-width")}  # fmt: skip
+        self.summaries = {name: gui.add_markdown("", visible=False) for name in self.images}
+
+    @property
+    def running(self) -> bool:
+        return self._runner.running
+
+    def _start(self, name: str, event) -> None:
+        app = self.app
+
+        def work() -> None:
+            start = time.perf_counter()
+
+            def progress(done: int, total: int) -> None:
+                self.progress_bar.value = 100.0 * done / total
+                self.progress_line.content = (f"**{name}**: {done} of {total} runs, "
+                                              f"{time.perf_counter() - start:.0f} s")  # fmt: skip
+
+            self._cancel.clear()
+            self.progress_line.content = f"**{name}**: starting its workers"
+            self._show_progress(True)
+            try:
+                result = WORK[name](app.tele, progress=progress, cancel=self._cancel)
+            except study.Cancelled as stopped:
+                app._notify(event, f"{name} cancelled", str(stopped), error=False)
+                return
+            finally:
+                self._show_progress(False)
+            seconds = time.perf_counter() - start
+            note = self._show(name, result)
+            app._notify(event, f"{name} ready", f"in {seconds:.1f} s, in the Plots tab{note}",
+                        error=False)  # fmt: skip
+
+        if not self._runner.start(work, lambda err: app._refused(event, f"{name} failed", err)):
+            app._notify(event, name, "a study is being computed already; cancel it, or wait "
+                        "for it to appear in the Plots tab", error=False)  # fmt: skip
+
+    def _show_progress(self, shown: bool) -> None:
+        self.progress_bar.value = 0.0
+        for handle in (self.progress_line, self.progress_bar, self.cancel_button):
+            handle.visible = shown
+
+    def _show(self, name: str, result) -> str:
+        """Draw a finished study; returns what its notification adds."""
+        if name == "Stability map":
+            periods, _, sims = result
+            self._show_stability(*result)
+            left = [f"{T:g}" for T, s in zip(periods, sims) if not s > 0]
+            return f"; at T = {', '.join(left)} ms nothing is stable" if left else ""
+        image, lines = result
+        self.images[name].image = image
+        self.images[name].visible = True
+        self.summaries[name].content = "\n".join(f"- {line}" for line in lines)
+        self.summaries[name].visible = True
+        return ""

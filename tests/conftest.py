@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import socket
 import threading
+import time
 from pathlib import Path
 
 import msgspec
@@ -143,3 +144,13 @@ def session():
     yield app.session
     app.session.stop()
     server.stop()
+
+
+def wait_for(condition, seconds: float = 3.0) -> bool:
+    """Whether ``condition()`` came true within ``seconds`` (polled every 50 ms)."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        if condition():
+            return True
+        time.sleep(0.05)
+    return condition()

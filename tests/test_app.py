@@ -18,7 +18,7 @@ from viser._scene_handles import TransformControlsEvent
 
 from app.cli import build
 from app.presets import PRESETS
-from conftest import Client, free_port
+from conftest import Client, free_port, wait_for
 from teleop_core.gains import Gains
 
 
@@ -527,3 +527,33 @@ def test_the_passive_delay_presets_press_without_a_stop(running, name):
     assert len(t) > 30 and np.all((drift >= 0.0) & (drift < 100.0))
     app._reset()
     app._apply_preset("Free motion")
+
+
+def test_the_studies_run_in_the_background_show_progress_and_can_be_cancelled(running,
+                                                                               monkeypatch):  # fmt: skip
+    """Z-width (a 3 x 2 grid here) shows its progress, then its picture and summary; a
+    press while it runs starts nothing; a cancelled transparency study says so."""
+    import app.studies as studies
+
+    tele, _, _, app, _ = running
+    monkeypatch.setattr(studies, "ZWIDTH_GRID", (3, 2))
+    monkeypatch.setattr(studies, "ZWIDTH_SECONDS", 0.5)
+    s = app.plots.studies
+    assert not s.images["Z-width"].visible
+    click(s.buttons["Z-width"])
+    assert s.running
+    assert wait_for(lambda: s.progress_line.visible and s.cancel_button.visible)
+    click(s.buttons["Transparency"])  # one at a time
+    assert "being computed already" in app.last_notification[1]
+    assert wait_for(lambda: not s.running, 120.0)
+    assert app.last_notification[0] == "Z-width ready", app.last_notification
+    assert s.images["Z-width"].visible and s.images["Z-width"].image.shape[2] == 3
+    assert s.images["Z-width"].image.shape[0] > 200  # the map, not the 2 x 2 placeholder
+    assert "of 6 walls decay" in s.summaries["Z-width"].content
+    assert not s.progress_line.visible and not s.cancel_button.visible
+    click(s.buttons["Transparency"])
+    assert wait_for(lambda: "of 12 runs" in s.progress_line.content or not s.running, 60.0)
+    click(s.cancel_button)
+    assert wait_for(lambda: not s.running, 30.0)
+    assert app.last_notification[0] == "Transparency cancelled", app.last_notification
+    assert not s.images["Transparency"].visible

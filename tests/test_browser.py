@@ -6,6 +6,7 @@ Needs /usr/bin/chromium (``apt-get install chromium``); ``.ci/run`` installs it.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import time
 from pathlib import Path
@@ -198,6 +199,27 @@ def test_the_plots_tab_is_in_seconds_with_a_torque_plot_per_arm(page):
         assert chart["time"] is False, chart
         assert chart["xmin"] == -10 and chart["xmax"] == 0, chart  # the last 10 s
         assert chart["ymax"] >= 0.01, chart  # a floor under y: micro-noise is not magnified
+
+
+def test_the_z_width_button_shows_progress_then_its_picture(page, demo, monkeypatch):
+    """In the Plots tab, "Z-width" (a 3 x 2 grid here) runs in the background: the page
+    shows its progress line, then the map as an image, and its summary."""
+    import app.studies as studies
+
+    monkeypatch.setattr(studies, "ZWIDTH_GRID", (3, 2))
+    monkeypatch.setattr(studies, "ZWIDTH_SECONDS", 0.5)
+    _, app, _ = demo
+    page.get_by_text("Plots", exact=True).click()
+    try:
+        page.get_by_role("button", name="Z-width", exact=True).click()
+        page.get_by_text("Cancel study").wait_for(timeout=30_000)  # shown while it runs
+        page.get_by_text(re.compile(r"of 6 walls decay")).wait_for(timeout=120_000)
+        sizes = page.evaluate("""() => [...document.querySelectorAll('img')]
+            .map(i => [i.naturalWidth, i.naturalHeight])""")
+        assert any(w >= 500 and h >= 300 for w, h in sizes), sizes  # the map's PNG
+        assert app.last_notification[0] == "Z-width ready"
+    finally:
+        page.get_by_text("Control", exact=True).click()
 
 
 @pytest.mark.parametrize("size", [(1400, 850)])  # 1920 x 1080 left out: CI's 15 minutes

@@ -18,16 +18,16 @@ import uuid
 import numpy as np
 import pytest
 
-import app.plots as plots
+import app.studies as studies
 from app.cli import build
-from conftest import Client, free_port
+from conftest import Client, free_port, wait_for
 from teleop_core.scene_file import scene_to_json
 
 
-def study_stub(*_args, **_kwargs):
+def study_stub(tele, **_options):
     """The stability study's shape at a fraction of its cost (its result is not tested here)."""
     time.sleep(2.0)
-    return type("Result", (), {"confirmed": 1000.0})()
+    return [1.0, 2.0], [1000.0, 500.0], [2000.0, 1000.0]
 
 
 @pytest.fixture(scope="module")
@@ -36,13 +36,13 @@ def running():
     tele, server, loop, app = build("127.0.0.1", port)
     loop.start()
     app.start()
-    real_study, plots.max_stable_stiffness = plots.max_stable_stiffness, study_stub
+    real_study, studies.WORK["Stability map"] = studies.WORK["Stability map"], study_stub
     hostile, observer = Client(port), Client(port)
     time.sleep(2.0)  # both have had the scene
     yield tele, server, loop, app, hostile, observer
     hostile.close()
     observer.close()
-    plots.max_stable_stiffness = real_study
+    studies.WORK["Stability map"] = real_study
     app.stop()
     loop.stop()
     server.stop()
@@ -65,15 +65,6 @@ def snapshot(tele) -> tuple:
             tuple(np.round(s.hand_target_wxyz, 9)),
             tele.control_period, tele.mapping.scale, tele.orientation, tele.redundancy,
             tele.clutched, tele.limits)  # fmt: skip
-
-
-def wait_for(condition, seconds: float = 3.0) -> bool:
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        if condition():
-            return True
-        time.sleep(0.05)
-    return condition()
 
 
 def assert_still_running(tele, loop, app) -> None:
@@ -237,12 +228,12 @@ def test_attribute_injection_on_the_clutch_does_not_break_reset(running):
 
 def test_twenty_presses_of_the_stability_map_start_one_study(running):
     tele, server, loop, app, hostile, observer = running
-    press = uid(button(server, "Compute stability map (a few seconds)"))
+    press = uid(button(server, "Stability map"))
     for _ in range(20):
         hostile.send("GuiUpdateMessage", uuid=press, updates={"value": True})
     most, end = 0, time.monotonic() + 1.5
     while time.monotonic() < end:
-        most = max(most, sum(t.name == "stability-map" for t in threading.enumerate()))
+        most = max(most, sum(t.name == "study" for t in threading.enumerate()))
         time.sleep(0.02)
     assert most == 1
     # told so (one toast at a time: each replaces the last, and viser may drop the ones
