@@ -12,6 +12,8 @@ sent and writes the wall in force back into the wall's controls and gizmo.
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from app import controls as c
@@ -55,6 +57,9 @@ class WallsPanel:
         gui = self.server.gui
         self._walls: dict[int, dict] = {}
         self._walls_drawn: dict[int, int] | None = None  # the walls drawn last, by identity
+        # the render thread and the callbacks' both draw walls: one at a time (a box one
+        # removed while the other wrote into it raised in viser)
+        self._walls_lock = threading.RLock()
         self.add_environment_button = gui.add_button("Add environment wall")
         self.add_environment_button.on_click(
             self._action(lambda e: self._add_wall("environment", e))
@@ -90,14 +95,19 @@ class WallsPanel:
     def _draw_walls_if_changed(self) -> None:
         """Draw the walls anew when the loop's are not those drawn last: walls that came with
         the loop (a switch of arms kept them, a replay added them), not through this panel."""
-        walls = {wall_id: id(wall) for wall_id, wall in self.tele.walls.items()}
-        if walls != self._walls_drawn:
-            self._walls_drawn = walls
-            self._sync_walls()
+        with self._walls_lock:
+            walls = {wall_id: id(wall) for wall_id, wall in self.tele.walls.items()}
+            if walls != self._walls_drawn:
+                self._sync_walls()
 
     def _sync_walls(self) -> None:
         """One box, gizmo and settings folder per wall, each showing the wall in force."""
+        with self._walls_lock:
+            self._sync_walls_locked()
+
+    def _sync_walls_locked(self) -> None:
         walls = self.tele.walls
+        self._walls_drawn = {wall_id: id(wall) for wall_id, wall in walls.items()}
         for wall_id in list(self._walls):
             if wall_id not in walls:
                 for handle in self._walls.pop(wall_id).values():
@@ -113,6 +123,10 @@ class WallsPanel:
 
     def _show_wall(self, wall_id: int, only=None) -> None:
         """Write the wall in force into its box, gizmo and controls (or ``only`` that control)."""
+        with self._walls_lock:
+            self._show_wall_locked(wall_id, only)
+
+    def _show_wall_locked(self, wall_id: int, only) -> None:
         wall, parts = self.tele.walls.get(wall_id), self._walls.get(wall_id)
         if wall is None or parts is None:
             return

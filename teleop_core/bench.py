@@ -259,6 +259,12 @@ def report(r: dict) -> None:
     if "realtime_factor_5khz" in r:
         print(f"real-time factor at T = 0.2 ms (5 kHz), {r['realtime_s']:g} s: "
               f"{r['realtime_factor_5khz']:.2f}")  # fmt: skip
+    if "study" in r:
+        st = r["study"]
+        print(f"study ({st['runs']} Z-width runs, {st['cores']} cores): serial "
+              f"{st['seconds']['serial']:.1f} s, local {st['seconds']['local']:.1f} s, "
+              f"identical {st['identical']['local']}: local x{st['speedup']['local']:.2f} "
+              "serial")  # fmt: skip
     rec = r["recording"]
     print(f"recording ({r['default_mode']}, a hand target before every step()): "
           f"{rec['journaled_us']:.1f} us a tick journaled, {rec['unjournaled_us']:.1f} us not: "
@@ -277,13 +283,22 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--plant", action="store_true",
                    help="also measure what the bare step spends on features the scene never uses")  # fmt: skip
     p.add_argument("--check", action="store_true", help="also time every mode with timeit")
+    p.add_argument("--study", type=int, default=0, metavar="SIDE",
+                   help="also time a SIDE x SIDE Z-width study serial and on every core "
+                   "(teleop_core.study; 30: the README's 900 runs, some 2.5 min here)")  # fmt: skip
     p.add_argument("--json", nargs="?", const="-", metavar="PATH",
                    help="print the results as JSON instead; with a PATH, print the report "
                    "and write the JSON there")  # fmt: skip
     args = p.parse_args(argv)
     if args.ticks < 100:
         p.error("--ticks must be at least 100")
+    if args.study < 0:
+        p.error("--study must be a number of walls a side, or 0")
     r = run(args.ticks, args.realtime, args.plant, args.check)
+    if args.study:
+        from teleop_core.study import time_backends
+
+        r["study"] = time_backends(args.study, ("serial", "local"), progress=False)
     if args.json == "-":
         print(json.dumps(r, indent=2))
         return 0

@@ -35,7 +35,7 @@ import time
 from collections.abc import Callable, Sequence
 
 __all__ = ["BACKENDS", "Cancelled", "RAY_MISSING", "StudyError", "add_arguments", "check",
-           "cores", "run"]  # fmt: skip
+           "cores", "run", "time_backends"]  # fmt: skip
 
 BACKENDS = ("serial", "local", "ray")
 RAY_MISSING = ('backend="ray" needs Ray, the optional extra "cluster": pip install -e '
@@ -219,10 +219,35 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help='a Ray cluster to join ("auto", "ray://head:10001"); default: start one')
 
 
+def time_backends(side: int = 30, backends=BACKENDS, address: str | None = None,
+                  progress=True) -> dict:  # fmt: skip
+    """One ``side`` x ``side`` Z-width (2 s walls at T = 1 ms) on each backend in turn: the
+    wall time of each, whether each gave the first one's results, and its speed-up over
+    serial. A backend that cannot run (Ray not installed) is reported, not timed."""
+    from teleop_core import zwidth
+
+    tasks = zwidth.tasks(zwidth.grid(side, side))
+    out = {"runs": len(tasks), "cores": cores(), "seconds": {}, "identical": {}, "missing": {}}
+    first = None
+    for backend in backends:
+        start = time.perf_counter()
+        try:
+            results = run(zwidth.run_wall, tasks, backend, address=address, progress=progress)
+        except RuntimeError as err:
+            out["missing"][backend] = str(err)
+            continue
+        out["seconds"][backend] = time.perf_counter() - start
+        first = results if first is None else first
+        out["identical"][backend] = results == first
+    wall = out["seconds"]
+    if "serial" in wall:
+        out["ms_a_run"] = 1e3 * wall["serial"] / len(tasks)
+        out["speedup"] = {b: wall["serial"] / t for b, t in wall.items() if b != "serial"}
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     import mujoco
-
-    from teleop_core import zwidth
 
     p = argparse.ArgumentParser(prog="python -m teleop_core.study",
                                 description="Time one 900-run Z-width study (30 x 30 walls) "
@@ -232,28 +257,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--grid", type=int, default=30, help="walls per side (default 30)")
     p.add_argument("--address", default=None, help="a Ray cluster to join (default: start one)")
     args = p.parse_args(argv)
-    tasks = zwidth.tasks(zwidth.grid(args.grid, args.grid))
-    print(f"Z-width, {len(tasks)} runs, MuJoCo {mujoco.__version__}, {cores()} cores")
-    times, first = {}, None
-    for backend in args.backends:
-        start = time.perf_counter()
-        try:
-            results = run(zwidth.run_wall, tasks, backend, address=args.address, progress=True)
-        except RuntimeError as err:
-            print(f"{backend:>7}: {err}")
-            continue
-        times[backend] = time.perf_counter() - start
-        first = first or results
-        same = "identical to the first" if results == first else "DIFFERENT from the first"
-        print(f"{backend:>7}: {times[backend]:7.1f} s wall, "
-              f"{1e3 * times[backend] / len(tasks):6.1f} ms a run; {same}", flush=True)  # fmt: skip
-    if "serial" in times:
-        per_run = times["serial"] / len(tasks)
-        for backend in ("local", "ray"):
-            if backend in times:
-                print(f"{backend} speed-up over serial: {times['serial'] / times[backend]:.2f}x")
-        minutes = 100_000 * per_run / 64 / 60
-        print(f"100 000 such runs on 64 cores at {1e3 * per_run:.1f} ms a run: "
+    print(f"Z-width, {args.grid ** 2} runs, MuJoCo {mujoco.__version__}, {cores()} cores")
+    r = time_backends(args.grid, args.backends, args.address)
+    for backend, why in r["missing"].items():
+        print(f"{backend:>7}: {why}")
+    for backend, seconds in r["seconds"].items():
+        same = "identical to the first" if r["identical"][backend] else "DIFFERENT from the first"
+        print(f"{backend:>7}: {seconds:7.1f} s wall, {1e3 * seconds / r['runs']:6.1f} ms a run; "
+              f"{same}")  # fmt: skip
+    if "speedup" in r:
+        for backend, ratio in r["speedup"].items():
+            print(f"{backend} speed-up over serial: {ratio:.2f}x")
+        minutes = 100_000 * r["ms_a_run"] / 1e3 / 64 / 60
+        print(f"100 000 such runs on 64 cores at {r['ms_a_run']:.1f} ms a run: "
               f"{minutes:.1f} min at perfect scaling (a run's cost grows with its "
               "simulated seconds)")  # fmt: skip
     return 0

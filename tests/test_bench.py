@@ -28,8 +28,8 @@ def bench(*args: str) -> str:
 def ran(tmp_path_factory) -> tuple[str, dict]:
     """One run of the benchmark (it compiles for a minute): its report and its JSON."""
     path = tmp_path_factory.mktemp("bench") / "bench.json"
-    report = bench("--ticks", "150", "--plant", "--check", "--realtime", "0.02", "--json",
-                   str(path))  # fmt: skip
+    report = bench("--ticks", "150", "--plant", "--check", "--realtime", "0.02", "--study", "2",
+                   "--json", str(path))  # fmt: skip
     return report, json.loads(path.read_text())
 
 
@@ -46,6 +46,9 @@ def test_the_benchmark_prints_a_row_per_mode_and_the_worst_ratio_last(ran):
         assert (float(artificial) > 0) == (mode == "artificial wall")
     assert any(re.fullmatch(r"default contact: x\d+\.\d\d bare; median [\d.]+%, p99 [\d.]+% "
                             r"of the 1 ms control period", line) for line in lines)  # fmt: skip
+    assert any(re.fullmatch(r"study \(4 Z-width runs, \d+ cores\): serial [\d.]+ s, local "
+                            r"[\d.]+ s, identical True: local x[\d.]+ serial", line)
+               for line in lines), lines  # fmt: skip
     assert re.fullmatch(r"tick/bare ratio \(worst mode\): \d+\.\d\d", lines[-1])
 
 
@@ -74,6 +77,9 @@ def test_the_benchmark_speaks_json_and_its_scenes_are_as_described(ran):
     assert list(r["check"]) == list(MODES)
     assert all(c["tick_us"] > 0 and c["bare_us"] > 0 for c in r["check"].values())
     assert r["realtime_s"] == 0.02 and r["realtime_factor_5khz"] > 0
+    st = r["study"]
+    assert st["runs"] == 4 and st["identical"] == {"serial": True, "local": True}
+    assert st["speedup"]["local"] == st["seconds"]["serial"] / st["seconds"]["local"] > 0
 
 
 def test_a_target_command_takes_effect_at_the_next_tick():
