@@ -18,6 +18,7 @@ from collections.abc import Callable
 import numpy as np
 
 from teleop_core import study, transparency, zwidth
+from teleop_core.assets import DEFAULT_PAIR
 from teleop_core.stability import max_stable_stiffness, passivity_bound
 
 log = logging.getLogger(__name__)
@@ -74,7 +75,12 @@ def picture(fig) -> np.ndarray:
 
 
 def stability_work(tele, **options):
-    """The highest stable K_ps at each of ``STABILITY_PERIODS_MS``: (periods, bounds, sims)."""
+    """The highest stable K_ps at each of ``STABILITY_PERIODS_MS``: (periods, bounds, sims).
+    ``teleop_core.stability`` linearises and runs the paper's pair only: another pair is
+    refused, not answered with the paper's pair's numbers."""
+    if tele.arms != DEFAULT_PAIR:
+        raise ValueError(f"the stability map is of the paper's pair {DEFAULT_PAIR} only; this "
+                         f"session's is {tele.arms}. Transparency and Z-width run on it")  # fmt: skip
     gains, periods = tele.gains, np.array(STABILITY_PERIODS_MS)
     sims = study.run(max_stable_stiffness, [dict(control_period=T * 1e-3, gains=gains,
                                                  seconds=0.8, rtol=0.2) for T in periods],

@@ -43,6 +43,11 @@ def test_the_arms_dropdown_switches_the_pair_and_keeps_the_walls(session):
     wait_for(lambda: new.time > t0 + 0.2)  # the new loop runs
     wait_for(lambda: app.frames > 3)  # and the new app draws
     wait_for(lambda: len(app._walls) == 1)  # the wall it kept among what it draws
+    studies = app.plots.studies  # the stability tools know the paper's pair only: refused
+    studies._start("Stability map", None)
+    wait_for(lambda: not studies.running)
+    assert app.last_notification[0] == "Stability map failed"
+    assert "paper's pair ('kraft', 'cesarm') only" in app.last_notification[1]
 
 
 def test_a_pair_that_cannot_be_made_changes_nothing(session, tmp_path):

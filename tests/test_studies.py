@@ -38,7 +38,7 @@ def test_a_stiff_undelayed_coupling_tends_to_the_ideal_at_low_frequency():
     results = {}
     for K_ps in (2500.0, 50000.0):
         gains = _with_stiffness(Gains(), K_ps)
-        for r in transparency.transparency(gains=gains, which=SOFT + HARD, backend="serial"):
+        for r in transparency.transparency(gains=gains, which=SOFT + HARD, workers=2):
             K_e = 500.0 if r["name"].startswith("soft") else 5000.0
             assert not r["unstable"], r
             assert r["off_excitation"] < transparency.OFF_EXCITATION  # it responded linearly
