@@ -13,7 +13,7 @@ import functools
 
 import numpy as np
 
-__all__ = ["check_not_singular", "elbow_height_mass", "lightest_cartesian_mass",
+__all__ = ["cartesian_mass", "check_not_singular", "elbow_height_mass", "lightest_cartesian_mass",
            "lightest_joint_inertia", "peak_force", "reach"]
 
 
@@ -32,6 +32,14 @@ def lightest_cartesian_mass(arm, rows: slice = slice(0, 3)) -> float:
     ``rows``: translational (kg) by default, ``slice(3, 6)`` rotational (kg m^2)."""
     J = arm.tool_jacobian()[rows]
     return float(1.0 / np.linalg.eigvalsh(J @ np.linalg.solve(arm.mass_matrix(), J.T))[-1])
+
+
+def cartesian_mass(arm, direction) -> float:
+    """The tool's inertia (kg) against a force along a world ``direction`` (unit):
+    ``1 / (n^T J M^-1 J^T n)``, with n in the arm's base frame."""
+    J = arm.tool_jacobian()[:3]
+    n = arm.base_rotation.T @ np.asarray(direction, dtype=float)
+    return float(1.0 / (n @ J @ np.linalg.solve(arm.mass_matrix(), J.T) @ n))
 
 
 def lightest_joint_inertia(arm) -> float:

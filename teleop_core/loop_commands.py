@@ -68,7 +68,8 @@ class SettingCommands:
             self._invalidate()
             return
         # The compiled loop reads x_des and q_des from its parameters by reference: they
-        # move in place, and the loop's parts stay built (a rebuild costs ~0.4 ms a tick).
+        # move in place, and the loop's parts stay built (a tick after a target command
+        # cost 440 us with the rebuild, 158 us without: the bench's recording line).
         x, q = self._target_in_master_base()
         self._params[lo.P_XDES : lo.P_XDES + 3] = x
         self._params[lo.P_QDES : lo.P_QDES + 4] = q

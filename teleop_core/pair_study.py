@@ -30,6 +30,7 @@ from teleop_core.arms import available, resolve
 from teleop_core.checks import REDUNDANCIES
 from teleop_core.delay_study import gain_arguments
 from teleop_core.teleoperator import Teleoperator
+from teleop_core.walls import table_under
 
 __all__ = ["case1", "case2", "main", "passes"]
 
@@ -78,8 +79,8 @@ def case2(master: str, slave: str, seconds: float = 6.0, gains: dict | None = No
     plant, s = tele.plant, tele.state
     down = np.array([0.0, 0.0, -1.0])  # in the world
     damping = min(200.0, 0.5 * lightest_cartesian_mass(plant.slave) / tele.control_period)
-    wall = tele.add_wall(s.slave.tool_position + (0.02 + 0.05) * down, [0.2, 0.2, 0.1],
-                         stiffness=5000.0, damping=damping)  # fmt: skip
+    wall = tele.add_wall(*table_under(s.slave.tool_position, 0.02), stiffness=5000.0,
+                         damping=damping)  # fmt: skip
     move = tele.master_direction(down)  # the master's move that maps onto PRESS down
     tele.set_hand_target(s.hand_target_position + PRESS / tele.mapping.scale * move,
                          s.hand_target_wxyz)  # fmt: skip

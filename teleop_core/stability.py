@@ -38,6 +38,7 @@ from teleop_core.sampled_bound import (
     passivity_bound,
     sampled_step_radius,
 )
+from teleop_core.walls import table_under
 
 __all__ = [
     "DECAYING",
@@ -115,23 +116,23 @@ def classify_run(gains: Gains, control_period: float, seconds: float | None = No
     the watchdog off; classify the run as decaying, limit cycle or divergent.
 
     ``wall`` (K_e N/m, B_e N s/m): the slave's tool starts ``TABLE_GAP`` above a table
-    of that stiffness and damping, and the nudge (down) presses it in (``teleop_core.zwidth``); otherwise the
-    nudge is along x in free space. ``channel``: ``set_channel``'s settings (a delay and
-    its scheme). ``arms``: the (master, slave) pair; the default pair if None."""
+    of that stiffness and damping, and the nudge (down) presses it in
+    (``teleop_core.zwidth``); otherwise the nudge is along x in free space. ``channel``:
+    ``set_channel``'s settings (a delay and its scheme). ``arms``: the (master, slave)
+    pair; the default pair if None."""
     from teleop_core.teleoperator import Teleoperator
 
     T = _period(control_period)
     seconds = default_window(T) if seconds is None else float(seconds)
     master, slave = arms or (None, None)
-    tele = Teleoperator(gains=gains, control_period=T, master=master, slave=slave)
+    tele = Teleoperator(gains=gains, control_period=T, master=master, slave=slave,
+                        channel=channel)  # fmt: skip
     tele.set_limits(watchdog=False)
-    if channel:
-        tele.set_channel(**channel)
     s = tele.state
     nudge = np.array([0.01, 0.0, 0.0])
     if wall is not None:
-        top = s.slave.tool_position - [0.0, 0.0, TABLE_GAP]  # a table 20 cm square, 10 cm deep
-        tele.add_wall(top - [0.0, 0.0, 0.05], [0.2, 0.2, 0.1], stiffness=wall[0], damping=wall[1])
+        tele.add_wall(*table_under(s.slave.tool_position, TABLE_GAP), stiffness=wall[0],
+                      damping=wall[1])  # fmt: skip
         nudge = 0.01 * tele.master_direction([0.0, 0.0, -1.0])
     tele.set_hand_target(s.hand_target_position + nudge, s.hand_target_wxyz)
     budget = s.lyapunov + tele.state.energy_in
@@ -270,7 +271,7 @@ def main(argv: list[str] | None = None) -> int:
         "the decaying runs (max_stable_stiffness) and of the bounded ones "
         "(divergence_stiffness; between the two the loop holds a limit cycle). Each "
         "simulated edge is a bracket [stable, unstable] in N/m; runs nudge the hand 1 cm "
-        "with the energy watchdog off. The runs go to every core (--backend); about 25 s on two.",
+        "with the energy watchdog off. The runs go to every core (--backend): 13 s on two.",
         epilog=MEASURED,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

@@ -162,24 +162,29 @@ def _star(args):
     return _call(*args)
 
 
+def _next(results, cancel):
+    """The pool's next result, or None once ``cancel`` is set (looked at every ``POLL``)."""
+    while not cancel.is_set():
+        try:
+            return results.next(timeout=POLL)
+        except multiprocessing.TimeoutError:
+            pass
+    return None
+
+
 def _local(fn, tasks, workers, address, cancel):
     n = min(workers or cores(), len(tasks))
     pool = multiprocessing.get_context("spawn").Pool(n, initializer=_lower_priority)
     try:
         results = pool.imap_unordered(_star, [(fn, i, t) for i, t in enumerate(tasks)])
         for _ in tasks:
-            while True:
-                if cancel.is_set():
-                    return
-                try:
-                    i, ok, result = results.next(timeout=POLL)
-                    break
-                except multiprocessing.TimeoutError:
-                    continue
+            got = _next(results, cancel)
+            if got is None:  # cancelled
+                return
+            i, ok, result = got
             if not ok:
                 raise _failed(fn, i, tasks[i], result)
             yield i, result
-        pool.close()
     finally:
         pool.terminate()
         pool.join()

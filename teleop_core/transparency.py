@@ -42,7 +42,7 @@ from teleop_core.checks import channel_settings
 from teleop_core.gains import Gains
 from teleop_core.sampled_bound import _period
 from teleop_core.stability import TABLE_GAP
-from teleop_core.walls import STIFFNESS_RANGE
+from teleop_core.walls import STIFFNESS_RANGE, table_under
 
 __all__ = ["CASES", "FREQUENCIES", "cases", "measure", "plot", "summary", "transparency",
            "write_csv"]  # fmt: skip
@@ -96,17 +96,16 @@ def measure(name: str, K_e: float | None, B_e: float, control_period: float,
 
     T = control_period
     master, slave = arms or (None, None)
-    tele = Teleoperator(gains=gains, control_period=T, master=master, slave=slave)
+    tele = Teleoperator(gains=gains, control_period=T, master=master, slave=slave,
+                        channel=channel)  # fmt: skip
     tele.set_limits(watchdog=False)
-    if channel["delay"] or channel["scheme"] != "none":
-        tele.set_channel(**channel)
     s = tele.state
     u = tele.master_direction([0.0, 0.0, -1.0])  # into the table, as the master moves
     home, wxyz = s.hand_target_position, s.hand_target_wxyz
     press = 0.0
     if K_e is not None:
-        top = s.slave.tool_position - [0.0, 0.0, TABLE_GAP]
-        tele.add_wall(top - [0.0, 0.0, 0.05], [0.2, 0.2, 0.1], stiffness=K_e, damping=B_e)
+        tele.add_wall(*table_under(s.slave.tool_position, TABLE_GAP), stiffness=K_e,
+                      damping=B_e)  # fmt: skip
         press = PRESS
     f = np.asarray(frequencies, dtype=float)
     k = np.arange(1, f.size + 1)

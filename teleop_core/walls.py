@@ -28,7 +28,7 @@ import numpy as np
 from teleop_core import euler_parameters as ep
 from teleop_core.compiled import jit
 
-__all__ = ["Contact", "Wall", "box_distance", "box_distance_local", "box_normal",
+__all__ = ["Contact", "Wall", "box_distance", "box_distance_local", "box_normal", "table_under",
            "from_box_axes", "in_box_axes", "contact_force", "point_in_box"]
 
 KINDS = ("environment", "artificial")
@@ -134,6 +134,12 @@ class Contact(NamedTuple):
     wall_id: int
     point: np.ndarray  # (3,) m, world, on the slave's surface
     force: np.ndarray  # (3,) N, world, acting on the slave
+
+
+def table_under(point, gap: float, size=(0.2, 0.2, 0.1)) -> tuple[np.ndarray, tuple]:
+    """The center and size (m, world) of an axis-aligned table whose top is ``gap`` below
+    ``point`` (a slave's tool): ``add_wall(*table_under(tool, gap), ...)``."""
+    return np.asarray(point, dtype=float) - [0.0, 0.0, gap + 0.5 * size[2]], tuple(size)
 
 
 @jit

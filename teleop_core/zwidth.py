@@ -27,6 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from teleop_core import study
+from teleop_core.arm_figures import cartesian_mass
 from teleop_core.checks import channel_settings
 from teleop_core.gains import Gains
 from teleop_core.sampled_bound import _period
@@ -115,9 +116,8 @@ def run_wall(K_e: float, B_e: float, control_period: float, channel: dict,
              gains: Gains | None, seconds: float | None,
              arms: tuple[str, str] | None = None) -> tuple[str, float]:  # fmt: skip
     """One wall's run: its kind and its peak L over its energy budget."""
-    delayed = channel["delay"] or channel["scheme"] != "none"
     r = classify_run(gains or Gains(), control_period, seconds, wall=(K_e, B_e),
-                     channel=channel if delayed else None, arms=arms)  # fmt: skip
+                     channel=channel, arms=arms)  # fmt: skip
     return r.kind, r.peak
 
 
@@ -126,10 +126,7 @@ def normal_mass(normal=(0.0, 0.0, 1.0), arms: tuple[str, str] | None = None) -> 
     from teleop_core.teleoperator import Teleoperator
 
     master, slave = arms or (None, None)
-    slave = Teleoperator(master=master, slave=slave).plant.slave
-    J = slave.tool_jacobian()[:3]
-    n = slave.base_rotation.T @ np.asarray(normal, dtype=float)
-    return float(1.0 / (n @ J @ np.linalg.solve(slave.mass_matrix(), J.T) @ n))
+    return cartesian_mass(Teleoperator(master=master, slave=slave).plant.slave, normal)
 
 
 def zwidth(walls=None, control_period: float = 1e-3, delay: float = 0.0, scheme: str = "none",
