@@ -84,7 +84,7 @@ class ControlPanel:
             self.period.on_update(self._input(lambda v: self.tele.set_control_period(
                 c.number(v, "control_period_ms") * 1e-3)))  # fmt: skip
             self.orientation = gui.add_dropdown("Orientation", ("euler_parameters", "euler_angles"))
-            self.redundancy = gui.add_dropdown("Redundancy", ("elbow", "null_space", "off"))
+            self.redundancy = gui.add_dropdown("Redundancy", REDUNDANCIES)
             self.orientation.on_update(self._input(
                 lambda v: self.tele.set_mode(orientation=c.choice(v, "orientation", ORIENTATIONS))))  # fmt: skip
             self.redundancy.on_update(self._input(

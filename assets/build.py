@@ -11,7 +11,9 @@ through its origin, so the body frame is DH frame {j} turned by the joint angle.
 Link j+1's DH frame {j+1}, where its mass properties are given, sits at
 ``A_{j+1}(0) = Rz(offset) Tz(d) Tx(a) Rx(alpha)`` inside that body, and so does the
 next body. The ``tool`` site is the origin of the last DH frame; the slave's
-``elbow`` site is the origin of joint 4's frame.
+``elbow`` site is the origin of joint 4's frame. An S-R-S arm (``srs``) also has
+``shoulder`` and ``wrist`` sites, the centres of its spherical shoulder and wrist (the
+origins of DH frames 1 and 5), about whose axis the elbow swivels (``teleop_core.reach``).
 """
 
 from __future__ import annotations
@@ -152,6 +154,8 @@ def build_mjcf(spec: dict) -> str:
             out.append(
                 f'{indent}  <site name="elbow" size="{_fmt(0.8 * r)}" rgba="0.1 0.6 0.9 0.6"/>'
             )
+        if srs(dh) and j in SRS_SITES:
+            out.append(f'{indent}  <site name="{SRS_SITES[j]}" size="{_fmt(0.3 * r)}" group="5"/>')
         out += _link_geoms(spec, dh, j, meshes, indent + "  ")
         indent += "  "
     tool_pose = _pose(dh.link(dh.n - 1))
@@ -171,6 +175,17 @@ def build_mjcf(spec: dict) -> str:
     out += [f'    <key name="home" qpos="{_fmt(model["home"])}" ctrl="{ctrl}"/>', "  </keyframe>"]
     out += ["</mujoco>", ""]
     return "\n".join(out)
+
+
+SRS_SITES = {1: "shoulder", 5: "wrist"}  # the body (joint index) whose origin each is
+
+
+def srs(dh: DHTable) -> bool:
+    """Whether the table is an S-R-S arm: 7 joints, no link lengths ``a``, and no offsets
+    ``d`` at joints 2, 4 and 6, so joints 1-3 meet at the origin of frame 1 (the shoulder),
+    joints 5-7 at that of frame 5 (the wrist), and joint 4 (the elbow) lies between."""
+    return dh.n == 7 and bool(np.all(np.asarray(dh.a) == 0.0)) and all(
+        dh.d[i] == 0.0 for i in (1, 3, 5))  # fmt: skip
 
 
 def swivel(dh: DHTable, q, angle: float, elbow: int = 3):

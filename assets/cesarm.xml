@@ -49,6 +49,7 @@
         <body name="link2" pos="0 0 0.35" quat="0.707105482511 -0.707108079859 0 0">
           <inertial pos="0 0 0" quat="0.707105482511 0.707108079859 0 0" mass="12" diaginertia="0.042 0.042 0.038"/>
           <joint name="shoulder_pitch" range="-2.094 2.094" armature="1" damping="2"/>
+          <site name="shoulder" size="0.021" group="5"/>
           <geom class="housing" mesh="motor2"/>
           <geom name="link2_collision" class="collision" type="sphere" size="0.084"/>
           <body name="link3" quat="0.707105482511 0.707108079859 0 0">
@@ -72,6 +73,7 @@
                 <body name="link6" pos="0 0 0.6" quat="0.707105482511 -0.707108079859 0 0">
                   <inertial pos="0 0 0" quat="0.707105482511 0.707108079859 0 0" mass="5" diaginertia="0.0067 0.0067 0.0051"/>
                   <joint name="wrist_pitch" range="-2.094 2.094" armature="0.1" damping="0.5"/>
+                  <site name="wrist" size="0.021" group="5"/>
                   <geom class="housing" mesh="motor6"/>
                   <geom name="link6_collision" class="collision" type="sphere" size="0.084"/>
                   <body name="link7" quat="0.707105482511 0.707108079859 0 0">

@@ -49,6 +49,7 @@
         <body name="link2" pos="0 0 0.36" quat="0.707105482511 -0.707108079859 0 0">
           <inertial pos="0 0 0" quat="0.707105482511 0.707108079859 0 0" mass="4.50275" diaginertia="0.019 0.019 0.0081"/>
           <joint name="a2" range="-2.0944 2.0944" armature="0.4" damping="1"/>
+          <site name="shoulder" size="0.018" group="5"/>
           <geom class="housing" mesh="motor2"/>
           <geom name="link2_collision" class="collision" type="sphere" size="0.072"/>
           <body name="link3" quat="0.707105482511 0.707108079859 0 0">
@@ -72,6 +73,7 @@
                 <body name="link6" pos="0 0 0.4" quat="0.707105482511 -0.707108079859 0 0">
                   <inertial pos="0 0 0" quat="0.707105482511 0.707108079859 0 0" mass="3.38795" diaginertia="0.0094 0.0094 0.0061"/>
                   <joint name="a6" range="-2.0944 2.0944" armature="0.1" damping="0.3"/>
+                  <site name="wrist" size="0.018" group="5"/>
                   <geom class="housing" mesh="motor6"/>
                   <geom name="link6_collision" class="collision" type="sphere" size="0.072"/>
                   <body name="link7" quat="0.707105482511 0.707108079859 0 0">

@@ -73,6 +73,13 @@ class Arm:
         self.elbow_site_id = (model.site(f"{prefix}{elbow_site}").id if self.has_elbow
                               else None if not elbow_site else self.tool_site_id)  # fmt: skip
         self.elbow_joints = self._joints_moving_site(self.elbow_site_id) if self.has_elbow else 0
+        # the shoulder and wrist points of the elbow's swivel circle (``reach``), if it names them
+        found = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{prefix}{name}")
+                 for name in ("shoulder", "wrist")]  # fmt: skip
+        self.has_swivel = self.has_elbow and min(found) >= 0
+        self.swivel_site_ids = tuple(found) if self.has_swivel else (self.tool_site_id,) * 2
+        self.swivel_joints = (tuple(self._joints_moving_site(i) for i in found)
+                              if self.has_swivel else (0, 0))  # fmt: skip
         acts = {
             int(model.actuator_trnid[a, 0]): a
             for a in range(model.nu)

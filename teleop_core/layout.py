@@ -47,16 +47,17 @@ def _consecutive(*sizes: int) -> tuple[int, ...]:
 # the desired pose's twist and its step (``wave``; the step is ``tdpa``'s too), what the
 # channel's network holds (J, weighted by alpha as the slave's energies are), the slave
 # tool's twist, and the master's side's coupling (``tdpa``: the command's twist, e,
-# e_dot, F, the wrench on its desired pose, its step).
+# e_dot, F, the wrench on its desired pose, its step). The top of the elbow's swivel
+# circle's gradients (3, 3; ``reach.swivel_top``, in the ``"elbow_in_reach"`` mode).
 (O_TAU_M, O_TAU_S, O_TAU_H, O_TAU_ENV, O_E, O_EDOT, O_FH, O_EH, O_REFL, O_ART, O_XMAP,
  O_QMAP, O_EELB, O_QDM, O_QDS, O_XCMD, O_GRAV_M, O_GRAV_S, O_FLAGS, O_PORT, O_LAW, O_Q,
  O_TAU_NS, O_HAND_HELD, O_FIX_ENERGY, O_FIX_COUNT, O_CONTACTS, O_XM, O_QM, O_XS, O_QS,
  O_XELB, O_V, O_TWIST_M, O_TWIST, O_RMAP, O_G, O_FIX_F, O_F, O_TAU_C, O_WRENCH, O_COMMAND,
  O_XSEEN, O_QSEEN, O_FELT, O_WAVE_U, O_XDSD, O_STEP, O_CH_ENERGY, O_TWIST_S,
- O_MASTER_SIDE, O_SIZE) = _consecutive(
+ O_MASTER_SIDE, O_REACH, O_SIZE) = _consecutive(
     _A, _A, _A, _A, 6, 6, 6, 6, 6, 6, 3, 4, 3, _A, _A, 3, _A, _A, 1, 1, _B, _B, _A, 1, 1, 1,
     1, 3, 4, 3, 4, 3, 4, 6, 6, 9, 9, 3, 6, _A, WRENCH_SIZE, COMMAND_SIZE, 3, 4, 6, 6, 6, 6, 1,
-    6, 36)  # fmt: skip
+    6, 36, 9)  # fmt: skip
 
 # A snapshot's numbers (``teleop_core.state``), after its copy of the tick's output: each
 # arm's tool (m; wxyz), the slave's elbow, the mapped master's pose, the command's point,
@@ -95,5 +96,7 @@ LIMIT_REFLECTED_FORCE, LIMIT_VELOCITY, LIMIT_HAND = 8, 16, 32
 
 # The integers of ``tick.evaluate``: site ids, dof ranges and sizes, then each arm's joint
 # and body ids.
-I_SITE_M, I_SITE_S, I_SITE_E, I_DOF_M, I_N_M, I_DOF_S, I_N_S, I_N_ELB = range(8)
-I_JOINTS_M, I_BODIES_M, I_JOINTS_S, I_BODIES_S, I_SIZE = _consecutive(8, _A, _A, _A, _A)[1:]
+# The slave's shoulder and wrist sites and how many joints move each (``reach``), after.
+(I_SITE_M, I_SITE_S, I_SITE_E, I_DOF_M, I_N_M, I_DOF_S, I_N_S, I_N_ELB, I_SITE_SH, I_SITE_WR,
+ I_N_SH, I_N_WR) = range(12)  # fmt: skip
+I_JOINTS_M, I_BODIES_M, I_JOINTS_S, I_BODIES_S, I_SIZE = _consecutive(12, _A, _A, _A, _A)[1:]

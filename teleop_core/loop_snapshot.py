@@ -29,7 +29,8 @@ from teleop_core.state import State
 __all__ = ["ORIENTATION_CODES", "REDUNDANCY_CODES", "Snapshots"]
 
 ORIENTATION_CODES = {"euler_parameters": EULER_PARAMETERS, "euler_angles": EULER_ANGLES}
-REDUNDANCY_CODES = {"elbow": tick.ELBOW, "null_space": tick.NULL_SPACE, "off": tick.OFF}
+REDUNDANCY_CODES = {"elbow": tick.ELBOW, "elbow_in_reach": tick.IN_REACH,
+                    "null_space": tick.NULL_SPACE, "off": tick.OFF}  # fmt: skip
 
 
 class Snapshots:

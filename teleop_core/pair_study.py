@@ -1,6 +1,7 @@
 """The paper's case 1 and case 2 on every pair of the arm library: ``python -m teleop_core.pair_study``.
 
-Each pair runs with the gains it derives (``gains.for_arms``) and its default mapping:
+Each pair runs with the gains it derives (``gains.for_arms``), its default mapping and
+its slave's default redundancy mode (``arms.redundancy``):
 
 - case 1, free space: the hand's target steps 5 cm and 20 deg; after 5 s the slave's
   error to the mapped master (mm, deg), and how much L rose in all while the target

@@ -30,7 +30,8 @@ def integers(plant) -> np.ndarray:
     ints = np.zeros(lo.I_SIZE, dtype=np.int64)
     ints[: lo.I_JOINTS_M] = (master.tool_site_id, slave.tool_site_id, slave.elbow_site_id,
                              master.dof_adr[0], master.n, slave.dof_adr[0], slave.n,
-                             slave.elbow_joints)  # fmt: skip
+                             slave.elbow_joints, *slave.swivel_site_ids,
+                             *slave.swivel_joints)  # fmt: skip
     for at, ids in ((lo.I_JOINTS_M, master.joint_ids), (lo.I_BODIES_M, master.body_ids),
                     (lo.I_JOINTS_S, slave.joint_ids), (lo.I_BODIES_S, slave.body_ids)):  # fmt: skip
         ints[at : at + len(ids)] = ids

@@ -4,7 +4,7 @@
      "arms": {"master": "kraft", "slave": "cesarm"},      # library names or file paths
      "gains": {"K_ps": 2500, "alpha": 0.5, ...},         # any Gains fields
      "mapping": {"scale": 2.0},
-     "modes": {"orientation": "euler_parameters", "redundancy": "elbow"},
+     "modes": {"orientation": "euler_parameters", "redundancy": "elbow_in_reach"},
      "control_period": 0.001,                              # s
      "channel": {"delay": 0.05, "jitter": 0, "loss": 0, "scheme": "none", "seed": 0},
      "walls": [{"kind": "environment", "center": [x, y, z], "size": [a, b, c],

@@ -10,7 +10,7 @@ from teleop_core import layout as lo
 from teleop_core.compiled import jit, mtv
 from teleop_core.gravity import holding_torque
 
-__all__ = ["arm_pose", "gravity", "rotate_back", "rows_in_base"]
+__all__ = ["arm_pose", "gravity", "point_gradient", "rotate_back", "rows_in_base"]
 
 
 @jit
@@ -64,3 +64,16 @@ def gravity(xaxis, xanchor, subtree_com, xipos, ints, joints, bodies, n, P, kind
     return holding_torque(int(P[kind]), xaxis[j : j + n], xanchor[j : j + n],
                           subtree_com[b : b + n], P[mass : mass + n], xipos[b : b + n],
                           P[weight : weight + n], P[lo.P_G : lo.P_G + 3], out)  # fmt: skip
+
+
+@jit
+def point_gradient(xaxis, xanchor, joints, n_moving, point, g, out):
+    """Add ``J^T g`` into ``out`` (n,): ``J`` the world-frame position Jacobian of a
+    point (3,) that the arm's first ``n_moving`` joints move (``joints`` their ids), whose
+    column j is ``axis_j x (point - anchor_j)`` (eq 18's top rows); ``g`` (3,) world."""
+    for j in range(n_moving):
+        a, c = xaxis[joints[j]], xanchor[joints[j]]
+        d0, d1, d2 = point[0] - c[0], point[1] - c[1], point[2] - c[2]
+        out[j] += ((a[1] * d2 - a[2] * d1) * g[0] + (a[2] * d0 - a[0] * d2) * g[1]
+                   + (a[0] * d1 - a[1] * d0) * g[2])  # fmt: skip
+    return out

@@ -121,7 +121,7 @@ class State:
     energy_in: float  # J, put in since the start (or the last reset)
     clutched: bool = False
     orientation: str = "euler_parameters"
-    redundancy: str = "elbow"
+    redundancy: str = "elbow_in_reach"
     safe_stop: str | None = None  # why the loop is safe-stopped, or None while it runs
     watchdog_excess: float = 0.0  # J the loop has made that it was not given, lately
     channel: ChannelFigures | None = None  # what the channel did lately; None: a direct link

@@ -75,8 +75,10 @@ class Teleoperator(PairOfArms, SettingCommands, WorkspaceCommands, WallCommands,
     ``actuate_wrist_roll`` (drive an arm's joints without a motor too, such as a
     replica master's wrist roll, as the stability proof assumes), ``orientation``
     (``"euler_parameters"``, the paper's, or ``"euler_angles"`` for the comparison),
-    ``redundancy`` (``"elbow"``: eq 15; ``"null_space"``: its dynamically consistent
-    projection, Khatib 1987; ``"off"``; default ``arms.redundancy``'s for the slave),
+    ``redundancy`` (``"elbow"``: eq 15; ``"elbow_in_reach"``: eq 15 with its height target
+    held within the elbow's reach, ``teleop_core.reach``; ``"null_space"``: its dynamically
+    consistent projection, Khatib 1987; ``"off"``; default ``arms.redundancy``'s for the
+    slave),
     ``max_walls``, ``channel`` (a dict of ``set_channel``'s settings: a delay, jitter
     and loss between the two sides).
     """

@@ -69,8 +69,9 @@ from teleop_core.euler_parameters import from_matrix_unchecked
 from teleop_core.fixtures import project_walls
 from teleop_core.lyapunov import potential
 from teleop_core.mapping import map_pose
+from teleop_core.reach import BAND, swivel_top, within_reach
 from teleop_core.safety import enforce
-from teleop_core.sensing import arm_pose, gravity, rotate_back, rows_in_base
+from teleop_core.sensing import arm_pose, gravity, point_gradient, rotate_back, rows_in_base
 from teleop_core.tdpa import EYE6
 from teleop_core.tdpa import held as tdpa_held
 from teleop_core.tdpa import port as tdpa_port
@@ -79,9 +80,10 @@ from teleop_core.wave import impedance as wave_impedance
 from teleop_core.wave import master_port as wave_master
 from teleop_core.wave import slave_port, slave_return
 
-__all__ = ["ELBOW", "NULL_SPACE", "OFF", "evaluate"]
+__all__ = ["ELBOW", "IN_REACH", "NULL_SPACE", "OFF", "evaluate"]
 
-ELBOW, NULL_SPACE, OFF = 0, 1, 2  # the redundancy resolution, as ``P_REDUNDANCY`` holds it
+# the redundancy resolution, as ``P_REDUNDANCY`` holds it
+ELBOW, NULL_SPACE, OFF, IN_REACH = 0, 1, 2, 3
 
 
 @jit(inline=True)  # into ``run.run``'s one call of it
@@ -185,6 +187,8 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
     J_elb[:, ints[lo.I_N_ELB] :] = 0.0
     elbow_des = P[lo.P_ELB_DES : lo.P_ELB_DES + 3]
     K_elb = P[lo.P_KELB : lo.P_KELB + 3]
+    goal = out[lo.O_EELB : lo.O_EELB + 3]  # eq 15's target (held within reach in that mode),
+    goal[:] = elbow_des  # then, in 3., the elbow's error from it
     tau_null = out[lo.O_TAU_NS : lo.O_TAU_NS + ns]
     tau_s = out[lo.O_TAU_S : lo.O_TAU_S + ns]  # the slave's torque (eq 17), eq 15's part first
     if int(P[lo.P_REDUNDANCY]) == NULL_SPACE:
@@ -192,9 +196,13 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
         tau_null[:] = null_space_projection(mtv(J_elb, K_elb * (elbow_des - elbow)), J_sfr, J_Minv)
         for j in range(ns):
             tau_s[j] = tau_null[j] - P[lo.P_KDAMP] * qd_s[j]
+    elif int(P[lo.P_REDUNDANCY]) == IN_REACH:  # eq 15, its height target held within reach
+        tau_null[:] = 0.0
+        eq15_in_reach(site_xpos, xaxis, xanchor, ints, P, J_elb, goal, elbow, K_elb, qd_s, tau_s,
+                      out[lo.O_REACH : lo.O_REACH + 9].reshape(3, 3))  # fmt: skip
     else:  # eq 15 (K_elb is zero when the redundancy is off)
         tau_null[:] = 0.0
-        redundancy_torque(J_elb, elbow_des, elbow, K_elb, P[lo.P_KDAMP], qd_s, tau_s)
+        redundancy_torque(J_elb, goal, elbow, K_elb, P[lo.P_KDAMP], qd_s, tau_s)
     grav_s = gravity(xaxis, xanchor, subtree_com, xipos, ints, lo.I_JOINTS_S, lo.I_BODIES_S,
                      ns, P, lo.P_GRAVITY_S, lo.P_MASS_S, lo.P_WEIGHT_S,
                      out[lo.O_GRAV_S : lo.O_GRAV_S + ns])  # fmt: skip
@@ -242,8 +250,8 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
         out[lo.O_TAU_H + j] = 0.0
         for i in range(6):
             out[lo.O_TAU_H + j] += J_mfr[i, j] * F_hand[i]
-    for i in range(3):
-        out[lo.O_EELB + i] = elbow_des[i] - elbow[i]
+    for i in range(3):  # from the target in reach in that mode, whose potential L's term is
+        goal[i] -= elbow[i]
     out[lo.O_QDM : lo.O_QDM + nm], out[lo.O_QDS : lo.O_QDS + ns] = qd_m, qd_s
     out[lo.O_XCMD : lo.O_XCMD + 3] = command[C_X : C_X + 3]
     out[lo.O_HAND_HELD] = 1.0 if hand_held else 0.0
@@ -277,3 +285,28 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
 
     # 4. The limits and the safe stop.
     enforce(out, previous, has_previous, lim, T, stop_scale, qpos, ints)
+
+
+@jit
+def eq15_in_reach(site_xpos, xaxis, xanchor, ints, P, J_elb, goal, elbow, K_elb, qd_s, tau,
+                  grads):  # fmt: skip
+    """The ``"elbow_in_reach"`` mode (``teleop_core.reach``): eq 15 into ``tau`` with the
+    height of its target ``goal`` (3,), base frame, held within the top of the elbow's
+    swivel circle (``goal[2] = h*``, written), plus the torque that the moving top adds,
+    so that the two are the exact gradient of ``1/2 k (h - h*)^2``:
+    ``-k (h* - h) dh*/dtop grad top``, ``grad top`` through the three points' Jacobians
+    (``grads`` (3, 3) holds the top's with respect to the points, then scaled)."""
+    R_b = P[lo.P_ROT_S : lo.P_ROT_S + 9].reshape(3, 3)
+    up, base = R_b[:, 2], P[lo.P_BASE_S : lo.P_BASE_S + 3]  # the base's z axis, in the world
+    points = (ints[lo.I_SITE_SH], ints[lo.I_SITE_E], ints[lo.I_SITE_WR])
+    top = swivel_top(site_xpos[points[0]], site_xpos[points[1]], site_xpos[points[2]], up,
+                     grads) - (up[0] * base[0] + up[1] * base[1] + up[2] * base[2])  # fmt: skip
+    goal[2], slope = within_reach(goal[2], top, BAND)
+    redundancy_torque(J_elb, goal, elbow, K_elb, P[lo.P_KDAMP], qd_s, tau)
+    if slope > 0.0:
+        grads *= -K_elb[2] * (goal[2] - elbow[2]) * slope
+        ns, joints = ints[lo.I_N_S], ints[lo.I_JOINTS_S :]
+        moving = (ints[lo.I_N_SH], ints[lo.I_N_ELB], ints[lo.I_N_WR])
+        for i in range(3):
+            point_gradient(xaxis, xanchor, joints[:ns], moving[i], site_xpos[points[i]],
+                           grads[i], tau)  # fmt: skip

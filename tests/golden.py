@@ -92,7 +92,10 @@ def row(s) -> np.ndarray:
 def run(name: str) -> np.ndarray:
     """One scenario's recorded rows (rows, columns), through the public API."""
     kwargs, steps = SCENARIOS[name]
-    tele = Teleoperator(**kwargs)
+    # The records are of eq 15 as the paper has it, the slave's default until issue 15
+    # made it "elbow_in_reach" (the same bits while the elbow's target stays 1 cm or more
+    # in reach: every scenario but limits_far_target, which moves the hand's target 60 cm down).
+    tele = Teleoperator(**{"redundancy": "elbow", **kwargs})
     rows = [row(tele.state)]
     for step in steps:
         head, *args = step

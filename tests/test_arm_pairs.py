@@ -17,12 +17,9 @@ from teleop_core.dh import DHTable
 from teleop_core.jacobians import force_reflecting_jacobian
 
 LIBRARY = ("cesarm", "haptic6", "iiwa14", "kraft", "panda", "puma560")
-# Every pair of the library meets case 2 with the gains it derives, and case 1 but one,
-# as ``python -m teleop_core.pair_study`` prints them (the README's table), said so there:
-# the haptic master on the CESARm-style slave misses case 1 (eq 15's elbow pulls on the
-# tool).
+# Every pair of the library meets case 1 and case 2 with the gains and the redundancy mode
+# it derives, as ``python -m teleop_core.pair_study`` prints them (the README's table).
 PAIRS = [(m, s) for m in LIBRARY for s in LIBRARY]
-NOT_YET_1 = {("haptic6", "cesarm")}
 
 
 def test_the_library_lists_every_arm_table():
@@ -58,7 +55,7 @@ def test_each_models_tool_jacobian_equals_eq18_of_its_table(arm, rng):
         np.testing.assert_allclose(d.site_xpos[site], T[-1, :3, 3], atol=1e-9)
 
 
-@pytest.mark.parametrize(("master", "slave"), [p for p in PAIRS if p not in NOT_YET_1])
+@pytest.mark.parametrize(("master", "slave"), PAIRS)
 def test_case1_each_pair_converges_and_L_never_rises(master, slave):
     """A 5 cm, 20 deg step of the hand's target: within 5 s the slave is within 1 mm and
     0.5 deg of the mapped master, and L never rises (by more than 0.5% of L(0) in all)."""
@@ -78,11 +75,15 @@ def test_case2_each_pair_reflects_the_contact_at_force_ratio(master, slave):
     assert r["ratio"] == pytest.approx(1.0, abs=0.05), r
 
 
-def test_the_pair_not_yet_meeting_case1_is_measured_as_such():
-    """The README's "not yet" is measured, not assumed: the haptic master on the CESARm
-    misses case 1's 1 mm, and meets it with the redundancy off."""
-    assert pair_study.case1("haptic6", "cesarm")["error_mm"] > 1.0
-    assert pair_study.case1("haptic6", "cesarm", redundancy="off")["error_mm"] < 1.0
+def test_the_haptic_master_meets_case1_on_the_cesarm_with_the_elbow_held_in_reach():
+    """Case 1 on the haptic master and the CESARm-style slave (a 20 cm step at the slave,
+    at the scale of their reaches) takes eq 15's elbow target out of reach, and eq 15 then
+    pulls on the tool: it misses the 1 mm. Held within reach (the slave's default) it
+    meets it, and L does not rise in either."""
+    eq15 = pair_study.case1("haptic6", "cesarm", redundancy="elbow")
+    in_reach = pair_study.case1("haptic6", "cesarm")
+    assert eq15["error_mm"] > 2.0 and in_reach["error_mm"] < 0.5, (eq15, in_reach)
+    assert max(eq15["L_rise"], in_reach["L_rise"]) <= 0.005
 
 
 ARM_MJCF = """
@@ -100,12 +101,16 @@ ARM_MJCF = """
 """
 
 
-def user_arm(tmp_path, n=6, tool=True, elbow=False, actuator="motor", limit=True, speeds=True):
-    """A user's MJCF arm: ``n`` hinges in a chain, capsules, motors, a tool site."""
+def user_arm(tmp_path, n=6, tool=True, elbow=False, actuator="motor", limit=True, speeds=True,
+             swivel=False):  # fmt: skip
+    """A user's MJCF arm: ``n`` hinges in a chain, capsules, motors, a tool site; an
+    ``elbow`` site at joint 4, and ``swivel``: ``shoulder`` and ``wrist`` sites too."""
     body = ('<site name="tool" pos="0 0 0.1"/>' if tool else "")
     for j in reversed(range(n)):
         axis = "0 0 1" if j % 2 == 0 else "0 1 0"
-        site = '<site name="elbow"/>' if elbow and j == 3 else ""
+        site = {3: '<site name="elbow"/>' if elbow else "",
+                1: '<site name="shoulder"/>' if swivel else "",
+                5: '<site name="wrist"/>' if swivel else ""}.get(j, "")  # fmt: skip
         body = (f'<body name="l{j}" pos="0 0 {0.1 if j else 0.05}"><joint name="j{j}" axis="{axis}" '
                 f'range="-2 2" armature="0.01" damping="0.1"/><geom type="capsule" fromto="0 0 0 0 0 0.1" size="0.02" mass="0.5" '
                 f'group="3" contype="0" conaffinity="0"/>{site}{body}</body>')  # fmt: skip
@@ -150,6 +155,17 @@ def test_a_redundant_slave_without_an_elbow_is_offered_the_null_space_mode(tmp_p
         Teleoperator(slave=path, redundancy="elbow")
     assert Teleoperator(slave=path).redundancy == "null_space"
     assert Teleoperator(slave=str(user_arm(tmp_path, n=7, elbow=True))).redundancy == "elbow"
+
+
+def test_holding_the_elbow_in_reach_needs_the_shoulder_and_the_wrist(tmp_path):
+    """``"elbow_in_reach"`` needs the swivel circle's three points: refused without the
+    shoulder and wrist sites (eq 15 offered), the default with them."""
+    with pytest.raises(ValueError, match="needs 'shoulder' and 'wrist' sites.*'elbow'"):
+        Teleoperator(slave=str(user_arm(tmp_path, n=7, elbow=True)), redundancy="elbow_in_reach")
+    path = str(user_arm(tmp_path, n=7, elbow=True, swivel=True))
+    assert Teleoperator(slave=path).redundancy == "elbow_in_reach"
+    assert Teleoperator(slave="cesarm").redundancy == "elbow_in_reach"
+    assert Teleoperator(slave="panda").redundancy == "elbow"  # not S-R-S: no swivel sites
 
 
 def test_a_slave_must_drive_every_joint_and_a_6dof_slave_has_no_redundancy():

@@ -282,10 +282,13 @@ def contact_ratio(redundancy: str, lift: float) -> float:
 
 
 def test_the_elbow_term_leaks_into_force_reflection_and_the_projection_does_not():
-    """With the desired elbow height out of reach eq 15 pulls on the tool; the projection cannot."""
+    """With the desired elbow height out of reach eq 15 pulls on the tool; the projection
+    cannot, and eq 15 with its target held within reach (the default) does not."""
     leak = contact_ratio("elbow", 0.10)
     clean = contact_ratio("null_space", 0.10)
+    held = contact_ratio("elbow_in_reach", 0.10)
     assert abs(clean - 1.0) < 0.05
+    assert abs(held - 1.0) < 0.05, f"held within reach, {held:.3f} x the contact force"
     assert abs(leak - 1.0) > 0.2, f"eq 15 reflected {leak:.3f} x the contact force"
 
 
