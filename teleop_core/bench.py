@@ -7,9 +7,10 @@ reads every 33rd tick (so the p99 is a tick that builds a snapshot); the limits 
 watchdog are on, as always. Against it, in blocks taking turns with it in the same run
 (a busy machine slows both alike): that scene's bare plant, ``mujoco.mj_step`` on the
 same model and walls with one control period's substeps, from the loop's state and
-torques, no control. Rows (``MODES``): the defaults (Euler parameters, elbow
-redundancy) in free space and on the table; an artificial wall ahead that the command
-presses on; ``orientation="euler_angles"``; ``redundancy="null_space"``; redundancy off;
+torques, no control. Rows (``MODES``): the defaults (Euler parameters, eq 15 with the
+elbow's height held within reach) in free space and on the table; an artificial wall
+ahead that the command presses on; ``orientation="euler_angles"``; eq 15 as the paper
+has it (``redundancy="elbow"``); ``redundancy="null_space"``; redundancy off;
 ``clutch(True)``; all but the first on the table; and a channel of 10 ms each way, 1 ms
 jitter and 1% loss, in free space with the energy watchdog off (the limits on): the
 paper's coupling is not passive across a delay, and at 10 ms it makes energy even there:
@@ -70,6 +71,7 @@ MODES = {
     "default contact": ({}, True, False, False, True),
     "artificial wall": ({}, True, True, False, True),
     "euler angles": ({"orientation": "euler_angles"}, True, False, False, True),
+    "eq 15": ({"redundancy": "elbow"}, True, False, False, True),
     "null space": ({"redundancy": "null_space"}, True, False, False, True),
     "redundancy off": ({"redundancy": "off"}, True, False, False, True),
     "clutch": ({}, True, False, True, True),

@@ -14,8 +14,8 @@ import pytest
 
 from teleop_core import Teleoperator
 
-MODES = ("default free", "default contact", "artificial wall", "euler angles", "null space",
-         "redundancy off", "clutch", "channel 10 ms", "tdpa 100 ms", "wave 100 ms")  # fmt: skip
+MODES = ("default free", "default contact", "artificial wall", "euler angles", "eq 15",
+         "null space", "redundancy off", "clutch", "channel 10 ms", "tdpa 100 ms", "wave 100 ms")  # fmt: skip
 FREE = ("default free", "channel 10 ms")  # the modes off the table
 
 
