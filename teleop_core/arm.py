@@ -77,6 +77,7 @@ class Arm:
         found = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{prefix}{name}")
                  for name in ("shoulder", "wrist")]  # fmt: skip
         self.has_swivel = self.has_elbow and min(found) >= 0
+        # (without them, placeholders for ``parameters.integers``' slots, never read)
         self.swivel_site_ids = tuple(found) if self.has_swivel else (self.tool_site_id,) * 2
         self.swivel_joints = (tuple(self._joints_moving_site(i) for i in found)
                               if self.has_swivel else (0, 0))  # fmt: skip

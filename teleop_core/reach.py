@@ -16,7 +16,7 @@ quadratic blend between (``within_reach``). The potential
 
 is a function of the joint angles alone, and the torque is its exact gradient, eq 15's
 ``K (h* - h) grad h`` plus the moving target's ``-k (h* - h) dh*/dtop grad top``
-(``tick.in_reach``), so the Lyapunov argument of eq 22 holds as it does for eq 15.
+(``tick.eq15_in_reach``), so the Lyapunov argument of eq 22 holds as it does for eq 15.
 At rest the elbow sits at ``h*``, which the self-motion can reach, so the elbow term
 leaves no force on the tool.
 

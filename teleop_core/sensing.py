@@ -70,7 +70,8 @@ def gravity(xaxis, xanchor, subtree_com, xipos, ints, joints, bodies, n, P, kind
 def point_gradient(xaxis, xanchor, joints, n_moving, point, g, out):
     """Add ``J^T g`` into ``out`` (n,): ``J`` the world-frame position Jacobian of a
     point (3,) that the arm's first ``n_moving`` joints move (``joints`` their ids), whose
-    column j is ``axis_j x (point - anchor_j)`` (eq 18's top rows); ``g`` (3,) world."""
+    column j is ``axis_j x (point - anchor_j)`` (eq 18's top rows); ``g`` (3,) world.
+    ``jacobians.point_jacobian(...).T @ g``, without making the (3, n) array in the tick."""
     for j in range(n_moving):
         a, c = xaxis[joints[j]], xanchor[joints[j]]
         d0, d1, d2 = point[0] - c[0], point[1] - c[1], point[2] - c[2]

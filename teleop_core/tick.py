@@ -250,7 +250,7 @@ def evaluate(site_xpos, site_xmat, qvel, qpos, jac, xaxis, xanchor, subtree_com,
         out[lo.O_TAU_H + j] = 0.0
         for i in range(6):
             out[lo.O_TAU_H + j] += J_mfr[i, j] * F_hand[i]
-    for i in range(3):  # from the target in reach in that mode, whose potential L's term is
+    for i in range(3):  # the elbow's error, from the target in force (L's elbow term)
         goal[i] -= elbow[i]
     out[lo.O_QDM : lo.O_QDM + nm], out[lo.O_QDS : lo.O_QDS + ns] = qd_m, qd_s
     out[lo.O_XCMD : lo.O_XCMD + 3] = command[C_X : C_X + 3]
