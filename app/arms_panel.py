@@ -12,7 +12,8 @@ from __future__ import annotations
 import threading
 
 from app import controls as c
-from teleop_core.arms import available
+from teleop_core.arms.library import available
+from teleop_core.errors import ConfigError
 
 
 class ArmsPanel:
@@ -29,23 +30,29 @@ class ArmsPanel:
             self.arm_master = gui.add_dropdown("Master", options, initial_value=master)
             self.arm_slave = gui.add_dropdown("Slave", options, initial_value=slave)
             m, s = self.tele.arm_titles
-            gui.add_markdown(f"Master: {m}.  \nSlave: {s}.  \nAnother arm rebuilds the scene "
-                             "for the pair, keeping the walls that fit.")  # fmt: skip
-            self.arm_master.on_update(self._input(lambda v: self._choose_arms(v, None),
-                                                  self._show_arms))  # fmt: skip
-            self.arm_slave.on_update(self._input(lambda v: self._choose_arms(None, v),
-                                                 self._show_arms))  # fmt: skip
+            gui.add_markdown(
+                f"Master: {m}.  \nSlave: {s}.  \nAnother arm rebuilds the scene "
+                "for the pair, keeping the walls that fit."
+            )
+            self.arm_master.on_update(
+                self._input(lambda v: self._choose_arms(v, None), self._show_arms)
+            )
+            self.arm_slave.on_update(
+                self._input(lambda v: self._choose_arms(None, v), self._show_arms)
+            )
 
     def _choose_arms(self, master: str | None, slave: str | None) -> None:
         options = self._arm_options()
         now = self.tele.arms
-        pair = (now[0] if master is None else c.choice(master, "master", options),
-                now[1] if slave is None else c.choice(slave, "slave", options))  # fmt: skip
+        pair = (
+            now[0] if master is None else c.choice(master, "master", options),
+            now[1] if slave is None else c.choice(slave, "slave", options),
+        )
         if pair == now:
             return
         session = getattr(self, "session", None)
         if session is None:
-            raise ValueError("this app has no session to switch the arms of")
+            raise ConfigError("this app has no session to switch the arms of")
         session.switch_later(*pair)
 
     def _show_arms(self, only=None) -> None:
@@ -53,8 +60,10 @@ class ArmsPanel:
         if self.tele.arms is None:
             return
         with c.writing_back():
-            for handle, arm in ((self.arm_master, self.tele.arms[0]),
-                                (self.arm_slave, self.tele.arms[1])):  # fmt: skip
+            for handle, arm in (
+                (self.arm_master, self.tele.arms[0]),
+                (self.arm_slave, self.tele.arms[1]),
+            ):
                 if only is None or only is handle:
                     handle.value = arm
 
@@ -62,7 +71,7 @@ class ArmsPanel:
         """A scene file for other arms: switch to them, then load it into the new session."""
         session = getattr(self, "session", None)
         if session is None:
-            raise ValueError("the scene file is for other arms, and this app cannot switch")
+            raise ConfigError("the scene file is for other arms, and this app cannot switch")
 
         def switch_then_load() -> None:
             if session.switch(*scene.arms, event=event):

@@ -17,14 +17,16 @@ import numpy as np
 
 from app import controls as c
 from app.plots import PLOT_SECONDS, RENDER_HZ, is_new, scales
-from teleop_core.channel import SCHEMES
+from teleop_core.channel.link import SCHEMES
 
-SCHEME_HINT = ("What the channel's ends do about the delay. none: the paper's coupling, "
-               "messages only delayed; it is not passive across a delay, and the energy "
-               "watchdog stops it. tdpa: the time-domain passivity approach; each side's "
-               "observer counts the energy it was sent and gave out, and its controller "
-               "takes out the excess. wave: wave variables; the channel carries waves, "
-               "which cannot make energy, and the arms feel it as a softer spring.")  # fmt: skip
+SCHEME_HINT = (
+    "What the channel's ends do about the delay. none: the paper's coupling, "
+    "messages only delayed; it is not passive across a delay, and the energy "
+    "watchdog stops it. tdpa: the time-domain passivity approach; each side's "
+    "observer counts the energy it was sent and gave out, and its controller "
+    "takes out the excess. wave: wave variables; the channel carries waves, "
+    "which cannot make energy, and the arms feel it as a softer spring."
+)
 
 
 def channel_line(figures) -> str:
@@ -33,13 +35,17 @@ def channel_line(figures) -> str:
     if figures is None:
         return "Direct link: each message arrives in the tick it is sent."
     (mean_s, most_s), (mean_m, most_m) = figures.delay_to_slave, figures.delay_to_master
-    line = (f"Last second: commands {mean_s * 1e3:.0f} ms old (at most {most_s * 1e3:.0f}), "
-            f"wrenches {mean_m * 1e3:.0f} ms (at most {most_m * 1e3:.0f}); lost "
-            f"{figures.loss[0] * 100:.1f}% and {figures.loss[1] * 100:.1f}%.")
+    line = (
+        f"Last second: commands {mean_s * 1e3:.0f} ms old (at most {most_s * 1e3:.0f}), "
+        f"wrenches {mean_m * 1e3:.0f} ms (at most {most_m * 1e3:.0f}); lost "
+        f"{figures.loss[0] * 100:.1f}% and {figures.loss[1] * 100:.1f}%."
+    )
     if figures.observed != (0.0, 0.0) or figures.dissipated != (0.0, 0.0):
-        line += (f"  \nObserved {figures.observed[0] * 1e3:.1f} and {figures.observed[1] * 1e3:.1f} mJ "
-                 f"(master's side, slave's); dissipated {figures.dissipated[0] * 1e3:.1f} and "
-                 f"{figures.dissipated[1] * 1e3:.1f} mJ.")  # fmt: skip
+        line += (
+            f"  \nObserved {figures.observed[0] * 1e3:.1f} and {figures.observed[1] * 1e3:.1f} mJ "
+            f"(master's side, slave's); dissipated {figures.dissipated[0] * 1e3:.1f} and "
+            f"{figures.dissipated[1] * 1e3:.1f} mJ."
+        )
     return line
 
 
@@ -50,24 +56,33 @@ class ChannelPanel:
             self.delay = gui.add_slider("One-way delay (ms)", 0.0, 2000.0, 5.0, ch["delay"] * 1e3)
             self.jitter = gui.add_slider("Jitter (ms)", 0.0, 100.0, 1.0, ch["jitter"] * 1e3)
             self.loss = gui.add_slider("Loss (%)", 0.0, 50.0, 1.0, ch["loss"] * 100.0)
-            self.scheme = gui.add_dropdown("Scheme", SCHEMES, initial_value=ch["scheme"],
-                                           hint=SCHEME_HINT)  # fmt: skip
+            self.scheme = gui.add_dropdown(
+                "Scheme", SCHEMES, initial_value=ch["scheme"], hint=SCHEME_HINT
+            )
             for handle in (self.delay, self.jitter, self.loss, self.scheme):
                 handle.on_update(self._input(lambda _: self._set_channel()))
             self.channel_line = gui.add_markdown(channel_line(None))
             t = {"label": "t - now (s)"}
             self.plot_channel_energy = gui.add_uplot(
-                (np.zeros(1),) * 5, (t, {"label": "observed, master's side (mJ)", "stroke": "blue"},
-                                     {"label": "observed, slave's side (mJ)", "stroke": "red"},
-                                     {"label": "dissipated, master's (mJ)", "stroke": "#8080ff"},
-                                     {"label": "dissipated, slave's (mJ)", "stroke": "#ff8080"}),
-                title="Passivity observers and their controllers", aspect=1.6,
+                (np.zeros(1),) * 5,
+                (
+                    t,
+                    {"label": "observed, master's side (mJ)", "stroke": "blue"},
+                    {"label": "observed, slave's side (mJ)", "stroke": "red"},
+                    {"label": "dissipated, master's (mJ)", "stroke": "#8080ff"},
+                    {"label": "dissipated, slave's (mJ)", "stroke": "#ff8080"},
+                ),
+                title="Passivity observers and their controllers",
+                aspect=1.6,
                 scales=scales(1.0, signed=True),
-            )  # fmt: skip
+            )
             self.plot_drift = gui.add_uplot(
-                (np.zeros(1),) * 2, (t, {"label": "mapped master to slave tool (mm)", "stroke": "black"}),
-                title="The two sides apart (drift at rest)", aspect=2.0, scales=scales(1.0),
-            )  # fmt: skip
+                (np.zeros(1),) * 2,
+                (t, {"label": "mapped master to slave tool (mm)", "stroke": "black"}),
+                title="The two sides apart (drift at rest)",
+                aspect=2.0,
+                scales=scales(1.0),
+            )
         self._channel_history = deque(maxlen=int(PLOT_SECONDS * RENDER_HZ))
 
     def _record_channel(self, s) -> None:
@@ -75,9 +90,14 @@ class ChannelPanel:
         (``plots.is_new``: none while paused, afresh after a reset)."""
         if not is_new(self._channel_history, s.time):
             return
-        (om, os_), (dm, ds) = ((0.0, 0.0), (0.0, 0.0)) if s.channel is None else (
-            s.channel.observed, s.channel.dissipated)
-        self._channel_history.append((s.time, om * 1e3, os_ * 1e3, dm * 1e3, ds * 1e3, s.separation * 1e3))
+        (om, os_), (dm, ds) = (
+            ((0.0, 0.0), (0.0, 0.0))
+            if s.channel is None
+            else (s.channel.observed, s.channel.dissipated)
+        )
+        self._channel_history.append(
+            (s.time, om * 1e3, os_ * 1e3, dm * 1e3, ds * 1e3, s.separation * 1e3)
+        )
 
     def _draw_channel(self) -> None:
         """Redraw the folder's plots from the history."""
@@ -91,19 +111,25 @@ class ChannelPanel:
     def _set_channel(self) -> None:
         """The Channel folder's four controls, read together, as ``set_channel`` (the
         impedance and drift rate in force kept)."""
-        self.tele.set_channel(delay=c.number(self.delay.value, "delay_ms", 0.0, 2000.0) * 1e-3,
-                              jitter=c.number(self.jitter.value, "jitter_ms", 0.0, 100.0) * 1e-3,
-                              loss=c.number(self.loss.value, "loss_percent", 0.0, 50.0) / 100.0,
-                              scheme=c.choice(self.scheme.value, "scheme", SCHEMES),
-                              seed=self.tele.channel["seed"],
-                              impedance=self.tele.channel["impedance"],
-                              drift_rate=self.tele.channel["drift_rate"])  # fmt: skip
+        self.tele.set_channel(
+            delay=c.number(self.delay.value, "delay_ms", 0.0, 2000.0) * 1e-3,
+            jitter=c.number(self.jitter.value, "jitter_ms", 0.0, 100.0) * 1e-3,
+            loss=c.number(self.loss.value, "loss_percent", 0.0, 50.0) / 100.0,
+            scheme=c.choice(self.scheme.value, "scheme", SCHEMES),
+            seed=self.tele.channel["seed"],
+            impedance=self.tele.channel["impedance"],
+            drift_rate=self.tele.channel["drift_rate"],
+        )
 
     def _channel_in_force(self) -> list:
         """The folder's controls with the channel's settings in force (``c.show_in_force``)."""
         ch = self.tele.channel
-        return [(self.delay, round(ch["delay"] * 1e3, 3)), (self.jitter, round(ch["jitter"] * 1e3, 3)),
-                (self.loss, round(ch["loss"] * 100.0, 3)), (self.scheme, ch["scheme"])]  # fmt: skip
+        return [
+            (self.delay, round(ch["delay"] * 1e3, 3)),
+            (self.jitter, round(ch["jitter"] * 1e3, 3)),
+            (self.loss, round(ch["loss"] * 100.0, 3)),
+            (self.scheme, ch["scheme"]),
+        ]
 
 
 __all__ = ["ChannelPanel", "channel_line"]

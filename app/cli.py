@@ -12,14 +12,29 @@ import gc
 import logging
 import os
 import signal
+import socket
 import sys
 import threading
 import time
 from pathlib import Path
 
+import numba
+import viser
+
+from app.guard import install as install_guard
+from app.session import Session
+from teleop_core import Teleoperator
+from teleop_core.arms.library import available, resolve
+from teleop_core.assets import DEFAULT_PAIR
+from teleop_core.errors import ConfigError
+from teleop_core.kernel import tick
+from teleop_core.record.scene_file import apply_scene, parse_scene
+
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
-COMPILING = ("compiling the control law with numba (a minute or two on an idle machine, more on a "
-             "busy one; once: it is cached afterwards)...")  # fmt: skip
+COMPILING = (
+    "compiling the control law with numba (a minute or two on an idle machine, more on a "
+    "busy one; once: it is cached afterwards)..."
+)
 
 
 def _port(text: str) -> int:
@@ -58,67 +73,84 @@ def parser() -> argparse.ArgumentParser:
         "et al., ORNL 1990), in the browser: by default a 6-DOF replica master and a 7-DOF "
         "redundant slave, or any pair of the arm library (--master, --slave).",
     )
-    p.add_argument("--host", default="127.0.0.1",
-                   help="address to listen on (default 127.0.0.1, this machine only; anything "
-                        "else lets others on the network drive the arms)")  # fmt: skip
+    p.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address to listen on (default 127.0.0.1, this machine only; anything "
+        "else lets others on the network drive the arms)",
+    )
     p.add_argument("--port", type=_port, default=8080, help="port to listen on (default 8080)")
-    p.add_argument("--scene", type=_scene, default=None,
-                   help="a scene file (JSON: walls, gains, mapping, modes) to start from")  # fmt: skip
-    p.add_argument("--master", type=_arm, default=None, metavar="NAME_OR_PATH",
-                   help=f"the master arm: one of {', '.join(_arm_names())}, or a .json table "
-                        f"or an MJCF .xml file (default {_default_pair()[0]})")  # fmt: skip
-    p.add_argument("--slave", type=_arm, default=None, metavar="NAME_OR_PATH",
-                   help=f"the slave arm, likewise (default {_default_pair()[1]})")
-    p.add_argument("--control-period", type=_period, default=1e-3, metavar="SECONDS",
-                   help="control period T in seconds, 0.0002 to 0.02 (default 0.001, 1 kHz)")  # fmt: skip
+    p.add_argument(
+        "--scene",
+        type=_scene,
+        default=None,
+        help="a scene file (JSON: walls, gains, mapping, modes) to start from",
+    )
+    p.add_argument(
+        "--master",
+        type=_arm,
+        default=None,
+        metavar="NAME_OR_PATH",
+        help=f"the master arm: one of {', '.join(_arm_names())}, or a .json table "
+        f"or an MJCF .xml file (default {_default_pair()[0]})",
+    )
+    p.add_argument(
+        "--slave",
+        type=_arm,
+        default=None,
+        metavar="NAME_OR_PATH",
+        help=f"the slave arm, likewise (default {_default_pair()[1]})",
+    )
+    p.add_argument(
+        "--control-period",
+        type=_period,
+        default=1e-3,
+        metavar="SECONDS",
+        help="control period T in seconds, 0.0002 to 0.02 (default 0.001, 1 kHz)",
+    )
     return p
 
 
 def _arm_names() -> tuple[str, ...]:
-    from teleop_core.arms import available
-
     return available()
 
 
 def _default_pair() -> tuple[str, str]:
-    from teleop_core.assets import DEFAULT_PAIR
-
     return DEFAULT_PAIR
 
 
 def _arm(text: str):
     """A library name or a file, checked now so that a bad one is refused before the server."""
-    from teleop_core.arms import resolve
-
     try:
         return resolve(text)
     except ValueError as err:
         raise argparse.ArgumentTypeError(str(err)) from None
 
 
-def build(host: str, port: int, scene: Path | None = None, control_period: float = 1e-3,
-          master=None, slave=None):  # fmt: skip
+def build(
+    host: str,
+    port: int,
+    scene: Path | None = None,
+    control_period: float = 1e-3,
+    master=None,
+    slave=None,
+):
     """Make the Teleoperator, its real-time loop, the viser server and the app (not
     started; ``app.session`` starts, stops and switches them). A scene file that names its
     arms (``scene_file``) gives them, unless ``master`` or ``slave`` disagree.
 
     Raises ValueError for a bad scene file or arm, before any server is started.
     """
-    import viser
-
-    from app.guard import install as install_guard
-    from app.session import Session
-    from teleop_core import Teleoperator
-    from teleop_core.arms import resolve
-    from teleop_core.scene_file import apply_scene, parse_scene
-
     parsed = parse_scene(scene.read_bytes()) if scene is not None else None
     if parsed is not None and parsed.arms is not None:  # the file's arms, unless told others
-        for role, given, recorded in zip(("master", "slave"), (master, slave), parsed.arms,
-                                         strict=True):  # fmt: skip
+        for role, given, recorded in zip(
+            ("master", "slave"), (master, slave), parsed.arms, strict=True
+        ):
             if given is not None and resolve(given).key != recorded:
-                raise ValueError(f"the scene file is for the {role} {recorded}, but --{role} "
-                                 f"says {resolve(given).key}")  # fmt: skip
+                raise ConfigError(
+                    f"the scene file is for the {role} {recorded}, but --{role} "
+                    f"says {resolve(given).key}"
+                )
         master, slave = parsed.arms
     # Run the demo ahead of a browser on the same machine, where the OS allows it: every
     # thread started from here on inherits this (a simulator's usual privilege).
@@ -129,8 +161,9 @@ def build(host: str, port: int, scene: Path | None = None, control_period: float
         tele = Teleoperator(control_period=control_period, master=master, slave=slave)
     if parsed is not None:
         apply_scene(tele, parsed)
-    server = viser.ViserServer(host=host, port=port, label="Teleoperation (Jansen et al. 1990)",
-                               verbose=False)  # fmt: skip
+    server = viser.ViserServer(
+        host=host, port=port, label="Teleoperation (Jansen et al. 1990)", verbose=False
+    )
     server.gui.configure_theme(show_share_button=False, control_width="large")
     server.request_share_url = _refuse_share  # share links would expose the arms to the internet
     guard = install_guard(server)  # refuse what browsers never send (see app/guard.py)
@@ -150,7 +183,6 @@ def running_locally(scene: Path | None = None):
     """The demo (``build``) on a free port of 127.0.0.1, its loop and renderer started:
     ``(tele, server, loop, app, port)``; all stopped on leaving. For scripts and tests
     that drive it (``app.screenshot``, ``app.load``)."""
-    import socket
 
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -167,10 +199,6 @@ def running_locally(scene: Path | None = None):
 def _kernels_cached() -> bool:
     """Whether numba's cache holds the compiled tick (``@njit(cache=True)`` writes it next to
     the source, or under ``NUMBA_CACHE_DIR``); it may still be stale."""
-    import numba
-
-    from teleop_core import tick
-
     beside = Path(tick.__file__).parent / "__pycache__"
     if beside.is_dir() and next(beside.glob("tick.*.nbi"), None):
         return True
@@ -211,11 +239,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     if args.host not in LOOPBACK:
-        print(f"WARNING: listening on {args.host}: anyone who can reach this machine on port "
-              f"{args.port} can drive the arms.", file=sys.stderr)  # fmt: skip
+        print(
+            f"WARNING: listening on {args.host}: anyone who can reach this machine on port "
+            f"{args.port} can drive the arms.",
+            file=sys.stderr,
+        )
     try:
-        tele, server, loop, app = build(args.host, args.port, args.scene, args.control_period,
-                                        args.master, args.slave)
+        tele, server, loop, app = build(
+            args.host, args.port, args.scene, args.control_period, args.master, args.slave
+        )
     except ValueError as err:
         print(f"teleop-demo: {err}", file=sys.stderr)
         return 2

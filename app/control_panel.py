@@ -22,14 +22,16 @@ import numpy as np
 from app import controls as c
 from app.controls import GAIN_SLIDERS
 from app.tab_view import TabViews
-from teleop_core import euler_parameters as ep
-from teleop_core.teleoperator import ORIENTATIONS, REDUNDANCIES
+from teleop_core.loop.teleoperator import ORIENTATIONS, REDUNDANCIES
+from teleop_core.math import euler_parameters as ep
 
 DEFAULT_PERIOD = 1e-3  # what Reset returns to, with the pair's own gains
-WATCHDOG_OFF = ("Nothing will safe-stop the loop when it makes energy (the energy and limit "
-                "watchdogs are off); the motors' torque and speed limits still act. For "
-                "watching an instability, such as the limit cycle at high gain. Reset turns "
-                "the watchdog back on.")  # fmt: skip
+WATCHDOG_OFF = (
+    "Nothing will safe-stop the loop when it makes energy (the energy and limit "
+    "watchdogs are off); the motors' torque and speed limits still act. For "
+    "watching an instability, such as the limit cycle at high gain. Reset turns "
+    "the watchdog back on."
+)
 
 
 def _quat_y(degrees: float) -> np.ndarray:
@@ -46,13 +48,16 @@ class ControlPanel:
             gui.add_button("Reset").on_click(act(lambda _: self._reset()))
             gui.add_button("Home (hand back to start)").on_click(act(lambda _: self._home_target()))
             self.clutch = gui.add_checkbox("Clutch (hold the slave, free the master)", False)
-            self.clutch.on_update(self._input(
-                lambda v: self.tele.clutch(c.flag(v, "engaged"))))  # fmt: skip
+            self.clutch.on_update(self._input(lambda v: self.tele.clutch(c.flag(v, "engaged"))))
         # each tab's own View controls (its camera, its arrows) go in here as it connects
-        self.tabs = TabViews(self.server, gui.add_folder("View (this tab only)"),
-                             self.scene.workspace_outline, self._input,
-                             lambda client, view: self._command(self.scene.view, client, view),
-                             self.scene.clearance())  # fmt: skip
+        self.tabs = TabViews(
+            self.server,
+            gui.add_folder("View (this tab only)"),
+            self.scene.workspace_outline,
+            self._input,
+            lambda client, view: self._command(self.scene.view, client, view),
+            self.scene.clearance(),
+        )
         with gui.add_folder("Safety"):
             self.safety = gui.add_markdown("Running; no limit acting.")
             self.stop_button = gui.add_button("Safe stop", color="red")
@@ -61,12 +66,19 @@ class ControlPanel:
             self.resume_button.on_click(act(lambda _: self._resume()))
             lim = self.tele.limits
             top = min(1000.0, max(100.0, 2.0 * lim.reflected_force))  # a strong master's too
-            self.force_limit = gui.add_slider("Reflected force limit (N)", 1.0, top, 1.0,
-                                              lim.reflected_force)  # fmt: skip
-            self.force_limit.on_update(self._input(lambda v: self.tele.set_limits(
-                reflected_force=c.number(v, "reflected_force", 1.0, top))))  # fmt: skip
-            self.watchdog_off = gui.add_checkbox("Watchdog off (demonstration)", False,
-                                                 hint=WATCHDOG_OFF)  # fmt: skip
+            self.force_limit = gui.add_slider(
+                "Reflected force limit (N)", 1.0, top, 1.0, lim.reflected_force
+            )
+            self.force_limit.on_update(
+                self._input(
+                    lambda v: self.tele.set_limits(
+                        reflected_force=c.number(v, "reflected_force", 1.0, top)
+                    )
+                )
+            )
+            self.watchdog_off = gui.add_checkbox(
+                "Watchdog off (demonstration)", False, hint=WATCHDOG_OFF
+            )
             self.watchdog_off.on_update(self._input(self._set_watchdog_off))
         self._build_arms_folder(gui)
         self._build_presets_folder(gui, act)
@@ -81,20 +93,33 @@ class ControlPanel:
                 handle.on_update(self._input(lambda v, n=name: self._set_gain(n, v)))
         with gui.add_folder("Loop and modes"):
             self.period = gui.add_number("Control period (ms)", 1.0, min=0.2, max=20.0, step=0.1)
-            self.period.on_update(self._input(lambda v: self.tele.set_control_period(
-                c.number(v, "control_period_ms") * 1e-3)))  # fmt: skip
+            self.period.on_update(
+                self._input(
+                    lambda v: self.tele.set_control_period(c.number(v, "control_period_ms") * 1e-3)
+                )
+            )
             self.orientation = gui.add_dropdown("Orientation", ("euler_parameters", "euler_angles"))
             self.redundancy = gui.add_dropdown("Redundancy", REDUNDANCIES)
-            self.orientation.on_update(self._input(
-                lambda v: self.tele.set_mode(orientation=c.choice(v, "orientation", ORIENTATIONS))))  # fmt: skip
-            self.redundancy.on_update(self._input(
-                lambda v: self.tele.set_mode(redundancy=c.choice(v, "redundancy", REDUNDANCIES))))  # fmt: skip
-            self.scale = gui.add_slider("Position scale s", *c.RANGES["scale"], 0.1,
-                                        self.tele.mapping.scale)  # fmt: skip
+            self.orientation.on_update(
+                self._input(
+                    lambda v: self.tele.set_mode(
+                        orientation=c.choice(v, "orientation", ORIENTATIONS)
+                    )
+                )
+            )
+            self.redundancy.on_update(
+                self._input(
+                    lambda v: self.tele.set_mode(redundancy=c.choice(v, "redundancy", REDUNDANCIES))
+                )
+            )
+            self.scale = gui.add_slider(
+                "Position scale s", *c.RANGES["scale"], 0.1, self.tele.mapping.scale
+            )
             self.scale.on_update(self._input(self._set_scale))
         self._build_channel_folder(gui)
         self._build_scene_file_folder(gui, act)
         self._build_recording_folder(gui, act)
+
     # ------------------------------------------------------------- the hand target
     def _on_gizmo(self, event) -> None:
         self._script = None
@@ -205,24 +230,31 @@ class ControlPanel:
         """Write the settings in force into every control, or ``only`` that one (a no-op
         where they agree)."""
         tele, g = self.tele, self.tele.gains
-        gains = [(handle, float(g.K_pselb[2] if name == "K_pselb" else getattr(g, name)))
-                 for name, handle in self.gain_inputs.items()]  # fmt: skip
-        c.show_in_force(gains + [
-            (self.force_limit, float(tele.limits.reflected_force)),
-            (self.period, round(tele.control_period * 1e3, 3)),
-            (self.orientation, tele.orientation),
-            (self.redundancy, tele.redundancy),
-            (self.scale, float(tele.mapping.scale)),
-            (self.clutch, bool(tele.clutched)),
-            (self.watchdog_off, not tele.limits.watchdog),
-            (self.preset, self.preset_name),
-            *self._channel_in_force(),
-        ], only)  # fmt: skip
+        gains = [
+            (handle, float(g.K_pselb[2] if name == "K_pselb" else getattr(g, name)))
+            for name, handle in self.gain_inputs.items()
+        ]
+        c.show_in_force(
+            gains
+            + [
+                (self.force_limit, float(tele.limits.reflected_force)),
+                (self.period, round(tele.control_period * 1e3, 3)),
+                (self.orientation, tele.orientation),
+                (self.redundancy, tele.redundancy),
+                (self.scale, float(tele.mapping.scale)),
+                (self.clutch, bool(tele.clutched)),
+                (self.watchdog_off, not tele.limits.watchdog),
+                (self.preset, self.preset_name),
+                *self._channel_in_force(),
+            ],
+            only,
+        )
 
     def _sync_controls(self) -> None:
         """Show the Teleoperator's settings in the GUI (after a preset or a scene file)."""
         self._show_in_force()
         self.tabs.move_outline()
         self._sync_walls()
+
 
 __all__ = ["ControlPanel"]

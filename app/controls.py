@@ -20,7 +20,8 @@ from numbers import Real
 import numpy as np
 from viser._messages import GuiUpdateMessage
 
-from teleop_core import euler_parameters as ep
+from teleop_core.errors import ConfigError
+from teleop_core.math import euler_parameters as ep
 
 # gain name -> (label, min, max, step): the Gains folder's sliders
 GAIN_SLIDERS = {
@@ -64,16 +65,16 @@ def number(value, name: str, lo: float | None = None, hi: float | None = None) -
     """``value`` as a float if it is a finite real in [lo, hi]; else a ValueError naming ``name``."""
     lo, hi = (lo, hi) if lo is not None or hi is not None else RANGES.get(name, (None, None))
     if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r:.40}")
+        raise ConfigError(f"{name} must be a finite number, got {value!r:.40}")
     if (lo is not None and value < lo) or (hi is not None and value > hi):
-        raise ValueError(f"{name} must be in [{lo:g}, {hi:g}], got {value:g}")
+        raise ConfigError(f"{name} must be in [{lo:g}, {hi:g}], got {value:g}")
     return float(value)
 
 
 def numbers(value, name: str, size: int) -> tuple[float, ...]:
     """A vector of ``size`` finite reals in ``RANGES[name]``."""
     if not isinstance(value, (list, tuple)) or len(value) != size:
-        raise ValueError(f"{name} must be {size} numbers, got {value!r:.40}")
+        raise ConfigError(f"{name} must be {size} numbers, got {value!r:.40}")
     return tuple(number(v, name) for v in value)
 
 
@@ -86,13 +87,13 @@ def unit_wxyz(value) -> np.ndarray:
 
 def choice(value, name: str, options) -> str:
     if not isinstance(value, str) or value not in options:
-        raise ValueError(f"{name} must be one of {list(options)}, got {value!r:.40}")
+        raise ConfigError(f"{name} must be one of {list(options)}, got {value!r:.40}")
     return value
 
 
 def flag(value, name: str) -> bool:
     if not isinstance(value, bool):
-        raise ValueError(f"{name} must be true or false, got {value!r:.40}")
+        raise ConfigError(f"{name} must be true or false, got {value!r:.40}")
     return value
 
 
@@ -146,5 +147,18 @@ def show(handle, value) -> None:
             )
 
 
-__all__ = ["GAIN_SLIDERS", "RANGES", "gain_slider", "ViewState", "choice", "flag", "number", "numbers",
-           "show", "show_in_force", "unit_wxyz", "writing", "writing_back"]  # fmt: skip
+__all__ = [
+    "GAIN_SLIDERS",
+    "RANGES",
+    "gain_slider",
+    "ViewState",
+    "choice",
+    "flag",
+    "number",
+    "numbers",
+    "show",
+    "show_in_force",
+    "unit_wxyz",
+    "writing",
+    "writing_back",
+]

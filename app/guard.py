@@ -49,8 +49,12 @@ from viser._gui_handles import GuiButtonHandle, GuiUploadButtonHandle, UploadedF
 log = logging.getLogger(__name__)
 
 # the messages by which a client acts on the app
-ACTS = (_messages.GuiUpdateMessage, _messages.FileTransferStartUpload,
-        _messages.FileTransferPart, _messages.TransformControlsUpdateMessage)  # fmt: skip
+ACTS = (
+    _messages.GuiUpdateMessage,
+    _messages.FileTransferStartUpload,
+    _messages.FileTransferPart,
+    _messages.TransformControlsUpdateMessage,
+)
 
 MAX_TEXT = 10_000  # characters in a text box
 MAX_UPLOAD_BYTES = 10 * 1024 * 1024

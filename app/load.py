@@ -15,6 +15,8 @@ import subprocess
 import sys
 import time
 
+from app.cli import running_locally
+
 _CLIENTS = """
 import sys, threading, time
 import viser
@@ -43,7 +45,6 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--clients", type=int, default=20)
     p.add_argument("--seconds", type=float, default=60.0)
     args = p.parse_args(argv)
-    from app.cli import running_locally
 
     with running_locally() as (tele, _, loop, app, port):
         result = _measure(args, tele, loop, app, port)
@@ -54,8 +55,9 @@ def main(argv: list[str] | None = None) -> int:
 def _measure(args, tele, loop, app, port) -> dict:
     clients = subprocess.Popen(
         [sys.executable, "-c", _CLIENTS, str(port), str(args.clients), str(args.seconds + 5.0)],
-        stdout=subprocess.PIPE, text=True,
-    )  # fmt: skip
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     time.sleep(5.0)  # every client has connected and had the scene
     loop.reset_counters()
     frames0, sim0, wall0 = app.frames, tele.time, time.perf_counter()
@@ -64,10 +66,16 @@ def _measure(args, tele, loop, app, port) -> dict:
     status = loop.status()
     counts = [int(c) for c in clients.communicate(timeout=60)[0].split()]
     connected = sum(c > 0 for c in counts)  # clients that received the scene's messages
-    result = {"clients": args.clients, "connected": connected, "seconds": wall,
-              "real_time_factor": sim / wall, "max_lag_ms": status.max_lag * 1e3,
-              "publish_hz": frames / wall, "messages_per_client_min": min(counts, default=0),
-              "messages_per_client_max": max(counts, default=0)}  # fmt: skip
+    result = {
+        "clients": args.clients,
+        "connected": connected,
+        "seconds": wall,
+        "real_time_factor": sim / wall,
+        "max_lag_ms": status.max_lag * 1e3,
+        "publish_hz": frames / wall,
+        "messages_per_client_min": min(counts, default=0),
+        "messages_per_client_max": max(counts, default=0),
+    }
     return result
 
 

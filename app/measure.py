@@ -21,8 +21,16 @@ import subprocess
 import sys
 import time
 
-ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync", "--no-first-run"]  # fmt: skip
+from app.cli import build
+
+ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
 
 
 _IDLE_LOOP = """
@@ -41,8 +49,12 @@ print(worst)
 
 def machine_lag(period: float, seconds: float) -> float:
     """The worst lag (s) behind a fixed schedule of a process that does nothing else."""
-    run = subprocess.run([sys.executable, "-c", _IDLE_LOOP, str(period), str(seconds)],
-                         capture_output=True, text=True, check=True)  # fmt: skip
+    run = subprocess.run(
+        [sys.executable, "-c", _IDLE_LOOP, str(period), str(seconds)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return float(run.stdout)
 
 
@@ -52,10 +64,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--control-period", type=float, default=1e-3, help="T in seconds (default 0.001)"
     )
-    p.add_argument("--baseline-seconds", type=float, default=20.0,
-                   help="how long to measure the idle machine's own lag first (0: skip)")  # fmt: skip
-    p.add_argument("--study", choices=["Stability map", "Transparency", "Z-width"],
-                   help="measure while this study of the Plots tab runs")  # fmt: skip
+    p.add_argument(
+        "--baseline-seconds",
+        type=float,
+        default=20.0,
+        help="how long to measure the idle machine's own lag first (0: skip)",
+    )
+    p.add_argument(
+        "--study",
+        choices=["Stability map", "Transparency", "Z-width"],
+        help="measure while this study of the Plots tab runs",
+    )
     args = p.parse_args(argv)
     idle_lag = (
         machine_lag(args.control_period, args.baseline_seconds)
@@ -63,8 +82,6 @@ def main(argv: list[str] | None = None) -> int:
         else None
     )
     from playwright.sync_api import sync_playwright
-
-    from app.cli import build
 
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -93,11 +110,17 @@ def main(argv: list[str] | None = None) -> int:
     app.stop()
     loop.stop()
     server.stop()
-    result = {"seconds": wall, "control_period_s": args.control_period,
-              "real_time_factor": sim / wall, "max_lag_ms": status.max_lag * 1e3,
-              "publish_hz": frames / wall, "control_rate_hz": status.control_rate,
-              "idle_process_max_lag_ms": None if idle_lag is None else idle_lag * 1e3,
-              "study": args.study, "notification": app.last_notification}  # fmt: skip
+    result = {
+        "seconds": wall,
+        "control_period_s": args.control_period,
+        "real_time_factor": sim / wall,
+        "max_lag_ms": status.max_lag * 1e3,
+        "publish_hz": frames / wall,
+        "control_rate_hz": status.control_rate,
+        "idle_process_max_lag_ms": None if idle_lag is None else idle_lag * 1e3,
+        "study": args.study,
+        "notification": app.last_notification,
+    }
     print(json.dumps(result, indent=2))
     return 0
 

@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 import trimesh
 
-from teleop_core.euler_parameters import to_matrix
+from teleop_core.math.euler_parameters import to_matrix
 
 VISUAL = (0, 2)  # the geom groups drawn: the furniture and the arms (3: collision shapes)
 ARROW_RADIUS = (0.006, 0.016, 0.035)  # m: shaft radius, head radius, head length (the app's)
@@ -32,8 +32,11 @@ def geom_mesh(model, g: int) -> trimesh.Trimesh | None:
     if kind == kinds.mjGEOM_MESH:
         k = model.geom_dataid[g]
         v, f = model.mesh_vertadr[k], model.mesh_faceadr[k]
-        mesh = trimesh.Trimesh(model.mesh_vert[v : v + model.mesh_vertnum[k]],
-                               model.mesh_face[f : f + model.mesh_facenum[k]], process=False)  # fmt: skip
+        mesh = trimesh.Trimesh(
+            model.mesh_vert[v : v + model.mesh_vertnum[k]],
+            model.mesh_face[f : f + model.mesh_facenum[k]],
+            process=False,
+        )
     elif kind == kinds.mjGEOM_SPHERE:
         mesh = trimesh.creation.icosphere(subdivisions=2, radius=size[0])
     elif kind == kinds.mjGEOM_CAPSULE:
@@ -89,12 +92,19 @@ def scene_glb(model, poses, walls=(), arrows=()) -> bytes:
     xpos, xmat = poses[0], np.reshape(poses[1], (-1, 3, 3))
     scene = trimesh.Scene()
     for b in range(model.nbody):
-        if not any(model.geom_bodyid[g] == b and model.geom_group[g] in VISUAL
-                   and geom_mesh(model, g) is not None for g in range(model.ngeom)):  # fmt: skip
+        if not any(
+            model.geom_bodyid[g] == b
+            and model.geom_group[g] in VISUAL
+            and geom_mesh(model, g) is not None
+            for g in range(model.ngeom)
+        ):
             continue
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}"
-        scene.add_geometry(body_mesh(model, b), geom_name="furniture" if b == 0 else name,
-                           transform=pose(xpos[b], matrix=xmat[b]))  # fmt: skip
+        scene.add_geometry(
+            body_mesh(model, b),
+            geom_name="furniture" if b == 0 else name,
+            transform=pose(xpos[b], matrix=xmat[b]),
+        )
     for name, center, wxyz, dimensions, rgba in walls:
         box = trimesh.creation.box(extents=dimensions)
         box.visual.vertex_colors = rgba
@@ -106,24 +116,4 @@ def scene_glb(model, poses, walls=(), arrows=()) -> bytes:
     return scene.export(file_type="glb")
 
 
-def instant_glb(tele, drawn: dict) -> bytes:
-    """``tele``'s latest instant as a glTF binary (``scene_glb``): both arms in their pose,
-    the furniture, the walls as the app draws them, and the force arrows ``drawn``
-    (kind -> (N, 2, 3) start and end points, as a tab draws them)."""
-    from app.tab_view import COLORS as ARROW_COLORS
-    from app.walls_panel import COLORS as WALL_COLORS
-    from app.walls_panel import drawn_box
-
-    _, poses = tele.latest()
-    walls = []
-    for wall_id, wall in tele.walls.items():
-        center, dimensions = drawn_box(wall)
-        alpha = 150 if wall.kind == "environment" else 90
-        walls.append((f"wall {wall_id} ({wall.kind})", center, wall.wxyz, dimensions,
-                      (*WALL_COLORS[wall.kind], alpha)))  # fmt: skip
-    arrows = [(f"{kind} {i}", a[0], a[1], ARROW_COLORS[kind])
-              for kind, points in drawn.items() for i, a in enumerate(points)]  # fmt: skip
-    return scene_glb(tele.plant.model, poses, walls, arrows)
-
-
-__all__ = ["arrow_mesh", "body_mesh", "geom_mesh", "instant_glb", "pose", "scene_glb"]
+__all__ = ["arrow_mesh", "body_mesh", "geom_mesh", "pose", "scene_glb"]

@@ -22,8 +22,20 @@ from app.tab_view import COLORS as ARROW_COLORS
 RENDER_HZ = 30.0  # frames a second the browser's view is drawn at (``TeleopApp.render``)
 PLOT_EVERY = 3  # frames between plot updates: 10 Hz is smooth, and a third of the traffic
 PLOT_SECONDS = 10.0
-JOINT_COLOURS = ("#e6194b", "#3cb44b", "#4363d8", "#f58231", "#911eb4", "#42d4f4", "#f032e6",
-                 "#9a6324", "#469990", "#808000", "#000075", "#a9a9a9")  # fmt: skip
+JOINT_COLOURS = (
+    "#e6194b",
+    "#3cb44b",
+    "#4363d8",
+    "#f58231",
+    "#911eb4",
+    "#42d4f4",
+    "#f032e6",
+    "#9a6324",
+    "#469990",
+    "#808000",
+    "#000075",
+    "#a9a9a9",
+)
 LIMIT = {"stroke": "gray", "dash": [6, 4], "width": 1}
 
 
@@ -33,8 +45,10 @@ def scales(least: float, signed: bool = False) -> dict:
     mode 1: always held)."""
     low = {"soft": -least if signed else 0.0, "mode": 1, "pad": 0.05}
     high = {"soft": least, "mode": 1, "pad": 0.05}
-    return {"x": {"time": False, "range": (-PLOT_SECONDS, 0.0)},
-            "y": {"range": {"min": low, "max": high}}}
+    return {
+        "x": {"time": False, "range": (-PLOT_SECONDS, 0.0)},
+        "y": {"range": {"min": low, "max": high}},
+    }
 
 
 def rgb(force: str) -> str:
@@ -52,8 +66,9 @@ def tracking_error(s) -> tuple[float, float]:
 def percent_of_limit(torque, limit) -> np.ndarray:
     """Joint torques (N m) as a percentage of their limits (a passive joint, limit 0: 0)."""
     limit = np.asarray(limit, dtype=float)
-    return np.divide(100.0 * np.asarray(torque, dtype=float), limit,
-                     out=np.zeros(limit.shape), where=limit > 0)  # fmt: skip
+    return np.divide(
+        100.0 * np.asarray(torque, dtype=float), limit, out=np.zeros(limit.shape), where=limit > 0
+    )
 
 
 def is_new(history, t: float, *others) -> bool:
@@ -85,49 +100,74 @@ class Plots:
     def __init__(self, app, frame_rate: float):
         self.app, self.tele = app, app.tele
         self._history = deque(maxlen=int(PLOT_SECONDS * frame_rate))
-        self._torques = {arm: deque(maxlen=int(PLOT_SECONDS * frame_rate))
-                         for arm in ("master", "slave")}  # fmt: skip
+        self._torques = {
+            arm: deque(maxlen=int(PLOT_SECONDS * frame_rate)) for arm in ("master", "slave")
+        }
         self._frames = 0
         gui = app.server.gui
         t = {"label": "t - now (s)"}
         self.plot_error = gui.add_uplot(
-            (np.zeros(1),) * 3, (t, {"label": "|e| position (mm)", "stroke": "red"},
-                                 {"label": "orientation (deg)", "stroke": "blue"}),
-            title="Tracking error, slave vs mapped master", aspect=1.6, scales=scales(1.0),
-        )  # fmt: skip
+            (np.zeros(1),) * 3,
+            (
+                t,
+                {"label": "|e| position (mm)", "stroke": "red"},
+                {"label": "orientation (deg)", "stroke": "blue"},
+            ),
+            title="Tracking error, slave vs mapped master",
+            aspect=1.6,
+            scales=scales(1.0),
+        )
         self.plot_force = gui.add_uplot(
-            (np.zeros(1),) * 3, (t, {"label": "felt by operator (N)", "stroke": rgb("reflected")},
-                                 {"label": "force_ratio x contact (N)", "stroke": rgb("contact")}),
-            title="Force reflection", aspect=1.6, scales=scales(1.0),
-        )  # fmt: skip
+            (np.zeros(1),) * 3,
+            (
+                t,
+                {"label": "felt by operator (N)", "stroke": rgb("reflected")},
+                {"label": "force_ratio x contact (N)", "stroke": rgb("contact")},
+            ),
+            title="Force reflection",
+            aspect=1.6,
+            scales=scales(1.0),
+        )
         self.plot_energy = gui.add_uplot(
-            (np.zeros(1),) * 4, (t, {"label": "L (J)", "stroke": "green"},
-                                 {"label": "energy in (J)", "stroke": "gray"},
-                                 {"label": "power in (W)", "stroke": "purple"}),
-            title="Lyapunov function (eq 22) and the energy put in", aspect=1.6,
+            (np.zeros(1),) * 4,
+            (
+                t,
+                {"label": "L (J)", "stroke": "green"},
+                {"label": "energy in (J)", "stroke": "gray"},
+                {"label": "power in (W)", "stroke": "purple"},
+            ),
+            title="Lyapunov function (eq 22) and the energy put in",
+            aspect=1.6,
             scales=scales(0.01, signed=True),
-        )  # fmt: skip
+        )
         self.plot_torque = {}
         for arm in ("master", "slave"):
             n = getattr(self.tele.plant, arm).n
-            joints = tuple({"label": f"joint {j + 1} (%)", "stroke": JOINT_COLOURS[j]}
-                           for j in range(n))  # fmt: skip
+            joints = tuple(
+                {"label": f"joint {j + 1} (%)", "stroke": JOINT_COLOURS[j]} for j in range(n)
+            )
             self.plot_torque[arm] = gui.add_uplot(
-                (np.zeros(1),) * (n + 3), (t, *joints, {"label": "limit", **LIMIT},
-                                           {"label": "-limit", **LIMIT}),
+                (np.zeros(1),) * (n + 3),
+                (t, *joints, {"label": "limit", **LIMIT}, {"label": "-limit", **LIMIT}),
                 title=f"The {arm}'s joint torques commanded, % of each joint's limit",
-                aspect=1.6, scales=scales(100.0, signed=True),
-            )  # fmt: skip
+                aspect=1.6,
+                scales=scales(100.0, signed=True),
+            )
         self.studies = Studies(app, gui, self.show_stability)
         self.plot_stability = gui.add_uplot(
             (np.array([1.0, 2.0]), np.ones(2), np.ones(2), np.ones(2)),
-            ({"label": "T (ms)"}, {"label": "passivity bound K_ps (N/m)", "stroke": "gray"},
-             {"label": "simulated boundary (N/m)", "stroke": "red"},
-             {"label": "current K_ps (N/m)", "stroke": "blue"}),
-            title="Highest stable K_ps against the control period (log-log)", aspect=1.6,
+            (
+                {"label": "T (ms)"},
+                {"label": "passivity bound K_ps (N/m)", "stroke": "gray"},
+                {"label": "simulated boundary (N/m)", "stroke": "red"},
+                {"label": "current K_ps (N/m)", "stroke": "blue"},
+            ),
+            title="Highest stable K_ps against the control period (log-log)",
+            aspect=1.6,
             scales={"x": {"time": False, "distr": 3, "log": 2}, "y": {"distr": 3, "log": 10}},
-            axes=({"label": "T (ms)"}, {"label": "K_ps (N/m)", "size": 70}), visible=False,
-        )  # fmt: skip
+            axes=({"label": "T (ms)"}, {"label": "K_ps (N/m)", "size": 70}),
+            visible=False,
+        )
 
     def draw(self, s) -> None:
         """Record snapshot ``s``; every ``PLOT_EVERY`` frames, redraw the plots."""
@@ -141,10 +181,17 @@ class Plots:
         if not is_new(self._history, s.time, *self._torques.values()):
             return
         ratio = self.tele.force_ratio
-        self._history.append((
-            s.time, *tracking_error(s), np.linalg.norm(s.reflected_wrench[:3]),
-            ratio * np.linalg.norm(s.contact_force), s.lyapunov, s.energy_in, s.power_in,
-        ))  # fmt: skip
+        self._history.append(
+            (
+                s.time,
+                *tracking_error(s),
+                np.linalg.norm(s.reflected_wrench[:3]),
+                ratio * np.linalg.norm(s.contact_force),
+                s.lyapunov,
+                s.energy_in,
+                s.power_in,
+            )
+        )
         limits = self.tele.limits
         for arm, limit in (("master", limits.torque_master), ("slave", limits.torque_slave)):
             self._torques[arm].append(percent_of_limit(getattr(s, arm).torque, limit))
@@ -168,5 +215,14 @@ class Plots:
         self.plot_stability.visible = True
 
 
-__all__ = ["PLOT_EVERY", "PLOT_SECONDS", "RENDER_HZ", "Plots", "is_new", "log_points",
-           "percent_of_limit", "scales", "tracking_error"]
+__all__ = [
+    "PLOT_EVERY",
+    "PLOT_SECONDS",
+    "RENDER_HZ",
+    "Plots",
+    "is_new",
+    "log_points",
+    "percent_of_limit",
+    "scales",
+    "tracking_error",
+]

@@ -64,7 +64,7 @@ class RealTimeLoop:
         self._warning: str | None = None
         self._warning_at = 0.0
         self._reanchor = True
-        self.replayer = None  # a ``teleop_core.replay.Replayer`` to step instead, if any
+        self.replayer = None  # a ``teleop_core.record.replay.Replayer`` to step instead, if any
         self.speed = 1.0  # simulated seconds per wall second
         self._seek: int | None = None  # a tick the replay should step on to, now
 

@@ -9,7 +9,8 @@ A mixin of ``TeleopApp`` (it uses the app's ``tele``, ``server``, ``loop``, ``se
 from __future__ import annotations
 
 from app import controls as c
-from teleop_core.recording import Recording
+from teleop_core.errors import ConfigError
+from teleop_core.record.recording import Recording
 
 __all__ = ["SPEEDS", "RecordingPanel"]
 
@@ -23,11 +24,13 @@ class RecordingPanel:
             self.record_button = gui.add_button("Record")
             self.record_button.on_click(act(self._toggle_recording))
             self.record_line = gui.add_markdown("Not recording.")
-            self.download_recording = gui.add_button("Download recording",
-                                                     disabled=self._last() is None)  # fmt: skip
+            self.download_recording = gui.add_button(
+                "Download recording", disabled=self._last() is None
+            )
             self.download_recording.on_click(act(self._download_recording))
-            self.load_recording = gui.add_upload_button("Load recording",
-                                                        mime_type="application/json")  # fmt: skip
+            self.load_recording = gui.add_upload_button(
+                "Load recording", mime_type="application/json"
+            )
             self.load_recording.on_upload(act(self._load_recording))
         self.timeline = None
         if self.session is not None and self.session.replay is not None:
@@ -41,12 +44,14 @@ class RecordingPanel:
             self.play_button = gui.add_button("Pause" if not self.loop.paused else "Play")
             self.play_button.on_click(act(lambda _: self._toggle_play()))
             step = max(0.01, round(seconds / 500, 2))
-            self.timeline = gui.add_slider("Time (s)", 0.0, max(seconds, step), step,
-                                           self._replay_time())  # fmt: skip
+            self.timeline = gui.add_slider(
+                "Time (s)", 0.0, max(seconds, step), step, self._replay_time()
+            )
             self.timeline.on_update(self._input(self._seek, lambda only=None: None))
             self.speed = gui.add_dropdown("Speed (x real time)", SPEEDS, initial_value="1")
-            self.speed.on_update(self._input(
-                lambda v: self.loop.set_speed(float(c.choice(v, "speed", SPEEDS)))))  # fmt: skip
+            self.speed.on_update(
+                self._input(lambda v: self.loop.set_speed(float(c.choice(v, "speed", SPEEDS))))
+            )
             self.take_over = gui.add_button("Take over here", color="green")
             self.take_over.on_click(act(lambda event: self.session.take_over(event)))
 
@@ -61,15 +66,20 @@ class RecordingPanel:
         self.session.recording = self.tele.stop_recording()
         self.record_button.label = "Record"
         self.download_recording.disabled = False
-        self._notify(event, "Recorded", f"{self.session.recording.seconds:.1f} s: Download "
-                     "recording saves it", error=False)  # fmt: skip
+        self._notify(
+            event,
+            "Recorded",
+            f"{self.session.recording.seconds:.1f} s: Download recording saves it",
+            error=False,
+        )
 
     def _download_recording(self, event) -> None:
         recording = self._last()
         if recording is None:
-            raise ValueError("nothing recorded yet: press Record, then Stop recording")
-        (event.client or self.server).send_file_download(FILE, recording.to_json().encode(),
-                                                         save_immediately=True)  # fmt: skip
+            raise ConfigError("nothing recorded yet: press Record, then Stop recording")
+        (event.client or self.server).send_file_download(
+            FILE, recording.to_json().encode(), save_immediately=True
+        )
 
     def _load_recording(self, event) -> None:
         upload = event.target.value
@@ -103,8 +113,10 @@ class RecordingPanel:
             c.show(self.timeline, round(t, 2))
             state = "paused" if self.loop.paused else f"playing at {self.loop.speed:g}x"
             if replayer.tick == replayer.end:
-                state = (f"at its end; the joints are {replayer.deviation():.1g} rad from the "
-                         "recording's")  # fmt: skip
+                state = (
+                    f"at its end; the joints are {replayer.deviation():.1g} rad from the "
+                    "recording's"
+                )
             self.replay_line.content = f"Replaying: {t:.2f} / {total:.2f} s, {state}."
             self.play_button.label = "Pause" if not self.loop.paused else "Play"
             self._show_target()

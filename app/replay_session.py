@@ -2,7 +2,7 @@
 taken over live from any instant.
 
 A mixin of ``app.session.Session``. Loading a recording makes its loop again
-(``teleop_core.replay.Replayer``) and runs the session over it: the real-time loop steps
+(``teleop_core.record.replay.Replayer``) and runs the session over it: the real-time loop steps
 the replay (``RealTimeLoop.replayer``) at the timeline's speed, and every command from
 the browser is refused meanwhile (``Teleoperator.refuse_commands``). Seeking forward
 steps the replay on at once; seeking back makes it again from its start, at the compiled
@@ -16,7 +16,7 @@ from __future__ import annotations
 import logging
 import threading
 
-from teleop_core.replay import Replayer
+from teleop_core.record.replay import Replayer
 
 log = logging.getLogger(__name__)
 
@@ -30,11 +30,13 @@ class ReplaySession:
 
     def play_later(self, recording, name: str, event=None) -> None:
         """``play`` on a thread of its own: for a GUI callback, which must return soon."""
-        threading.Thread(target=self.play, args=(recording, name, event), name="replay",
-                         daemon=True).start()  # fmt: skip
+        threading.Thread(
+            target=self.play, args=(recording, name, event), name="replay", daemon=True
+        ).start()
 
-    def play(self, recording, name: str, event=None, at_tick: int | None = None,
-             paused: bool = False) -> bool:  # fmt: skip
+    def play(
+        self, recording, name: str, event=None, at_tick: int | None = None, paused: bool = False
+    ) -> bool:
         """Replay ``recording`` (named ``name``) from its start, or from ``at_tick``.
         Returns whether it did; a recording that cannot be replayed changes nothing."""
         with self._lock:
@@ -54,8 +56,13 @@ class ReplaySession:
             self.start()
             self.replays += 1
         if at_tick is None:
-            self.app._notify(None, "Replaying", f"{name}: {recording.seconds:.1f} s. Live "
-                             "commands are off until you press Take over here.", error=False)  # fmt: skip
+            self.app._notify(
+                None,
+                "Replaying",
+                f"{name}: {recording.seconds:.1f} s. Live "
+                "commands are off until you press Take over here.",
+                error=False,
+            )
         return True
 
     def seek(self, seconds: float, event=None) -> None:
@@ -67,8 +74,11 @@ class ReplaySession:
         if tick >= replayer.tick:
             self.loop.seek(tick)
         else:
-            threading.Thread(target=self.play, args=(replayer.recording, name, event, tick,
-                                                     self.loop.paused), daemon=True).start()  # fmt: skip
+            threading.Thread(
+                target=self.play,
+                args=(replayer.recording, name, event, tick, self.loop.paused),
+                daemon=True,
+            ).start()
 
     def take_over(self, event=None) -> None:
         """Run on live from the replay's instant: the browser's commands drive again."""
@@ -84,6 +94,7 @@ class ReplaySession:
             if paused:
                 self.loop.pause()
             self.start()
-        self.app._notify(event, "Live", f"taken over at t = {tele.time:.2f} s: the hand is "
-                         "yours", error=False)  # fmt: skip
+        self.app._notify(
+            event, "Live", f"taken over at t = {tele.time:.2f} s: the hand is yours", error=False
+        )
         log.info("replay taken over at t = %.3f s", tele.time)

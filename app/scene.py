@@ -32,7 +32,9 @@ VIEWS = {"start": (-30.0, 28.0), "operator": (-35.0, 25.0), "remote": (25.0, 25.
 SITES = {"operator": ("master_", "master_furniture"), "remote": ("slave_", "slave_furniture")}
 GHOST = (120, 90, 230)  # the command's ghost: the artificial walls' purple, faint
 SEEN = (90, 90, 90)  # the slave's tool as the master's side knows it across a delay, grey
-CORNERS = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T  # a box's, in half sizes
+CORNERS = (
+    np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+)  # a box's, in half sizes
 
 
 def tool_mesh(model, site: int):
@@ -40,7 +42,6 @@ def tool_mesh(model, site: int):
     frame: the tool as its arm draws it."""
     to_site = np.linalg.inv(pose(model.site_pos[site], model.site_quat[site]))
     return body_mesh(model, model.site_bodyid[site], to_site)
-
 
 
 def geom_corners(model, g: int, xpos, xmat) -> np.ndarray:
@@ -78,8 +79,9 @@ def site_corners(model, poses, site: str, furniture_top: float | None = None) ->
     return np.concatenate(corners)
 
 
-def framed(points, azimuth: float, elevation: float, width: int, height: int,
-           fov: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def framed(
+    points, azimuth: float, elevation: float, width: int, height: int, fov: float
+) -> tuple[np.ndarray, np.ndarray]:
     """A camera (position, look-at) seeing ``points`` (k, 3) from the direction (azimuth,
     elevation, degrees) as large as they fit in the canvas (``width`` x ``height`` px)
     left of the control panel (``PANEL_PX``, ``PANEL_SHARE``), with a ``MARGIN``; the
@@ -110,8 +112,11 @@ def framed(points, azimuth: float, elevation: float, width: int, height: int,
 
     def fits(distance: float, du: float, dv: float) -> bool:
         depth, u, v = drawn(distance, du, dv)
-        return bool(np.all(depth > 0.05) and np.all((u >= left) & (u <= right_edge))
-                    and np.all(np.abs(v) <= half_h))  # fmt: skip
+        return bool(
+            np.all(depth > 0.05)
+            and np.all((u >= left) & (u <= right_edge))
+            and np.all(np.abs(v) <= half_h)
+        )
 
     def nearest(du: float, dv: float) -> float:
         """The nearest distance (m, to 1 mm) at which everything fits: a bisection."""
@@ -139,38 +144,64 @@ class Scene:
         s = server.scene
         self.mj_scene = ViserMujocoScene(server, tele.plant.model, num_envs=1)
         self.mj_scene.camera_tracking_enabled = False
-        s.add_grid("/grid", width=8.0, height=8.0, cell_size=0.25, section_size=1.0,
-                   position=(0.0, 0.0, 0.001))  # fmt: skip
+        s.add_grid(
+            "/grid",
+            width=8.0,
+            height=8.0,
+            cell_size=0.25,
+            section_size=1.0,
+            position=(0.0, 0.0, 0.001),
+        )
         # each label on the front of its arm's furniture, drawn over the geometry
         m, d = tele.plant.model, tele.plant.data
-        for site, text in (("operator", f"Master: {tele.arm_labels[0]}"),
-                           ("remote", f"Slave: {tele.arm_labels[1]}")):  # fmt: skip
+        for site, text in (
+            ("operator", f"Master: {tele.arm_labels[0]}"),
+            ("remote", f"Slave: {tele.arm_labels[1]}"),
+        ):
             lo, hi = furniture_box(m, d, site)
             front = np.array([hi[0], 0.5 * (lo[1] + hi[1]), hi[2] - 0.04])
-            s.add_label(f"/labels/{site}", text, position=front, anchor="top-center",
-                        depth_test=False)  # fmt: skip
+            s.add_label(
+                f"/labels/{site}", text, position=front, anchor="top-center", depth_test=False
+            )
         self.gizmo = s.add_transform_controls(
-            "/hand_target", scale=0.3, position=np.array(home.hand_target_position),
-            wxyz=np.array(home.hand_target_wxyz), depth_test=False,  # copies: viser writes into them
-        )  # fmt: skip
-        self.ghost = s.add_icosphere("/hand_ghost", radius=0.025, color=(40, 110, 230),
-                                     opacity=0.35, position=home.hand_target_position)  # fmt: skip
-        self.spring = s.add_line_segments("/hand_spring", np.zeros((1, 2, 3)), (40, 110, 230),
-                                          thickness=0.004)  # fmt: skip
+            "/hand_target",
+            scale=0.3,
+            position=np.array(home.hand_target_position),
+            wxyz=np.array(home.hand_target_wxyz),
+            depth_test=False,  # copies: viser writes into them
+        )
+        self.ghost = s.add_icosphere(
+            "/hand_ghost",
+            radius=0.025,
+            color=(40, 110, 230),
+            opacity=0.35,
+            position=home.hand_target_position,
+        )
+        self.spring = s.add_line_segments(
+            "/hand_spring", np.zeros((1, 2, 3)), (40, 110, 230), thickness=0.004
+        )
         ghost = tool_mesh(tele.plant.model, tele.plant.slave.tool_site_id)
-        self.command = s.add_mesh_simple("/commanded", ghost.vertices, ghost.faces, color=GHOST,
-                                         opacity=0.3, position=home.commanded_position,
-                                         wxyz=home.mapped_master_wxyz)  # fmt: skip
+        self.command = s.add_mesh_simple(
+            "/commanded",
+            ghost.vertices,
+            ghost.faces,
+            color=GHOST,
+            opacity=0.3,
+            position=home.commanded_position,
+            wxyz=home.mapped_master_wxyz,
+        )
         # across a delayed channel: the slave's tool as the master's side knows it
-        self.seen = s.add_mesh_simple("/slave_as_seen", ghost.vertices, ghost.faces, color=SEEN,
-                                      opacity=0.35, visible=False)  # fmt: skip
+        self.seen = s.add_mesh_simple(
+            "/slave_as_seen", ghost.vertices, ghost.faces, color=SEEN, opacity=0.35, visible=False
+        )
         # both sites, framed left of the control panel of a 1400 x 850 window (the start
         # view of every tab; its Camera buttons frame for its own size: ``view``)
         position, look_at = self.camera("start", 1400, 850, np.radians(75.0))
         server.initial_camera.position, server.initial_camera.look_at = position, look_at
 
-    def camera(self, view: str, width: int, height: int, fov: float,
-               direction=None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    def camera(
+        self, view: str, width: int, height: int, fov: float, direction=None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The camera (position, look-at) of ``view`` ("start", "operator", "remote" or
         "both") for a canvas of this size: its site (both for "start" and "both") as it is
         now, with the gizmo's reach about the hand's target, framed (``framed``) from the
@@ -179,8 +210,9 @@ class Scene:
         target = s.hand_target_position
         top = 0.15 if view in SITES else None  # a site alone: its arm, on its furniture's top
         sites = {site: site_corners(self.tele.plant.model, poses, site, top) for site in SITES}
-        sites["operator"] = np.vstack([sites["operator"], target - GIZMO_REACH,
-                                       target + GIZMO_REACH])  # fmt: skip
+        sites["operator"] = np.vstack(
+            [sites["operator"], target - GIZMO_REACH, target + GIZMO_REACH]
+        )
         points = sites[view] if view in SITES else np.vstack(list(sites.values()))
         azimuth, elevation = direction if direction is not None else VIEWS.get(view, VIEWS["start"])
         return framed(points, azimuth, elevation, width, height, fov)
@@ -192,8 +224,10 @@ class Scene:
         direction = None
         if view == "both":
             back = np.asarray(cam.position) - np.asarray(cam.look_at)
-            direction = (np.degrees(np.arctan2(back[1], back[0])),
-                         np.degrees(np.arctan2(back[2], np.hypot(back[0], back[1]))))  # fmt: skip
+            direction = (
+                np.degrees(np.arctan2(back[1], back[0])),
+                np.degrees(np.arctan2(back[2], np.hypot(back[0], back[1]))),
+            )
         width, height = cam.image_width or 1400, cam.image_height or 850
         position, look_at = self.camera(view, width, height, cam.fov, direction)
         with client.atomic():  # position first: viser moves the look-at with it (its docs)
@@ -205,8 +239,14 @@ class Scene:
         """What the force arrows keep clear of (m): the master's handle (its tool's bounding
         radius)."""
         m, master = self.tele.plant.model, self.tele.plant.master
-        handle = max((m.geom_rbound[g] for g in range(m.ngeom)
-                      if m.geom_bodyid[g] == m.site_bodyid[master.tool_site_id]), default=0.0)  # fmt: skip
+        handle = max(
+            (
+                m.geom_rbound[g]
+                for g in range(m.ngeom)
+                if m.geom_bodyid[g] == m.site_bodyid[master.tool_site_id]
+            ),
+            default=0.0,
+        )
         return {"handle": float(handle)}
 
     def workspace_outline(self) -> np.ndarray:
@@ -253,8 +293,9 @@ class Scene:
         xpos, xmat, mocap_pos, mocap_quat = poses
         handle = s.master.tool_position
         with self.server.atomic():
-            self.mj_scene.update_from_arrays(xpos[None], xmat[None], mocap_pos[None],
-                                             mocap_quat[None])  # fmt: skip
+            self.mj_scene.update_from_arrays(
+                xpos[None], xmat[None], mocap_pos[None], mocap_quat[None]
+            )
             self.ghost.position = s.hand_target_position
             self.spring.points = np.array([[handle, s.hand_target_position]], dtype=np.float32)
             self.command.position = s.commanded_position
@@ -268,5 +309,15 @@ class Scene:
                 other.draw(s)
 
 
-__all__ = ["MASTER_REACH", "PANEL_PX", "SITES", "VIEWS", "Scene", "framed", "furniture_box",
-           "geom_corners", "site_corners", "tool_mesh"]
+__all__ = [
+    "MASTER_REACH",
+    "PANEL_PX",
+    "SITES",
+    "VIEWS",
+    "Scene",
+    "framed",
+    "furniture_box",
+    "geom_corners",
+    "site_corners",
+    "tool_mesh",
+]

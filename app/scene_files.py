@@ -16,17 +16,19 @@ import time
 from viser._gui_handles import UploadedFile
 
 from app import controls as c
-from app.meshes import instant_glb
+from app.glb import instant_glb
 from app.presets import PRESETS, preset
-from teleop_core.scene_file import MAX_BYTES, apply_scene, parse_scene, scene_to_json
+from teleop_core.errors import ConfigError
+from teleop_core.record.scene_file import MAX_BYTES, apply_scene, parse_scene, scene_to_json
 
 
 class SceneFiles:
     def _build_presets_folder(self, gui, act) -> None:
         with gui.add_folder("Presets"):
             self.preset = gui.add_dropdown("Preset", PRESETS, initial_value=PRESETS[0])
-            self.preset.on_update(self._input(
-                lambda v: setattr(self, "preset_name", c.choice(v, "preset", PRESETS))))  # fmt: skip
+            self.preset.on_update(
+                self._input(lambda v: setattr(self, "preset_name", c.choice(v, "preset", PRESETS)))
+            )
             gui.add_button("Apply preset").on_click(
                 act(lambda _: self._apply_preset(self.preset_name))
             )
@@ -62,8 +64,13 @@ class SceneFiles:
             self._restart()
             self.set_hand_target(home.hand_target_position + p.target, start_wxyz)
         if p.sweep > 0:
-            self._script = (time.perf_counter(), home.hand_target_position + p.target, start_wxyz,
-                            p.pitch, p.sweep)  # fmt: skip
+            self._script = (
+                time.perf_counter(),
+                home.hand_target_position + p.target,
+                start_wxyz,
+                p.pitch,
+                p.sweep,
+            )
         self.preset_note.content = p.note
 
     def _download_scene(self, event) -> None:
@@ -72,18 +79,19 @@ class SceneFiles:
         target.send_file_download("teleop_scene.json", content, save_immediately=True)
 
     def _export_glb(self, event) -> None:
-        """This instant as a glTF binary (``app.meshes.instant_glb``), its arrows as the tab
+        """This instant as a glTF binary (``app.glb.instant_glb``), its arrows as the tab
         that asked draws them."""
         client = event.client
         view = self.tabs[client.client_id] if client is not None else None
         content = instant_glb(self.tele, view.drawn if view is not None else {})
-        (client or self.server).send_file_download("teleop_instant.glb", content,
-                                                   save_immediately=True)  # fmt: skip
+        (client or self.server).send_file_download(
+            "teleop_instant.glb", content, save_immediately=True
+        )
 
     def _load_scene_upload(self, event) -> None:
         uploaded = event.target.value
         if not isinstance(uploaded, UploadedFile) or not isinstance(uploaded.content, bytes):
-            raise ValueError("the upload is not a file")
+            raise ConfigError("the upload is not a file")
         self.load_scene_bytes(uploaded.content, event)
 
     def load_scene_bytes(self, content: bytes, event=None) -> bool:

@@ -18,9 +18,17 @@ from pathlib import Path
 
 import numpy as np
 
+from app.cli import running_locally
+
 CHROMIUM = "/usr/bin/chromium"
-ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync", "--no-first-run"]  # fmt: skip
+ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
 SIZE = (1400, 850)
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 LIFT, PRESS = 0.04, 0.03  # m: the target above its home at the start, and below it at the end
@@ -74,19 +82,18 @@ def capture(app, tele, page, out: Path, frames: int = 12) -> tuple[Path, Path]:
         shot = image(page)
         shots.append(shot.resize((shot.width // 2, shot.height // 2)))
     gif = out / "drag_into_wall.gif"
-    shots[0].save(gif, save_all=True, append_images=shots[1:], duration=300, loop=0,
-                  optimize=True)  # fmt: skip
+    shots[0].save(gif, save_all=True, append_images=shots[1:], duration=300, loop=0, optimize=True)
     return png, gif
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m app.screenshot", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m app.screenshot", description=__doc__.split("\n")[0]
+    )
     parser.add_argument("--out", type=Path, default=DOCS, help="where to write (default docs/)")
     parser.add_argument("--frames", type=int, default=12, help="frames of the push (12)")
     args = parser.parse_args(argv)
     from playwright.sync_api import sync_playwright
-
-    from app.cli import running_locally
 
     with running_locally() as (tele, _, _, app, port), sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)

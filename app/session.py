@@ -1,6 +1,6 @@
 """The demo's one server and what runs on it now: a ``Teleoperator``, its real-time loop
 and the app over them. ``Session.switch`` replaces all three with another pair of arms
-(``teleop_core.scene_file.with_arms``: the walls, channel, period and orientation mode
+(``teleop_core.record.scene_file.with_arms``: the walls, channel, period and orientation mode
 kept where they fit; gains, mapping and redundancy derived for the new pair), and redraws
 the browser's scene and panels for it.
 """
@@ -13,7 +13,8 @@ import threading
 from app.realtime import RealTimeLoop
 from app.replay_session import REFUSAL, ReplaySession
 from app.viewer import TeleopApp
-from teleop_core.scene_file import with_arms
+from teleop_core.errors import ConfigError
+from teleop_core.record.scene_file import with_arms
 
 log = logging.getLogger(__name__)
 
@@ -55,8 +56,9 @@ class Session(ReplaySession):
 
     def switch_later(self, master, slave, event=None) -> None:
         """``switch`` on a thread of its own: for a GUI callback, which must return soon."""
-        threading.Thread(target=self.switch, args=(master, slave, event), name="switch-arms",
-                         daemon=True).start()  # fmt: skip
+        threading.Thread(
+            target=self.switch, args=(master, slave, event), name="switch-arms", daemon=True
+        ).start()
 
     def switch(self, master, slave, event=None) -> bool:
         """Run another pair of arms. A pair that cannot be made is refused with a message
@@ -65,7 +67,7 @@ class Session(ReplaySession):
             old_app = self.app
             try:
                 if self.replay is not None:
-                    raise ValueError(REFUSAL)
+                    raise ConfigError(REFUSAL)
                 tele, left_out = with_arms(self.tele, master, slave)
             except Exception as err:  # noqa: BLE001 - a bad arm file must not stop the demo
                 old_app._refused(event, "Arms not changed", err)
@@ -76,21 +78,28 @@ class Session(ReplaySession):
             try:
                 self._redraw(tele)
             except Exception:  # noqa: BLE001 - a drawing failure: back to the pair before
-                log.exception("the app for %s failed; the session runs on with %s",
-                              tele.arms, old.arms)  # fmt: skip
+                log.exception(
+                    "the app for %s failed; the session runs on with %s", tele.arms, old.arms
+                )
                 self._redraw(old)
                 self.start()
-                self.app._notify(None, "Arms not changed", "drawing the new pair failed (see the "
-                                 "server's log); the session runs on as it was")  # fmt: skip
+                self.app._notify(
+                    None,
+                    "Arms not changed",
+                    "drawing the new pair failed (see the "
+                    "server's log); the session runs on as it was",
+                )
                 return False
             if paused:
                 self.loop.pause()
             self.start()
             self.switches += 1
         kept = len(tele.walls)
-        body = (f"Master: {tele.arm_titles[0]}. Slave: {tele.arm_titles[1]}. Gains, scale "
-                f"({tele.mapping.scale:g}) and redundancy ({tele.redundancy}) derived for the "
-                f"pair; {kept} wall{'s' * (kept != 1)} kept.")  # fmt: skip
+        body = (
+            f"Master: {tele.arm_titles[0]}. Slave: {tele.arm_titles[1]}. Gains, scale "
+            f"({tele.mapping.scale:g}) and redundancy ({tele.redundancy}) derived for the "
+            f"pair; {kept} wall{'s' * (kept != 1)} kept."
+        )
         if left_out:
             body += " Left out: " + "; ".join(left_out)
         self.app._notify(None, "Arms changed", body, error=bool(left_out))

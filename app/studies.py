@@ -1,5 +1,5 @@
 """The Plots tab's studies: "Stability map", "Transparency" and "Z-width", each run in
-the background on every core (``teleop_core.study``'s local backend, its workers at a
+the background on every core (``teleop_core.studies.runner``'s local backend, its workers at a
 lower priority than the loop), one at a time, with a progress line and a cancel button;
 each shows its picture when it is done.
 
@@ -17,9 +17,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from teleop_core import study, transparency, zwidth
 from teleop_core.assets import DEFAULT_PAIR
-from teleop_core.stability import max_stable_stiffness, passivity_bound
+from teleop_core.errors import ConfigError
+from teleop_core.studies import runner as study
+from teleop_core.studies import transparency, zwidth
+from teleop_core.studies.stability import max_stable_stiffness, passivity_bound
 
 log = logging.getLogger(__name__)
 
@@ -76,32 +78,44 @@ def picture(fig) -> np.ndarray:
 
 def stability_work(tele, **options):
     """The highest stable K_ps at each of ``STABILITY_PERIODS_MS``: (periods, bounds, sims).
-    ``teleop_core.stability`` linearises and runs the paper's pair only: another pair is
+    ``teleop_core.studies.stability`` linearises and runs the paper's pair only: another pair is
     refused, not answered with the paper's pair's numbers."""
     if tele.arms != DEFAULT_PAIR:
-        raise ValueError(f"the stability map is of the paper's pair {DEFAULT_PAIR} only; this "
-                         f"session's is {tele.arms}. Transparency and Z-width run on it")  # fmt: skip
+        raise ConfigError(
+            f"the stability map is of the paper's pair {DEFAULT_PAIR} only; this "
+            f"session's is {tele.arms}. Transparency and Z-width run on it"
+        )
     gains, periods = tele.gains, np.array(STABILITY_PERIODS_MS)
-    sims = study.run(max_stable_stiffness, [dict(control_period=T * 1e-3, gains=gains,
-                                                 seconds=0.8, rtol=0.2) for T in periods],
-                     "local", **options)  # fmt: skip
+    sims = study.run(
+        max_stable_stiffness,
+        [dict(control_period=T * 1e-3, gains=gains, seconds=0.8, rtol=0.2) for T in periods],
+        "local",
+        **options,
+    )
     return periods, [passivity_bound(T * 1e-3, gains) for T in periods], [s.confirmed for s in sims]
 
 
 def transparency_work(tele, **options):
-    results = transparency.transparency(tele.control_period, gains=tele.gains, arms=tele.arms,
-                                        backend="local", **options)  # fmt: skip
+    results = transparency.transparency(
+        tele.control_period, gains=tele.gains, arms=tele.arms, backend="local", **options
+    )
     return picture(transparency.plot(results)), [transparency.summary(r) for r in results]
 
 
 def zwidth_work(tele, **options):
-    z = zwidth.zwidth(zwidth.grid(*ZWIDTH_GRID), tele.control_period, gains=tele.gains,
-                      seconds=ZWIDTH_SECONDS, arms=tele.arms, backend="local", **options)  # fmt: skip
+    z = zwidth.zwidth(
+        zwidth.grid(*ZWIDTH_GRID),
+        tele.control_period,
+        gains=tele.gains,
+        seconds=ZWIDTH_SECONDS,
+        arms=tele.arms,
+        backend="local",
+        **options,
+    )
     return picture(zwidth.plot(z)), [z.summary()]
 
 
-WORK = {"Stability map": stability_work, "Transparency": transparency_work,
-        "Z-width": zwidth_work}  # fmt: skip
+WORK = {"Stability map": stability_work, "Transparency": transparency_work, "Z-width": zwidth_work}
 
 
 class Studies:
@@ -115,15 +129,18 @@ class Studies:
         self._cancel = threading.Event()
         self.buttons = {}
         for name in WORK:
-            self.buttons[name] = gui.add_button(name, hint=f"Run the {name.lower()} study in "
-                                                "the background, on every core")  # fmt: skip
+            self.buttons[name] = gui.add_button(
+                name, hint=f"Run the {name.lower()} study in the background, on every core"
+            )
             self.buttons[name].on_click(app._action(lambda event, n=name: self._start(n, event)))
         self.progress_line = gui.add_markdown("", visible=False)
         self.progress_bar = gui.add_progress_bar(0.0, visible=False)
         self.cancel_button = gui.add_button("Cancel study", visible=False, color="red")
         self.cancel_button.on_click(app._action(lambda event: self._cancel.set()))
-        self.images = {name: gui.add_image(np.zeros((2, 2, 3), np.uint8), label=name,
-                                           visible=False) for name in ("Transparency", "Z-width")}  # fmt: skip
+        self.images = {
+            name: gui.add_image(np.zeros((2, 2, 3), np.uint8), label=name, visible=False)
+            for name in ("Transparency", "Z-width")
+        }
         self.summaries = {name: gui.add_markdown("", visible=False) for name in self.images}
 
     @property
@@ -138,8 +155,9 @@ class Studies:
 
             def progress(done: int, total: int) -> None:
                 self.progress_bar.value = 100.0 * done / total
-                self.progress_line.content = (f"**{name}**: {done} of {total} runs, "
-                                              f"{time.perf_counter() - start:.0f} s")  # fmt: skip
+                self.progress_line.content = (
+                    f"**{name}**: {done} of {total} runs, {time.perf_counter() - start:.0f} s"
+                )
 
             self._cancel.clear()
             self.progress_line.content = f"**{name}**: starting its workers"
@@ -153,12 +171,18 @@ class Studies:
                 self._show_progress(False)
             seconds = time.perf_counter() - start
             note = self._show(name, result)
-            app._notify(event, f"{name} ready", f"in {seconds:.1f} s, in the Plots tab{note}",
-                        error=False)  # fmt: skip
+            app._notify(
+                event, f"{name} ready", f"in {seconds:.1f} s, in the Plots tab{note}", error=False
+            )
 
         if not self._runner.start(work, lambda err: app._refused(event, f"{name} failed", err)):
-            app._notify(event, name, "a study is being computed already; cancel it, or wait "
-                        "for it to appear in the Plots tab", error=False)  # fmt: skip
+            app._notify(
+                event,
+                name,
+                "a study is being computed already; cancel it, or wait "
+                "for it to appear in the Plots tab",
+                error=False,
+            )
 
     def _show_progress(self, shown: bool) -> None:
         self.progress_bar.value = 0.0

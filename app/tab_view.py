@@ -25,8 +25,12 @@ MIN_ARROW = 0.005  # m: arrows shorter than this on screen are hidden
 LINEAR_UP_TO = 5.0  # N: an arrow's length grows as the force up to this, then as its log
 LABELLED = 4  # arrows of each kind with their value written beside them
 ENDING_AT = ("contact",)  # arrows drawn to their point, not from it
-CAMERA = {"Operator's site": "operator", "Remote site": "remote", "Both": "both",
-          "Start view": "start"}  # the View buttons: Scene.view's views  # fmt: skip
+CAMERA = {
+    "Operator's site": "operator",
+    "Remote site": "remote",
+    "Both": "both",
+    "Start view": "start",
+}  # the View buttons: Scene.view's views
 # no gizmo axis's red, green or blue: what the operator feels (at the handle), the hand's
 # pull on it, the walls' push on the slave, an artificial wall's on the command
 COLORS = {
@@ -41,9 +45,13 @@ MEANING = {
     "contact": "a wall's push on the slave",
     "artificial": "an artificial wall's push on the command",
 }
-LEGEND = "<div style='font-size: 0.85em; line-height: 1.5em'>" + "<br>".join(
-    f"<span style='color: rgb{COLORS[k]}'>&#9632;</span> {MEANING[k]}" for k in COLORS
-) + f"<br>Arrows grow as the force up to {LINEAR_UP_TO:g} N, then as its logarithm.</div>"  # fmt: skip
+LEGEND = (
+    "<div style='font-size: 0.85em; line-height: 1.5em'>"
+    + "<br>".join(
+        f"<span style='color: rgb{COLORS[k]}'>&#9632;</span> {MEANING[k]}" for k in COLORS
+    )
+    + f"<br>Arrows grow as the force up to {LINEAR_UP_TO:g} N, then as its logarithm.</div>"
+)
 
 
 def forces(s, clearance: dict) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -78,8 +86,9 @@ def arrow_lengths(size: np.ndarray, mm_per_N: float) -> np.ndarray:
     return np.where(size <= f0, k * size, k * f0 * (1.0 + np.log(np.maximum(size, f0) / f0)))
 
 
-def arrows(points: np.ndarray, values: np.ndarray, mm_per_N: float,
-           ending: bool = False) -> np.ndarray:  # fmt: skip
+def arrows(
+    points: np.ndarray, values: np.ndarray, mm_per_N: float, ending: bool = False
+) -> np.ndarray:
     """Arrows (N, 2, 3) along each force (``arrow_lengths``), from each point, or ``ending``
     at it; short ones dropped."""
     length = arrow_lengths(np.linalg.norm(values, axis=1), mm_per_N)
@@ -92,8 +101,9 @@ def arrows(points: np.ndarray, values: np.ndarray, mm_per_N: float,
 class TabView:
     """One connection's view settings, its View controls and its arrow and outline nodes."""
 
-    def __init__(self, client: viser.ClientHandle, folder, outline: np.ndarray, on_input,
-                 frame=None):  # fmt: skip
+    def __init__(
+        self, client: viser.ClientHandle, folder, outline: np.ndarray, on_input, frame=None
+    ):
         self.client = client
         self.state = ViewState()
         self.counts: dict[str, int] = {}
@@ -104,10 +114,15 @@ class TabView:
         gui = client.gui
         with folder:
             self.camera = gui.add_button_group("Camera", tuple(CAMERA))
-            self.arrow_scale = gui.add_slider("Arrow length (mm per N)", *c.RANGES["arrow_mm_per_N"],
-                                              1.0, self.state.arrow_mm_per_N)  # fmt: skip
-            self.show_outline = gui.add_checkbox("Show the master's workspace at the slave",
-                                                 self.state.show_outline)  # fmt: skip
+            self.arrow_scale = gui.add_slider(
+                "Arrow length (mm per N)",
+                *c.RANGES["arrow_mm_per_N"],
+                1.0,
+                self.state.arrow_mm_per_N,
+            )
+            self.show_outline = gui.add_checkbox(
+                "Show the master's workspace at the slave", self.state.show_outline
+            )
             self.legend = gui.add_html(LEGEND)
         self.arrow_scale.on_update(on_input(self.set_arrow_scale, self.show_in_force))
         self.show_outline.on_update(on_input(self.set_outline, self.show_in_force))
@@ -116,9 +131,15 @@ class TabView:
         )
         for name in COLORS:
             self._set_arrows(name, np.zeros((0, 2, 3)))
-            self._labels[name] = [[client.scene.add_label(f"/force_values/{name}/{i}", "",
-                                                          visible=False, anchor="bottom-left"), ""]
-                                  for i in range(LABELLED)]  # fmt: skip
+            self._labels[name] = [
+                [
+                    client.scene.add_label(
+                        f"/force_values/{name}/{i}", "", visible=False, anchor="bottom-left"
+                    ),
+                    "",
+                ]
+                for i in range(LABELLED)
+            ]
         if frame is not None:  # frame(client, view): Scene.view
             self.camera.on_click(lambda event: frame(client, CAMERA[event.target.value]))
 
@@ -131,8 +152,13 @@ class TabView:
 
     def show_in_force(self, only=None) -> None:
         """Write this tab's settings into its controls, or ``only`` that one."""
-        c.show_in_force([(self.arrow_scale, float(self.state.arrow_mm_per_N)),
-                         (self.show_outline, bool(self.state.show_outline))], only)  # fmt: skip
+        c.show_in_force(
+            [
+                (self.arrow_scale, float(self.state.arrow_mm_per_N)),
+                (self.show_outline, bool(self.state.show_outline)),
+            ],
+            only,
+        )
 
     def draw(self, frame_forces: dict[str, tuple[np.ndarray, np.ndarray]]) -> None:
         """Move this tab's arrows to ``forces(snapshot)`` at its own length."""
@@ -173,18 +199,35 @@ class TabView:
             handle.remove()
         shown = points if n else np.zeros((1, 2, 3)) + [[[0, 0, 0], [0, 0, 1e-6]]]
         self._arrows[name] = self.client.scene.add_arrows(
-            f"/forces/{name}", shown.astype(np.float32), COLORS[name], shaft_radius=0.006,
-            head_radius=0.016, head_length=0.035, visible=bool(n),
-        )  # fmt: skip
+            f"/forces/{name}",
+            shown.astype(np.float32),
+            COLORS[name],
+            shaft_radius=0.006,
+            head_radius=0.016,
+            head_length=0.035,
+            visible=bool(n),
+        )
         self.counts[name] = n
 
 
 class TabViews:
     """The ``TabView`` of every connected tab, made on connect and dropped on disconnect."""
 
-    def __init__(self, server: viser.ViserServer, folder, outline, on_input, frame=None,
-                 clearance: dict | None = None):  # fmt: skip
-        self._server, self._folder, self._outline, self._on_input = server, folder, outline, on_input
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        folder,
+        outline,
+        on_input,
+        frame=None,
+        clearance: dict | None = None,
+    ):
+        self._server, self._folder, self._outline, self._on_input = (
+            server,
+            folder,
+            outline,
+            on_input,
+        )
         self._frame = frame
         self._clearance = clearance or {"handle": 0.0}
         self._views: dict[int, TabView] = {}
@@ -229,5 +272,14 @@ class TabViews:
                 view.outline.points = points
 
 
-__all__ = ["CAMERA", "COLORS", "LEGEND", "MIN_ARROW", "TabView", "TabViews", "arrow_lengths",
-           "arrows", "forces"]
+__all__ = [
+    "CAMERA",
+    "COLORS",
+    "LEGEND",
+    "MIN_ARROW",
+    "TabView",
+    "TabViews",
+    "arrow_lengths",
+    "arrows",
+    "forces",
+]

@@ -129,16 +129,21 @@ class TeleopApp(ControlPanel, ArmsPanel, ChannelPanel, SceneFiles, WallsPanel, R
                 with contextlib.suppress(Exception):  # gone already, or its client
                     self._toasts.pop(cl.client_id).remove()
                 self._toasts[cl.client_id] = cl.add_notification(
-                    title, body, color="red" if error else "green",
+                    title,
+                    body,
+                    color="red" if error else "green",
                     auto_close_seconds=TOAST_SECONDS[error],
-                )  # fmt: skip
+                )
 
     def _refused(self, event, title: str, err: Exception) -> None:
         """Report an exception to the client that caused it; the server runs on."""
         if not isinstance(err, ValueError):  # not a refusal the code expected: keep the trace
             log.exception("%s", title)
-        self._notify(event, title, str(err) if isinstance(err, ValueError)
-                     else f"{type(err).__name__}: {err}")  # fmt: skip
+        self._notify(
+            event,
+            title,
+            str(err) if isinstance(err, ValueError) else f"{type(err).__name__}: {err}",
+        )
 
     def _command(self, call, *args, event=None, **kwargs):
         """Run one Teleoperator command; any error becomes a notification, nothing else."""
@@ -197,8 +202,9 @@ class TeleopApp(ControlPanel, ArmsPanel, ChannelPanel, SceneFiles, WallsPanel, R
                 self._frame_errors.add(kind)
                 log.exception("a frame failed (logged once; drawing goes on): %s", kind)
                 with contextlib.suppress(Exception):
-                    self.status.content = status_box(f"**display error: {kind}** (the "
-                                                     "simulation runs on)")  # fmt: skip
+                    self.status.content = status_box(
+                        f"**display error: {kind}** (the simulation runs on)"
+                    )
             return False
 
     def render(self) -> None:
@@ -225,8 +231,10 @@ class TeleopApp(ControlPanel, ArmsPanel, ChannelPanel, SceneFiles, WallsPanel, R
         if s.safe_stop:
             head = f"**Safe-stopped:** {s.safe_stop}. Both arms are held; *Resume* or *Reset*."
         elif not self.tele.limits.watchdog:
-            head = ("**Watchdog off (demonstration):** nothing will safe-stop the loop; the "
-                    f"motor limits act. Excess {s.watchdog_excess * 1e3:.1f} mJ.")  # fmt: skip
+            head = (
+                "**Watchdog off (demonstration):** nothing will safe-stop the loop; the "
+                f"motor limits act. Excess {s.watchdog_excess * 1e3:.1f} mJ."
+            )
         else:
             head = f"Running; energy watchdog at {s.watchdog_excess * 1e3:.1f} mJ."
         acting = ", ".join(s.limits_active) if s.limits_active else "none"
@@ -239,8 +247,10 @@ class TeleopApp(ControlPanel, ArmsPanel, ChannelPanel, SceneFiles, WallsPanel, R
         factor = f"{st.real_time_factor:.2f}" if st.control_rate > 0 else "(measuring)"
         clock = f"**t = {s.time:.1f} s** · real-time factor {factor} · lag {st.lag * 1e3:.1f} ms"
         mm, deg = tracking_error(s)
-        felt = (f"felt **{np.linalg.norm(s.reflected_wrench[:3]):.1f} N** · contact "
-                f"{np.linalg.norm(s.contact_force):.1f} N · force_ratio {self.tele.force_ratio:.2f}")
+        felt = (
+            f"felt **{np.linalg.norm(s.reflected_wrench[:3]):.1f} N** · contact "
+            f"{np.linalg.norm(s.contact_force):.1f} N · force_ratio {self.tele.force_ratio:.2f}"
+        )
         error = f"error {mm:.1f} mm, {deg:.1f} deg · L {s.lyapunov * 1e3:.1f} mJ"
         parts = [f"{st.control_rate:.0f} ticks/s (T = {self.tele.control_period * 1e3:g} ms)"]
         if st.paused:
@@ -264,8 +274,10 @@ def status_box(text: str) -> str:
     """``text`` (lines; ``**bold**``) as the status box's HTML: ``STATUS_LINES`` lines high
     whatever it says, a longer text cut off at the box's end."""
     body = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", html.escape(text)).replace("\n", "<br>")
-    return (f'<div style="height: {1.35 * STATUS_LINES}em; line-height: 1.35em; overflow: hidden;'
-            f' font-size: 0.85em; padding: 0 0.5em">{body}</div>')
+    return (
+        f'<div style="height: {1.35 * STATUS_LINES}em; line-height: 1.35em; overflow: hidden;'
+        f' font-size: 0.85em; padding: 0 0.5em">{body}</div>'
+    )
 
 
 __all__ = ["TeleopApp", "status_box"]

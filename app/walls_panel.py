@@ -18,7 +18,7 @@ import numpy as np
 
 from app import controls as c
 from app.scene import furniture_box
-from teleop_core.euler_parameters import to_matrix
+from teleop_core.math.euler_parameters import to_matrix
 
 COLORS = {"environment": (150, 120, 90), "artificial": (120, 90, 230)}
 PLANE_DRAWN = 1.0  # m: a half-space's plate, square, about the point it was placed at
@@ -82,8 +82,13 @@ class WallsPanel:
                 center[:2] -= gap * outward / distance
             wall_id = self._command(self.tele.add_wall, center, size, event=event)
         else:  # a virtual floor just under it
-            wall_id = self._command(self.tele.add_wall, tool - [0.0, 0.0, 0.03], [0.4, 0.4, 0.02],
-                                    kind="artificial", event=event)  # fmt: skip
+            wall_id = self._command(
+                self.tele.add_wall,
+                tool - [0.0, 0.0, 0.03],
+                [0.4, 0.4, 0.02],
+                kind="artificial",
+                event=event,
+            )
         if wall_id is not None:
             self._sync_walls()
 
@@ -117,8 +122,10 @@ class WallsPanel:
             if wall_id not in self._walls:
                 self._walls[wall_id] = self._make_wall(wall_id, wall)
             self._show_wall(wall_id)
-        lines = [f"- wall {i}: {w.kind}, {'half-space' if w.is_plane else 'box'}, "
-                 f"{w.stiffness:.0f} N/m" for i, w in walls.items()]  # fmt: skip
+        lines = [
+            f"- wall {i}: {w.kind}, {'half-space' if w.is_plane else 'box'}, {w.stiffness:.0f} N/m"
+            for i, w in walls.items()
+        ]
         self.wall_list.content = "\n".join(lines) if lines else "No walls."
 
     def _show_wall(self, wall_id: int, only=None) -> None:
@@ -137,20 +144,37 @@ class WallsPanel:
         grip = handle_position(wall)
         if not _same_pose(gizmo, grip, wall.wxyz):
             gizmo.position, gizmo.wxyz = grip, wall.wxyz
-        c.show_in_force([(handle, tuple(map(float, getattr(wall, field))) if field == "size"
-                          else float(getattr(wall, field))) for field, handle in inputs.items()],
-                        only)  # fmt: skip
+        c.show_in_force(
+            [
+                (
+                    handle,
+                    tuple(map(float, getattr(wall, field)))
+                    if field == "size"
+                    else float(getattr(wall, field)),
+                )
+                for field, handle in inputs.items()
+            ],
+            only,
+        )
 
     def _make_wall(self, wall_id: int, wall) -> dict:
         s, gui = self.server.scene, self.server.gui
         center, dimensions = drawn_box(wall)
-        box = s.add_box(f"/walls/{wall_id}/box", color=COLORS[wall.kind],
-                        dimensions=tuple(dimensions),
-                        opacity=0.6 if wall.kind == "environment" else 0.35,  # arrows show
-                        position=np.array(center), wxyz=np.array(wall.wxyz))  # fmt: skip
+        box = s.add_box(
+            f"/walls/{wall_id}/box",
+            color=COLORS[wall.kind],
+            dimensions=tuple(dimensions),
+            opacity=0.6 if wall.kind == "environment" else 0.35,  # arrows show
+            position=np.array(center),
+            wxyz=np.array(wall.wxyz),
+        )
         # copies: viser writes later poses into these arrays
-        gizmo = s.add_transform_controls(f"/walls/{wall_id}/gizmo", scale=0.2,
-                                         position=handle_position(wall), wxyz=np.array(wall.wxyz))  # fmt: skip
+        gizmo = s.add_transform_controls(
+            f"/walls/{wall_id}/gizmo",
+            scale=0.2,
+            position=handle_position(wall),
+            wxyz=np.array(wall.wxyz),
+        )
 
         def moved(event) -> None:
             try:
@@ -163,8 +187,9 @@ class WallsPanel:
             except ValueError as err:
                 self._notify(event, "Not applied", str(err))
             else:
-                self._command(self.tele.set_wall, wall_id, center=np.array(center), wxyz=wxyz,
-                              event=event)  # fmt: skip
+                self._command(
+                    self.tele.set_wall, wall_id, center=np.array(center), wxyz=wxyz, event=event
+                )
             self._show_wall(wall_id)
 
         gizmo.on_update(moved)
@@ -173,24 +198,40 @@ class WallsPanel:
         with folder:
             inputs = {}
             if not wall.is_plane:
-                inputs["size"] = gui.add_vector3("Size (m)", tuple(wall.size), min=(0.001,) * 3,
-                                                 max=(20.0,) * 3, step=0.01)  # fmt: skip
-            inputs["stiffness"] = gui.add_number("Stiffness (N/m)", wall.stiffness, min=1.0,
-                                                 max=1e6, step=100.0)  # fmt: skip
-            inputs["damping"] = gui.add_number("Damping (N s/m)", wall.damping, min=0.0, max=1e5,
-                                               step=10.0)  # fmt: skip
+                inputs["size"] = gui.add_vector3(
+                    "Size (m)", tuple(wall.size), min=(0.001,) * 3, max=(20.0,) * 3, step=0.01
+                )
+            inputs["stiffness"] = gui.add_number(
+                "Stiffness (N/m)", wall.stiffness, min=1.0, max=1e6, step=100.0
+            )
+            inputs["damping"] = gui.add_number(
+                "Damping (N s/m)", wall.damping, min=0.0, max=1e5, step=10.0
+            )
             delete = gui.add_button("Delete wall")
 
         def edit(field: str, value) -> None:
-            checked = (np.array(c.numbers(value, "wall_size", 3)) if field == "size"
-                       else c.number(value, field))  # fmt: skip
+            checked = (
+                np.array(c.numbers(value, "wall_size", 3))
+                if field == "size"
+                else c.number(value, field)
+            )
             self.tele.set_wall(wall_id, **{field: checked})
 
         for field, handle in inputs.items():
-            handle.on_update(self._input(lambda v, f=field: edit(f, v),
-                                         write_back=lambda only: self._show_wall(wall_id, only)))  # fmt: skip
-        delete.on_click(self._action(lambda e: (self._command(self.tele.remove_wall, wall_id,
-                                                              event=e), self._sync_walls())))  # fmt: skip
+            handle.on_update(
+                self._input(
+                    lambda v, f=field: edit(f, v),
+                    write_back=lambda only: self._show_wall(wall_id, only),
+                )
+            )
+        delete.on_click(
+            self._action(
+                lambda e: (
+                    self._command(self.tele.remove_wall, wall_id, event=e),
+                    self._sync_walls(),
+                )
+            )
+        )
         return {"box": box, "gizmo": gizmo, "folder": folder, "inputs": inputs}
 
 

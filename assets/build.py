@@ -13,7 +13,7 @@ Link j+1's DH frame {j+1}, where its mass properties are given, sits at
 next body. The ``tool`` site is the origin of the last DH frame; the slave's
 ``elbow`` site is the origin of joint 4's frame. An S-R-S arm (``srs``) also has
 ``shoulder`` and ``wrist`` sites, the centres of its spherical shoulder and wrist (the
-origins of DH frames 1 and 5), about whose axis the elbow swivels (``teleop_core.reach``).
+origins of DH frames 1 and 5), about whose axis the elbow swivels (``teleop_core.law.reach``).
 """
 
 from __future__ import annotations
@@ -27,9 +27,9 @@ import numpy as np
 from teleop_core import assets
 from teleop_core.assets import visuals
 from teleop_core.assets.scene_template import SCENE, SITE, SITES
-from teleop_core.dh import DHTable
-from teleop_core.euler_parameters import from_matrix, to_matrix
-from teleop_core.jacobians import force_reflecting_jacobian, point_jacobian
+from teleop_core.math.dh import DHTable
+from teleop_core.math.euler_parameters import from_matrix, to_matrix
+from teleop_core.math.jacobians import force_reflecting_jacobian, point_jacobian
 
 HERE = Path(__file__).resolve().parent
 MESHES = HERE / "meshes"
@@ -184,8 +184,11 @@ def srs(dh: DHTable) -> bool:
     """Whether the table is an S-R-S arm: 7 joints, no link lengths ``a``, and no offsets
     ``d`` at joints 2, 4 and 6, so joints 1-3 meet at the origin of frame 1 (the shoulder),
     joints 5-7 at that of frame 5 (the wrist), and joint 4 (the elbow) lies between."""
-    return dh.n == 7 and bool(np.all(np.asarray(dh.a) == 0.0)) and all(
-        dh.d[i] == 0.0 for i in (1, 3, 5))  # fmt: skip
+    return (
+        dh.n == 7
+        and bool(np.all(np.asarray(dh.a) == 0.0))
+        and all(dh.d[i] == 0.0 for i in (1, 3, 5))
+    )
 
 
 def swivel(dh: DHTable, q, angle: float, elbow: int = 3):
@@ -202,15 +205,21 @@ def swivel(dh: DHTable, q, angle: float, elbow: int = 3):
         T = dh.frames(q)
         axes, anchors = T[:-1, :3, 2], T[:-1, :3, 3]
         R_err = T_goal[-1, :3, :3] @ T[-1, :3, :3].T
-        residual = np.concatenate((
-            T_goal[-1, :3, 3] - T[-1, :3, 3],
-            2 * from_matrix(R_err)[1:],
-            elbow_goal - T[elbow, :3, 3],
-        ))  # fmt: skip
+        residual = np.concatenate(
+            (
+                T_goal[-1, :3, 3] - T[-1, :3, 3],
+                2 * from_matrix(R_err)[1:],
+                elbow_goal - T[elbow, :3, 3],
+            )
+        )
         if np.linalg.norm(residual) < 1e-13:
             return q
-        A = np.vstack((force_reflecting_jacobian(axes, anchors, T[-1, :3, 3]),
-                       point_jacobian(axes, anchors, T[elbow, :3, 3], elbow)))  # fmt: skip
+        A = np.vstack(
+            (
+                force_reflecting_jacobian(axes, anchors, T[-1, :3, 3]),
+                point_jacobian(axes, anchors, T[elbow, :3, 3], elbow),
+            )
+        )
         q += np.linalg.lstsq(A, residual, rcond=None)[0]
     raise RuntimeError("swivel: Newton's method did not converge")
 
@@ -238,10 +247,18 @@ def scene_arm(spec: dict, file: str | None = None, meshes: str = "") -> dict:
     and its joint speed limits."""
     name, furniture = spec["name"], spec["model"]["furniture"]
     n = len(spec["dh"]["joints"])
-    return dict(name=name, title=spec["title"], file=file or f"{name}.xml", root="base",
-                kind=furniture["kind"], furniture=f"{meshes}{name}_{furniture['kind']}.stl",
-                height=furniture["height"], home=arm_home(spec),
-                nu=sum(spec["dh"].get("actuated", [True] * n)), qd_max=speed_limits(spec))  # fmt: skip
+    return dict(
+        name=name,
+        title=spec["title"],
+        file=file or f"{name}.xml",
+        root="base",
+        kind=furniture["kind"],
+        furniture=f"{meshes}{name}_{furniture['kind']}.stl",
+        height=furniture["height"],
+        home=arm_home(spec),
+        nu=sum(spec["dh"].get("actuated", [True] * n)),
+        qd_max=speed_limits(spec),
+    )
 
 
 def build_scene(arms: dict, meshdir: str = "meshes") -> str:
@@ -251,19 +268,38 @@ def build_scene(arms: dict, meshdir: str = "meshes") -> str:
     brings it, prefixed, with it."""
     master, slave = arms["master"], arms["slave"]
     qpos = np.concatenate((master["home"], slave["home"]))
-    custom = "\n".join(f'    <numeric name="{role}_qd_max" data="{_fmt(arm["qd_max"])}"/>'
-                       for role, arm in arms.items() if not arm.get("numeric_in_file"))  # fmt: skip
+    custom = "\n".join(
+        f'    <numeric name="{role}_qd_max" data="{_fmt(arm["qd_max"])}"/>'
+        for role, arm in arms.items()
+        if not arm.get("numeric_in_file")
+    )
     sites = "\n".join(
-        SITE.format(place=place, role=role, name=arms[role]["name"], kind=arms[role]["kind"],
-                    y=y, rgba=rgba, frame=frame, height=_fmt(arms[role]["height"]),
-                    root=arms[role]["root"])
+        SITE.format(
+            place=place,
+            role=role,
+            name=arms[role]["name"],
+            kind=arms[role]["kind"],
+            y=y,
+            rgba=rgba,
+            frame=frame,
+            height=_fmt(arms[role]["height"]),
+            root=arms[role]["root"],
+        )
         for role, (place, frame, y, rgba) in SITES.items()
-    )  # fmt: skip
-    return SCENE.format(home=_fmt(qpos), ctrl=_fmt(np.zeros(master["nu"] + slave["nu"])),
-                        custom=custom, meshdir=meshdir, sites=sites, master_title=master["title"],
-                        slave_title=slave["title"], master_furniture=master["furniture"],
-                        slave_furniture=slave["furniture"], master_file=master["file"],
-                        slave_file=slave["file"])  # fmt: skip
+    )
+    return SCENE.format(
+        home=_fmt(qpos),
+        ctrl=_fmt(np.zeros(master["nu"] + slave["nu"])),
+        custom=custom,
+        meshdir=meshdir,
+        sites=sites,
+        master_title=master["title"],
+        slave_title=slave["title"],
+        master_furniture=master["furniture"],
+        slave_furniture=slave["furniture"],
+        master_file=master["file"],
+        slave_file=slave["file"],
+    )
 
 
 def library() -> tuple[str, ...]:
@@ -279,15 +315,26 @@ def main(argv: list[str] | None = None) -> None:
     check = "--check" in (argv if argv is not None else sys.argv[1:])
     specs = {arm: load_spec(arm) for arm in library()}
     texts = {f"{arm}.xml": build_mjcf(specs[arm]) for arm in specs}
-    texts["scene.xml"] = build_scene({role: scene_arm(specs[arm]) for role, arm in DEFAULT_PAIR.items()})
+    texts["scene.xml"] = build_scene(
+        {role: scene_arm(specs[arm]) for role, arm in DEFAULT_PAIR.items()}
+    )
     meshes = visuals.mesh_files(specs)
     if check:
-        stale = [name for name, text in texts.items()
-                 if not (HERE / name).exists() or (HERE / name).read_text() != text]  # fmt: skip
-        stale += [f"meshes/{name}" for name, mesh in meshes.items()
-                  if not visuals.same_stl(MESHES / name, mesh)]  # fmt: skip
-        stale += [f"meshes/{p.name} (not built)" for p in sorted(MESHES.glob("*.stl"))
-                  if p.name not in meshes]  # fmt: skip
+        stale = [
+            name
+            for name, text in texts.items()
+            if not (HERE / name).exists() or (HERE / name).read_text() != text
+        ]
+        stale += [
+            f"meshes/{name}"
+            for name, mesh in meshes.items()
+            if not visuals.same_stl(MESHES / name, mesh)
+        ]
+        stale += [
+            f"meshes/{p.name} (not built)"
+            for p in sorted(MESHES.glob("*.stl"))
+            if p.name not in meshes
+        ]
         if stale:
             raise SystemExit(
                 f"out of date (run python -m teleop_core.assets.build): {', '.join(stale)}"

@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from teleop_core.dh import DHTable
+from teleop_core.math.dh import DHTable
 
 SECTIONS = 32  # facets around each solid of revolution
 CAP_STEPS = 6  # facets along each rounded end
@@ -39,9 +39,13 @@ def revolve(profile, sections: int = SECTIONS) -> trimesh.Trimesh:
     rings = profile[1:-1]
     angle = 2 * np.pi * np.arange(sections) / sections
     ring_vertices = np.stack(
-        (np.outer(rings[:, 0], np.cos(angle)), np.outer(rings[:, 0], np.sin(angle)),
-         np.repeat(rings[:, 1:], sections, axis=1)), axis=-1,
-    ).reshape(-1, 3)  # fmt: skip
+        (
+            np.outer(rings[:, 0], np.cos(angle)),
+            np.outer(rings[:, 0], np.sin(angle)),
+            np.repeat(rings[:, 1:], sections, axis=1),
+        ),
+        axis=-1,
+    ).reshape(-1, 3)
     vertices = np.vstack(([0.0, 0.0, profile[0, 1]], ring_vertices, [0.0, 0.0, profile[-1, 1]]))
     k, j = len(rings), np.arange(sections)
     nxt = (j + 1) % sections
@@ -49,9 +53,15 @@ def revolve(profile, sections: int = SECTIONS) -> trimesh.Trimesh:
     faces = [np.stack((np.zeros_like(j), 1 + nxt, 1 + j), axis=1)]  # the bottom's fan
     for i in range(k - 1):
         a, b = 1 + i * sections + j, 1 + i * sections + nxt
-        faces += [np.stack((a, b, b + sections), axis=1), np.stack((a, b + sections, a + sections), axis=1)]
-    faces.append(np.stack((np.full_like(j, top), 1 + (k - 1) * sections + j,
-                           1 + (k - 1) * sections + nxt), axis=1))  # fmt: skip
+        faces += [
+            np.stack((a, b, b + sections), axis=1),
+            np.stack((a, b + sections, a + sections), axis=1),
+        ]
+    faces.append(
+        np.stack(
+            (np.full_like(j, top), 1 + (k - 1) * sections + j, 1 + (k - 1) * sections + nxt), axis=1
+        )
+    )
     mesh = trimesh.Trimesh(vertices, np.vstack(faces), process=False)
     if mesh.volume < 0:  # the profile ran the other way round: turn the faces outward
         mesh.invert()
@@ -78,9 +88,20 @@ def housing(radius: float, half_length: float) -> trimesh.Trimesh:
     and a hub of half its radius at each end."""
     c, hub = 0.15 * radius, 0.2 * half_length
     h = half_length
-    return revolve([(0, -h - hub), (0.5 * radius, -h - hub), (0.5 * radius, -h),
-                    (radius - c, -h), (radius, -h + c), (radius, h - c), (radius - c, h),
-                    (0.5 * radius, h), (0.5 * radius, h + hub), (0, h + hub)])  # fmt: skip
+    return revolve(
+        [
+            (0, -h - hub),
+            (0.5 * radius, -h - hub),
+            (0.5 * radius, -h),
+            (radius - c, -h),
+            (radius, -h + c),
+            (radius, h - c),
+            (radius - c, h),
+            (0.5 * radius, h),
+            (0.5 * radius, h + hub),
+            (0, h + hub),
+        ]
+    )
 
 
 def grip(start: float, stop: float, radius: float, ridges: int = 4) -> trimesh.Trimesh:
@@ -88,23 +109,42 @@ def grip(start: float, stop: float, radius: float, ridges: int = 4) -> trimesh.T
     z = np.linspace(start + 0.1 * (stop - start), stop - 0.1 * (stop - start), 4 * ridges + 1)
     u = (z - z[0]) / (z[-1] - z[0])
     r = radius * (0.92 + 0.08 * np.abs(np.sin(ridges * np.pi * u)))
-    return revolve(np.vstack(([0, start], [0.8 * radius, start], np.stack((r, z), axis=1),
-                              [0.8 * radius, stop], [0, stop])))  # fmt: skip
+    return revolve(
+        np.vstack(
+            (
+                [0, start],
+                [0.8 * radius, start],
+                np.stack((r, z), axis=1),
+                [0.8 * radius, stop],
+                [0, stop],
+            )
+        )
+    )
 
 
 def flange(radius: float, height: float) -> trimesh.Trimesh:
     """An arm's base, from z = 0 to ``height``: a foot of ``radius`` under a chamfer."""
-    return revolve([(0, 0), (radius, 0), (radius, 0.5 * height), (0.75 * radius, height),
-                    (0, height)])  # fmt: skip
+    return revolve(
+        [(0, 0), (radius, 0), (radius, 0.5 * height), (0.75 * radius, height), (0, height)]
+    )
 
 
 def pedestal(radius: float, height: float) -> trimesh.Trimesh:
     """A pedestal from the floor to ``height`` (m): a column of 0.75 ``radius`` between a
     foot plate and a top plate of ``radius``, each 8 cm thick with a chamfer."""
     plate, column = 0.08, 0.75 * radius
-    return revolve([(0, 0), (radius, 0), (radius, plate - 0.02), (column, plate),
-                    (column, height - plate), (radius, height - plate + 0.02),
-                    (radius, height), (0, height)])  # fmt: skip
+    return revolve(
+        [
+            (0, 0),
+            (radius, 0),
+            (radius, plate - 0.02),
+            (column, plate),
+            (column, height - plate),
+            (radius, height - plate + 0.02),
+            (radius, height),
+            (0, height),
+        ]
+    )
 
 
 def desk(depth: float, width: float, height: float, top: float, leg: float) -> trimesh.Trimesh:
@@ -117,8 +157,13 @@ def desk(depth: float, width: float, height: float, top: float, leg: float) -> t
     for sx in (-1, 1):
         for sy in (-1, 1):
             post = trimesh.creation.box(extents=(leg, leg, height - top))
-            post.apply_translation((sx * (0.5 * depth - 1.5 * leg), sy * (0.5 * width - 1.5 * leg),
-                                    0.5 * (height - top)))  # fmt: skip
+            post.apply_translation(
+                (
+                    sx * (0.5 * depth - 1.5 * leg),
+                    sy * (0.5 * width - 1.5 * leg),
+                    0.5 * (height - top),
+                )
+            )
             parts.append(post)
     return trimesh.util.concatenate(parts)
 
@@ -165,8 +210,9 @@ def arm_meshes(spec: dict) -> dict[str, trimesh.Trimesh]:
             meshes["tool"] = along(rounded_tube(length - rt, rt, rt), start, end)
             if "grip" in model:
                 g = model["grip"]
-                meshes["grip"] = along(grip(g["from"] * length, g["to"] * length, g["radius"]),
-                                       start, end)  # fmt: skip
+                meshes["grip"] = along(
+                    grip(g["from"] * length, g["to"] * length, g["radius"]), start, end
+                )
         elif parts:
             tubes = []
             for start, end in parts:
@@ -189,8 +235,11 @@ def furniture_mesh(spec: dict) -> trimesh.Trimesh:
 def mesh_files(specs: dict) -> dict[str, trimesh.Trimesh]:
     """Every mesh file of ``assets/meshes/`` by name, from the arms' specs (arm name: its
     JSON): each arm's parts (``arm_meshes``), then each arm's furniture."""
-    files = {f"{arm}_{part}.stl": mesh for arm, spec in specs.items()
-             for part, mesh in arm_meshes(spec).items()}  # fmt: skip
+    files = {
+        f"{arm}_{part}.stl": mesh
+        for arm, spec in specs.items()
+        for part, mesh in arm_meshes(spec).items()
+    }
     for arm, spec in specs.items():
         files[f"{arm}_{spec['model']['furniture']['kind']}.stl"] = furniture_mesh(spec)
     return files
@@ -214,6 +263,20 @@ def same_stl(path, mesh: trimesh.Trimesh) -> bool:
     )
 
 
-__all__ = ["along", "arm_meshes", "desk", "flange", "furniture_mesh", "grip", "housing",
-           "mesh_files", "pedestal", "revolve", "rounded_tube", "same_stl", "segments", "stl",
-           "tool_radius"]  # fmt: skip
+__all__ = [
+    "along",
+    "arm_meshes",
+    "desk",
+    "flange",
+    "furniture_mesh",
+    "grip",
+    "housing",
+    "mesh_files",
+    "pedestal",
+    "revolve",
+    "rounded_tube",
+    "same_stl",
+    "segments",
+    "stl",
+    "tool_radius",
+]

@@ -1,7 +1,7 @@
 """What the compiled tick is built from: numba's ``njit``, and arithmetic on small arrays.
 
 Each equation of the loop is written once, in its own readable module, and compiled
-from there with ``jit`` (numba's ``njit``, cached on disk); ``teleop_core.tick``
+from there with ``jit`` (numba's ``njit``, cached on disk); ``teleop_core.kernel.tick``
 composes them into one call per control period. numba's ``@`` and ``np.linalg`` need
 SciPy's BLAS and LAPACK; for the 3- to 7-element arrays of a tick these loops are
 quicker than a library call, and keep SciPy out of the dependencies. Called from
@@ -30,25 +30,36 @@ FINGERPRINT = "numba-sources.txt"  # in the package's __pycache__: the sources c
 
 
 def drop_stale_caches(package: Path = Path(__file__).parent) -> bool:
-    """Drop numba's cached code of ``package`` if any of its sources changed since it was
-    cached; returns whether it did.
+    """Drop numba's cached code of ``package`` (every subpackage's) if any of its sources
+    changed since it was cached; returns whether it did.
 
-    numba keys a function's cache on its own file only: ``tick.evaluate``, cached, would
-    go on running the ``contact.environment`` it was compiled with after contact.py is
-    edited. So every source's size and time are written beside the cache, and when they
-    differ every cached function of the package is compiled afresh. A cache elsewhere
+    numba keys a function's cache on its own file only: ``kernel.tick.evaluate``, cached,
+    would go on running the ``law.contact.environment`` it was compiled with after
+    contact.py is edited. So every source's path, size and time are written beside the
+    cache, and when they differ every cached function of the package, in every
+    subpackage's ``__pycache__``, is compiled afresh. A cache elsewhere
     (``NUMBA_CACHE_DIR``), or one that cannot be written, is left alone.
     """
     if os.environ.get("NUMBA_CACHE_DIR"):
         return False
-    cache, sources = package / "__pycache__", sorted(package.glob("*.py"))
-    stamp = "\n".join(f"{p.name} {p.stat().st_size} {p.stat().st_mtime_ns}" for p in sources)
-    marker = cache / FINGERPRINT
+    sources = sorted(
+        p for p in package.rglob("*.py") if "assets" not in p.relative_to(package).parts
+    )
+    stamp = "\n".join(
+        f"{p.relative_to(package)} {p.stat().st_size} {p.stat().st_mtime_ns}" for p in sources
+    )
+    marker = package / "__pycache__" / FINGERPRINT
     try:
-        cache.mkdir(exist_ok=True)
+        marker.parent.mkdir(exist_ok=True)
         if marker.is_file() and marker.read_text() == stamp:
             return False
-        stale = [f for f in cache.iterdir() if f.suffix in (".nbi", ".nbc")]
+        stale = [
+            f
+            for folder in {p.parent / "__pycache__" for p in sources}
+            if folder.is_dir()
+            for f in folder.iterdir()
+            if f.suffix in (".nbi", ".nbc")
+        ]
         for f in stale:
             f.unlink(missing_ok=True)
         marker.write_text(stamp)
@@ -101,8 +112,10 @@ def _borrow(context, builder, kind, value):
         view.parent = cgutils.get_null_value(view.parent.type)
         return view._getvalue()
     if isinstance(kind, types.BaseTuple):  # a tuple, a named one too: item by item
-        items = [_borrow(context, builder, k, builder.extract_value(value, i))
-                 for i, k in enumerate(kind)]  # fmt: skip
+        items = [
+            _borrow(context, builder, k, builder.extract_value(value, i))
+            for i, k in enumerate(kind)
+        ]
         return context.make_tuple(builder, kind, items)
     if isinstance(kind, (types.Number, types.Boolean)):
         return value
@@ -161,12 +174,21 @@ def solve3(A, b, out):
     c02 = A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]
     det = A[0, 0] * c00 + A[0, 1] * c01 + A[0, 2] * c02
     b0, b1, b2 = b[0], b[1], b[2]
-    out[0] = (b0 * c00 + b1 * (A[0, 2] * A[2, 1] - A[0, 1] * A[2, 2])
-              + b2 * (A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1])) / det
-    out[1] = (b0 * c01 + b1 * (A[0, 0] * A[2, 2] - A[0, 2] * A[2, 0])
-              + b2 * (A[0, 2] * A[1, 0] - A[0, 0] * A[1, 2])) / det
-    out[2] = (b0 * c02 + b1 * (A[0, 1] * A[2, 0] - A[0, 0] * A[2, 1])
-              + b2 * (A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0])) / det
+    out[0] = (
+        b0 * c00
+        + b1 * (A[0, 2] * A[2, 1] - A[0, 1] * A[2, 2])
+        + b2 * (A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1])
+    ) / det
+    out[1] = (
+        b0 * c01
+        + b1 * (A[0, 0] * A[2, 2] - A[0, 2] * A[2, 0])
+        + b2 * (A[0, 2] * A[1, 0] - A[0, 0] * A[1, 2])
+    ) / det
+    out[2] = (
+        b0 * c02
+        + b1 * (A[0, 1] * A[2, 0] - A[0, 0] * A[2, 1])
+        + b2 * (A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0])
+    ) / det
     return out
 
 

@@ -17,7 +17,7 @@ from websockets.sync.client import connect
 
 import teleop_core
 from teleop_core import assets
-from teleop_core.dh import DHTable
+from teleop_core.math.dh import DHTable
 
 
 def pytest_report_header() -> str:
@@ -61,8 +61,12 @@ class Client:
     """One websocket client: sends messages, and records everything the server sends."""
 
     def __init__(self, port: int, camera: bool = True):
-        self.ws = connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"],
-                          max_size=None, open_timeout=30)  # fmt: skip
+        self.ws = connect(
+            f"ws://127.0.0.1:{port}",
+            subprotocols=[f"viser-v{viser.__version__}"],
+            max_size=None,
+            open_timeout=30,
+        )
         self.messages: list[dict] = []
         self._lock = threading.Lock()
         self._closed = threading.Event()
@@ -70,9 +74,18 @@ class Client:
         self._thread.start()
         # viser counts a client as connected once it reports its camera, as a browser does
         if camera:
-            self.send("ViewerCameraMessage", wxyz=[1.0, 0, 0, 0], position=[3.0, 0, 1], fov=1.0,
-                      near=0.01, far=100.0, image_height=600, image_width=800,
-                      look_at=[0.0, 0, 0], up_direction=[0.0, 0, 1])  # fmt: skip
+            self.send(
+                "ViewerCameraMessage",
+                wxyz=[1.0, 0, 0, 0],
+                position=[3.0, 0, 1],
+                fov=1.0,
+                near=0.01,
+                far=100.0,
+                image_height=600,
+                image_width=800,
+                look_at=[0.0, 0, 0],
+                up_direction=[0.0, 0, 1],
+            )
 
     def _read(self) -> None:
         unzip = zstandard.ZstdDecompressor()
@@ -106,14 +119,20 @@ class Client:
 
     def orientation(self, name: str):
         with self._lock:
-            found = [m["wxyz"] for m in self.messages
-                     if m["type"] == "SetOrientationMessage" and m.get("name") == name]  # fmt: skip
+            found = [
+                m["wxyz"]
+                for m in self.messages
+                if m["type"] == "SetOrientationMessage" and m.get("name") == name
+            ]
         return np.asarray(found[-1]) if found else None
 
     def notifications(self) -> list[str]:
         with self._lock:
-            return [f"{m['props']['title']}: {m['props']['body']}" for m in self.messages
-                    if m["type"] == "NotificationShowMessage"]  # fmt: skip
+            return [
+                f"{m['props']['title']}: {m['props']['body']}"
+                for m in self.messages
+                if m["type"] == "NotificationShowMessage"
+            ]
 
     def close(self) -> None:
         self._closed.set()
@@ -122,8 +141,11 @@ class Client:
     def control(self, label: str) -> str:
         """The uuid of the control labelled ``label`` that the server made for this client."""
         with self._lock:
-            found = [m["uuid"] for m in self.messages
-                     if m.get("props", {}).get("label") == label and "uuid" in m]  # fmt: skip
+            found = [
+                m["uuid"]
+                for m in self.messages
+                if m.get("props", {}).get("label") == label and "uuid" in m
+            ]
         assert found, f"this client was never sent a control {label!r}"
         return found[-1]
 

@@ -29,8 +29,9 @@ PITCH = [np.cos(0.2), 0.0, np.sin(0.2), 0.0]  # 23 degrees about y
 
 def _move(tele, offset, wxyz=None):
     s = tele.state
-    tele.set_hand_target(s.hand_target_position + offset,
-                         s.hand_target_wxyz if wxyz is None else wxyz)  # fmt: skip
+    tele.set_hand_target(
+        s.hand_target_position + offset, s.hand_target_wxyz if wxyz is None else wxyz
+    )
 
 
 def _table(tele, depth=0.0, **kw):
@@ -46,35 +47,80 @@ def _ahead_wall(tele, kind, covers="tool"):
 # name -> (constructor keyword arguments, steps); a callable step is called with the Teleoperator
 SCENARIOS = {
     "free_motion": ({}, [(_move, AHEAD), ("ticks", 300), (_move, UP, PITCH), ("ticks", 300)]),
-    "table_contact": ({}, [(_table,), ("ticks", 100), (_move, [0.0, 0.0, -0.1]),
-                           ("ticks", 500)]),
-    "four_walls": ({}, [(_table,), (_ahead_wall, "environment"),
-                        (lambda t: t.add_wall(t.state.slave.tool_position + [0, 0.4, 0],
-                                              [0.1, 0.1, 0.1]),),
-                        (lambda t: t.add_plane(t.state.slave.tool_position + [0, 0, 0.5],
-                                               [0, 0, -1]),),
-                        ("ticks", 50), (_move, [0.1, 0.0, -0.08]), ("ticks", 550)]),
-    "artificial_wall": ({}, [(_ahead_wall, "artificial"), ("ticks", 50), (_move, AHEAD),
-                             ("ticks", 550)]),
-    "artificial_arm": ({}, [(_ahead_wall, "artificial", "arm"), ("ticks", 50),
-                            (_move, AHEAD), ("ticks", 550)]),
-    "euler_angles": ({"orientation": "euler_angles"},
-                     [(_move, UP, PITCH), ("ticks", 600)]),
+    "table_contact": ({}, [(_table,), ("ticks", 100), (_move, [0.0, 0.0, -0.1]), ("ticks", 500)]),
+    "four_walls": (
+        {},
+        [
+            (_table,),
+            (_ahead_wall, "environment"),
+            (lambda t: t.add_wall(t.state.slave.tool_position + [0, 0.4, 0], [0.1, 0.1, 0.1]),),
+            (lambda t: t.add_plane(t.state.slave.tool_position + [0, 0, 0.5], [0, 0, -1]),),
+            ("ticks", 50),
+            (_move, [0.1, 0.0, -0.08]),
+            ("ticks", 550),
+        ],
+    ),
+    "artificial_wall": (
+        {},
+        [(_ahead_wall, "artificial"), ("ticks", 50), (_move, AHEAD), ("ticks", 550)],
+    ),
+    "artificial_arm": (
+        {},
+        [(_ahead_wall, "artificial", "arm"), ("ticks", 50), (_move, AHEAD), ("ticks", 550)],
+    ),
+    "euler_angles": ({"orientation": "euler_angles"}, [(_move, UP, PITCH), ("ticks", 600)]),
     "null_space": ({"redundancy": "null_space"}, [(_move, AHEAD, PITCH), ("ticks", 600)]),
     "redundancy_off": ({"redundancy": "off"}, [(_move, AHEAD), ("ticks", 600)]),
-    "clutch": ({}, [(_move, AHEAD), ("ticks", 150), ("clutch", True), (_move, UP),
-                    ("ticks", 300), ("clutch", False), ("ticks", 300)]),
-    "limits_far_target": ({}, [("set_limits", {"reflected_force": 5.0}), (_table,),
-                               (_move, [0.5, 0.3, -0.6]), ("ticks", 600)]),
-    "safe_stop_resume": ({}, [(_move, AHEAD), ("ticks", 150), ("stop", "a test"),
-                              ("ticks", 300), ("resume",), ("ticks", 150)]),
-    "period_4ms_wrist_roll": ({"control_period": 4e-3, "actuate_wrist_roll": True},
-                              [(_move, UP, PITCH), ("ticks", 250)]),
-    "gains_scale_walls_edit": ({}, [("set_gains", {"K_ps": 8000.0, "alpha": 0.7}),
-                                    ("set_mapping", {"scale": 1.5}), (_table, 0.01),
-                                    ("ticks", 100), ("set_wall", 0, {"stiffness": 20000.0}),
-                                    (_move, [0.0, 0.05, -0.05]), ("ticks", 300),
-                                    ("remove_wall", 0), ("ticks", 200)]),
+    "clutch": (
+        {},
+        [
+            (_move, AHEAD),
+            ("ticks", 150),
+            ("clutch", True),
+            (_move, UP),
+            ("ticks", 300),
+            ("clutch", False),
+            ("ticks", 300),
+        ],
+    ),
+    "limits_far_target": (
+        {},
+        [
+            ("set_limits", {"reflected_force": 5.0}),
+            (_table,),
+            (_move, [0.5, 0.3, -0.6]),
+            ("ticks", 600),
+        ],
+    ),
+    "safe_stop_resume": (
+        {},
+        [
+            (_move, AHEAD),
+            ("ticks", 150),
+            ("stop", "a test"),
+            ("ticks", 300),
+            ("resume",),
+            ("ticks", 150),
+        ],
+    ),
+    "period_4ms_wrist_roll": (
+        {"control_period": 4e-3, "actuate_wrist_roll": True},
+        [(_move, UP, PITCH), ("ticks", 250)],
+    ),
+    "gains_scale_walls_edit": (
+        {},
+        [
+            ("set_gains", {"K_ps": 8000.0, "alpha": 0.7}),
+            ("set_mapping", {"scale": 1.5}),
+            (_table, 0.01),
+            ("ticks", 100),
+            ("set_wall", 0, {"stiffness": 20000.0}),
+            (_move, [0.0, 0.05, -0.05]),
+            ("ticks", 300),
+            ("remove_wall", 0),
+            ("ticks", 200),
+        ],
+    ),
 }
 
 
@@ -83,10 +129,25 @@ def row(s) -> np.ndarray:
     reflected wrench, the contact force, the artificial walls' wrench, the command, L,
     the energy in and whether it is safe-stopped."""
     m, sl = s.master, s.slave
-    return np.concatenate([[s.time], m.q, m.qd, m.torque, m.applied_torque, sl.q, sl.qd,
-                           sl.torque, sl.applied_torque, s.error, s.reflected_wrench,
-                           s.contact_force, s.artificial_wrench, s.commanded_position,
-                           [s.lyapunov, s.energy_in, s.safe_stop is not None]])  # fmt: skip
+    return np.concatenate(
+        [
+            [s.time],
+            m.q,
+            m.qd,
+            m.torque,
+            m.applied_torque,
+            sl.q,
+            sl.qd,
+            sl.torque,
+            sl.applied_torque,
+            s.error,
+            s.reflected_wrench,
+            s.contact_force,
+            s.artificial_wrench,
+            s.commanded_position,
+            [s.lyapunov, s.energy_in, s.safe_stop is not None],
+        ]
+    )
 
 
 def run(name: str) -> np.ndarray:
@@ -112,8 +173,13 @@ def run(name: str) -> np.ndarray:
 
 
 def record() -> None:
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                            cwd=Path(__file__).parent, check=True).stdout.strip()  # fmt: skip
+    commit = subprocess.run(
+        ["git", "rev-parse", "HEAD"],
+        capture_output=True,
+        text=True,
+        cwd=Path(__file__).parent,
+        check=True,
+    ).stdout.strip()
     DATA.parent.mkdir(exist_ok=True)
     np.savez_compressed(DATA, commit=commit, **{name: run(name) for name in SCENARIOS})
     print(f"recorded {len(SCENARIOS)} scenarios at {commit} into {DATA}")
@@ -121,5 +187,7 @@ def record() -> None:
 
 if __name__ == "__main__":
     if "--force" not in sys.argv and DATA.exists():
-        sys.exit(f"{DATA} exists; it is the record of the code before issue 12 (--force to overwrite)")
+        sys.exit(
+            f"{DATA} exists; it is the record of the code before issue 12 (--force to overwrite)"
+        )
     record()

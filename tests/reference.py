@@ -40,16 +40,25 @@ def error_and_W(q_m, q_s):
 
 
 def euler_angles(R):
-    return np.array([np.arctan2(R[1, 0], R[0, 0]), -np.arcsin(np.clip(R[2, 0], -1, 1)),
-                     np.arctan2(R[2, 1], R[2, 2])])  # fmt: skip
+    return np.array(
+        [
+            np.arctan2(R[1, 0], R[0, 0]),
+            -np.arcsin(np.clip(R[2, 0], -1, 1)),
+            np.arctan2(R[2, 1], R[2, 2]),
+        ]
+    )
 
 
 def rate_inverse(phi, cos_min=0.02):
     """E(phi)^-1 for ZYX angles, |cos pitch| held at cos_min or more."""
     yaw, pitch = phi[0], phi[1]
-    E = np.array([[0.0, -np.sin(yaw), np.cos(yaw) * np.cos(pitch)],
-                  [0.0, np.cos(yaw), np.sin(yaw) * np.cos(pitch)],
-                  [1.0, 0.0, -np.sin(pitch)]])  # fmt: skip
+    E = np.array(
+        [
+            [0.0, -np.sin(yaw), np.cos(yaw) * np.cos(pitch)],
+            [0.0, np.cos(yaw), np.sin(yaw) * np.cos(pitch)],
+            [1.0, 0.0, -np.sin(pitch)],
+        ]
+    )
     if abs(np.cos(pitch)) < cos_min:
         c = np.copysign(cos_min, np.cos(pitch))
         E[0, 2], E[1, 2] = np.cos(yaw) * c, np.sin(yaw) * c
@@ -72,9 +81,40 @@ def share(spring, damper, peak):
     return lo
 
 
-def law(x_c, q_c, J_c, G, hold, fix_force, qd_m, x_s, q_s, J_s, qd_s, K_p, K_v, alpha,
-        x_m, q_m, J_mfr, x_des, q_des, K_h, B_h, peak_h, J_elb, x_elb, x_elb_des, K_elb,
-        k_damp, grav_m, grav_s, sR, R_o, orientation="euler_parameters"):  # fmt: skip
+def law(
+    x_c,
+    q_c,
+    J_c,
+    G,
+    hold,
+    fix_force,
+    qd_m,
+    x_s,
+    q_s,
+    J_s,
+    qd_s,
+    K_p,
+    K_v,
+    alpha,
+    x_m,
+    q_m,
+    J_mfr,
+    x_des,
+    q_des,
+    K_h,
+    B_h,
+    peak_h,
+    J_elb,
+    x_elb,
+    x_elb_des,
+    K_elb,
+    k_damp,
+    grav_m,
+    grav_s,
+    sR,
+    R_o,
+    orientation="euler_parameters",
+):
     """One tick's law: the command (mapped pose ``x_c, q_c``, its Jacobian ``J_c``, moved
     out of artificial walls by ``G`` with their force ``fix_force``, or held), both arms,
     the hand, the elbow (eq 15) and gravity. Returns tau_master, tau_slave, tau_hand, e,
@@ -114,8 +154,18 @@ def law(x_c, q_c, J_c, G, hold, fix_force, qd_m, x_s, q_s, J_s, qd_s, K_p, K_v, 
     c_f, c_m = share(force, damper[:3], peak_h[0]), share(moment, damper[3:], peak_h[1])
     F_hand = np.concatenate((force + c_f * damper[:3], moment + c_m * damper[3:]))
     limited = held_f or held_m or c_f < 1.0 or c_m < 1.0
-    return (tau_master, tau_slave, J_mfr.T @ F_hand, e, e_dot, F_hand, e_h, reflected, artificial,
-            limited)  # fmt: skip
+    return (
+        tau_master,
+        tau_slave,
+        J_mfr.T @ F_hand,
+        e,
+        e_dot,
+        F_hand,
+        e_h,
+        reflected,
+        artificial,
+        limited,
+    )
 
 
 def null_space(tau0, J, M):

@@ -19,7 +19,7 @@ from viser._scene_handles import TransformControlsEvent
 from app.cli import build
 from app.presets import PRESETS
 from conftest import Client, free_port, wait_for
-from teleop_core.gains import Gains
+from teleop_core.law.gains import Gains
 
 
 @pytest.fixture(scope="module")
@@ -115,10 +115,15 @@ def test_a_broken_scene_file_is_refused_and_changes_nothing(running):
     tele, _, _, app, _ = running
     wall = tele.add_wall(tele.state.slave.tool_position + [1.0, 0, 0], [0.1, 0.1, 0.1])
     gains, walls = tele.gains, dict(tele.walls)
-    bad = [b"{not json", b'{"walls": [{"center": [0, 0], "size": [1, 1, 1]}]}',
-           b'{"gains": {"K_ps": -5}}', b"[1, 2, 3]", b'{"walls": "many"}',
-           json.dumps({"walls": [{"center": [0, 0, 0], "size": [1, 1, 1]}] * 40}).encode(),
-           b"\xff\xfe"]  # fmt: skip
+    bad = [
+        b"{not json",
+        b'{"walls": [{"center": [0, 0], "size": [1, 1, 1]}]}',
+        b'{"gains": {"K_ps": -5}}',
+        b"[1, 2, 3]",
+        b'{"walls": "many"}',
+        json.dumps({"walls": [{"center": [0, 0, 0], "size": [1, 1, 1]}] * 40}).encode(),
+        b"\xff\xfe",
+    ]
     for content in bad:
         assert app.load_scene_bytes(content) is False
         assert tele.gains == gains and tele.walls.keys() == walls.keys()
@@ -218,17 +223,22 @@ def test_the_first_start_says_it_is_compiling(capsys):
 
 
 def test_help_documents_every_option():
-    out = subprocess.run([sys.executable, "-m", "app", "--help"], capture_output=True, text=True,
-                         check=True).stdout  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, "-m", "app", "--help"], capture_output=True, text=True, check=True
+    ).stdout
     for option in ("--host", "--port", "--scene", "--control-period"):
         assert option in out
 
 
 @pytest.mark.parametrize(
     ("args", "message"),
-    [(["--port", "70000"], "port"), (["--port", "http"], "port"),
-     (["--control-period", "0.5"], "control period"), (["--scene", "/no/such.json"], "scene")],
-)  # fmt: skip
+    [
+        (["--port", "70000"], "port"),
+        (["--port", "http"], "port"),
+        (["--control-period", "0.5"], "control period"),
+        (["--scene", "/no/such.json"], "scene"),
+    ],
+)
 def test_bad_flags_are_refused(args, message):
     out = subprocess.run([sys.executable, "-m", "app", *args], capture_output=True, text=True)
     assert out.returncode == 2 and message in out.stderr
@@ -246,8 +256,12 @@ def wait_for_url(proc) -> str:
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_the_demo_prints_its_url_and_stops_cleanly(sig):
     port = free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "app", "--port", str(port)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app", "--port", str(port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert f"http://127.0.0.1:{port}" in wait_for_url(proc)
         proc.send_signal(sig)
@@ -260,8 +274,12 @@ def test_the_demo_prints_its_url_and_stops_cleanly(sig):
 
 def test_a_non_loopback_host_is_warned_about():
     port = free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "app", "--host", "0.0.0.0", "--port", str(port)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app", "--host", "0.0.0.0", "--port", str(port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         wait_for_url(proc)
         proc.send_signal(signal.SIGINT)
@@ -297,8 +315,9 @@ def test_the_plots_are_in_seconds_with_a_floor_under_each_y_axis(running):
         latest = np.array([d[-1] for d in plot.data[1 : n + 1]])
         # the plotted percentages are the commanded torques over the limits (the arms
         # are at rest: the last frame's and now's agree to a fraction of a per cent)
-        np.testing.assert_allclose(latest, 100 * torque / np.where(limit > 0, limit, np.inf),
-                                   atol=2.0)  # fmt: skip
+        np.testing.assert_allclose(
+            latest, 100 * torque / np.where(limit > 0, limit, np.inf), atol=2.0
+        )
         if arm == "slave":  # it holds itself up (the master is counterbalanced)
             assert np.any(np.abs(latest) > 2.0), latest
     stability = plots.plot_stability.scales
@@ -420,7 +439,7 @@ def test_the_presets_do_what_their_notes_say(running):
 
 
 def test_export_3d_scene_downloads_a_glb_of_the_instant(running):
-    """"Export 3-D scene" sends a glTF binary that trimesh loads back: both arms' links in
+    """ "Export 3-D scene" sends a glTF binary that trimesh loads back: both arms' links in
     their pose, the furniture, each wall, and the force arrows this tab draws."""
     import io
 
@@ -430,8 +449,11 @@ def test_export_3d_scene_downloads_a_glb_of_the_instant(running):
     client = Client(port)
     try:
         pushing(app)
-        handle = next(h for h in server.gui._gui_input_handle_from_uuid.values()
-                      if getattr(h, "label", None) == "Export 3-D scene (.glb)")  # fmt: skip
+        handle = next(
+            h
+            for h in server.gui._gui_input_handle_from_uuid.values()
+            if getattr(h, "label", None) == "Export 3-D scene (.glb)"
+        )
         mine = client.tab(app).client
         with client._lock:
             client.messages.clear()
@@ -450,7 +472,9 @@ def test_export_3d_scene_downloads_a_glb_of_the_instant(running):
         scene = trimesh.load(io.BytesIO(content), file_type="glb")
         names = set(scene.geometry)
         assert {"furniture", "master_link6", "slave_link7"} <= names
-        assert any(n.startswith("wall ") for n in names) and any(n.startswith("contact") for n in names)
+        assert any(n.startswith("wall ") for n in names) and any(
+            n.startswith("contact") for n in names
+        )
         for arm in ("master", "slave"):  # the tool where the arm is now
             tool = getattr(tele.state, arm).tool_position
             link = scene.geometry[f"{arm}_link{6 if arm == 'master' else 7}"]
@@ -495,8 +519,15 @@ def test_the_channel_folder_and_the_delay_preset(running):
         handle._impl.value = value
         for callback in list(handle._impl.update_cb):
             callback(GuiEvent(client=None, client_id=None, target=handle))
-    assert tele.channel == {"delay": 0.02, "jitter": 0.0, "loss": 0.05, "scheme": "none",
-                            "seed": 0, "impedance": None, "drift_rate": 2.0}  # fmt: skip
+    assert tele.channel == {
+        "delay": 0.02,
+        "jitter": 0.0,
+        "loss": 0.05,
+        "scheme": "none",
+        "seed": 0,
+        "impedance": None,
+        "drift_rate": 2.0,
+    }
     app._reset()
     app._apply_preset("Free motion")
 
@@ -529,8 +560,7 @@ def test_the_passive_delay_presets_press_without_a_stop(running, name):
     app._apply_preset("Free motion")
 
 
-def test_the_studies_run_in_the_background_show_progress_and_can_be_cancelled(running,
-                                                                               monkeypatch):  # fmt: skip
+def test_the_studies_run_in_the_background_show_progress_and_can_be_cancelled(running, monkeypatch):
     """Z-width (a 3 x 2 grid here) shows its progress, then its picture and summary; a
     press while it runs starts nothing; a cancelled transparency study says so."""
     import app.studies as studies

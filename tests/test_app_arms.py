@@ -11,7 +11,7 @@ import time
 from viser._gui_handles import GuiEvent
 
 from teleop_core import Teleoperator
-from teleop_core.scene_file import scene_to_json
+from teleop_core.record.scene_file import scene_to_json
 
 
 def choose(handle, value) -> None:
@@ -65,8 +65,9 @@ def test_a_pair_that_cannot_be_made_changes_nothing(session, tmp_path):
 
 def test_a_scene_file_for_other_arms_switches_to_them_then_loads(session):
     other = Teleoperator(master="puma560", slave="iiwa14")
-    other.add_wall(other.state.slave.tool_position - [0, 0, 0.07], [0.3, 0.3, 0.1],
-                   stiffness=3000.0)  # fmt: skip
+    other.add_wall(
+        other.state.slave.tool_position - [0, 0, 0.07], [0.3, 0.3, 0.1], stiffness=3000.0
+    )
     content = scene_to_json(other).encode()
     assert json.loads(content)["arms"] == {"master": "puma560", "slave": "iiwa14"}
     assert session.app.load_scene_bytes(content)
@@ -77,14 +78,19 @@ def test_a_scene_file_for_other_arms_switches_to_them_then_loads(session):
 
 
 def test_the_command_line_takes_the_arms_and_refuses_a_bad_one(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "app", "--help"], capture_output=True,
-                         text=True, check=True).stdout  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, "-m", "app", "--help"], capture_output=True, text=True, check=True
+    ).stdout
     assert "--master" in out and "--slave" in out and "puma560" in out
-    bad = subprocess.run([sys.executable, "-m", "app", "--master", "no_such_arm"],
-                         capture_output=True, text=True)  # fmt: skip
+    bad = subprocess.run(
+        [sys.executable, "-m", "app", "--master", "no_such_arm"], capture_output=True, text=True
+    )
     assert bad.returncode == 2 and "no arm 'no_such_arm'" in bad.stderr
     scene = tmp_path / "scene.json"
     scene.write_text(scene_to_json(Teleoperator(slave="panda")))
-    clash = subprocess.run([sys.executable, "-m", "app", "--scene", str(scene), "--slave",
-                            "iiwa14"], capture_output=True, text=True)  # fmt: skip
+    clash = subprocess.run(
+        [sys.executable, "-m", "app", "--scene", str(scene), "--slave", "iiwa14"],
+        capture_output=True,
+        text=True,
+    )
     assert clash.returncode == 2 and "the scene file is for the slave panda" in clash.stderr

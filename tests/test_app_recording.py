@@ -9,7 +9,7 @@ import pytest
 from test_app_arms import choose, wait_for
 from viser._gui_handles import GuiEvent, UploadedFile
 
-from teleop_core.recording import Recording
+from teleop_core.record.recording import Recording
 
 
 def click(handle) -> None:

@@ -1,4 +1,4 @@
-"""The arm library (``teleop_core.arms``): each model against its table, the paper's case 1
+"""The arm library (``teleop_core.arms.library``): each model against its table, the paper's case 1
 and case 2 on pairs of the library with the gains the pair derives (``gains.for_arms``),
 and the refusals of arms that cannot work."""
 
@@ -12,13 +12,15 @@ import numpy as np
 import pytest
 
 from conftest import load_spec, random_q
-from teleop_core import Gains, Teleoperator, arms, pair_study
-from teleop_core.dh import DHTable
-from teleop_core.jacobians import force_reflecting_jacobian
+from teleop_core import Gains, Teleoperator
+from teleop_core.arms import library as arms
+from teleop_core.math.dh import DHTable
+from teleop_core.math.jacobians import force_reflecting_jacobian
+from teleop_core.studies import pairs as pair_study
 
 LIBRARY = ("cesarm", "haptic6", "iiwa14", "kraft", "panda", "puma560")
 # Every pair of the library meets case 1 and case 2 with the gains and the redundancy mode
-# it derives, as ``python -m teleop_core.pair_study`` prints them (the README's table).
+# it derives, as ``python -m teleop_core.studies.pairs`` prints them (the README's table).
 PAIRS = [(m, s) for m in LIBRARY for s in LIBRARY]
 
 
@@ -101,25 +103,35 @@ ARM_MJCF = """
 """
 
 
-def user_arm(tmp_path, n=6, tool=True, elbow=False, actuator="motor", limit=True, speeds=True,
-             swivel=False):  # fmt: skip
+def user_arm(
+    tmp_path, n=6, tool=True, elbow=False, actuator="motor", limit=True, speeds=True, swivel=False
+):
     """A user's MJCF arm: ``n`` hinges in a chain, capsules, motors, a tool site; an
     ``elbow`` site at joint 4, and ``swivel``: ``shoulder`` and ``wrist`` sites too."""
-    body = ('<site name="tool" pos="0 0 0.1"/>' if tool else "")
+    body = '<site name="tool" pos="0 0 0.1"/>' if tool else ""
     for j in reversed(range(n)):
         axis = "0 0 1" if j % 2 == 0 else "0 1 0"
-        site = {3: '<site name="elbow"/>' if elbow else "",
-                1: '<site name="shoulder"/>' if swivel else "",
-                5: '<site name="wrist"/>' if swivel else ""}.get(j, "")  # fmt: skip
-        body = (f'<body name="l{j}" pos="0 0 {0.1 if j else 0.05}"><joint name="j{j}" axis="{axis}" '
-                f'range="-2 2" armature="0.01" damping="0.1"/><geom type="capsule" fromto="0 0 0 0 0 0.1" size="0.02" mass="0.5" '
-                f'group="3" contype="0" conaffinity="0"/>{site}{body}</body>')  # fmt: skip
-    kind = {"motor": "motor", "position": "position kp=\"100\""}[actuator]
+        site = {
+            3: '<site name="elbow"/>' if elbow else "",
+            1: '<site name="shoulder"/>' if swivel else "",
+            5: '<site name="wrist"/>' if swivel else "",
+        }.get(j, "")
+        body = (
+            f'<body name="l{j}" pos="0 0 {0.1 if j else 0.05}"><joint name="j{j}" axis="{axis}" '
+            f'range="-2 2" armature="0.01" damping="0.1"/><geom type="capsule" fromto="0 0 0 0 0 0.1" size="0.02" mass="0.5" '
+            f'group="3" contype="0" conaffinity="0"/>{site}{body}</body>'
+        )
+    kind = {"motor": "motor", "position": 'position kp="100"'}[actuator]
     rng = 'ctrlrange="-10 10"' if limit else ""
     motors = "".join(f'<{kind} joint="j{j}" {rng}/>' for j in range(n))
     home = " ".join(str(v) for v in [0.3, 0.5, 0.4, 0.8, 0.2, 0.6, 0.4][:n])  # bent: not singular
-    text = ARM_MJCF.format(root="root", bodies=body, motors=motors, home=home,
-                           speeds=" ".join(["3"] * (n if speeds else n - 1)))  # fmt: skip
+    text = ARM_MJCF.format(
+        root="root",
+        bodies=body,
+        motors=motors,
+        home=home,
+        speeds=" ".join(["3"] * (n if speeds else n - 1)),
+    )
     path = tmp_path / "arm.xml"
     path.write_text(textwrap.dedent(text))
     return path
@@ -137,13 +149,16 @@ def test_a_users_mjcf_arm_is_driven(tmp_path):
     assert tele.safe_stop is None and np.linalg.norm(tele.state.error[:3]) < 2e-3
 
 
-@pytest.mark.parametrize(("change", "message"), [
-    (dict(tool=False), "no site named 'tool'"),
-    (dict(actuator="position"), "position or velocity servo"),
-    (dict(limit=False), "has no torque limit"),
-    (dict(n=5), "5 joints; an arm here has 6 or 7"),
-    (dict(speeds=False), "no joint speed limits"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (dict(tool=False), "no site named 'tool'"),
+        (dict(actuator="position"), "position or velocity servo"),
+        (dict(limit=False), "has no torque limit"),
+        (dict(n=5), "5 joints; an arm here has 6 or 7"),
+        (dict(speeds=False), "no joint speed limits"),
+    ],
+)
 def test_an_arm_that_cannot_work_is_refused_with_what_it_lacks(tmp_path, change, message):
     with pytest.raises(ValueError, match=message):
         arms.resolve(str(user_arm(tmp_path, **change)))
@@ -179,16 +194,20 @@ def test_a_slave_must_drive_every_joint_and_a_6dof_slave_has_no_redundancy():
 
 def test_an_arm_whose_home_is_singular_is_refused(tmp_path):
     path = user_arm(tmp_path)
-    path.write_text(path.read_text().replace('<key name="home" qpos="0.3 0.5 0.4 0.8 0.2 0.6"/>',
-                                             ""))  # q = 0: the chain stands straight up
+    path.write_text(
+        path.read_text().replace('<key name="home" qpos="0.3 0.5 0.4 0.8 0.2 0.6"/>', "")
+    )  # q = 0: the chain stands straight up
     with pytest.raises(ValueError, match="singularity"):
         Teleoperator(master=str(path))
 
 
-@pytest.mark.parametrize(("arm", "message"), [
-    ("no_such_arm", "no arm 'no_such_arm'"),
-    (42, "an arm is a name of"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("arm", "message"),
+    [
+        ("no_such_arm", "no arm 'no_such_arm'"),
+        (42, "an arm is a name of"),
+    ],
+)
 def test_a_bad_arm_name_is_refused(arm, message):
     with pytest.raises(ValueError, match=message):
         Teleoperator(master=arm)
@@ -196,14 +215,15 @@ def test_a_bad_arm_name_is_refused(arm, message):
 
 def test_self_motion_damping_takes_energy_out_and_pushes_not_the_tool(rng):
     """``controller.self_motion_damping``: qd . tau <= 0, and no static force at the tool."""
-    from teleop_core.controller import self_motion_damping
+    from teleop_core.law.controller import self_motion_damping
 
     for _ in range(20):
         J, qd = rng.normal(size=(6, 7)), rng.normal(size=7)
         tau = self_motion_damping(J, qd, 2.0)
         assert qd @ tau <= 1e-12
-        np.testing.assert_allclose(np.linalg.solve(J @ J.T, J @ tau), 0.0,
-                                   atol=1e-8 * np.linalg.norm(tau))  # fmt: skip
+        np.testing.assert_allclose(
+            np.linalg.solve(J @ J.T, J @ tau), 0.0, atol=1e-8 * np.linalg.norm(tau)
+        )
 
 
 def test_a_redundant_masters_self_motion_is_damped():

@@ -18,7 +18,7 @@ from viser._scene_handles import TransformControlsEvent
 
 from app.cli import build, parser
 from conftest import free_port
-from teleop_core.scene_file import MAX_BYTES
+from teleop_core.record.scene_file import MAX_BYTES
 
 
 def api(method, *args, **kwargs):
@@ -58,8 +58,9 @@ def gizmo(which, position):
         handle._impl.position = np.asarray(position, dtype=float)
         app.last_notification = None
         for callback in list(handle._impl_aux.update_cb):
-            callback(TransformControlsEvent(client=None, client_id=None, target=handle,
-                                            phase="update"))  # fmt: skip
+            callback(
+                TransformControlsEvent(client=None, client_id=None, target=handle, phase="update")
+            )
         return app.last_notification[1]
 
     return run
@@ -105,7 +106,7 @@ BAD = {
     "wall negative stiffness": (
         api("add_wall", [0, 0, 0], [1, 1, 1], stiffness=-10.0),
         "stiffness",
-    ),  # fmt: skip
+    ),
     "wall unknown kind": (api("add_wall", [0, 0, 0], [1, 1, 1], kind="lava"), "kind"),
     "plane zero normal": (api("add_plane", [0, 0, 0], [0, 0, 0]), "normal"),
     "no such wall": (api("remove_wall", 12345), "no wall"),
@@ -151,13 +152,15 @@ BAD = {
     "scene kilometre wall": (
         scene(json.dumps({"walls": [{**WALL, "size": [1, 1, 2000]}]}).encode()),
         "size",
-    ),  # fmt: skip
+    ),
     "scene unknown section": (scene(b'{"colours": {}}'), "unknown section"),
     "scene NaN period": (scene(b'{"control_period": NaN}'), "control_period"),
     "scene channel delay": (scene(b'{"channel": {"delay": 9}}'), "delay"),
     "scene channel key": (scene(b'{"channel": {"lag": 0.1}}'), "channel"),
-    "scene channel impedance": (scene(b'{"channel": {"scheme": "wave", "impedance": "big"}}'),
-                                "impedance"),
+    "scene channel impedance": (
+        scene(b'{"channel": {"scheme": "wave", "impedance": "big"}}'),
+        "impedance",
+    ),
     # the GUI
     "gui period": (gui(lambda a: a.period, 50.0), "control_period"),
     "gui delay negative": (gui(lambda a: a.delay, -5.0), "delay_ms"),
@@ -193,9 +196,21 @@ def app():
 
 def snapshot(tele):
     s = tele.state
-    return (s.time, s.slave.q.copy(), s.master.q.copy(), s.hand_target_position.copy(),
-            tele.gains, dict(tele.walls), tele.control_period, tele.limits, tele.mapping.scale,
-            tele.orientation, tele.redundancy, tele.clutched, tele.channel)  # fmt: skip
+    return (
+        s.time,
+        s.slave.q.copy(),
+        s.master.q.copy(),
+        s.hand_target_position.copy(),
+        tele.gains,
+        dict(tele.walls),
+        tele.control_period,
+        tele.limits,
+        tele.mapping.scale,
+        tele.orientation,
+        tele.redundancy,
+        tele.clutched,
+        tele.channel,
+    )
 
 
 def test_the_table_is_long_enough():

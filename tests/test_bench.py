@@ -14,22 +14,48 @@ import pytest
 
 from teleop_core import Teleoperator
 
-MODES = ("default free", "default contact", "artificial wall", "euler angles", "eq 15",
-         "null space", "redundancy off", "clutch", "channel 10 ms", "tdpa 100 ms", "wave 100 ms")  # fmt: skip
+MODES = (
+    "default free",
+    "default contact",
+    "artificial wall",
+    "euler angles",
+    "eq 15",
+    "null space",
+    "redundancy off",
+    "clutch",
+    "channel 10 ms",
+    "tdpa 100 ms",
+    "wave 100 ms",
+)
 FREE = ("default free", "channel 10 ms")  # the modes off the table
 
 
 def bench(*args: str) -> str:
-    return subprocess.run([sys.executable, "-m", "teleop_core.bench", *args],
-                          capture_output=True, text=True, check=True, timeout=600).stdout  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "teleop_core.studies.bench", *args],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=600,
+    ).stdout
 
 
 @pytest.fixture(scope="module")
 def ran(tmp_path_factory) -> tuple[str, dict]:
     """One run of the benchmark (it compiles for a minute): its report and its JSON."""
     path = tmp_path_factory.mktemp("bench") / "bench.json"
-    report = bench("--ticks", "150", "--plant", "--check", "--realtime", "0.02", "--study", "2",
-                   "--json", str(path))  # fmt: skip
+    report = bench(
+        "--ticks",
+        "150",
+        "--plant",
+        "--check",
+        "--realtime",
+        "0.02",
+        "--study",
+        "2",
+        "--json",
+        str(path),
+    )
     return report, json.loads(path.read_text())
 
 
@@ -38,17 +64,30 @@ def test_the_benchmark_prints_a_row_per_mode_and_the_worst_ratio_last(ran):
     for mode in MODES:
         row = [line for line in lines if line.startswith(f"{mode} ")]
         assert len(row) == 1, mode
-        median, p99, batch, bare, ratio, batch_ratio, contacts, artificial = row[0][len(mode) :].split()
+        median, p99, batch, bare, ratio, batch_ratio, contacts, artificial = row[0][
+            len(mode) :
+        ].split()
         assert float(median) > 0 and float(p99) >= float(median) and float(bare) > 0
         assert float(batch) > 0 and float(ratio) > 0
         assert float(batch_ratio) > 0
         assert (int(contacts) >= 1) == (mode not in FREE)  # the slave on the table
         assert (float(artificial) > 0) == (mode == "artificial wall")
-    assert any(re.fullmatch(r"default contact: x\d+\.\d\d bare; median [\d.]+%, p99 [\d.]+% "
-                            r"of the 1 ms control period", line) for line in lines)  # fmt: skip
-    assert any(re.fullmatch(r"study \(4 Z-width runs, \d+ cores\): serial [\d.]+ s, local "
-                            r"[\d.]+ s, identical True: local x[\d.]+ serial", line)
-               for line in lines), lines  # fmt: skip
+    assert any(
+        re.fullmatch(
+            r"default contact: x\d+\.\d\d bare; median [\d.]+%, p99 [\d.]+% "
+            r"of the 1 ms control period",
+            line,
+        )
+        for line in lines
+    )
+    assert any(
+        re.fullmatch(
+            r"study \(4 Z-width runs, \d+ cores\): serial [\d.]+ s, local "
+            r"[\d.]+ s, identical True: local x[\d.]+ serial",
+            line,
+        )
+        for line in lines
+    ), lines
     assert re.fullmatch(r"tick/bare ratio \(worst mode\): \d+\.\d\d", lines[-1])
 
 

@@ -17,8 +17,14 @@ import pytest
 from app.cli import running_locally
 
 CHROMIUM = "/usr/bin/chromium"
-ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync", "--no-first-run"]  # fmt: skip
+ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
 # TELEOP_SCREENSHOT=1 refreshes the README's picture from this test (python -m app.screenshot
 # makes it and the animation, as test_the_readme_pictures_are_made_by_a_script does)
 SCREENSHOT = Path(__file__).resolve().parents[1] / "docs" / "screenshot.png"
@@ -134,17 +140,22 @@ def open_tab(page, app, url: str, width: int = 1400, height: int = 850):
 
 def project(camera, points, width: int, height: int) -> np.ndarray:
     """World points (k, 3) to pixel (column, row), with viser's OpenCV camera convention."""
-    from teleop_core.euler_parameters import to_matrix
+    from teleop_core.math.euler_parameters import to_matrix
 
     R = to_matrix(camera.wxyz)  # camera to world; +z looks forward, +y is down
     local = (np.asarray(points) - camera.position) @ R
     focal = 0.5 * height / np.tan(0.5 * camera.fov)
-    return np.stack([width / 2 + focal * local[:, 0] / local[:, 2],
-                     height / 2 + focal * local[:, 1] / local[:, 2]], axis=1)  # fmt: skip
+    return np.stack(
+        [
+            width / 2 + focal * local[:, 0] / local[:, 2],
+            height / 2 + focal * local[:, 1] / local[:, 2],
+        ],
+        axis=1,
+    )
 
 
 def test_dragging_the_gizmo_with_the_mouse_moves_the_master(page, demo):
-    from teleop_core.euler_parameters import to_matrix
+    from teleop_core.math.euler_parameters import to_matrix
 
     tele, app, _ = demo
     app._home_target()
@@ -256,10 +267,25 @@ def test_the_start_view_frames_both_arms_clear_of_the_panel(page, demo, size, tm
     to_css = width / camera.image_width  # the canvas's drawing pixels to the page's
     _, poses = tele.latest()
     for site in ("operator", "remote"):
-        uv = project(camera, site_corners(tele.plant.model, poses, site), camera.image_width,
-                     camera.image_height) * to_css  # fmt: skip
-        assert uv[:, 0].min() >= 0 and uv[:, 0].max() <= panel, (site, uv[:, 0].min(), uv[:, 0].max())
-        assert uv[:, 1].min() >= 0 and uv[:, 1].max() <= height, (site, uv[:, 1].min(), uv[:, 1].max())
+        uv = (
+            project(
+                camera,
+                site_corners(tele.plant.model, poses, site),
+                camera.image_width,
+                camera.image_height,
+            )
+            * to_css
+        )
+        assert uv[:, 0].min() >= 0 and uv[:, 0].max() <= panel, (
+            site,
+            uv[:, 0].min(),
+            uv[:, 0].max(),
+        )
+        assert uv[:, 1].min() >= 0 and uv[:, 1].max() <= height, (
+            site,
+            uv[:, 1].min(),
+            uv[:, 1].max(),
+        )
     seen = image[int(0.2 * height) :, : int(panel)]
     assert len(master_pixels(seen)) > 150 and len(slave_pixels(seen)) > 400
 
@@ -285,8 +311,10 @@ def test_the_readme_pictures_are_made_by_a_script(page, demo, tmp_path):
     app._apply_preset("Free motion")
 
 
-ARROW_INPUT = ("xpath=//label[text()='Arrow length (mm per N)']"
-               "/ancestor::div[contains(@class, 'mantine-Flex-root')][1]//input")  # its number
+ARROW_INPUT = (
+    "xpath=//label[text()='Arrow length (mm per N)']"
+    "/ancestor::div[contains(@class, 'mantine-Flex-root')][1]//input"
+)  # its number
 
 
 def test_one_tabs_arrow_length_leaves_another_tabs_alone(page, demo):
@@ -315,7 +343,7 @@ def test_record_download_and_load_in_a_new_server_replays_it_exactly(page, demo,
     browser, Download recording, then Load recording in another server's page; played to
     its end, its joints are the recording's own, to the bit."""
     from app.cli import running_locally
-    from teleop_core.recording import Recording
+    from teleop_core.record.recording import Recording
 
     tele, app, _ = demo
     page.get_by_text("Control", exact=True).click()

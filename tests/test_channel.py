@@ -1,4 +1,4 @@
-"""The channel between the two sides (``teleop_core.channel``): delay, jitter, loss, seed.
+"""The channel between the two sides (``teleop_core.channel.link``): delay, jitter, loss, seed.
 
 First the channel alone, fed numbered messages (message k is the number k, sent at tick
 k), then in the loop: at delay 0 the loop is the direct link bit for bit, and with a
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from teleop_core import Teleoperator
-from teleop_core.channel import COMMAND_SIZE, WRENCH_SIZE, Channel, advance, transmit
+from teleop_core.channel.link import COMMAND_SIZE, WRENCH_SIZE, Channel, advance, transmit
 
 
 def received(channel: Channel, ticks: int) -> np.ndarray:
@@ -25,8 +25,10 @@ def received(channel: Channel, ticks: int) -> np.ndarray:
     return out
 
 
-@pytest.mark.parametrize(("delay", "T"), [(0.0, 1e-3), (0.05, 1e-3), (0.2, 1e-3), (0.0104, 2e-3),
-                                          (0.5, 0.5e-3), (2.0, 1e-3)])  # fmt: skip
+@pytest.mark.parametrize(
+    ("delay", "T"),
+    [(0.0, 1e-3), (0.05, 1e-3), (0.2, 1e-3), (0.0104, 2e-3), (0.5, 0.5e-3), (2.0, 1e-3)],
+)
 def test_a_message_arrives_exactly_round_delay_over_T_ticks_later(delay, T):
     D = round(delay / T)
     got = received(Channel(delay=delay, control_period=T), D + 300)
@@ -133,11 +135,28 @@ def test_the_slave_sees_the_master_move_exactly_the_delay_later():
 def test_set_channel_is_kept_and_refused_input_changes_nothing():
     tele = Teleoperator()
     settings = tele.set_channel(delay=0.1, jitter=0.002, loss=0.05, seed=4)
-    assert tele.channel == settings == {"delay": 0.1, "jitter": 0.002, "loss": 0.05,
-                                        "scheme": "none", "seed": 4, "impedance": None,
-                                        "drift_rate": 2.0}  # fmt: skip
-    for bad in ({"delay": 2.5}, {"loss": -0.1}, {"scheme": "tdpa2"}, {"jitter": float("inf")},
-                {"impedance": (0.0, 5.0)}, {"impedance": 80.0}, {"drift_rate": -1.0}):  # fmt: skip
+    assert (
+        tele.channel
+        == settings
+        == {
+            "delay": 0.1,
+            "jitter": 0.002,
+            "loss": 0.05,
+            "scheme": "none",
+            "seed": 4,
+            "impedance": None,
+            "drift_rate": 2.0,
+        }
+    )
+    for bad in (
+        {"delay": 2.5},
+        {"loss": -0.1},
+        {"scheme": "tdpa2"},
+        {"jitter": float("inf")},
+        {"impedance": (0.0, 5.0)},
+        {"impedance": 80.0},
+        {"drift_rate": -1.0},
+    ):
         with pytest.raises(ValueError, match=next(iter(bad))):
             tele.set_channel(**bad)
         assert tele.channel == settings
@@ -177,11 +196,18 @@ def test_the_papers_coupling_across_a_delay_is_stopped_by_the_watchdog():
 
 
 def test_a_scene_file_carries_the_channel():
-    from teleop_core.scene_file import apply_scene, parse_scene, scene_to_json
+    from teleop_core.record.scene_file import apply_scene, parse_scene, scene_to_json
 
     tele = Teleoperator()
-    settings = tele.set_channel(delay=0.2, jitter=0.01, loss=0.02, seed=8, scheme="wave",
-                                impedance=(120.0, 6.0), drift_rate=1.5)  # fmt: skip
+    settings = tele.set_channel(
+        delay=0.2,
+        jitter=0.01,
+        loss=0.02,
+        seed=8,
+        scheme="wave",
+        impedance=(120.0, 6.0),
+        drift_rate=1.5,
+    )
     text = scene_to_json(tele)
     other = Teleoperator()
     apply_scene(other, parse_scene(text))
@@ -191,18 +217,33 @@ def test_a_scene_file_carries_the_channel():
 
 
 def test_the_delay_study_tells_the_direct_link_from_a_delayed_one(tmp_path, capsys):
-    """``python -m teleop_core.delay_study``, short: at 0 ms the press settles with the
+    """``python -m teleop_core.studies.delay``, short: at 0 ms the press settles with the
     force reflected as force_ratio times the contact and no drift; at 50 ms the paper's
     coupling oscillates and the watchdog stops it within 0.5 s, where wave variables
     settle, never stopped, their observer never below zero and the force felt still
     force_ratio times the contact; the plot is written."""
     import json
 
-    from teleop_core import delay_study
+    from teleop_core.studies import delay as delay_study
 
     png = tmp_path / "study.png"
-    delay_study.main(["--delays", "0", "50", "--schemes", "none", "wave", "--press", "4",
-                      "--lift", "3", "--json", "--png", str(png)])  # fmt: skip
+    delay_study.main(
+        [
+            "--delays",
+            "0",
+            "50",
+            "--schemes",
+            "none",
+            "wave",
+            "--press",
+            "4",
+            "--lift",
+            "3",
+            "--json",
+            "--png",
+            str(png),
+        ]
+    )
     direct, _, delayed, wave = json.loads(capsys.readouterr().out)["rows"]
     assert (direct["scheme"], delayed["scheme"], wave["scheme"]) == ("none", "none", "wave")
     assert direct["settled"] and direct["watchdog_stop_s"] is None
@@ -233,14 +274,19 @@ def test_the_master_side_knows_the_slave_as_it_was_a_delay_ago():
     np.testing.assert_allclose(seen[D:], tool[:-D], atol=1e-12)
     assert np.abs(tool[-1] - tool[0]).max() > 1e-3  # and the tool moved meanwhile
     direct = Teleoperator().state
-    np.testing.assert_allclose(direct.slave_as_seen_position, direct.slave.tool_position, atol=1e-12)
+    np.testing.assert_allclose(
+        direct.slave_as_seen_position, direct.slave.tool_position, atol=1e-12
+    )
 
 
 def test_the_delay_study_refuses_a_gain_it_cannot_set(capsys):
-    from teleop_core import delay_study
+    from teleop_core.studies import delay as delay_study
 
-    for bad, says in ((["--gain", "K_vs_rot=fast"], "NAME=VALUE"), (["--gain", "K_vx=1"], "K_vx"),
-                      (["--gain", "K_ps=-5"], "K_ps")):  # fmt: skip
+    for bad, says in (
+        (["--gain", "K_vs_rot=fast"], "NAME=VALUE"),
+        (["--gain", "K_vx=1"], "K_vx"),
+        (["--gain", "K_ps=-5"], "K_ps"),
+    ):
         with pytest.raises(SystemExit):
             delay_study.main(["--delays", "0", *bad])
         assert says in capsys.readouterr().err

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from teleop_core import Gains, Teleoperator
-from teleop_core import euler_parameters as ep
+from teleop_core.math import euler_parameters as ep
 
 
 def turned(wxyz, axis, degrees):
@@ -27,8 +27,10 @@ def angle_deg(error):
 def offset_target(tele, metres=0.05, degrees=20.0):
     s = tele.state
     direction = np.array([1.0, 1.0, -1.0]) / np.sqrt(3)
-    tele.set_hand_target(s.hand_target_position + metres * direction,
-                         turned(s.hand_target_wxyz, [0.3, 1.0, 0.2], degrees))  # fmt: skip
+    tele.set_hand_target(
+        s.hand_target_position + metres * direction,
+        turned(s.hand_target_wxyz, [0.3, 1.0, 0.2], degrees),
+    )
 
 
 def test_case1_free_space_L_never_rises_and_the_slave_converges():
@@ -60,8 +62,10 @@ def test_passivity_with_the_hand_target_moving():
         if t < 3.0:
             phase = 2 * np.pi * t / 1.5
             ease = min(1.0, t / 0.3)
-            tele.set_hand_target(p0 + ease * 0.03 * np.array([np.sin(phase), 0, 1 - np.cos(phase)]),
-                                 turned(q0, [0, 0, 1], 10 * ease * np.sin(phase)))  # fmt: skip
+            tele.set_hand_target(
+                p0 + ease * 0.03 * np.array([np.sin(phase), 0, 1 - np.cos(phase)]),
+                turned(q0, [0, 0, 1], 10 * ease * np.sin(phase)),
+            )
         tele.step()
         s = tele.state
         margins.append(s.lyapunov - L0 - s.energy_in)

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from teleop_core import Gains, Teleoperator
-from teleop_core import euler_angles as ea
-from teleop_core import euler_parameters as ep
-from teleop_core.controller import coupling, coupling_euler_angles
+from teleop_core.law.composed import coupling, coupling_euler_angles
+from teleop_core.math import euler_angles as ea
+from teleop_core.math import euler_parameters as ep
 
 pytestmark = pytest.mark.slow  # long runs: CI runs them once, not against the wheel
 
@@ -90,8 +90,9 @@ def test_an_artificial_wall_covering_the_arm_keeps_the_forearm_out():
         tele = Teleoperator()
         s = tele.state
         forearm = (s.slave.elbow_position + s.slave.tool_position + [0, 0, 0.15]) / 2
-        wall = tele.add_wall(forearm + [0, 0, 0.125], [0.15, 0.15, 0.05], kind="artificial",
-                             covers=covers)  # fmt: skip
+        wall = tele.add_wall(
+            forearm + [0, 0, 0.125], [0.15, 0.15, 0.05], kind="artificial", covers=covers
+        )
         tele.set_hand_target(s.hand_target_position + [0, 0, 0.04], s.hand_target_wxyz)
         tele.step(3000)
         after = tele.state
@@ -173,8 +174,19 @@ def sweep_torques(coupler, to_input, plant_jacobians, degrees):
         q_s = ep.multiply(
             [np.cos((beta + 0.017) / 2), 0, np.sin((beta + 0.017) / 2), 0], [0, 0, 1, 0]
         )
-        c = coupler(np.zeros(3), to_input(q_m), J_m, np.zeros(6), np.zeros(3), to_input(q_s), J_s,
-                    np.zeros(7), np.repeat([0.0, 200.0], 3), np.zeros(6), 0.5)  # fmt: skip
+        c = coupler(
+            np.zeros(3),
+            to_input(q_m),
+            J_m,
+            np.zeros(6),
+            np.zeros(3),
+            to_input(q_s),
+            J_s,
+            np.zeros(7),
+            np.repeat([0.0, 200.0], 3),
+            np.zeros(6),
+            0.5,
+        )
         peaks.append(np.linalg.norm(c.tau_master))
     return np.array(peaks)
 
@@ -197,8 +209,11 @@ def test_closed_loop_pitch_through_90_degrees_both_measured():
     torques chatter against their rate limit) and let the Euler-parameter run through."""
     ratios = {}
     for mode in ("euler_parameters", "euler_angles"):
-        tele = Teleoperator(orientation=mode, actuate_wrist_roll=True,
-                            gains=Gains(K_phand_rot=400.0, K_vhand_rot=3.0))  # fmt: skip
+        tele = Teleoperator(
+            orientation=mode,
+            actuate_wrist_roll=True,
+            gains=Gains(K_phand_rot=400.0, K_vhand_rot=3.0),
+        )
         tele.set_limits(watchdog=False)
         s = tele.state
         p0, q0 = s.hand_target_position.copy(), s.hand_target_wxyz
@@ -217,8 +232,11 @@ def test_closed_loop_pitch_through_90_degrees_both_measured():
     assert ratios["euler_parameters"] < 15.0
     assert ratios["euler_angles"] > 10 * ratios["euler_parameters"], ratios
     for mode, stops in (("euler_parameters", False), ("euler_angles", True)):
-        tele = Teleoperator(orientation=mode, actuate_wrist_roll=True,
-                            gains=Gains(K_phand_rot=400.0, K_vhand_rot=3.0))  # fmt: skip
+        tele = Teleoperator(
+            orientation=mode,
+            actuate_wrist_roll=True,
+            gains=Gains(K_phand_rot=400.0, K_vhand_rot=3.0),
+        )
         p0, q0 = tele.state.hand_target_position.copy(), tele.state.hand_target_wxyz
         for k in range(5000):
             b = np.radians(130) * min(1.0, k / 4000)
@@ -234,9 +252,15 @@ def test_euler_angle_rates_are_exact():
         np.testing.assert_allclose(
             ea.rate_matrix_inverse(phi) @ ea.rate_matrix(phi), np.eye(3), atol=1e-9
         )
-        R = ep.to_matrix(ep.multiply(ep.multiply([np.cos(phi[0] / 2), 0, 0, np.sin(phi[0] / 2)],
-                                                 [np.cos(phi[1] / 2), 0, np.sin(phi[1] / 2), 0]),
-                                     [np.cos(phi[2] / 2), np.sin(phi[2] / 2), 0, 0]))  # fmt: skip
+        R = ep.to_matrix(
+            ep.multiply(
+                ep.multiply(
+                    [np.cos(phi[0] / 2), 0, 0, np.sin(phi[0] / 2)],
+                    [np.cos(phi[1] / 2), 0, np.sin(phi[1] / 2), 0],
+                ),
+                [np.cos(phi[2] / 2), np.sin(phi[2] / 2), 0, 0],
+            )
+        )
         np.testing.assert_allclose(ea.from_matrix(R), phi, atol=1e-9)
 
 

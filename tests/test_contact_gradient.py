@@ -10,9 +10,9 @@ shrink with the control period).
 
 import numpy as np
 
-from teleop_core import euler_parameters as ep
-from teleop_core.contact import environment
-from teleop_core.plant import Plant
+from teleop_core.arms.plant import Plant
+from teleop_core.law.contact import environment
+from teleop_core.math import euler_parameters as ep
 
 K_WALL = 1000.0
 
@@ -29,15 +29,34 @@ def _energy_and_torque(plant, shapes, center, R, half):
     slave, d = plant.slave, plant.data
     half_length, radius, moving = slave.collision_shapes()
     n = len(shapes)
-    buffers = (np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros((n, 3)), np.zeros((n, 3)),
-               np.zeros(n))  # fmt: skip
+    buffers = (
+        np.zeros(n, np.int64),
+        np.zeros(n, np.int64),
+        np.zeros((n, 3)),
+        np.zeros((n, 3)),
+        np.zeros(n),
+    )
     tau = np.zeros(7)
     count = environment(
-        d.geom_xpos, d.geom_xmat, slave.collision_geoms[shapes].astype(np.int64),
-        half_length[shapes], radius[shapes], moving[shapes], d.xaxis, d.xanchor,
-        slave.joint_ids.astype(np.int64), np.zeros(7), center[None], R[None], half[None],
-        np.array([K_WALL]), np.zeros((1, n)), np.ones((1, n), np.bool_), *buffers, tau,
-    )  # fmt: skip
+        d.geom_xpos,
+        d.geom_xmat,
+        slave.collision_geoms[shapes].astype(np.int64),
+        half_length[shapes],
+        radius[shapes],
+        moving[shapes],
+        d.xaxis,
+        d.xanchor,
+        slave.joint_ids.astype(np.int64),
+        np.zeros(7),
+        center[None],
+        R[None],
+        half[None],
+        np.array([K_WALL]),
+        np.zeros((1, n)),
+        np.ones((1, n), np.bool_),
+        *buffers,
+        tau,
+    )
     depths = buffers[4][:count]
     return 0.5 * K_WALL * float(depths @ depths), tau.copy(), count
 
@@ -105,8 +124,11 @@ def test_every_contact_force_is_the_gradient_of_its_energy(rng):
         k = int(rng.integers(n_shapes))
         g = slave.collision_geoms[k]
         R = ep.to_matrix(ep.canonical(rng.normal(size=4)))
-        box = (plant.data.geom_xpos[g] + rng.normal(scale=0.1, size=3), R,
-               rng.uniform(0.05, 0.3, 3))  # fmt: skip
+        box = (
+            plant.data.geom_xpos[g] + rng.normal(scale=0.1, size=3),
+            R,
+            rng.uniform(0.05, 0.3, 3),
+        )
         V, tau, count = _energy_and_torque(plant, list(range(n_shapes)), *box)
         if V < 1e-3:
             continue

@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 
 from conftest import random_q
-from teleop_core import euler_parameters as ep
-from teleop_core.controller import coupling, hand_energy, hand_wrench, redundancy_torque
-from teleop_core.gains import Gains
-from teleop_core.mapping import WorkspaceMapping
-from teleop_core.plant import Plant
+from teleop_core.arms.plant import Plant
+from teleop_core.law.composed import coupling, hand_wrench
+from teleop_core.law.controller import hand_energy, redundancy_torque
+from teleop_core.law.gains import Gains
+from teleop_core.math import euler_parameters as ep
+from teleop_core.math.mapping import WorkspaceMapping
 
 K_P = np.array([2500.0] * 3 + [200.0] * 3)
 ALPHA = 0.7
@@ -59,20 +60,35 @@ def test_controller_torques_are_the_gradient_of_the_coupling_potential(plant, ma
         (x_m, r_m), (x_s, r_s) = pose_at(plant, q_m, q_s)
         J_m, J_s = plant.master.tool_jacobian(), plant.slave.tool_jacobian()
         xm, rm = mapped(mapping, x_m, r_m)
-        c = coupling(xm, rm, mapping.jacobian(J_m), np.zeros(6), x_s, r_s, J_s, np.zeros(7),
-                     K_P, np.zeros(6), ALPHA)  # fmt: skip
+        c = coupling(
+            xm,
+            rm,
+            mapping.jacobian(J_m),
+            np.zeros(6),
+            x_s,
+            r_s,
+            J_s,
+            np.zeros(7),
+            K_P,
+            np.zeros(6),
+            ALPHA,
+        )
         grad_m = np.zeros(6)
         for i in range(6):
             dq = np.zeros(6)
             dq[i] = H
-            grad_m[i] = (coupling_potential(plant, mapping, q_m + dq, q_s)
-                         - coupling_potential(plant, mapping, q_m - dq, q_s)) / (2 * H)  # fmt: skip
+            grad_m[i] = (
+                coupling_potential(plant, mapping, q_m + dq, q_s)
+                - coupling_potential(plant, mapping, q_m - dq, q_s)
+            ) / (2 * H)
         grad_s = np.zeros(7)
         for i in range(7):
             dq = np.zeros(7)
             dq[i] = H
-            grad_s[i] = (coupling_potential(plant, mapping, q_m, q_s + dq)
-                         - coupling_potential(plant, mapping, q_m, q_s - dq)) / (2 * H)  # fmt: skip
+            grad_s[i] = (
+                coupling_potential(plant, mapping, q_m, q_s + dq)
+                - coupling_potential(plant, mapping, q_m, q_s - dq)
+            ) / (2 * H)
         scale = 1.0 + np.abs(grad_m).max()
         np.testing.assert_allclose(c.tau_master, -grad_m, atol=1e-5 * scale)
         np.testing.assert_allclose(ALPHA * c.tau_slave, -grad_s, atol=1e-5 * scale)
@@ -96,8 +112,9 @@ def test_error_rate_is_exact_through_the_mapping(plant, mapping, rng):
         (x_m, r_m), (x_s, r_s) = pose_at(plant, q_m, q_s)
         J_m, J_s = plant.master.tool_jacobian(), plant.slave.tool_jacobian()
         xm, rm = mapped(mapping, x_m, r_m)
-        c = coupling(xm, rm, mapping.jacobian(J_m), qd_m, x_s, r_s, J_s, qd_s,
-                     K_P, np.zeros(6), ALPHA)  # fmt: skip
+        c = coupling(
+            xm, rm, mapping.jacobian(J_m), qd_m, x_s, r_s, J_s, qd_s, K_P, np.zeros(6), ALPHA
+        )
         fd = (error(q_m + h * qd_m, q_s + h * qd_s) - error(q_m - h * qd_m, q_s - h * qd_s)) / (
             2 * h
         )
@@ -155,8 +172,16 @@ def test_the_held_hand_is_the_gradient_of_its_potential_and_never_exceeds_its_pe
         def V(dx, axis, angle):
             """The springs' potential, the one whose gradient is checked, after a move."""
             turn = np.concatenate(([np.cos(angle / 2)], np.sin(angle / 2) * axis))
-            _, e = hand_wrench(np.zeros(3), q_des, x + dx, ep.multiply(turn, q_m), np.zeros(6),
-                               K, np.zeros(6), PEAK)  # fmt: skip
+            _, e = hand_wrench(
+                np.zeros(3),
+                q_des,
+                x + dx,
+                ep.multiply(turn, q_m),
+                np.zeros(6),
+                K,
+                np.zeros(6),
+                PEAK,
+            )
             if angle:  # keep only the spring that the move stretches (the other is far
                 e[:3] = 0.0  # larger, and would drown the difference in rounding)
             else:

@@ -13,8 +13,16 @@ from viser._gui_handles import UploadedFile
 from app.controls import flag, number, numbers, show, unit_wxyz, writing
 
 
-@pytest.mark.parametrize("q", [[1e200, 0, 0, 0], [1e-300, 0, 0, 0], [1e200, 1e200, 0, 0],
-                               [-3.0, 0, 4.0, 0], [0.5, -0.5, 0.5, -0.5]])  # fmt: skip
+@pytest.mark.parametrize(
+    "q",
+    [
+        [1e200, 0, 0, 0],
+        [1e-300, 0, 0, 0],
+        [1e200, 1e200, 0, 0],
+        [-3.0, 0, 4.0, 0],
+        [0.5, -0.5, 0.5, -0.5],
+    ],
+)
 def test_unit_wxyz_neither_overflows_nor_vanishes(q):
     u = unit_wxyz(q)
     assert np.all(np.isfinite(u)) and abs(np.linalg.norm(u) - 1.0) < 1e-12
@@ -23,8 +31,10 @@ def test_unit_wxyz_neither_overflows_nor_vanishes(q):
     assert u[0] >= 0.0 and min(np.abs(u - r).max(), np.abs(u + r).max()) < 1e-15  # q ~ -q
 
 
-@pytest.mark.parametrize("q", [[0, 0, 0, 0], [math.nan, 0, 0, 0], [math.inf, 0, 0, 0],
-                               [1.0, 0, 0], "abcd", [True, 0, 0, 0]])  # fmt: skip
+@pytest.mark.parametrize(
+    "q",
+    [[0, 0, 0, 0], [math.nan, 0, 0, 0], [math.inf, 0, 0, 0], [1.0, 0, 0], "abcd", [True, 0, 0, 0]],
+)
 def test_unit_wxyz_refuses_what_is_not_a_rotation(q):
     with pytest.raises(ValueError, match="wxyz"):
         unit_wxyz(q)

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from teleop_core import euler_parameters as ep
+from teleop_core.math import euler_parameters as ep
 
 TOL = 1e-12
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from teleop_core import Teleoperator
-from teleop_core.gains import _RANGES, Gains
-from teleop_core.scene_file import apply_scene, parse_scene, scene_to_json
+from teleop_core.law.gains import _RANGES, Gains
+from teleop_core.record.scene_file import apply_scene, parse_scene, scene_to_json
 
 
 @pytest.fixture(scope="module")
@@ -100,8 +100,9 @@ def every_gain_at_its_maximum(tele):
 def the_stiffest_wall_at_20_ms(tele):
     tele.set_control_period(0.02)
     s = tele.state
-    tele.add_wall(s.slave.tool_position - [0, 0, 0.07], size=[0.4, 0.4, 0.1], stiffness=1e6,
-                  damping=0.0)  # fmt: skip
+    tele.add_wall(
+        s.slave.tool_position - [0, 0, 0.07], size=[0.4, 0.4, 0.1], stiffness=1e6, damping=0.0
+    )
     tele.set_hand_target(s.hand_target_position - [0, 0, 0.06], s.hand_target_wxyz)
 
 
@@ -182,8 +183,10 @@ def test_a_scene_is_applied_all_or_nothing(fresh, monkeypatch):
     before = scene_to_json(tele)
     scene = json.loads(before)
     scene["gains"]["K_ps"] = 3000.0
-    scene["walls"] += [dict(scene["walls"][0], center=[0.5, 1.5, 0.2]),
-                       dict(scene["walls"][0], wxyz=[1e200, 0, 0, 0])]  # fmt: skip
+    scene["walls"] += [
+        dict(scene["walls"][0], center=[0.5, 1.5, 0.2]),
+        dict(scene["walls"][0], wxyz=[1e200, 0, 0, 0]),
+    ]
 
     # A wall the loop refuses: caught before anything changes.
     far = dict(scene, walls=scene["walls"] + [dict(scene["walls"][0], center=[99.0, 0, 0])])

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from teleop_core.fixtures import Fixture, project
+from teleop_core.law.fixtures import Fixture, project
 
 
 def test_a_command_held_behind_a_face_does_not_jump_when_it_passes_the_box_edge():

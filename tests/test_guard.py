@@ -34,15 +34,40 @@ def update(handle, **updates):
     return _messages.GuiUpdateMessage(handle._impl.uuid, updates)
 
 
-ACCEPTED = [("slider", 25.0), ("slider", 50), ("number", -1e6), ("checkbox", True),
-            ("dropdown", "b"), ("text", "x" * 100), ("vector", [0.5, 2.0, 0.0]),
-            ("button", True)]  # fmt: skip
-REFUSED = [("slider", math.nan), ("slider", math.inf), ("slider", -math.inf), ("slider", 1e308),
-           ("slider", 0.5), ("slider", "5"), ("slider", True), ("slider", None),
-           ("number", math.nan), ("number", [1.0]), ("checkbox", 1), ("checkbox", "yes"),
-           ("dropdown", "c"), ("dropdown", 0), ("text", 5), ("text", "x" * 20_000),
-           ("vector", [1.0, 1.0]), ("vector", [1.0, 1.0, 3.0]), ("vector", [1.0, math.nan, 1.0]),
-           ("vector", "abc"), ("button", False), ("upload", {"name": "f", "content": b""})]  # fmt: skip
+ACCEPTED = [
+    ("slider", 25.0),
+    ("slider", 50),
+    ("number", -1e6),
+    ("checkbox", True),
+    ("dropdown", "b"),
+    ("text", "x" * 100),
+    ("vector", [0.5, 2.0, 0.0]),
+    ("button", True),
+]
+REFUSED = [
+    ("slider", math.nan),
+    ("slider", math.inf),
+    ("slider", -math.inf),
+    ("slider", 1e308),
+    ("slider", 0.5),
+    ("slider", "5"),
+    ("slider", True),
+    ("slider", None),
+    ("number", math.nan),
+    ("number", [1.0]),
+    ("checkbox", 1),
+    ("checkbox", "yes"),
+    ("dropdown", "c"),
+    ("dropdown", 0),
+    ("text", 5),
+    ("text", "x" * 20_000),
+    ("vector", [1.0, 1.0]),
+    ("vector", [1.0, 1.0, 3.0]),
+    ("vector", [1.0, math.nan, 1.0]),
+    ("vector", "abc"),
+    ("button", False),
+    ("upload", {"name": "f", "content": b""}),
+]
 
 
 @pytest.mark.parametrize(("kind", "value"), ACCEPTED)
@@ -58,8 +83,10 @@ def test_a_value_of_the_wrong_type_or_out_of_range_is_refused(controls, kind, va
     assert why is not None and handle is made[kind]
 
 
-@pytest.mark.parametrize("updates", [{"update_cb": []}, {"value": 5.0, "update_cb": []},
-                                     {"props": None}, {"is_button": True}, {}])  # fmt: skip
+@pytest.mark.parametrize(
+    "updates",
+    [{"update_cb": []}, {"value": 5.0, "update_cb": []}, {"props": None}, {"is_button": True}, {}],
+)
 def test_only_value_updates_pass(controls, updates):
     guard, made = controls
     why, _ = guard.check(update(made["slider"], **updates))
@@ -67,8 +94,9 @@ def test_only_value_updates_pass(controls, updates):
 
 
 def start_upload(target, size: int = 10, parts: int = 1):
-    return _messages.FileTransferStartUpload(target._impl.uuid, "t1", "f.json",
-                                             "application/json", parts, size)  # fmt: skip
+    return _messages.FileTransferStartUpload(
+        target._impl.uuid, "t1", "f.json", "application/json", parts, size
+    )
 
 
 def test_uploads_go_only_to_upload_buttons(controls):
@@ -80,13 +108,16 @@ def test_uploads_go_only_to_upload_buttons(controls):
     assert "too large" in guard.check(start_upload(made["upload"], size=-1))[0]
 
 
-@pytest.mark.parametrize(("position", "wxyz", "passes"), [
-    ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), True),
-    ((0.0, 0.0, 0.0), (1e200, 0.0, 0.0, 0.0), True),  # finite: the app normalises it
-    ((math.nan, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), False),
-    ((0.0, 0.0, 0.0), (math.inf, 0.0, 0.0, 0.0), False),
-    ((0.0, 0.0), (1.0, 0.0, 0.0, 0.0), False),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("position", "wxyz", "passes"),
+    [
+        ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), True),
+        ((0.0, 0.0, 0.0), (1e200, 0.0, 0.0, 0.0), True),  # finite: the app normalises it
+        ((math.nan, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), False),
+        ((0.0, 0.0, 0.0), (math.inf, 0.0, 0.0, 0.0), False),
+        ((0.0, 0.0), (1.0, 0.0, 0.0, 0.0), False),
+    ],
+)
 def test_gizmo_poses_must_be_finite(controls, position, wxyz, passes):
     guard, _ = controls
     message = _messages.TransformControlsUpdateMessage("/g", wxyz, position)

@@ -21,7 +21,7 @@ import pytest
 import app.studies as studies
 from app.cli import build
 from conftest import Client, free_port, wait_for
-from teleop_core.scene_file import scene_to_json
+from teleop_core.record.scene_file import scene_to_json
 
 
 def study_stub(tele, **_options):
@@ -53,18 +53,31 @@ def uid(handle) -> str:
 
 
 def button(server, label: str):
-    return next(h for h in server.gui._gui_input_handle_from_uuid.values()
-                if getattr(h, "label", None) == label)  # fmt: skip
+    return next(
+        h
+        for h in server.gui._gui_input_handle_from_uuid.values()
+        if getattr(h, "label", None) == label
+    )
 
 
 def snapshot(tele) -> tuple:
     s = tele.state
-    walls = sorted((w.kind, tuple(np.round(w.center, 9)), tuple(np.round(w.size, 9)),
-                    w.stiffness, w.damping) for w in tele.walls.values())  # fmt: skip
-    return (tele.gains, walls, tuple(np.round(s.hand_target_position, 9)),
-            tuple(np.round(s.hand_target_wxyz, 9)),
-            tele.control_period, tele.mapping.scale, tele.orientation, tele.redundancy,
-            tele.clutched, tele.limits)  # fmt: skip
+    walls = sorted(
+        (w.kind, tuple(np.round(w.center, 9)), tuple(np.round(w.size, 9)), w.stiffness, w.damping)
+        for w in tele.walls.values()
+    )
+    return (
+        tele.gains,
+        walls,
+        tuple(np.round(s.hand_target_position, 9)),
+        tuple(np.round(s.hand_target_wxyz, 9)),
+        tele.control_period,
+        tele.mapping.scale,
+        tele.orientation,
+        tele.redundancy,
+        tele.clutched,
+        tele.limits,
+    )
 
 
 def assert_still_running(tele, loop, app) -> None:
@@ -89,8 +102,13 @@ def test_a_quaternion_that_overflows(running, wxyz):
     before = snapshot(tele)
     s = tele.state
     sent = np.asarray(s.hand_target_wxyz) * 1e200 if wxyz == "scaled" else np.asarray(wxyz)
-    hostile.send("TransformControlsUpdateMessage", name="/hand_target", owner="",
-                 position=s.hand_target_position.tolist(), wxyz=sent.tolist())  # fmt: skip
+    hostile.send(
+        "TransformControlsUpdateMessage",
+        name="/hand_target",
+        owner="",
+        position=s.hand_target_position.tolist(),
+        wxyz=sent.tolist(),
+    )
     time.sleep(0.5)
     target = tele.state.hand_target_wxyz
     asked = sent / np.max(np.abs(sent))
@@ -108,11 +126,22 @@ def test_a_quaternion_that_overflows(running, wxyz):
 
 def upload(client: Client, target_uid: str, content: bytes, name: str = "scene.json") -> None:
     transfer = str(uuid.uuid4())
-    client.send("FileTransferStartUpload", source_component_uuid=target_uid,
-                transfer_uuid=transfer, filename=name, mime_type="application/json",
-                part_count=1, size_bytes=len(content))  # fmt: skip
-    client.send("FileTransferPart", source_component_uuid=target_uid, transfer_uuid=transfer,
-                part_index=0, content=content)  # fmt: skip
+    client.send(
+        "FileTransferStartUpload",
+        source_component_uuid=target_uid,
+        transfer_uuid=transfer,
+        filename=name,
+        mime_type="application/json",
+        part_count=1,
+        size_bytes=len(content),
+    )
+    client.send(
+        "FileTransferPart",
+        source_component_uuid=target_uid,
+        transfer_uuid=transfer,
+        part_index=0,
+        content=content,
+    )
 
 
 def test_a_scene_file_that_half_applies_is_all_or_nothing(running):
@@ -182,8 +211,9 @@ def test_each_tab_has_its_own_view_settings(running):
     assert_sees(observer, theirs.arrow_scale, 10.0)
     assert observer.value(uid(mine.arrow_scale)) is None  # never even told of it
     # the same hand force, drawn 4 times as long in the tab that asked for it
-    tele.set_hand_target(tele.state.hand_target_position + [0.0, 0.0, 0.1],
-                         tele.state.hand_target_wxyz)  # fmt: skip
+    tele.set_hand_target(
+        tele.state.hand_target_position + [0.0, 0.0, 0.1], tele.state.hand_target_wxyz
+    )
     time.sleep(0.5)
     app.render()
     length = {}
@@ -196,7 +226,9 @@ def test_each_tab_has_its_own_view_settings(running):
     hostile.send("GuiUpdateMessage", uuid=uid(mine.arrow_scale), updates={"value": 10.0})
     hostile.send("GuiUpdateMessage", uuid=uid(mine.show_outline), updates={"value": False})
     assert wait_for(lambda: mine.state.arrow_mm_per_N == 10.0 and not mine.state.show_outline), (
-        mine.state, mine.show_outline._impl.value)
+        mine.state,
+        mine.show_outline._impl.value,
+    )
 
 
 def test_attribute_injection_does_not_detach_a_control(running):

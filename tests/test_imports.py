@@ -7,15 +7,15 @@ import sys
 
 MATH_MODULES = [
     "teleop_core",
-    "teleop_core.euler_parameters",
-    "teleop_core.jacobians",
-    "teleop_core.dh",
-    "teleop_core.controller",
-    "teleop_core.gains",
-    "teleop_core.mapping",
-    "teleop_core.walls",
-    "teleop_core.lyapunov",
-    "teleop_core.state",
+    "teleop_core.math.euler_parameters",
+    "teleop_core.math.jacobians",
+    "teleop_core.math.dh",
+    "teleop_core.law.controller",
+    "teleop_core.law.gains",
+    "teleop_core.math.mapping",
+    "teleop_core.law.walls",
+    "teleop_core.law.lyapunov",
+    "teleop_core.loop.state",
 ]
 
 

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from conftest import random_q
-from teleop_core import euler_parameters as ep
-from teleop_core.jacobians import force_reflecting_jacobian, point_jacobian, task_jacobian
-from teleop_core.plant import Plant
+from teleop_core.arms.plant import Plant
+from teleop_core.math import euler_parameters as ep
+from teleop_core.math.jacobians import force_reflecting_jacobian, point_jacobian, task_jacobian
 
 
 def dh_jacobian(dh, q):

@@ -12,7 +12,7 @@ import trimesh
 from conftest import load_spec, random_q
 from teleop_core import assets
 from teleop_core.assets import build, visuals
-from teleop_core.euler_parameters import to_matrix
+from teleop_core.math.euler_parameters import to_matrix
 
 ARMS = {"kraft": "master_", "cesarm": "slave_"}
 

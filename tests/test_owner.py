@@ -1,5 +1,5 @@
 """One owner of the loop: commands from other threads run on it at a tick boundary, the law
-runs only there, and the others read the snapshot it published (``teleop_core.owner``)."""
+runs only there, and the others read the snapshot it published (``teleop_core.loop.owner``)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ import time
 import numpy as np
 import pytest
 
-from teleop_core import Teleoperator, tick
-from teleop_core import run as loop
+from teleop_core import Teleoperator
+from teleop_core.kernel import run as loop
+from teleop_core.kernel import tick
 
 
 class Owner:
@@ -114,8 +115,9 @@ def test_latest_gives_state_and_body_poses_of_one_instant(tele, monkeypatch):
         for _ in range(20):
             time.sleep(0.02)
             state, (xpos, xmat, _, _) = tele.latest()
-            np.testing.assert_allclose(state.slave.elbow_position,
-                                       xpos[body] + xmat[body] @ offset, atol=1e-9)  # fmt: skip
+            np.testing.assert_allclose(
+                state.slave.elbow_position, xpos[body] + xmat[body] @ offset, atol=1e-9
+            )
             moved.append(state.slave.elbow_position)
     assert np.ptp(np.array(moved), axis=0).max() > 1e-4  # the arm did move meanwhile
 

@@ -21,9 +21,14 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-MODELS = sorted([p.name for p in (ROOT / "assets").iterdir()
-                 if p.suffix in (".py", ".xml", ".json") or p.name == "README.md"]
-                + [f"meshes/{p.name}" for p in (ROOT / "assets" / "meshes").glob("*.stl")])  # fmt: skip
+MODELS = sorted(
+    [
+        p.name
+        for p in (ROOT / "assets").iterdir()
+        if p.suffix in (".py", ".xml", ".json") or p.name == "README.md"
+    ]
+    + [f"meshes/{p.name}" for p in (ROOT / "assets" / "meshes").glob("*.stl")]
+)
 
 
 @pytest.fixture(scope="module")
@@ -31,8 +36,10 @@ def wheel(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("dist")
     subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", str(out), str(ROOT)],
-        check=True, capture_output=True, cwd=out,
-    )  # fmt: skip
+        check=True,
+        capture_output=True,
+        cwd=out,
+    )
     (built,) = out.glob("*.whl")
     return built
 
@@ -42,10 +49,21 @@ def site(wheel, tmp_path_factory) -> Path:
     """The wheel installed (no dependencies) into a directory of its own."""
     target = tmp_path_factory.mktemp("site")
     subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target", str(target),
-         str(wheel)],
-        check=True, capture_output=True, cwd=target,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--target",
+            str(target),
+            str(wheel),
+        ],
+        check=True,
+        capture_output=True,
+        cwd=target,
+    )
     return target
 
 
@@ -69,15 +87,19 @@ def test_the_wheel_holds_each_model_once_inside_the_package(wheel):
 def test_non_editable_install_finds_its_assets_from_another_directory(site, tmp_path):
     code = (
         "import teleop_core, teleop_core.assets as a\n"
-        "from teleop_core.plant import Plant\n"
+        "from teleop_core.arms.plant import Plant\n"
         "p = Plant()\n"
         "print(teleop_core.__file__)\n"
         "print(a.SCENE)\n"
     )
     out = subprocess.run(
-        [sys.executable, "-c", code], check=True, capture_output=True, text=True, cwd=tmp_path,
+        [sys.executable, "-c", code],
+        check=True,
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
         env={"PYTHONPATH": str(site), "PATH": "/usr/bin:/bin"},
-    )  # fmt: skip
+    )
     module_file, scene = out.stdout.split()
     assert module_file.startswith(str(site))
     assert scene.startswith(str(site)) and Path(scene).is_file()
@@ -95,9 +117,12 @@ def test_the_checkout_shadows_an_install_and_still_has_its_models(site):
         "print(assets.path('kraft.json').resolve())\n"
     )
     out = subprocess.run(
-        [sys.executable, "-S", "-c", code], capture_output=True, text=True, cwd=ROOT,
+        [sys.executable, "-S", "-c", code],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
         env=checkout_env(site),
-    )  # fmt: skip
+    )
     assert out.returncode == 0, out.stderr
     module_file, spec = out.stdout.split()
     assert Path(module_file) == ROOT / "teleop_core" / "__init__.py"
@@ -109,9 +134,13 @@ def test_python_m_app_serves_from_a_plain_checkout():
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     proc = subprocess.Popen(
-        [sys.executable, "-S", "-m", "app", "--port", str(port)], cwd=ROOT, env=checkout_env(),
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+        [sys.executable, "-S", "-m", "app", "--port", str(port)],
+        cwd=ROOT,
+        env=checkout_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         for _ in range(50):  # viser prints a banner before the demo's URL
             line = proc.stdout.readline()

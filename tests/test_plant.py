@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from conftest import random_q
-from teleop_core.plant import Plant
+from teleop_core.arms.plant import Plant
 
 
 @pytest.fixture
@@ -108,7 +108,10 @@ def test_the_speed_limits_come_from_the_scene_and_a_scene_without_them_is_refuse
     (tmp_path / "missing.xml").write_text(text[:start] + text[end:])
     with pytest.raises(ValueError, match="no <numeric name='master_qd_max'>"):
         Plant(tmp_path / "missing.xml")
-    (tmp_path / "short.xml").write_text(text.replace('name="slave_qd_max" data="1 1 1 1 1.5 1.5 2"',
-                                                     'name="slave_qd_max" data="1 1 -1"'))  # fmt: skip
+    (tmp_path / "short.xml").write_text(
+        text.replace(
+            'name="slave_qd_max" data="1 1 1 1 1.5 1.5 2"', 'name="slave_qd_max" data="1 1 -1"'
+        )
+    )
     with pytest.raises(ValueError, match="'slave_qd_max'> must be 7 positive numbers"):
         Plant(tmp_path / "short.xml")

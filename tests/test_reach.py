@@ -1,4 +1,4 @@
-"""Eq 15 with the elbow's height held within reach (``teleop_core.reach``, the
+"""Eq 15 with the elbow's height held within reach (``teleop_core.law.reach``, the
 ``"elbow_in_reach"`` redundancy): the swivel circle's top against the circle itself, its
 gradient and the blend's slope against finite differences, and the compiled torque
 against the finite-difference gradient of its potential on the CESARm-style slave."""
@@ -9,10 +9,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from teleop_core import Teleoperator, parameters, tick
-from teleop_core import layout as lo
-from teleop_core.controller import redundancy_torque
-from teleop_core.reach import BAND, swivel_top, within_reach
+from teleop_core import Teleoperator
+from teleop_core.kernel import layout as lo
+from teleop_core.kernel import parameters, tick
+from teleop_core.law.controller import redundancy_torque
+from teleop_core.law.reach import BAND, swivel_top, within_reach
 
 
 def circle_top(S, E, W, up, samples=200_001):
@@ -39,8 +40,10 @@ def test_the_top_is_the_swivel_circles_highest_point_and_its_gradient_exact(rng)
                 plus, minus = [S.copy(), E.copy(), W.copy()], [S.copy(), E.copy(), W.copy()]
                 plus[i][j] += h
                 minus[i][j] -= h
-                fd = (swivel_top(*plus, up, np.empty((3, 3)))
-                      - swivel_top(*minus, up, np.empty((3, 3)))) / (2 * h)  # fmt: skip
+                fd = (
+                    swivel_top(*plus, up, np.empty((3, 3)))
+                    - swivel_top(*minus, up, np.empty((3, 3)))
+                ) / (2 * h)
                 assert grads[i, j] == pytest.approx(fd, abs=1e-8)
 
 
@@ -56,13 +59,15 @@ def test_the_target_is_eq15s_in_reach_the_top_out_of_it_and_smooth_between():
     for d in np.linspace(-0.9, 0.9, 7) * BAND:  # the slope with respect to the top
         h_star, slope = within_reach(top + d, top, BAND)
         assert h_star <= min(top, top + d) + 1e-15  # never above the top or the target
-        fd = (within_reach(top + d, top + h, BAND)[0]
-              - within_reach(top + d, top - h, BAND)[0]) / (2 * h)  # fmt: skip
+        fd = (within_reach(top + d, top + h, BAND)[0] - within_reach(top + d, top - h, BAND)[0]) / (
+            2 * h
+        )
         assert slope == pytest.approx(fd, abs=1e-7)
 
 
-@pytest.mark.parametrize(("above", "regime"), [(-0.05, "eq 15"), (0.004, "blend"),
-                                                (0.05, "the top")])  # fmt: skip
+@pytest.mark.parametrize(
+    ("above", "regime"), [(-0.05, "eq 15"), (0.004, "blend"), (0.05, "the top")]
+)
 def test_the_compiled_torque_is_the_gradient_of_its_potential(rng, above, regime):
     """At random poses of the slave, with the target ``above`` the top (m): the torque of
     ``tick.eq15_in_reach`` (no joint speed, so no damping) is minus the finite-difference
@@ -86,8 +91,10 @@ def test_the_compiled_torque_is_the_gradient_of_its_potential(rng, above, regime
         mujoco.mj_comPos(model, data)
 
     def top():
-        return (swivel_top(*(data.site_xpos[i] for i in sites), up, np.empty((3, 3)))
-                - up @ slave.base_position)  # fmt: skip
+        return (
+            swivel_top(*(data.site_xpos[i] for i in sites), up, np.empty((3, 3)))
+            - up @ slave.base_position
+        )
 
     def potential(q, target):
         at(q)
@@ -105,9 +112,20 @@ def test_the_compiled_torque_is_the_gradient_of_its_potential(rng, above, regime
         target[2] = top() + above
         P[lo.P_ELB_DES : lo.P_ELB_DES + 3] = target
         goal, tau = target.copy(), np.zeros(slave.n)
-        tick.eq15_in_reach(data.site_xpos, data.xaxis, data.xanchor, ints, P,
-                           slave.elbow_jacobian(), goal, slave.elbow_position(), K,
-                           np.zeros(slave.n), tau, np.empty((3, 3)))  # fmt: skip
+        tick.eq15_in_reach(
+            data.site_xpos,
+            data.xaxis,
+            data.xanchor,
+            ints,
+            P,
+            slave.elbow_jacobian(),
+            goal,
+            slave.elbow_position(),
+            K,
+            np.zeros(slave.n),
+            tau,
+            np.empty((3, 3)),
+        )
         expected = {"eq 15": target[2], "the top": top()}.get(regime)
         if expected is None:
             assert top() - BAND < goal[2] < top()
@@ -118,8 +136,9 @@ def test_the_compiled_torque_is_the_gradient_of_its_potential(rng, above, regime
             step = np.eye(slave.n)[j] * h
             gradient[j] = (potential(q + step, target) - potential(q - step, target)) / (2 * h)
         np.testing.assert_allclose(tau, -gradient, rtol=1e-6, atol=1e-6)
-        alone = redundancy_torque(slave.elbow_jacobian(), goal, slave.elbow_position(), K, 0.0,
-                                  np.zeros(slave.n))  # eq 15's part: without the top's,
+        alone = redundancy_torque(
+            slave.elbow_jacobian(), goal, slave.elbow_position(), K, 0.0, np.zeros(slave.n)
+        )  # eq 15's part: without the top's,
         moving = np.linalg.norm(tau - alone)  # the torque would not be the gradient
         assert moving < 1e-12 if regime == "eq 15" else moving > 1e-2, moving
     at(home)

@@ -1,4 +1,4 @@
-"""Record, replay and export (``teleop_core.recording``, ``replay``, ``export``,
+"""Record, replay and export (``teleop_core.record.recording``, ``replay``, ``export``,
 ``compare``): the journal made again exactly, counterfactual replays, the export read back
 by its own readers, and the bad recordings refused."""
 
@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from teleop_core import Teleoperator
-from teleop_core.recording import MAX_BYTES, Recording
-from teleop_core.replay import Replayer
+from teleop_core.record.recording import MAX_BYTES, Recording
+from teleop_core.record.replay import Replayer
 
 
 def drive(tele, seconds, press=0.03, every=10):
@@ -75,8 +75,10 @@ def test_save_load_replay_is_exact_after_60s(session, tmp_path):
 def test_a_replay_can_itself_be_recorded_and_replayed(session):
     """The replayed loop journals what it ran: recorded in its turn, it replays the same."""
     _, recording = session
-    shorter = Recording(dict(recording.header, end_tick=recording.header["start_tick"] + 3000),
-                        tuple(c for c in recording.commands if c[0] <= recording.header["start_tick"] + 3000))
+    shorter = Recording(
+        dict(recording.header, end_tick=recording.header["start_tick"] + 3000),
+        tuple(c for c in recording.commands if c[0] <= recording.header["start_tick"] + 3000),
+    )
     r = Replayer(shorter)
     r.run_to(r.start)
     r.tele.start_recording()
@@ -140,9 +142,23 @@ def test_export_csv_and_parquet_read_back(tmp_path):
 def test_compare_prints_the_variants_and_plots(tmp_path):
     path = tmp_path / "r.json"
     press_and_hold().save(path)
-    out = subprocess.run([sys.executable, "-m", "teleop_core.compare", str(path), "--vary",
-                          "alpha=0.5,1", "--every", "20", "--png", str(tmp_path / "c.png")],
-                         capture_output=True, text=True, check=True).stdout  # fmt: skip
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "teleop_core.studies.compare",
+            str(path),
+            "--vary",
+            "alpha=0.5,1",
+            "--every",
+            "20",
+            "--png",
+            str(tmp_path / "c.png"),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     rows = [r for r in out.splitlines() if r.startswith("| ") and "variant" not in r]
     assert [r.split("|")[1].strip() for r in rows] == ["as recorded", "alpha=0.5", "alpha=1"]
     assert rows[0].split("|")[2:] == rows[1].split("|")[2:]  # alpha 0.5 is the default
@@ -158,17 +174,29 @@ BAD = {
     "wrong version": lambda d, text: json.dumps({**d, "version": 99}),
     "wrong format": lambda d, text: json.dumps({**d, "format": "scene"}),
     "wrong model hash": lambda d, text: json.dumps(
-        {**d, "arms": {**d["arms"], "slave": {**d["arms"]["slave"], "sha256": "0" * 64}}}),
+        {**d, "arms": {**d["arms"], "slave": {**d["arms"]["slave"], "sha256": "0" * 64}}}
+    ),
     "not UTF-8": lambda d, text: text.encode("utf-16"),
-    "a command with NaN": lambda d, text: text.replace('"_put_hand_target",[{"a":[', '"_put_hand_target",[{"a":[NaN,', 1),
+    "a command with NaN": lambda d, text: text.replace(
+        '"_put_hand_target",[{"a":[', '"_put_hand_target",[{"a":[NaN,', 1
+    ),
     "an unknown command": lambda d, text: json.dumps({**d, "commands": [[0, "exec", []]]}),
-    "ticks out of order": lambda d, text: json.dumps({**d, "commands": [[9, "reset", []], [0, "reset", []]]}),
+    "ticks out of order": lambda d, text: json.dumps(
+        {**d, "commands": [[9, "reset", []], [0, "reset", []]]}
+    ),
     "no arms": lambda d, text: json.dumps({k: v for k, v in d.items() if k != "arms"}),
-}  # fmt: skip
-WHY = {"truncated": "cut short", "wrong version": "version 99", "wrong format": "not a teleop-recording",
-       "wrong model hash": "not the model recorded", "not UTF-8": "not UTF-8",
-       "a command with NaN": "NaN", "an unknown command": "unknown command 'exec'",
-       "ticks out of order": "out of order", "no arms": "'arms'"}  # fmt: skip
+}
+WHY = {
+    "truncated": "cut short",
+    "wrong version": "version 99",
+    "wrong format": "not a teleop-recording",
+    "wrong model hash": "not the model recorded",
+    "not UTF-8": "not UTF-8",
+    "a command with NaN": "NaN",
+    "an unknown command": "unknown command 'exec'",
+    "ticks out of order": "out of order",
+    "no arms": "'arms'",
+}
 
 
 @pytest.mark.parametrize("case", BAD)

@@ -9,9 +9,9 @@ import pytest
 
 from app.presets import preset
 from teleop_core import Teleoperator
-from teleop_core.safety import Watchdog
-from teleop_core.scene_file import apply_scene, parse_scene
-from teleop_core.teleoperator import STOP_RAMP, WALL_RAMP
+from teleop_core.kernel.safety import Watchdog
+from teleop_core.loop.teleoperator import STOP_RAMP, WALL_RAMP
+from teleop_core.record.scene_file import apply_scene, parse_scene
 
 
 def with_preset(name: str) -> Teleoperator:
@@ -202,8 +202,9 @@ def test_singular_poses_give_no_nan_and_no_runaway(q_slave):
     tele.resume()  # re-indexed onto the pose the arm is in
     for k in range(20):
         s = tele.state
-        tele.set_hand_target(s.hand_target_position + 0.002 * np.array([1, -1, 1]) * (k % 3 - 1),
-                             s.hand_target_wxyz)  # fmt: skip
+        tele.set_hand_target(
+            s.hand_target_position + 0.002 * np.array([1, -1, 1]) * (k % 3 - 1), s.hand_target_wxyz
+        )
         tele.step(100)
         s = tele.state
         assert np.all(np.isfinite(s.slave.q)) and np.all(np.isfinite(s.error))

@@ -1,5 +1,5 @@
-"""The channel's passivity schemes: wave variables (``teleop_core.wave``) and the time-
-domain passivity approach (``teleop_core.tdpa``).
+"""The channel's passivity schemes: wave variables (``teleop_core.channel.wave``) and the time-
+domain passivity approach (``teleop_core.channel.tdpa``).
 
 First each scheme's equations on their own (the wave's power identities, the solved
 loop of the slave's port, the passivity controller's cut), then the loop pressing on a
@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 from test_channel import _pressing  # the hand pressing the slave onto a table
 
-from teleop_core.controller import EULER_PARAMETERS, slave_coupling
-from teleop_core.euler_parameters import rotation_between_unchecked, turned_unchecked
-from teleop_core.tdpa import cut, shift
-from teleop_core.wave import master_wave, returned_wave, slave_velocity
+from teleop_core.channel.tdpa import cut, shift
+from teleop_core.channel.wave import master_wave, returned_wave, slave_velocity
+from teleop_core.law.controller import EULER_PARAMETERS, slave_coupling
+from teleop_core.math.euler_parameters import rotation_between_unchecked, turned_unchecked
 
 RNG = np.random.default_rng(14)
 
@@ -62,9 +62,12 @@ def test_the_slave_port_solves_the_couplings_loop(seed):
     q_s = _unit(rng.normal(size=4))
     q_sd = _unit(q_s + 0.3 * rng.normal(size=4))
     u_s = rng.normal(size=6)
-    xd = slave_velocity(u_s, x_sd, q_sd, x_s, q_s, J @ qd, K_p, K_v, EULER_PARAMETERS, b, np.empty(6))
-    *_, on_command = slave_coupling(x_sd, q_sd, xd[:3], xd[3:], x_s, q_s, J, qd, K_p, K_v,
-                                    EULER_PARAMETERS)  # fmt: skip
+    xd = slave_velocity(
+        u_s, x_sd, q_sd, x_s, q_s, J @ qd, K_p, K_v, EULER_PARAMETERS, b, np.empty(6)
+    )
+    *_, on_command = slave_coupling(
+        x_sd, q_sd, xd[:3], xd[3:], x_s, q_s, J, qd, K_p, K_v, EULER_PARAMETERS
+    )
     bb = np.repeat(b, 3)
     np.testing.assert_allclose(bb * xd, np.sqrt(2.0 * bb) * u_s + on_command, atol=1e-9)
 
@@ -104,8 +107,9 @@ def test_the_cut_is_kept_in_the_desired_pose():
     x_ref, q_ref = x_arm + [0.01, -0.02, 0.005], _unit(q_arm + [0.0, 0.002, 0.001, -0.0015])
 
     def wrench(x, q):  # on the arm: -tau with J = I is the wrench the coupling pulls with
-        return slave_coupling(x, q, np.zeros(3), np.zeros(3), x_arm, q_arm, J, qd, K_p, K_v,
-                              EULER_PARAMETERS)[3].copy()  # fmt: skip
+        return slave_coupling(
+            x, q, np.zeros(3), np.zeros(3), x_arm, q_arm, J, qd, K_p, K_v, EULER_PARAMETERS
+        )[3].copy()
 
     twist = np.array([0.02, -0.01, 0.03, 0.2, -0.1, 0.15])
     mu = 1e-3

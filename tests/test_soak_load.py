@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from teleop_core.soak import soak
+from teleop_core.studies.soak import soak
 
 pytestmark = pytest.mark.slow  # long runs: CI runs them once, not against the wheel
 
@@ -21,8 +21,12 @@ def test_a_short_soak_has_no_nan_and_flat_memory():
 
 
 def test_the_load_script_serves_every_client():
-    out = subprocess.run([sys.executable, "-m", "app.load", "--clients", "5", "--seconds", "3"],
-                         capture_output=True, text=True, timeout=120)  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, "-m", "app.load", "--clients", "5", "--seconds", "3"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     result = json.loads(out.stdout[out.stdout.index("{") :])
     assert result["connected"] == 5 and result["messages_per_client_min"] > 10

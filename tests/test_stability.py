@@ -1,4 +1,4 @@
-"""Gain selection (teleop_core.stability) against a bisection of its own.
+"""Gain selection (teleop_core.studies.stability) against a bisection of its own.
 
 The oracle here is written from the public ``Teleoperator`` API alone: nudge the hand
 1 cm with the watchdog off, and call a run stable when L stays under twice the energy
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from teleop_core import Gains, Teleoperator
-from teleop_core.stability import (
+from teleop_core.studies.stability import (
     DECAYING,
     DIVERGED,
     DIVERGENT,

@@ -1,4 +1,4 @@
-"""The study runner (teleop_core.study) and the studies that use it: transparency on a
+"""The study runner (teleop_core.studies.runner) and the studies that use it: transparency on a
 case with a known answer, Z-width against issue 8's boundary, the same results on every
 backend, cancelling, and bad parameters refused before anything runs."""
 
@@ -11,9 +11,11 @@ import time
 import numpy as np
 import pytest
 
-from teleop_core import Gains, study, transparency, zwidth
-from teleop_core.sampled_bound import _with_stiffness
-from teleop_core.stability import DECAYING, max_stable_stiffness
+from teleop_core import Gains
+from teleop_core.studies import runner as study
+from teleop_core.studies import transparency, zwidth
+from teleop_core.studies.sampled_bound import with_stiffness
+from teleop_core.studies.stability import DECAYING, max_stable_stiffness
 
 SOFT = [c for c in transparency.CASES if c[0] == "soft wall, undelayed"]
 HARD = [c for c in transparency.CASES if c[0] == "hard wall, undelayed"]
@@ -37,7 +39,7 @@ def test_a_stiff_undelayed_coupling_tends_to_the_ideal_at_low_frequency():
     coupling stiffens (the master's and slave's masses are negligible there)."""
     results = {}
     for K_ps in (2500.0, 50000.0):
-        gains = _with_stiffness(Gains(), K_ps)
+        gains = with_stiffness(Gains(), K_ps)
         for r in transparency.transparency(gains=gains, which=SOFT + HARD, workers=2):
             K_e = 500.0 if r["name"].startswith("soft") else 5000.0
             assert not r["unstable"], r
@@ -48,7 +50,9 @@ def test_a_stiff_undelayed_coupling_tends_to_the_ideal_at_low_frequency():
     assert abs(soft_stiff["fidelity"] - 1.0) < 0.05  # the ideal, within 5%
     assert soft_stiff["bandwidth"] >= 0.3  # within 3 dB from 0.1 Hz up to past 0.3 Hz
     for K_e in (500.0, 5000.0):  # stiffer is nearer the ideal
-        assert abs(results[50000.0, K_e]["fidelity"] - 1) < abs(results[2500.0, K_e]["fidelity"] - 1)
+        assert abs(results[50000.0, K_e]["fidelity"] - 1) < abs(
+            results[2500.0, K_e]["fidelity"] - 1
+        )
     line = transparency.summary(soft_stiff)
     assert line.startswith("soft wall, undelayed: K_felt / (force_ratio s K_e) = 0.9")
 
@@ -60,7 +64,7 @@ def test_zwidth_agrees_with_issue_8s_boundary_at_one_point():
     T = 3e-3
     edge = max_stable_stiffness(T, rtol=0.1)
     assert 0 < edge.stable < edge.unstable < np.inf
-    below, above = (_with_stiffness(Gains(), K) for K in (0.8 * edge.stable, 1.25 * edge.unstable))
+    below, above = (with_stiffness(Gains(), K) for K in (0.8 * edge.stable, 1.25 * edge.unstable))
     walls = ([1.0], [1e-3])
     assert zwidth.zwidth(walls, T, gains=below, backend="serial").kind[0, 0] == DECAYING
     assert zwidth.zwidth(walls, T, gains=above, backend="serial").kind[0, 0] != DECAYING
@@ -131,27 +135,30 @@ def test_a_run_that_raises_is_named():
         study.run(fails_on_three, [{"x": i} for i in range(5)], "serial")
 
 
-@pytest.mark.parametrize("call, message", [
-    (lambda: study.run(slow_square, [{"x": 1}], "gpu"), "backend must be one of"),
-    (lambda: study.run(lambda x: x, [{"x": 1}], "serial"), "module-level function"),
-    (lambda: study.run(slow_square, [], "serial"), "at least one task"),
-    (lambda: study.run(slow_square, [3], "serial"), "task 0 must be a dict"),
-    (lambda: study.run(slow_square, [{"x": 1}], "local", workers=0), "workers must be"),
-    (lambda: zwidth.grid(0, 3), "count must be a whole number"),
-    (lambda: zwidth.grid(3, 3, stiffness=(0.0, 1e5)), "stiffness must run within"),
-    (lambda: zwidth.grid(3, 3, damping=(10.0, 1.0)), "damping must run within"),
-    (lambda: zwidth.tasks(zwidth.grid(2, 2), control_period=0.5), "control_period must be"),
-    (lambda: zwidth.tasks(zwidth.grid(2, 2), scheme="magic"), "scheme"),
-    (lambda: zwidth.tasks(zwidth.grid(2, 2), delay=-1.0), "delay"),
-    (lambda: zwidth.tasks(zwidth.grid(2, 2), seconds=float("nan")), "seconds must be"),
-    (lambda: zwidth.tasks(([1e9], [1.0])), "wall stiffness"),
-    (lambda: zwidth.tasks(([1e3], [-1.0])), "wall damping"),
-    (lambda: transparency.cases(frequencies=(0.15,)), "multiple of 0.1 Hz"),
-    (lambda: transparency.cases(frequencies=(-1.0,)), "positive"),
-    (lambda: transparency.cases(amplitude=1.0), "amplitude"),
-    (lambda: transparency.cases(damping=float("inf")), "damping"),
-    (lambda: transparency.cases(gains={"K_ps": 1}), "gains must be"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda: study.run(slow_square, [{"x": 1}], "gpu"), "backend must be one of"),
+        (lambda: study.run(lambda x: x, [{"x": 1}], "serial"), "module-level function"),
+        (lambda: study.run(slow_square, [], "serial"), "at least one task"),
+        (lambda: study.run(slow_square, [3], "serial"), "task 0 must be a dict"),
+        (lambda: study.run(slow_square, [{"x": 1}], "local", workers=0), "workers must be"),
+        (lambda: zwidth.grid(0, 3), "count must be a whole number"),
+        (lambda: zwidth.grid(3, 3, stiffness=(0.0, 1e5)), "stiffness must run within"),
+        (lambda: zwidth.grid(3, 3, damping=(10.0, 1.0)), "damping must run within"),
+        (lambda: zwidth.tasks(zwidth.grid(2, 2), control_period=0.5), "control_period must be"),
+        (lambda: zwidth.tasks(zwidth.grid(2, 2), scheme="magic"), "scheme"),
+        (lambda: zwidth.tasks(zwidth.grid(2, 2), delay=-1.0), "delay"),
+        (lambda: zwidth.tasks(zwidth.grid(2, 2), seconds=float("nan")), "seconds must be"),
+        (lambda: zwidth.tasks(([1e9], [1.0])), "wall stiffness"),
+        (lambda: zwidth.tasks(([1e3], [-1.0])), "wall damping"),
+        (lambda: transparency.cases(frequencies=(0.15,)), "multiple of 0.1 Hz"),
+        (lambda: transparency.cases(frequencies=(-1.0,)), "positive"),
+        (lambda: transparency.cases(amplitude=1.0), "amplitude"),
+        (lambda: transparency.cases(damping=float("inf")), "damping"),
+        (lambda: transparency.cases(gains={"K_ps": 1}), "gains must be"),
+    ],
+)
 def test_bad_parameters_are_refused_before_anything_runs(call, message, monkeypatch):
     ran = []
     monkeypatch.setattr(study, "_call", lambda *a: ran.append(a))

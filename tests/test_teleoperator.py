@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from teleop_core import Teleoperator
-from teleop_core.teleoperator import WALL_RAMP
+from teleop_core.loop.teleoperator import WALL_RAMP
 
 
 @pytest.fixture
@@ -96,8 +96,9 @@ def test_walls_report_contacts_and_can_be_removed(tele):
     s = tele.state
     ramp = s.time / WALL_RAMP
     assert ramp == pytest.approx(0.5)
-    np.testing.assert_allclose(s.contacts[0].force, [0, 0, ramp * 4000 * s.contact_depths[0]],
-                               atol=1e-6)  # fmt: skip
+    np.testing.assert_allclose(
+        s.contacts[0].force, [0, 0, ramp * 4000 * s.contact_depths[0]], atol=1e-6
+    )
     assert tele.walls[wall].stiffness == 4000
     tele.remove_wall(wall)
     assert tele.state.contacts == () and tele.walls == {}
@@ -149,8 +150,15 @@ def test_energy_put_in_counts_every_jump_of_L(tele):
 
 def snapshot(tele):
     s = tele.state
-    return (s.time, s.slave.q.copy(), s.master.q.copy(), s.hand_target_position.copy(),
-            tele.gains, dict(tele.walls), tele.control_period)  # fmt: skip
+    return (
+        s.time,
+        s.slave.q.copy(),
+        s.master.q.copy(),
+        s.hand_target_position.copy(),
+        tele.gains,
+        dict(tele.walls),
+        tele.control_period,
+    )
 
 
 BAD = [

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from teleop_core import euler_parameters as ep
-from teleop_core.walls import Wall, contact_force, point_in_box
+from teleop_core.law.walls import Wall, contact_force, point_in_box
+from teleop_core.math import euler_parameters as ep
 
 
 def test_contact_force_is_spring_plus_damper_along_the_normal():

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from teleop_core import Teleoperator
-from teleop_core.safety import Watchdog
+from teleop_core.kernel.safety import Watchdog
 
 pytestmark = pytest.mark.slow  # long runs: CI runs them once, not against the wheel
 
@@ -28,8 +28,14 @@ def _quat_of_rotation_vector(v: np.ndarray) -> np.ndarray:
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     w1, x1, y1, z1 = a
     w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])  # fmt: skip
+    return np.array(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
 
 
 def random_hand_motion(tele: Teleoperator, seconds: float, seed: int) -> tuple[float, float]:
@@ -67,11 +73,17 @@ def test_ordinary_motion_at_the_defaults_never_trips_the_watchdog(seed, table):
     tele = Teleoperator()  # passive wrist roll, T = 1 ms
     if table:  # a table under the slave's tool, the README's example
         s = tele.state
-        tele.add_wall(s.slave.tool_position - [0, 0, 0.07], size=[0.4, 0.4, 0.1],
-                      stiffness=5000.0, damping=200.0)  # fmt: skip
+        tele.add_wall(
+            s.slave.tool_position - [0, 0, 0.07],
+            size=[0.4, 0.4, 0.1],
+            stiffness=5000.0,
+            damping=200.0,
+        )
     worst, touching = random_hand_motion(tele, 30.0, seed)
-    print(f"seed {seed}, table {table}: worst excess {worst * 1e3:.4f} mJ, "
-          f"in contact {100 * touching:.0f}% of the time")  # fmt: skip
+    print(
+        f"seed {seed}, table {table}: worst excess {worst * 1e3:.4f} mJ, "
+        f"in contact {100 * touching:.0f}% of the time"
+    )
     assert tele.safe_stop is None, tele.safe_stop
     assert worst < 0.25 * tele._watchdog.threshold
     assert touching > 0.0 if table else touching == 0.0
