@@ -3,7 +3,7 @@
 status lines and the About tab.
 
 A thin view over ``teleop_core.Teleoperator``; no control law lives here. Data flow
-(DESIGN.md section 3): GUI callbacks only call the Teleoperator's commands; the
+(docs/architecture.md): GUI callbacks only call the Teleoperator's commands; the
 ``RealTimeLoop`` thread steps it; ``render`` runs at 30 Hz on its own thread, reads the
 latest snapshot and the bodies' poses once, and ``Scene.draw`` moves every viser node
 from them inside one ``server.atomic()``. What each part shows is in its own module:

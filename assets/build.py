@@ -1,7 +1,7 @@
 """Write each arm's MJCF from its table: ``python -m teleop_core.assets.build``.
 
 Every number of an arm lives in one place, its JSON file beside this one: the DH
-table and mass properties of ``shared/ROBOTS.md`` under ``"dh"``, and the modelling
+table and mass properties (the approximate tables of ``docs/arms.md``) under ``"dh"``, and the modelling
 approximations (armature, damping, link radius, colour, home pose) under ``"model"``.
 A user with the real data edits the JSON and runs this module; the tests check that
 the committed XML is what this module writes.

@@ -1,8 +1,8 @@
 """An independent reference of one tick's control law, for the tests: plain numpy, written
-from the equations (Jansen et al. 1990 and DESIGN.md), sharing no code with the package.
+from the equations (Jansen et al. 1990 and docs/design.md), sharing no code with the package.
 
 Where the package writes W of eq 21 as ``1/2 [eS eM^T + (eS4 I - skew(eS)) (eM4 I -
-skew(eM))]``, this uses the other form of DESIGN.md, ``1/2 (de4 I - skew(de)) R_M^T``;
+skew(eM))]``, this uses the other form of docs/design.md, ``1/2 (de4 I - skew(de)) R_M^T``;
 the error de is taken from the rotation matrices ``R_M^T R_S`` rather than from eq 11.
 """
 

@@ -1,4 +1,4 @@
-"""The paper's claims as numbers: the closed loop of ``Teleoperator`` (DESIGN.md section 5).
+"""The paper's claims as numbers: the closed loop of ``Teleoperator`` (docs/design.md, What the tests hold the loop to).
 
 Case 1 (free space), passivity, case 2 (contact and force reflection), redundancy,
 the default Kraft with its passive wrist roll, and the limit cycles of section XI.

@@ -95,7 +95,7 @@ def test_controller_torques_are_the_gradient_of_the_coupling_potential(plant, ma
 
 
 def test_error_rate_is_exact_through_the_mapping(plant, mapping, rng):
-    """e_dot = J_s qd_s - J_m qd_m with the mapped master Jacobian (DESIGN.md, eq 20)."""
+    """e_dot = J_s qd_s - J_m qd_m with the mapped master Jacobian (docs/design.md, eq 20)."""
     h = 1e-6
 
     def error(q_m, q_s):

@@ -53,7 +53,7 @@ def test_to_matrix_matches_the_papers_eq5_entries(rng):
 
 
 def test_to_matrix_equals_the_compact_form_of_eq5(rng):
-    """(e4^2 - e.e) I + 2 e e^T + 2 e4 skew(e), the form DESIGN.md writes."""
+    """(e4^2 - e.e) I + 2 e e^T + 2 e4 skew(e), the form docs/design.md writes."""
     for q in random_quaternions(rng, 50):
         e4, e = q[0], q[1:]
         compact = (e4 * e4 - e @ e) * np.eye(3) + 2 * np.outer(e, e) + 2 * e4 * ep.skew(e)

@@ -1,4 +1,4 @@
-"""The arm models in assets/ against the DH tables of shared/ROBOTS.md (kept in assets/*.json)."""
+"""The arm models in assets/ against the DH tables of docs/arms.md (kept in assets/*.json)."""
 
 from __future__ import annotations
 

@@ -3,7 +3,7 @@
 An ``Arm`` is a view that reads, at the current state of ``data``: joint axes and
 anchors (for eq 18), the tool pose, the slave's elbow point (eq 15), the mass matrix
 (eq 22) and the gravity torque (eqs 13-14). Every Cartesian quantity it returns is in
-that arm's own base frame (DESIGN.md section 1); ``Arm.base_position`` and
+that arm's own base frame (docs/design.md, Conventions); ``Arm.base_position`` and
 ``Arm.base_rotation`` place that frame in the world.
 """
 

@@ -1,7 +1,7 @@
 """The bilateral stiffness controllers, the redundancy torque and the hand (Jansen et al. 1990).
 
 Every pose here is already in the slave's base frame: the master's tool pose and
-Jacobian have been through ``WorkspaceMapping`` (DESIGN.md section 2).
+Jacobian have been through ``WorkspaceMapping`` (docs/design.md, The workspace mapping).
 
     e     = [x_s - x_m; de]                                 eqs 11-12, 16-17
     e_dot = J_s qd_s - J_m qd_m,  J = blockdiag(I3, W) J_fr    eqs 20-21
@@ -12,7 +12,7 @@ Jacobian have been through ``WorkspaceMapping`` (DESIGN.md section 2).
 Both controller torques are the exact gradient of the coupling potential
 ``1/2 e^T K_pm e`` (the slave's scaled by 1/alpha) plus damping on ``e_dot``.
 ``W`` takes the sign of the reported ``de``: flipping both leaves every torque
-unchanged (DESIGN.md, eq 21).
+unchanged (docs/design.md, eq 21).
 
 The two controllers run on their own sides of a ``Channel`` (``teleop_core.channel.link``).
 The master's side sends its command: the mapped tool's pose ``(x_c, q_c)`` and velocity

@@ -3,7 +3,7 @@
 "The control algorithm could easily be modified to create artificial walls and
 surfaces in Cartesian space" (Jansen et al. 1990, section XII). Here an artificial
 wall is a box or a half-space in the slave's workspace that the *commanded* tool
-point, the mapped master position ``x`` (DESIGN.md), may not enter. Each wall the
+point, the mapped master position ``x`` (docs/design.md), may not enter. Each wall the
 command is inside is undone in turn:
 
     x_c = Pi_k(... Pi_1(x)),    Pi_i(x) = x + d_i n_i

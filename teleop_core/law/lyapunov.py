@@ -1,4 +1,4 @@
-"""The Lyapunov function of the stability proof (Jansen et al. 1990, eqs 22 and 28, DESIGN.md).
+"""The Lyapunov function of the stability proof (Jansen et al. 1990, eqs 22 and 28, docs/design.md).
 
 With ``K_pm = alpha K_ps``, ``K_vm = alpha K_vs``, ``K_elb = alpha K_pselb`` and
 ``K_p3 = alpha K_env``:

@@ -1,6 +1,6 @@
 """Standard Denavit-Hartenberg kinematics: what the arm models are built from and checked against.
 
-Convention of ``shared/ROBOTS.md``: ``A_i = Rz(theta_i + offset_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``,
+Convention of ``docs/arms.md``: ``A_i = Rz(theta_i + offset_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``,
 SI units, radians, base z up. Frame {i} is attached to link i; joint i turns about
 ``z_{i-1}`` through the origin of frame {i-1}; the tool point is the origin of frame {n}.
 """

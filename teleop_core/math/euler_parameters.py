@@ -9,7 +9,7 @@ orientation; the canonical set has ``e4 >= 0``, which is unique for |theta| < 18
 Angular velocities ``omega`` are expressed in the base frame {0}.
 
 The paper's OCR garbles eq 21; ``w_matrix`` implements the corrected form of
-``shared/DESIGN.md``: with ``de`` the vector part of eq 11,
+``docs/design.md``: with ``de`` the vector part of eq 11,
 ``d(de)/dt = W (omega_s - omega_m)`` and
 
     W = 1/2 [eS eM^T + (eS4 I - skew(eS)) (eM4 I - skew(eM))] = 1/2 (de4 I - skew(de)) R_M^T.
@@ -141,7 +141,7 @@ def relative(q_m, q_s) -> np.ndarray:
 
 
 def w_matrix(q_m, q_s) -> np.ndarray:
-    """The matrix W of Jansen et al. 1990, eq 21, as corrected in DESIGN.md.
+    """The matrix W of Jansen et al. 1990, eq 21, as corrected in docs/design.md.
 
     ``W = 1/2 [eS eM^T + (eS4 I - skew(eS)) (eM4 I - skew(eM))]``, so that the vector
     part ``de`` of eq 11 moves as ``d(de)/dt = W (omega_s - omega_m)``; one W serves

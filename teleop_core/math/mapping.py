@@ -1,4 +1,4 @@
-"""The workspace mapping from the master's base frame into the slave's (DESIGN.md section 2).
+"""The workspace mapping from the master's base frame into the slave's (docs/design.md, The workspace mapping).
 
 The desk-sized master (0.64 m reach) drives a larger slave (1.35 m), so its tool pose
 is mapped before the error is taken:

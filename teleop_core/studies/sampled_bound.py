@@ -8,7 +8,7 @@ each period: ``tau = -K q - D v`` with the joint-space stiffness and damping
     D = A C^T diag(K_v) C + H^T diag(B_h) H + k_damp,
 
 where ``C = [-J_m, J_s]`` maps joint motion to the error e (rotation rows halved:
-``de = 1/2 dtheta`` near alignment, DESIGN.md eq 21), ``A = diag(alpha, 1)`` weights
+``de = 1/2 dtheta`` near alignment, docs/design.md eq 21), ``A = diag(alpha, 1)`` weights
 the master's share (eq 16), ``H`` is the master's ``J_mfr`` and a master's joint
 without a motor feels only the hand. The exact zero-order-hold step of
 ``M qdd = tau`` is
