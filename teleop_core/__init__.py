@@ -19,7 +19,7 @@ over a base of ``compiled`` (numba), ``errors``, ``checks`` and ``version``. Thi
 is the public API: what a script imports from ``teleop_core``.
 """
 
-from teleop_core import arms
+from teleop_core import arms, moved
 from teleop_core.arms.limits import Limits
 from teleop_core.errors import ConfigError, ModelError, TeleopError
 from teleop_core.law.gains import Gains
@@ -29,6 +29,8 @@ from teleop_core.loop.teleoperator import Teleoperator
 from teleop_core.record.recording import Recording
 from teleop_core.record.replay import Replayer
 from teleop_core.version import __version__
+
+moved.install()  # the old module names, for one release
 
 __all__ = [
     "ConfigError",

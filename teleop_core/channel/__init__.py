@@ -6,3 +6,7 @@ scheme: wave variables (``wave``) and the time-domain passivity approach (``tdpa
 imports ``law`` (a scheme runs the coupling of eq 17 on its own desired pose), ``math`` and
 the base.
 """
+
+from teleop_core.channel.link import Channel
+
+__all__ = ["Channel"]
