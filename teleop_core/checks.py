@@ -4,6 +4,7 @@ anything is queued (``teleop_core.loop.owner``), by the commands of ``loop_comma
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -26,7 +27,7 @@ ORIENTATIONS = ("euler_parameters", "euler_angles")
 REDUNDANCIES = ("elbow", "elbow_in_reach", "null_space", "off")
 
 
-def finite_vector(value, name: str, size: int) -> np.ndarray:
+def finite_vector(value: Any, name: str, size: int) -> np.ndarray:
     a = np.asarray(value, dtype=float) if not isinstance(value, str) else None
     if a is None or a.shape != (size,):
         raise ConfigError(f"{name} must be {size} numbers, got {value!r}")
@@ -35,7 +36,7 @@ def finite_vector(value, name: str, size: int) -> np.ndarray:
     return a
 
 
-def timing(control_period, substeps) -> tuple[float, int]:
+def timing(control_period: object, substeps: object) -> tuple[float, int]:
     """A control period T (s) and the physics substeps per tick (None: the fewest that keep
     a substep within ``MAX_PHYSICS_STEP``), checked."""
     lo, hi = CONTROL_PERIOD_RANGE
@@ -54,13 +55,13 @@ def timing(control_period, substeps) -> tuple[float, int]:
     return float(control_period), int(substeps)
 
 
-def choice(value, name: str, options: tuple[str, ...]) -> str:
-    if value not in options:
+def choice(value: object, name: str, options: tuple[str, ...]) -> str:
+    if not isinstance(value, str) or value not in options:
         raise ConfigError(f"{name} must be one of {list(options)}, got {value!r}")
     return value
 
 
-def bounded_number(value, name: str, high: float) -> float:
+def bounded_number(value: object, name: str, high: float) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise ConfigError(f"{name} must be a number, got {value!r}")
     if not math.isfinite(value) or not 0.0 <= value <= high:

@@ -16,12 +16,16 @@ is a malloc and a free, some 30 ns; so given, the default tick makes 15 new arra
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Any, Protocol, TypeVar, cast, overload
 
 import numba
 import numpy as np
 from numba import njit, types
 from numba.core import cgutils
+from numba.core.dispatcher import Dispatcher
+from numba.core.typing.templates import Signature
 from numba.extending import intrinsic
 
 __all__ = ["borrowed", "drop_stale_caches", "entry_point", "jit", "mm", "mtv", "mv", "solve"]
@@ -71,7 +75,17 @@ def drop_stale_caches(package: Path = Path(__file__).parent) -> bool:
 drop_stale_caches()
 
 
-def jit(function=None, *, inline: bool = False):
+_F = TypeVar("_F", bound=Callable[..., Any])
+_T = TypeVar("_T")
+
+
+@overload
+def jit(function: _F, *, inline: bool = False) -> Dispatcher[_F]: ...
+@overload
+def jit(function: None = None, *, inline: bool = False) -> Callable[[_F], Dispatcher[_F]]: ...
+def jit(
+    function: _F | None = None, *, inline: bool = False
+) -> Dispatcher[_F] | Callable[[_F], Dispatcher[_F]]:
     """Compile ``function`` with numba (no Python objects, cached beside the source).
     ``@jit(inline=True)``: numba also inlines its body into each compiled caller, which then
     hands it none of its arguments (``tick.evaluate``, handed some fifty arrays, went from
@@ -81,7 +95,7 @@ def jit(function=None, *, inline: bool = False):
     return njit(cache=True)(function)
 
 
-def entry_point(dispatcher, *args):
+def entry_point(dispatcher: Callable[..., Any], *args: Any) -> Callable[..., Any]:
     """``dispatcher``'s compiled code for arguments of these ``args``' types (compiled, or
     loaded from the cache, now if need be), to call with no type dispatch: numba types a
     ``StructRef`` argument in Python on every call (0.5 us of a ``run.run`` call's 1.4).
@@ -92,29 +106,40 @@ def entry_point(dispatcher, *args):
     return dispatcher.compile(tuple(numba.typeof(a) for a in args))
 
 
+class _Borrowing(Protocol):
+    def __call__(self, value: _T, /) -> _T: ...
+
+
 @intrinsic
-def borrowed(typingctx, value):
+def _borrowed(typingctx: Any, value: types.Type) -> tuple[Signature, Callable[..., Any]]:
     """``value`` (an array, or a tuple of arrays and numbers, nested) with every array a view
     that numba does not reference-count (no ``meminfo``), for arrays its caller keeps alive
     meanwhile: each view taken of them then costs no atomic count up and down. A tick's law
     takes hundreds of views of the loop's arrays (``run.run`` borrows them): some 2 us a tick."""
 
-    def codegen(context, builder, signature, args):
+    def codegen(context: Any, builder: Any, signature: Signature, args: tuple[Any]) -> Any:
         return _borrow(context, builder, value, args[0])
 
     return value(value), codegen
 
 
-def _borrow(context, builder, kind, value):
+# how compiled code sees it: the value's own type back (called from Python, an intrinsic
+# raises NotImplementedError, and numba's stubs type it so)
+borrowed = cast(_Borrowing, _borrowed)
+
+
+def _borrow(context: Any, builder: Any, kind: types.Type, value: Any) -> Any:
     if isinstance(kind, types.Array):
         view = cgutils.create_struct_proxy(kind)(context, builder, value=value)
         view.meminfo = cgutils.get_null_value(view.meminfo.type)
         view.parent = cgutils.get_null_value(view.parent.type)
         return view._getvalue()
     if isinstance(kind, types.BaseTuple):  # a tuple, a named one too: item by item
+        # every concrete tuple type (UniTuple, Tuple, their named kinds) iterates its items'
+        # types; the base class declares no __iter__
         items = [
             _borrow(context, builder, k, builder.extract_value(value, i))
-            for i, k in enumerate(kind)
+            for i, k in enumerate(cast("Iterable[types.Type]", kind))
         ]
         return context.make_tuple(builder, kind, items)
     if isinstance(kind, (types.Number, types.Boolean)):
@@ -126,7 +151,7 @@ def _borrow(context, builder, kind, value):
 
 
 @jit
-def mv(A, x, out=None):
+def mv(A: np.ndarray, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """``A @ x``, into ``out`` if given."""
     if out is None:
         out = np.empty(A.shape[0])
@@ -139,7 +164,7 @@ def mv(A, x, out=None):
 
 
 @jit
-def mtv(A, x, out=None):
+def mtv(A: np.ndarray, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """``A.T @ x``, into ``out`` if given."""
     if out is None:
         out = np.empty(A.shape[1])
@@ -152,7 +177,7 @@ def mtv(A, x, out=None):
 
 
 @jit
-def mm(A, B, out=None):
+def mm(A: np.ndarray, B: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """``A @ B``, into ``out`` if given (not ``A`` or ``B``)."""
     if out is None:
         out = np.empty((A.shape[0], B.shape[1]))
@@ -166,9 +191,12 @@ def mm(A, B, out=None):
 
 
 @jit
-def solve3(A, b, out):
-    """``A^-1 b`` for ``A`` (3, 3) and ``b`` (3,), into ``out`` (3,) (which may be ``b``):
-    Cramer's rule, no new array (for the small well-conditioned systems of the tick)."""
+def solve3(
+    A: np.ndarray, b: np.ndarray | tuple[float, float, float], out: np.ndarray
+) -> np.ndarray:
+    """``A^-1 b`` for ``A`` (3, 3) and ``b`` (3,), an array or a tuple, into ``out`` (3,)
+    (which may be ``b``): Cramer's rule, no new array (for the small well-conditioned
+    systems of the tick)."""
     c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
     c01 = A[1, 2] * A[2, 0] - A[1, 0] * A[2, 2]
     c02 = A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]
@@ -193,7 +221,7 @@ def solve3(A, b, out):
 
 
 @jit
-def solve(A, B):
+def solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """``A^-1 B`` for ``A`` (n, n) and ``B`` (n, k): Gaussian elimination with partial
     pivoting (LAPACK's ``gesv``, which ``np.linalg.solve`` calls, does the same)."""
     n = A.shape[0]

@@ -10,8 +10,10 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from teleop_core.errors import ConfigError
 
@@ -45,7 +47,7 @@ class DHTable:
     com: np.ndarray  # (n, 3) m, centre of mass of link i in frame {i}
     inertia: np.ndarray  # (n, 3) kg m^2, principal moments at the COM along frame {i}'s axes
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         n = len(self.joints)
         for name in ("offset", "d", "a", "alpha", "mass"):
             if np.shape(getattr(self, name)) != (n,):
@@ -59,7 +61,7 @@ class DHTable:
         return len(self.joints)
 
     @classmethod
-    def from_dict(cls, table: dict) -> DHTable:
+    def from_dict(cls, table: dict[str, Any]) -> DHTable:
         return cls(
             joints=tuple(table["joints"]),
             offset=np.asarray(table["offset"], dtype=float),
@@ -79,7 +81,7 @@ class DHTable:
         """``A_i`` at joint angle ``theta`` (rad), for 0-based link index i."""
         return link_transform(theta + self.offset[i], self.d[i], self.a[i], self.alpha[i])
 
-    def frames(self, q) -> np.ndarray:
+    def frames(self, q: ArrayLike) -> np.ndarray:
         """Frames ``T_0 .. T_n`` of the base and every link at joint angles q: (n + 1, 4, 4)."""
         q = np.asarray(q, dtype=float)
         if q.shape != (self.n,):

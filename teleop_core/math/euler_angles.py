@@ -31,7 +31,7 @@ COS_PITCH_MIN = 0.02  # the documented saturation: |cos(pitch)| >= 0.02, i.e. wi
 
 
 @jit
-def from_matrix(R) -> np.ndarray:
+def from_matrix(R: np.ndarray) -> np.ndarray:
     """ZYX angles ``(yaw, pitch, roll)`` (rad) of a rotation matrix, pitch in [-90, 90] deg."""
     pitch = -math.asin(min(1.0, max(-1.0, R[2, 0])))
     yaw = math.atan2(R[1, 0], R[0, 0])
@@ -40,7 +40,7 @@ def from_matrix(R) -> np.ndarray:
 
 
 @jit
-def rate_matrix(phi) -> np.ndarray:
+def rate_matrix(phi: np.ndarray) -> np.ndarray:
     """``E(phi)`` with ``omega = E phi_dot`` (base frame)."""
     yaw, pitch = phi[0], phi[1]
     cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
@@ -48,7 +48,7 @@ def rate_matrix(phi) -> np.ndarray:
 
 
 @jit
-def rate_matrix_inverse(phi) -> np.ndarray:
+def rate_matrix_inverse(phi: np.ndarray) -> np.ndarray:
     """``E(phi)^-1`` (``phi_dot = E^-1 omega``), ``|cos(pitch)|`` saturated at COS_PITCH_MIN."""
     yaw, pitch = phi[0], phi[1]
     cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
@@ -57,7 +57,7 @@ def rate_matrix_inverse(phi) -> np.ndarray:
 
 
 @jit
-def angle_error(phi_m, phi_s) -> np.ndarray:
+def angle_error(phi_m: np.ndarray, phi_s: np.ndarray) -> np.ndarray:
     """``phi_s - phi_m``, each angle wrapped into [-pi, pi) (rad)."""
     d = phi_s - phi_m
     return (d + np.pi) % (2 * np.pi) - np.pi

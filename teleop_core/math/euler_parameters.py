@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from teleop_core.compiled import jit
 from teleop_core.errors import ConfigError
@@ -43,7 +44,7 @@ __all__ = [
 _EYE3 = np.eye(3)
 
 
-def _vector(v, name: str, size: int) -> np.ndarray:
+def _vector(v: ArrayLike, name: str, size: int) -> np.ndarray:
     a = np.asarray(v, dtype=float)
     if a.shape != (size,):
         raise ConfigError(f"{name} must have shape ({size},), got {a.shape}")
@@ -52,7 +53,7 @@ def _vector(v, name: str, size: int) -> np.ndarray:
     return a
 
 
-def _quaternion(q, name: str) -> np.ndarray:
+def _quaternion(q: ArrayLike, name: str) -> np.ndarray:
     """``q`` as unit Euler parameters. The largest component is divided out first, so that
     neither a huge (1e200) nor a tiny (1e-200) but finite set over- or underflows."""
     a = _vector(q, name, 4)
@@ -65,25 +66,25 @@ def _quaternion(q, name: str) -> np.ndarray:
     return a / np.sqrt(a @ a)
 
 
-def skew(v) -> np.ndarray:
+def skew(v: ArrayLike) -> np.ndarray:
     """Cross-product matrix, ``skew(a) @ b == cross(a, b)``. (3,) -> (3, 3)."""
     x, y, z = _vector(v, "v", 3)
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
-def canonical(q) -> np.ndarray:
+def canonical(q: ArrayLike) -> np.ndarray:
     """Unit Euler parameters with ``e4 >= 0`` (Jansen et al. 1990, section II). (4,) -> (4,)."""
     q = _quaternion(q, "q")
     return -q if q[0] < 0.0 else q
 
 
-def conjugate(q) -> np.ndarray:
+def conjugate(q: ArrayLike) -> np.ndarray:
     """Inverse rotation ``(e4, -e)``. (4,) -> (4,)."""
     q = _quaternion(q, "q")
     return np.array([q[0], -q[1], -q[2], -q[3]])
 
 
-def multiply(p, q) -> np.ndarray:
+def multiply(p: ArrayLike, q: ArrayLike) -> np.ndarray:
     """Composition ``R(p) R(q)`` as Euler parameters (Hamilton product). (4,), (4,) -> (4,)."""
     p = _quaternion(p, "p")
     q = _quaternion(q, "q")
@@ -92,7 +93,7 @@ def multiply(p, q) -> np.ndarray:
     return np.concatenate(([pw * qw - pv @ qv], pw * qv + qw * pv + np.cross(pv, qv)))
 
 
-def to_matrix(q) -> np.ndarray:
+def to_matrix(q: ArrayLike) -> np.ndarray:
     """Rotation matrix of Euler parameters (Jansen et al. 1990, eq 5).
 
     ``R = (e4^2 - e.e) I + 2 e e^T + 2 e4 skew(e)``. ``q``: (4,) wxyz -> R: (3, 3).
@@ -100,7 +101,7 @@ def to_matrix(q) -> np.ndarray:
     return matrix_unchecked(_quaternion(q, "q"))
 
 
-def from_matrix(R) -> np.ndarray:
+def from_matrix(R: ArrayLike) -> np.ndarray:
     """Canonical Euler parameters (``e4 >= 0``) of a rotation matrix (inverse of eq 5).
 
     Shepperd's method: the largest of ``4 e4^2, 4 e1^2, 4 e2^2, 4 e3^2`` (read off the
@@ -117,7 +118,7 @@ def from_matrix(R) -> np.ndarray:
     return from_matrix_unchecked(R)
 
 
-def rates(q, omega) -> np.ndarray:
+def rates(q: ArrayLike, omega: ArrayLike) -> np.ndarray:
     """Euler-parameter rates (Jansen et al. 1990, eqs 9-10).
 
     ``de4/dt = -1/2 e.omega``, ``de/dt = 1/2 (e4 I - skew(e)) omega``, with ``omega``
@@ -129,7 +130,7 @@ def rates(q, omega) -> np.ndarray:
     return np.concatenate(([-0.5 * e @ omega], 0.5 * (e4 * omega - np.cross(e, omega))))
 
 
-def relative(q_m, q_s) -> np.ndarray:
+def relative(q_m: ArrayLike, q_s: ArrayLike) -> np.ndarray:
     """Relative orientation of the slave seen from the master (Jansen et al. 1990, eqs 11-12).
 
     The Euler parameters of ``R_M^T R_S``:
@@ -140,7 +141,7 @@ def relative(q_m, q_s) -> np.ndarray:
     return relative_unchecked(_quaternion(q_m, "q_m"), _quaternion(q_s, "q_s"))[0]
 
 
-def w_matrix(q_m, q_s) -> np.ndarray:
+def w_matrix(q_m: ArrayLike, q_s: ArrayLike) -> np.ndarray:
     """The matrix W of Jansen et al. 1990, eq 21, as corrected in DESIGN.md.
 
     ``W = 1/2 [eS eM^T + (eS4 I - skew(eS)) (eM4 I - skew(eM))]``, so that the vector
@@ -158,7 +159,7 @@ def w_matrix(q_m, q_s) -> np.ndarray:
 
 
 @jit
-def matrix_unchecked(q) -> np.ndarray:
+def matrix_unchecked(q: np.ndarray) -> np.ndarray:
     """Eq 5 written out entry by entry (as printed in the paper); q must be unit."""
     w, x, y, z = q[0], q[1], q[2], q[3]
     return np.array(  # rows as tuples: numba builds a nested list literal on the heap
@@ -171,7 +172,7 @@ def matrix_unchecked(q) -> np.ndarray:
 
 
 @jit
-def from_matrix_unchecked(R, out=None) -> np.ndarray:
+def from_matrix_unchecked(R: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """Shepperd's method on a trusted rotation matrix; canonical (w >= 0); into ``out``
     (4,) if given."""
     r00, r01, r02 = float(R[0, 0]), float(R[0, 1]), float(R[0, 2])
@@ -204,7 +205,7 @@ def from_matrix_unchecked(R, out=None) -> np.ndarray:
 
 
 @jit
-def relative_unchecked(q_m, q_s) -> tuple[np.ndarray, float]:
+def relative_unchecked(q_m: np.ndarray, q_s: np.ndarray) -> tuple[np.ndarray, float]:
     """Eqs 11-12 on trusted unit quaternions: ``([de4, de], sign)``, with ``sign = -1``
     when the short way round flipped eq 11's result (so W must flip with it)."""
     m4, m1, m2, m3 = q_m[0], q_m[1], q_m[2], q_m[3]
@@ -219,7 +220,7 @@ def relative_unchecked(q_m, q_s) -> tuple[np.ndarray, float]:
 
 
 @jit
-def w_matrix_unchecked(q_m, q_s) -> np.ndarray:
+def w_matrix_unchecked(q_m: np.ndarray, q_s: np.ndarray) -> np.ndarray:
     """Eq 21 (corrected) on trusted unit quaternions, without the short-way flip."""
     m4, m1, m2, m3 = q_m[0], q_m[1], q_m[2], q_m[3]
     s4, s1, s2, s3 = q_s[0], q_s[1], q_s[2], q_s[3]
@@ -235,7 +236,7 @@ def w_matrix_unchecked(q_m, q_s) -> np.ndarray:
 
 
 @jit
-def rotation_between_unchecked(q_from, q_to, out) -> np.ndarray:
+def rotation_between_unchecked(q_from: np.ndarray, q_to: np.ndarray, out: np.ndarray) -> np.ndarray:
     """The rotation vector (rad, (3,) into ``out``, the base frame) that turns ``q_from``
     into ``q_to`` the short way: the axis and angle of ``q_to q_from^-1``."""
     a, b = q_to, q_from
@@ -252,7 +253,7 @@ def rotation_between_unchecked(q_from, q_to, out) -> np.ndarray:
 
 
 @jit
-def turned_unchecked(q, rotation, out) -> np.ndarray:
+def turned_unchecked(q: np.ndarray, rotation: np.ndarray, out: np.ndarray) -> np.ndarray:
     """``q`` turned by the rotation vector ``rotation`` (rad, (3,), the base frame): the
     unit ``exp(rotation / 2) q``, into ``out`` (4,)."""
     angle = math.sqrt(rotation[0] ** 2 + rotation[1] ** 2 + rotation[2] ** 2)

@@ -9,13 +9,14 @@ per unit joint rate (rad/s for revolute joints, m/s for prismatic ones).
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from teleop_core.errors import ConfigError
 
 __all__ = ["force_reflecting_jacobian", "point_jacobian", "task_jacobian"]
 
 
-def _joint_frames(axes, anchors) -> tuple[np.ndarray, np.ndarray]:
+def _joint_frames(axes: ArrayLike, anchors: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     axes = np.asarray(axes, dtype=float)
     anchors = np.asarray(anchors, dtype=float)
     if axes.ndim != 2 or axes.shape[1] != 3:
@@ -29,7 +30,7 @@ def _joint_frames(axes, anchors) -> tuple[np.ndarray, np.ndarray]:
     return axes, anchors
 
 
-def _point(p, name: str) -> np.ndarray:
+def _point(p: ArrayLike, name: str) -> np.ndarray:
     p = np.asarray(p, dtype=float)
     if p.shape != (3,):
         raise ConfigError(f"{name} must have shape (3,), got {p.shape}")
@@ -38,7 +39,9 @@ def _point(p, name: str) -> np.ndarray:
     return p
 
 
-def force_reflecting_jacobian(axes, anchors, p_tool, prismatic=None) -> np.ndarray:
+def force_reflecting_jacobian(
+    axes: ArrayLike, anchors: ArrayLike, p_tool: ArrayLike, prismatic: ArrayLike | None = None
+) -> np.ndarray:
     """The force-reflecting Jacobian ``J_fr`` (Jansen et al. 1990, eq 18).
 
     Column i is ``[cross(z_i, p_tool - p_i); z_i]`` for a revolute joint and
@@ -61,7 +64,7 @@ def force_reflecting_jacobian(axes, anchors, p_tool, prismatic=None) -> np.ndarr
     return J
 
 
-def task_jacobian(J_fr, W) -> np.ndarray:
+def task_jacobian(J_fr: ArrayLike, W: ArrayLike) -> np.ndarray:
     """The Euler-parameter task Jacobian (Jansen et al. 1990, eq 20).
 
     ``J = blockdiag(I3, W) J_fr``: position rows unchanged, orientation rows ``W J_fr[3:]``,
@@ -79,7 +82,9 @@ def task_jacobian(J_fr, W) -> np.ndarray:
     return np.vstack((J_fr[:3], W @ J_fr[3:]))
 
 
-def point_jacobian(axes, anchors, point, n_moving: int | None = None) -> np.ndarray:
+def point_jacobian(
+    axes: ArrayLike, anchors: ArrayLike, point: ArrayLike, n_moving: int | None = None
+) -> np.ndarray:
     """Position Jacobian of a point carried by the arm: the top rows of eq 18.
 
     Used for the elbow (``J_red`` of eq 15, unpadded) and for contact points. Only

@@ -21,10 +21,12 @@ the slave's whole workspace is reached near the master's comfortable middle.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from teleop_core.compiled import jit
 from teleop_core.errors import ConfigError
@@ -45,7 +47,7 @@ class WorkspaceMapping:
     rotation: np.ndarray = field(default_factory=lambda: np.array([1.0, 0, 0, 0]))
     tool_rotation: np.ndarray = field(default_factory=lambda: np.array([1.0, 0, 0, 0]))
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         offset = np.asarray(self.offset, dtype=float)
         if offset.shape != (3,) or not np.all(np.isfinite(offset)):
             raise ConfigError(f"mapping offset must be 3 finite numbers (m), got {self.offset!r}")
@@ -57,12 +59,17 @@ class WorkspaceMapping:
         object.__setattr__(self, "scale", float(self.scale))
         object.__setattr__(self, "rotation", ep.canonical(self.rotation))
         object.__setattr__(self, "tool_rotation", ep.canonical(self.tool_rotation))
-        object.__setattr__(self, "_R", ep.to_matrix(self.rotation))
-        object.__setattr__(self, "_R_tool", ep.to_matrix(self.tool_rotation))
-        object.__setattr__(self, "_sR", self.scale * self._R)
 
     @classmethod
-    def aligning(cls, x_m, q_m, x_s, q_s, scale: float = DEFAULT_SCALE, rotation=(1.0, 0, 0, 0)):
+    def aligning(
+        cls,
+        x_m: ArrayLike,
+        q_m: ArrayLike,
+        x_s: ArrayLike,
+        q_s: ArrayLike,
+        scale: float = DEFAULT_SCALE,
+        rotation: ArrayLike = (1.0, 0, 0, 0),
+    ) -> WorkspaceMapping:
         """The mapping that takes the master pose (x_m, q_m) onto the slave pose (x_s, q_s)."""
         R_o = ep.to_matrix(rotation)
         tool = ep.from_matrix(ep.to_matrix(q_m).T @ R_o.T @ ep.to_matrix(q_s))
@@ -71,38 +78,48 @@ class WorkspaceMapping:
             offset=offset, scale=scale, rotation=np.asarray(rotation, float), tool_rotation=tool
         )
 
-    @property
+    # computed once, on first use (a frozen instance's own cache: not fields)
+    @functools.cached_property
     def rotation_matrix(self) -> np.ndarray:
         """``R_o``, (3, 3)."""
-        return self._R
+        return ep.to_matrix(self.rotation)
 
-    @property
+    @functools.cached_property
     def scaled_rotation(self) -> np.ndarray:
         """``s R_o``, (3, 3)."""
-        return self._sR
+        return self.scale * self.rotation_matrix
 
-    @property
+    @functools.cached_property
     def tool_rotation_matrix(self) -> np.ndarray:
         """``R_t``, (3, 3)."""
-        return self._R_tool
+        return ep.to_matrix(self.tool_rotation)
 
-    def position(self, x_m) -> np.ndarray:
+    def position(self, x_m: ArrayLike) -> np.ndarray:
         """Master tool point (m, master base frame) in the slave's base frame."""
-        return self.offset + self._sR @ x_m
+        return self.offset + self.scaled_rotation @ x_m
 
     def orientation_matrix(self, R_m: np.ndarray) -> np.ndarray:
-        return self._R @ R_m @ self._R_tool
+        return self.rotation_matrix @ R_m @ self.tool_rotation_matrix
 
     def jacobian(self, J_mfr: np.ndarray) -> np.ndarray:
         """The master's force-reflecting Jacobian (6, n) expressed in the mapped coordinates."""
         J = np.empty_like(J_mfr)
-        np.matmul(self._sR, J_mfr[:3], out=J[:3])
-        np.matmul(self._R, J_mfr[3:], out=J[3:])
+        np.matmul(self.scaled_rotation, J_mfr[:3], out=J[:3])
+        np.matmul(self.rotation_matrix, J_mfr[3:], out=J[3:])
         return J
 
 
 @jit
-def map_pose(x_m, R_m, twist_m, offset, sR, R_o, R_tool, out=None):
+def map_pose(
+    x_m: np.ndarray,
+    R_m: np.ndarray,
+    twist_m: np.ndarray,
+    offset: np.ndarray,
+    sR: np.ndarray,
+    R_o: np.ndarray,
+    R_tool: np.ndarray,
+    out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The master's tool in the slave's workspace: ``x' = o + s R_o x``, ``R' = R_o R R_t``
     and the tool's twist ``[v; w]`` as ``[s R_o v; R_o w]`` (the Jacobian's rows of
     ``WorkspaceMapping.jacobian`` times ``qd``); returns ``(x', R', q', twist')`` (``q'``
@@ -131,7 +148,9 @@ def map_pose(x_m, R_m, twist_m, offset, sR, R_o, R_tool, out=None):
 
 
 @jit
-def unmap_wrench(wrench, sR, R_o, out=None):
+def unmap_wrench(
+    wrench: np.ndarray, sR: np.ndarray, R_o: np.ndarray, out: np.ndarray | None = None
+) -> np.ndarray:
     """A wrench (6,) on the mapped tool as the same on the master's own tool,
     ``[s R_o^T F; R_o^T M]``: the transpose of ``map_pose``'s Jacobian rows, so power is
     kept; into ``out`` (6,) if given."""
