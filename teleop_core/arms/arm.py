@@ -32,7 +32,7 @@ def motor_limit(model: mujoco.MjModel, a: int) -> float:
     return float(min(bounds)) if bounds else 0.0
 
 
-def _as_slice(indices: np.ndarray):
+def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
     """A slice for consecutive indices (a view when indexing), else the indices themselves."""
     if indices.size and np.all(np.diff(indices) == 1):
         return slice(int(indices[0]), int(indices[-1]) + 1)
@@ -80,7 +80,11 @@ class Arm:
             if not elbow_site
             else self.tool_site_id
         )
-        self.elbow_joints = self._joints_moving_site(self.elbow_site_id) if self.has_elbow else 0
+        self.elbow_joints = (
+            self._joints_moving_site(self.elbow_site_id)
+            if self.has_elbow and self.elbow_site_id is not None
+            else 0
+        )
         # the shoulder and wrist points of the elbow's swivel circle (``reach``), if it names them
         found = [
             mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{prefix}{name}")
@@ -233,11 +237,14 @@ class Arm:
         R = self._rotate_to_base(self.data.site_xmat[self.tool_site_id].reshape(3, 3))
         return self._to_base(self.data.site_xpos[self.tool_site_id]), R
 
-    def elbow_position(self) -> np.ndarray:
-        """The elbow point (origin of joint 4's frame) in the base frame, m, (3,)."""
+    def _elbow_site(self) -> int:
         if self.elbow_site_id is None:
             raise ConfigError(f"arm {self.prefix!r} has no elbow site")
-        return self._to_base(self.data.site_xpos[self.elbow_site_id])
+        return self.elbow_site_id
+
+    def elbow_position(self) -> np.ndarray:
+        """The elbow point (origin of joint 4's frame) in the base frame, m, (3,)."""
+        return self._to_base(self.data.site_xpos[self._elbow_site()])
 
     def tool_jacobian(self) -> np.ndarray:
         """The force-reflecting Jacobian of eq 18 at the tool, base frame, (6, n).
@@ -249,11 +256,13 @@ class Arm:
 
     def elbow_jacobian(self) -> np.ndarray:
         """Position Jacobian of the elbow point, base frame, (3, n): ``J_red`` of eq 15."""
-        J = self._site_jacobian(self.elbow_site_id)[:3]
+        J = self._site_jacobian(self._elbow_site())[:3]
         J[:, self.elbow_joints :] = 0.0
         return J
 
-    def point_jacobian(self, point_world, body_id: int, world: bool = False) -> np.ndarray:
+    def point_jacobian(
+        self, point_world: np.ndarray, body_id: int, world: bool = False
+    ) -> np.ndarray:
         """Position Jacobian ((3, n), base frame or ``world`` axes) of a point (world, m)
         fixed to a body."""
         mujoco.mj_jac(self.model, self.data, self._jacp, None, point_world, body_id)

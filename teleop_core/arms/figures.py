@@ -12,7 +12,9 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from teleop_core.arms.arm import Arm
 from teleop_core.errors import ConfigError
 
 __all__ = [
@@ -27,7 +29,7 @@ __all__ = [
 
 
 @functools.lru_cache(maxsize=64)  # per arm (its model does not change): asked per command
-def reach(arm) -> float:
+def reach(arm: Arm) -> float:
     """How far the tool can be from the base at most (m): the lengths of the chain's links
     (each body's offset from its parent, from the base out) and the tool's offset on the
     last, added up."""
@@ -36,14 +38,14 @@ def reach(arm) -> float:
     return float(np.linalg.norm(links, axis=1).sum() + np.linalg.norm(m.site_pos[arm.tool_site_id]))
 
 
-def lightest_cartesian_mass(arm, rows: slice = slice(0, 3)) -> float:
+def lightest_cartesian_mass(arm: Arm, rows: slice = slice(0, 3)) -> float:
     """The smallest eigenvalue of the tool's inertia ``(J M^-1 J^T)^-1`` on the Jacobian's
     ``rows``: translational (kg) by default, ``slice(3, 6)`` rotational (kg m^2)."""
     J = arm.tool_jacobian()[rows]
     return float(1.0 / np.linalg.eigvalsh(J @ np.linalg.solve(arm.mass_matrix(), J.T))[-1])
 
 
-def cartesian_mass(arm, direction) -> float:
+def cartesian_mass(arm: Arm, direction: ArrayLike) -> float:
     """The tool's inertia (kg) against a force along a world ``direction`` (unit):
     ``1 / (n^T J M^-1 J^T n)``, with n in the arm's base frame."""
     J = arm.tool_jacobian()[:3]
@@ -51,12 +53,12 @@ def cartesian_mass(arm, direction) -> float:
     return float(1.0 / (n @ J @ np.linalg.solve(arm.mass_matrix(), J.T) @ n))
 
 
-def lightest_joint_inertia(arm) -> float:
+def lightest_joint_inertia(arm: Arm) -> float:
     """The smallest diagonal entry of the joint-space mass matrix (kg m^2)."""
     return float(np.diag(arm.mass_matrix()).min())
 
 
-def elbow_height_mass(arm) -> float:
+def elbow_height_mass(arm: Arm) -> float:
     """The elbow's inertia (kg) against a vertical force: ``1 / (J M^-1 J^T)_zz`` of the
     elbow point's Jacobian (eq 15's ``J_red``); 0 for an arm without an elbow."""
     if not arm.has_elbow:
@@ -65,7 +67,7 @@ def elbow_height_mass(arm) -> float:
     return float(1.0 / (J @ np.linalg.solve(arm.mass_matrix(), J.T))[2, 2])
 
 
-def peak_force(arm) -> float:
+def peak_force(arm: Arm) -> float:
     """The force (N) the arm's motors can push its tool with along every axis of its base:
     for each axis, the force whose ``J^T f`` (eq 18) first meets a motor's torque limit;
     the smallest of the three, to two significant figures."""
@@ -74,7 +76,7 @@ def peak_force(arm) -> float:
     return float(f"{1.0 / loads.max(axis=0).max():.2g}")
 
 
-def check_not_singular(arm) -> None:
+def check_not_singular(arm: Arm) -> None:
     """Refuse a 6- or 7-joint arm whose tool is at a singularity (at home: its gains could
     not be derived, nor its tool held in every direction)."""
     if arm.n >= 6:

@@ -24,7 +24,17 @@ NONE, PLAIN, MIXED = 0, 1, 2
 
 
 @jit
-def holding_torque(kind, axes, anchors, subtree_com, subtree_mass, xipos, weight, g, out=None):
+def holding_torque(
+    kind: int,
+    axes: np.ndarray,
+    anchors: np.ndarray,
+    subtree_com: np.ndarray,
+    subtree_mass: np.ndarray,
+    xipos: np.ndarray,
+    weight: np.ndarray,
+    g: np.ndarray,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
     """``tau`` (n,) N m for an arm of ``kind``: joint ``axes`` and ``anchors`` (n, 3), its
     bodies' subtree centres of mass (n, 3) and masses (n,) (``PLAIN``), their own centres
     of mass (n, 3) and uncompensated masses ``weight`` (n,) (``MIXED``); ``g`` (3,) m/s^2.

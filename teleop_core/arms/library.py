@@ -23,13 +23,15 @@ import json
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
 
 from teleop_core import assets
-from teleop_core.arms.arm import motor_limit
+from teleop_core.arms.arm import Arm, motor_limit
 from teleop_core.arms.figures import check_not_singular, reach
+from teleop_core.arms.plant import Plant
 from teleop_core.assets import build, visuals  # the MJCF writer, and the meshes it draws
 from teleop_core.errors import ModelError
 
@@ -49,7 +51,8 @@ __all__ = [
 DEFAULT_MASTER, DEFAULT_SLAVE = assets.DEFAULT_PAIR
 STAND_HEIGHT = 0.5  # m, the stand an MJCF arm is put on
 DOF = (6, 7)  # what the loop is built for: a 6-DOF arm, or a 7-DOF one with one redundancy
-_SCENES: dict[tuple, Path] = {}  # (master key, slave key): the pair's scene, this process
+# (master key, slave key, their files' times): the pair's scene, this process
+_SCENES: dict[tuple[str, str, int, int], Path] = {}
 
 
 @dataclass(frozen=True)
@@ -62,12 +65,12 @@ class ArmSource:
 
     name: str
     title: str
-    spec: dict | None
+    spec: dict[str, Any] | None
     path: Path
     dof: int
     has_elbow: bool
     key: str
-    mjcf: dict | None = None
+    mjcf: dict[str, Any] | None = None
 
     @property
     def label(self) -> str:
@@ -86,7 +89,7 @@ def available() -> tuple[str, ...]:
     return tuple(sorted(p.stem for p in assets.DIR.glob("*.json")))
 
 
-def resolve(arm) -> ArmSource:
+def resolve(arm: str | Path | ArmSource) -> ArmSource:
     """An arm from a library name, a JSON table's path or an MJCF file's path; checked."""
     if isinstance(arm, ArmSource):
         return arm
@@ -110,7 +113,7 @@ def resolve(arm) -> ArmSource:
     raise ModelError(f"arm file {path}: expected a .json table or an .xml MJCF file")
 
 
-def _from_spec(spec: dict, folder: Path | None, key: str) -> ArmSource:
+def _from_spec(spec: dict[str, Any], folder: Path | None, key: str) -> ArmSource:
     """A JSON arm: the library's (its MJCF beside it) or the user's (built into a temporary
     folder, with its meshes)."""
     if not isinstance(spec, dict) or not {"name", "dh", "model"} <= spec.keys():
@@ -244,7 +247,11 @@ def _cache(kind: str, content: str) -> Path:
     return folder
 
 
-def pair(scene_path, master, slave) -> tuple[tuple[ArmSource, ArmSource] | None, Path]:
+def pair(
+    scene_path: str | Path | None,
+    master: str | Path | ArmSource | None,
+    slave: str | Path | ArmSource | None,
+) -> tuple[tuple[ArmSource, ArmSource] | None, Path]:
     """What ``Teleoperator`` runs: the arms given (the default pair's where None) and their
     scene, or, for a scene of the user's (``scene_path``), no arms and that scene."""
     if scene_path is not None:
@@ -258,7 +265,9 @@ def pair(scene_path, master, slave) -> tuple[tuple[ArmSource, ArmSource] | None,
     return sources, scene(*sources)
 
 
-def scene(master=DEFAULT_MASTER, slave=DEFAULT_SLAVE) -> Path:
+def scene(
+    master: str | Path | ArmSource = DEFAULT_MASTER, slave: str | Path | ArmSource = DEFAULT_SLAVE
+) -> Path:
     """The MJCF path of the scene with this master and slave (names or paths)."""
     m, s = resolve(master), resolve(slave)
     if (m.key, s.key) == (DEFAULT_MASTER, DEFAULT_SLAVE):
@@ -284,7 +293,7 @@ def _write_scene(master: ArmSource, slave: ArmSource) -> Path:
     return path
 
 
-def redundancy(slave, requested: str | None, source: ArmSource | None = None) -> str:
+def redundancy(slave: Arm, requested: str | None, source: ArmSource | None = None) -> str:
     """The slave's redundancy resolution: ``requested``, checked against the arm, or by
     default its table's ``model.redundancy`` if it names one, else ``"elbow_in_reach"``
     (eq 15 with its height target held within reach, ``teleop_core.law.reach``) for a
@@ -325,7 +334,7 @@ def redundancy(slave, requested: str | None, source: ArmSource | None = None) ->
     return requested
 
 
-def reach_scale(master, slave) -> float:
+def reach_scale(master: Arm, slave: Arm) -> float:
     """The mapping's default position scale: the ratio of the reaches (``arm_figures.reach``),
     rounded down to a half (to a tenth below 1), so that the slave's whole workspace is
     reached near the master's comfortable middle."""
@@ -334,7 +343,7 @@ def reach_scale(master, slave) -> float:
     return round(float(min(10.0, max(0.1, step * np.floor(ratio / step + 1e-9)))), 6)
 
 
-def check_pair(plant, drive_passive: bool) -> None:
+def check_pair(plant: Plant, drive_passive: bool) -> None:
     """Refuse a pair the loop cannot run: a slave with a joint no motor drives, unless
     ``drive_passive`` drives it as an idealised actuator (the coupling cannot hold it
     otherwise; a passive joint is fine on the master, where the operator's hand moves

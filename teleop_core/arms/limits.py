@@ -12,9 +12,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from teleop_core.arms.arm import Arm
 from teleop_core.arms.figures import peak_force
 from teleop_core.errors import ConfigError
 
@@ -47,7 +50,7 @@ L_TAU, L_RATE, L_QD, L_DAMP, L_FORCE, L_PORT, L_SIZE = (
 )
 
 
-def _positive_vector(value, name: str) -> tuple[float, ...]:
+def _positive_vector(value: ArrayLike, name: str) -> tuple[float, ...]:
     """``value`` as 1 to ``MAX_JOINTS`` positive finite numbers (one per joint)."""
     a = np.asarray(value, dtype=float) if not isinstance(value, str) else None
     if a is None or a.ndim != 1 or not 1 <= a.size <= MAX_JOINTS:
@@ -81,7 +84,7 @@ class Limits:
     hand_moment: float = 30.0
     watchdog: bool = True
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not isinstance(self.watchdog, (bool, np.bool_)):
             raise ConfigError(f"watchdog must be True or False, got {self.watchdog!r}")
         object.__setattr__(self, "watchdog", bool(self.watchdog))
@@ -109,20 +112,24 @@ class Limits:
             object.__setattr__(self, name, float(v))
 
     @classmethod
-    def of(cls, master, slave, **fields) -> Limits:
+    def of(cls, master: Arm, slave: Arm, **fields: Any) -> Limits:
         """The defaults for the plant's arms: their motors' torque limits (a passive joint
         gets its arm's smallest), their joints' speed limits (``Arm.velocity_limit``, from
         the model), and the master's peak force at home as the reflected force's bound
         (``arm_figures.peak_force``)."""
 
-        def torques(arm):
+        def torques(arm: Arm) -> tuple[float, ...]:
             tau = np.array(arm.torque_limit, dtype=float)
             tau[tau <= 0.0] = tau[tau > 0.0].min()
-            return tau
+            return tuple(tau.tolist())
 
         fields.setdefault("reflected_force", peak_force(master))
         return cls(
-            torques(master), torques(slave), master.velocity_limit, slave.velocity_limit, **fields
+            torques(master),
+            torques(slave),
+            tuple(master.velocity_limit.tolist()),
+            tuple(slave.velocity_limit.tolist()),
+            **fields,
         )
 
     @classmethod

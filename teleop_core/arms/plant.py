@@ -14,6 +14,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from teleop_core import assets
 from teleop_core.arms.arm import Arm
@@ -213,7 +214,7 @@ class Plant:
         jac(m, d, out[6:9], out[9:12], self.slave.tool_site_id)
         jac(m, d, out[12:15], None, self.slave.elbow_site_id)
 
-    def set_wall(self, slot: int, center, wxyz, size) -> None:
+    def set_wall(self, slot: int, center: ArrayLike, wxyz: ArrayLike, size: ArrayLike) -> None:
         """Place wall box ``slot`` (world center m, wxyz, full edge lengths m)."""
         g, k = self.wall_geoms[slot], self.wall_mocap[slot]
         half = 0.5 * np.asarray(size, dtype=float)
@@ -230,7 +231,9 @@ class Plant:
         self._keep_walls()
         mujoco.mj_kinematics(self.model, self.data)
 
-    def wall_distance(self, slot: int, geom: int, distmax: float):
+    def wall_distance(
+        self, slot: int, geom: int, distmax: float
+    ) -> tuple[float, np.ndarray, np.ndarray]:
         """Signed distance (m, negative when penetrating) between an arm geom and a wall.
 
         Returns ``(distance, point_a, point_b)``: the nearest points of the two
