@@ -32,11 +32,14 @@ The signals (``SIGNALS``), each one column or one per component (``q_master_0`` 
 from __future__ import annotations
 
 import csv
+from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from teleop_core.errors import ConfigError
+from teleop_core.record.format import RecordedRun
 from teleop_core.record.replay import Replayer
 
 __all__ = ["SIGNALS", "export", "read", "signals"]
@@ -44,7 +47,8 @@ __all__ = ["SIGNALS", "export", "read", "signals"]
 _AXES, _QUAT = ("x", "y", "z"), ("w", "x", "y", "z")
 _TWIST, _WRENCH = ("x", "y", "z", "rx", "ry", "rz"), ("fx", "fy", "fz", "mx", "my", "mz")
 # signal: (component suffixes, or a count of joints' role, or None for a scalar; read)
-SIGNALS = {
+_Parts = tuple[str, ...] | str | None
+SIGNALS: dict[str, tuple[_Parts, Callable[[Any], Any]]] = {
     "time": (None, lambda s: s.time),
     "q_master": ("master", lambda s: s.master.q),
     "q_slave": ("slave", lambda s: s.slave.q),
@@ -69,14 +73,16 @@ SIGNALS = {
 }
 
 
-def _columns(name: str, parts, n: dict) -> list[str]:
+def _columns(name: str, parts: _Parts, n: dict[str, int]) -> list[str]:
     if parts is None:
         return [name]
     suffixes = range(n[parts]) if isinstance(parts, str) else parts
     return [f"{name}_{k}" for k in suffixes]
 
 
-def signals(recording, names=None, every: int = 1, **overrides) -> dict[str, np.ndarray]:
+def signals(
+    recording: RecordedRun, names: Iterable[str] | None = None, every: int = 1, **overrides: Any
+) -> dict[str, np.ndarray]:
     """The recording's signals (``SIGNALS``'s names; default all) every ``every`` ticks of
     its window, replayed (with ``overrides`` as ``Teleoperator.replay`` takes them):
     column name -> array."""
@@ -84,7 +90,7 @@ def signals(recording, names=None, every: int = 1, **overrides) -> dict[str, np.
     return read(Replayer(recording, **overrides), names, every)
 
 
-def _checked(names, every: int) -> list[str]:
+def _checked(names: Iterable[str] | None, every: int) -> list[str]:
     names = list(SIGNALS) if names is None else list(names)
     unknown = [n for n in names if n not in SIGNALS]
     if unknown:
@@ -94,17 +100,19 @@ def _checked(names, every: int) -> list[str]:
     return names
 
 
-def read(replayer: Replayer, names=None, every: int = 1) -> dict[str, np.ndarray]:
+def read(
+    replayer: Replayer, names: Iterable[str] | None = None, every: int = 1
+) -> dict[str, np.ndarray]:
     """``signals`` of a replay not yet stepped into its window (``Replayer``)."""
     names = _checked(names, every)
     n = {"master": replayer.tele.plant.master.n, "slave": replayer.tele.plant.slave.n}
-    rows: dict[str, list] = {name: [] for name in names}
+    rows: dict[str, list[Any]] = {name: [] for name in names}
     for tick in range(replayer.start, replayer.end + 1, every):
         replayer.run_to(tick)
         state = replayer.tele.state
         for name in names:
             rows[name].append(SIGNALS[name][1](state))
-    table = {}
+    table: dict[str, np.ndarray] = {}
     for name in names:
         columns = _columns(name, SIGNALS[name][0], n)
         values = rows[name]
@@ -116,7 +124,13 @@ def read(replayer: Replayer, names=None, every: int = 1) -> dict[str, np.ndarray
     return table
 
 
-def export(recording, path, names=None, every: int = 1, **overrides) -> Path:
+def export(
+    recording: RecordedRun,
+    path: str | Path,
+    names: Iterable[str] | None = None,
+    every: int = 1,
+    **overrides: Any,
+) -> Path:
     """Write the recording's signals (``signals``) to ``path``: ``.csv`` or ``.parquet``."""
     path = Path(path)
     if path.suffix not in (".csv", ".parquet"):

@@ -38,13 +38,23 @@ import hashlib
 import json
 import math
 from pathlib import Path
+from typing import Any, NoReturn, TypeVar
 
 import numpy as np
 
 from teleop_core.errors import ConfigError
 from teleop_core.law.walls import Wall
 
-__all__ = ["FORMAT", "MAX_BYTES", "VERSION", "RecordedRun", "decode", "encode", "model_hash"]
+__all__ = [
+    "FORMAT",
+    "MAX_BYTES",
+    "VERSION",
+    "Command",
+    "RecordedRun",
+    "decode",
+    "encode",
+    "model_hash",
+]
 
 FORMAT = "teleop-recording"
 VERSION = 1
@@ -80,9 +90,12 @@ OPTIONS = (
     "gains",
 )
 _WALL_ARRAYS = ("center", "size", "wxyz")
+# a recorded command: the tick it took effect at, its name (``COMMANDS``), its arguments
+Command = tuple[int, str, tuple[Any, ...]]
+_K = TypeVar("_K", list[Any], dict[str, Any])
 
 
-def encode(value):
+def encode(value: object) -> Any:
     """A command's argument as JSON (exactly: a float's JSON text reads back to it)."""
     if isinstance(value, np.ndarray):
         return {"a": value.tolist()}
@@ -101,7 +114,7 @@ def encode(value):
     raise TypeError(f"a command's argument of type {type(value).__name__} cannot be recorded")
 
 
-def decode(value):
+def decode(value: Any) -> Any:
     """``encode``'s inverse; ValueError for what it cannot have written."""
     if isinstance(value, list):
         return [decode(v) for v in value]
@@ -125,20 +138,20 @@ def decode(value):
     return value
 
 
-def _kind(value, kind, what):
+def _kind(value: object, kind: type[_K], what: str) -> _K:
     if not isinstance(value, kind):
         raise ConfigError(f"{what} must be a JSON {'array' if kind is list else 'object'}")
     return value
 
 
-def _finite(body):
+def _finite(body: Any) -> Any:
     a = np.asarray(body, dtype=float)  # ValueError for what is not numbers
     if not np.all(np.isfinite(a)):
         raise ConfigError(f"an array holds a number that is not finite: {body}")
     return body
 
 
-def _wall(fields: dict) -> Wall:
+def _wall(fields: dict[str, Any]) -> Wall:
     """The wall as it was: made (and so checked) anew, then given its arrays exactly."""
     try:
         wall = Wall(**fields)
@@ -152,7 +165,7 @@ def _wall(fields: dict) -> Wall:
     return wall
 
 
-def model_hash(path: Path) -> str:
+def model_hash(path: str | Path) -> str:
     """The sha256 of the MJCF file an arm's plant loads."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
@@ -163,8 +176,8 @@ class RecordedRun:
     export): ``header`` (every field but the
     commands) and ``commands``, a tuple of ``(tick, name, args)`` with ``args`` decoded."""
 
-    header: dict
-    commands: tuple
+    header: dict[str, Any]
+    commands: tuple[Command, ...]
 
     @property
     def seconds(self) -> float:
@@ -176,12 +189,12 @@ class RecordedRun:
         commands = [[tick, name, [encode(a) for a in args]] for tick, name, args in self.commands]
         return json.dumps({**self.header, "commands": commands}, separators=(",", ":"))
 
-    def save(self, path) -> None:
+    def save(self, path: str | Path) -> None:
         """Write the recording to ``path`` (the module docstring's format)."""
         Path(path).write_text(self.to_json(), encoding="utf-8")
 
     @classmethod
-    def load(cls, path) -> RecordedRun:
+    def load(cls, path: str | Path) -> RecordedRun:
         """Read a recording file; ValueError naming what does not fit."""
         path = Path(path)
         if path.stat().st_size > MAX_BYTES:
@@ -222,11 +235,11 @@ class RecordedRun:
         return cls(_header(doc), _commands(doc))
 
 
-def _no_constant(name: str):
+def _no_constant(name: str) -> NoReturn:
     raise ConfigError(f"recording: {name} is not a number a recording may hold")
 
 
-def _header(doc: dict) -> dict:
+def _header(doc: dict[str, Any]) -> dict[str, Any]:
     fields = {
         "product": str,
         "mujoco": str,
@@ -268,11 +281,12 @@ def _header(doc: dict) -> dict:
     return header
 
 
-def _commands(doc: dict) -> tuple:
+def _commands(doc: dict[str, Any]) -> tuple[Command, ...]:
     entries = doc.get("commands")
     if not isinstance(entries, list):
         raise ConfigError("recording: 'commands' missing or not a list")
-    out, last = [], 0
+    out: list[Command] = []
+    last = 0
     for i, entry in enumerate(entries):
         where = f"recording: command {i}"
         if not (

@@ -11,13 +11,15 @@ above, named, instead of an import inside a function.
 
 from __future__ import annotations
 
-from typing import Any, TypeVar
+from typing import Any, TypeAlias, TypeVar
 
 from teleop_core.errors import TeleopError
 
-__all__ = ["LOOP", "LoopFactory"]
+__all__ = ["LOOP", "Loop", "LoopFactory"]
 
 T = TypeVar("T", bound=type)
+# a ``teleop_core.loop.Teleoperator``, which this layer cannot import: typed as Any here
+Loop: TypeAlias = Any
 
 
 class LoopFactory:
@@ -39,7 +41,7 @@ class LoopFactory:
             )
         return self._cls
 
-    def make(self, **options: Any) -> Any:
+    def make(self, **options: Any) -> Loop:
         """A new loop, ``Teleoperator(**options)``."""
         return self.cls(**options)
 

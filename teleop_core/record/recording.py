@@ -9,7 +9,9 @@ file.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
 from teleop_core.record.export import export
 from teleop_core.record.format import (
@@ -28,7 +30,13 @@ __all__ = ["FORMAT", "MAX_BYTES", "VERSION", "Recording", "decode", "encode", "m
 class Recording(RecordedRun):
     """A recorded session (``format.RecordedRun``) that can export its signals."""
 
-    def export(self, path, signals=None, every: int = 1, **overrides) -> Path:
+    def export(
+        self,
+        path: str | Path,
+        signals: Iterable[str] | None = None,
+        every: int = 1,
+        **overrides: Any,
+    ) -> Path:
         """Replay and write the signals tick by tick, CSV or Parquet
         (``teleop_core.record.export``)."""
         return export(self, path, signals, every, **overrides)

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -47,7 +48,7 @@ ARM_NUMBERS = ("_put_gains", "_put_limits", "_put_mapping", "_put_elbow_target")
 class Replayer:
     """A recording's loop, stepped on with its commands (the module docstring)."""
 
-    def __init__(self, recording: RecordedRun, **overrides):
+    def __init__(self, recording: RecordedRun, **overrides: Any):
         if not isinstance(recording, RecordedRun):
             raise ConfigError(f"replay takes a Recording, got {type(recording).__name__}")
         unknown = sorted(set(overrides) - set(OVERRIDES))
@@ -83,7 +84,8 @@ class Replayer:
             self.tele.set_gains(**self._gains)
         self._home_from = _pose(h["hand_home"])
         self._home_to = _pose(self.tele.hand_home)
-        self._commands, self._next, self._walls = recording.commands, 0, {}
+        self._commands, self._next = recording.commands, 0
+        self._walls: dict[int, int] = {}  # a recorded wall's id: its id in this loop
         self._recorded_walls = 0
 
     @property
@@ -130,13 +132,13 @@ class Replayer:
             stop = commands[self._next][0] if self._next < len(commands) else tick
             self.tele.step(min(stop, tick) - self.tick)
 
-    def _run(self, tick: int, name: str, args: tuple) -> None:
+    def _run(self, tick: int, name: str, args: tuple[Any, ...]) -> None:
         """One recorded command, as recorded or as the overrides make it."""
-        args = self._rewritten(name, args)
-        if args is None:
+        rewritten = self._rewritten(name, args)
+        if rewritten is None:
             return
         try:
-            result = getattr(self.tele, name)(*args)  # journaled by the new loop too
+            result = getattr(self.tele, name)(*rewritten)  # journaled by the new loop too
         except Exception as err:  # noqa: BLE001 - a command the loop refuses
             if self.exact:
                 raise ConfigError(
@@ -152,7 +154,7 @@ class Replayer:
             if name == "_add":
                 self._recorded_walls += 1
 
-    def _rewritten(self, name: str, args: tuple):
+    def _rewritten(self, name: str, args: tuple[Any, ...]) -> tuple[Any, ...] | None:
         """The command's arguments under the overrides, or None to leave it out."""
         if self.exact:
             return args
@@ -182,18 +184,18 @@ class Replayer:
                     return None
         return args
 
-    def _moved(self, p, q):
+    def _moved(self, p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A recorded hand target, relative to the recorded master's home, on the new one's."""
         (p0, q0), (p1, q1) = self._home_from, self._home_to
         turn = ep.multiply(q, ep.conjugate(q0))  # the recorded turn from home, world axes
         return p1 + (p - p0), ep.canonical(ep.multiply(turn, q1))
 
 
-def _pose(entry):
+def _pose(entry: Any) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(entry[0], dtype=float), np.asarray(entry[1], dtype=float)
 
 
-def _check_versions(h: dict) -> None:
+def _check_versions(h: dict[str, Any]) -> None:
     for what, recorded, here in (
         ("teleop-stiffness", h["product"], __version__),
         ("MuJoCo", h["mujoco"], mujoco.__version__),
@@ -206,7 +208,7 @@ def _check_versions(h: dict) -> None:
             )
 
 
-def _check_model(role: str, arm: dict) -> None:
+def _check_model(role: str, arm: dict[str, Any]) -> None:
     try:
         source = arms.resolve(arm["name"])
     except ValueError as err:

@@ -24,16 +24,17 @@ from __future__ import annotations
 
 import json
 import math
-from typing import NamedTuple
+from pathlib import Path
+from typing import Any, NamedTuple, NoReturn
 
-from teleop_core.arms.library import DEFAULT_MASTER, DEFAULT_SLAVE, resolve
+from teleop_core.arms.library import DEFAULT_MASTER, DEFAULT_SLAVE, ArmSource, resolve
 from teleop_core.channel.settings import channel_mapping
 from teleop_core.checks import CONTROL_PERIOD_RANGE, ORIENTATIONS, REDUNDANCIES
 from teleop_core.errors import ConfigError
 from teleop_core.law.gains import Gains
 from teleop_core.law.walls import Wall
 from teleop_core.math.mapping import SCALE_RANGE
-from teleop_core.record.loop_factory import LOOP
+from teleop_core.record.loop_factory import LOOP, Loop
 
 __all__ = [
     "MAX_BYTES",
@@ -67,21 +68,21 @@ class Scene(NamedTuple):
     redundancy: str | None
     control_period: float | None
     walls: tuple[Wall, ...] | None
-    channel: dict | None = None  # ``Teleoperator.set_channel``'s settings
+    channel: dict[str, Any] | None = None  # ``Teleoperator.set_channel``'s settings
     arms: tuple[str, str] | None = None  # the master's and the slave's ``ArmSource.key``
 
 
-def _fail(field: str, problem: str):
+def _fail(field: str, problem: str) -> NoReturn:
     raise ConfigError(f"scene file: {field}: {problem}")
 
 
-def _number(value, field: str) -> float:
+def _number(value: object, field: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         _fail(field, f"must be a finite number, got {value!r}")
     return float(value)
 
 
-def _wall(entry, i: int) -> Wall:
+def _wall(entry: object, i: int) -> Wall:
     field = f"walls[{i}]"
     if not isinstance(entry, dict):
         _fail(field, f"must be an object, got {type(entry).__name__}")
@@ -90,12 +91,11 @@ def _wall(entry, i: int) -> Wall:
     if unknown:
         _fail(field, f"unknown key(s) {unknown}; valid: {sorted(known)}")
     options = {k: entry[k] for k in ("stiffness", "damping", "kind", "covers") if k in entry}
+    center: Any = entry.get("center")  # JSON, or None: the wall checks it
     try:
         if entry.get("plane", False):
-            return Wall.plane(entry.get("center"), entry.get("normal"), **options)
-        return Wall(
-            entry.get("center"), entry.get("size"), entry.get("wxyz", (1, 0, 0, 0)), **options
-        )
+            return Wall.plane(center, entry.get("normal"), **options)
+        return Wall(center, entry.get("size"), entry.get("wxyz", (1, 0, 0, 0)), **options)
     except (ValueError, TypeError) as err:
         _fail(field, str(err))
 
@@ -140,7 +140,7 @@ def parse_scene(text: str | bytes, max_walls: int = 16) -> Scene:
                 keys.append(resolve(entry.get(role, default)).key)
             except ValueError as err:
                 _fail(f"arms.{role}", str(err))
-        arms = tuple(keys)
+        arms = (keys[0], keys[1])
 
     gains = None
     if "gains" in data:
@@ -200,7 +200,7 @@ def parse_scene(text: str | bytes, max_walls: int = 16) -> Scene:
     return Scene(gains, scale, orientation, redundancy, control_period, walls, channel, arms)
 
 
-def apply_scene(tele, scene: Scene) -> None:
+def apply_scene(tele: Loop, scene: Scene) -> None:
     """Apply a parsed scene to a ``Teleoperator``, all or nothing: walls replaced, everything
     else set.
 
@@ -234,7 +234,7 @@ def apply_scene(tele, scene: Scene) -> None:
             raise
 
 
-def _set_scene(tele, scene: Scene) -> None:
+def _set_scene(tele: Loop, scene: Scene) -> None:
     if scene.control_period is not None:
         tele.set_control_period(scene.control_period)
     if scene.gains is not None:
@@ -252,7 +252,7 @@ def _set_scene(tele, scene: Scene) -> None:
             _add_wall(tele, w)
 
 
-def _add_wall(tele, w: Wall) -> int:
+def _add_wall(tele: Loop, w: Wall) -> int:
     if w.is_plane:
         return tele.add_plane(
             w.center,
@@ -265,7 +265,7 @@ def _add_wall(tele, w: Wall) -> int:
     return tele.add_wall(w.center, w.size, w.wxyz, w.stiffness, w.damping, w.kind, w.covers)
 
 
-def build(scene: Scene, **options):
+def build(scene: Scene, **options: Any) -> Loop:
     """A ``Teleoperator`` made for a scene file: its arms (the default pair if it names
     none) and control period, then the rest applied. ``options`` go to ``Teleoperator``."""
     master, slave = scene.arms or (DEFAULT_MASTER, DEFAULT_SLAVE)
@@ -277,7 +277,9 @@ def build(scene: Scene, **options):
     return tele
 
 
-def with_arms(tele, master, slave):
+def with_arms(
+    tele: Loop, master: str | Path | ArmSource, slave: str | Path | ArmSource
+) -> tuple[Loop, list[str]]:
     """The session again with other arms: a new ``Teleoperator`` with the master and the
     slave given, the old one's control period, orientation mode, channel and walls, and the
     gains, mapping and redundancy the new pair derives. Returns it and, for each wall that
@@ -300,7 +302,7 @@ def with_arms(tele, master, slave):
     return new, left_out
 
 
-def scene_to_json(tele) -> str:
+def scene_to_json(tele: Loop) -> str:
     """The session's arms, walls, gains, mapping scale, modes, control period and channel
     as JSON."""
     g = tele.gains
