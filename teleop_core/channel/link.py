@@ -33,7 +33,7 @@ whether the message sent was lost), from which ``Channel.figures`` measures; and
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -105,6 +105,21 @@ S_DELAY, S_JITTER, S_LOSS = 0, 1, 2  # the settings, in ticks (and the probabili
 # the net energy into the master's and out of the slave's; ``tdpa``: each port's
 # observer's parts), what each side's controller dissipated
 E_M_IN, E_M_OUT, E_S_IN, E_S_OUT, E_PC_M, E_PC_S, E_SIZE = 0, 1, 2, 3, 4, 5, 6
+# what ``Channel.arrays`` hands the compiled code: the two rings, arrival, counters, the
+# two held messages, streams, the settings in ticks, ages, lost, ports
+ChannelArrays = tuple[
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+]
 
 
 class ChannelFigures(NamedTuple):
@@ -133,7 +148,7 @@ class Channel:
         control_period: float = 1e-3,
         impedance: tuple[float, float] | None = None,
         drift_rate: float = 2.0,
-    ):
+    ) -> None:
         self.delay, self.jitter, self.loss = float(delay), float(jitter), float(loss)
         self.scheme, self.seed, self.control_period = scheme, int(seed), float(control_period)
         self.impedance = None if impedance is None else (float(impedance[0]), float(impedance[1]))
@@ -159,7 +174,7 @@ class Channel:
         self.reset()
 
     @property
-    def settings(self) -> dict:
+    def settings(self) -> dict[str, Any]:
         """The settings, as ``Teleoperator.set_channel`` takes them."""
         return {
             "delay": self.delay,
@@ -203,7 +218,7 @@ class Channel:
         draw(self.arrays(), 0)
         draw(self.arrays(), 1)
 
-    def arrays(self) -> tuple:
+    def arrays(self) -> ChannelArrays:
         """The arrays ``transmit`` and ``advance`` read and write (see the module)."""
         return (
             self.to_slave,
@@ -248,7 +263,9 @@ class Channel:
 
 
 @jit
-def record_figures(ages, lost, n):
+def record_figures(
+    ages: np.ndarray, lost: np.ndarray, n: int
+) -> tuple[float, float, float, float, float, float]:
     """Each direction's mean and largest age (ticks) and share lost over the first ``n``
     ticks of the record: (mean, largest) to the slave, the same to the master, then the
     two shares lost (one pass, so that a snapshot pays a microsecond for it)."""
@@ -265,7 +282,7 @@ def record_figures(ages, lost, n):
 
 
 @jit
-def splitmix64(streams, direction):
+def splitmix64(streams: np.ndarray, direction: int) -> float:
     """The next uniform number in [0, 1) of a direction's stream (Steele, Lea and Flood
     2014: SplitMix64), the stream's state moved on."""
     z = streams[direction] + np.uint64(0x9E3779B97F4A7C15)
@@ -277,7 +294,7 @@ def splitmix64(streams, direction):
 
 
 @jit
-def draw(channel, direction):
+def draw(channel: ChannelArrays, direction: int) -> None:
     """When the message a direction sends at its tick now arrives (``arrival``'s slot):
     the module's a_k, or -1 if it is lost. One draw per tick, whatever the law sends."""
     arrival, counters, streams, settings = channel[2], channel[3], channel[6], channel[7]
@@ -298,7 +315,7 @@ def draw(channel, direction):
 
 
 @jit
-def transmit(channel, direction, message):
+def transmit(channel: ChannelArrays, direction: int, message: np.ndarray) -> np.ndarray:
     """Send this tick's ``message`` (direction 0: the command to the slave, 1: the wrench
     to the master) and return what the receiving side holds now: the newest message
     that has arrived. The law evaluated again at the same instant (after a command)
@@ -326,7 +343,7 @@ def transmit(channel, direction, message):
 
 
 @jit
-def arrived(channel, direction):
+def arrived(channel: ChannelArrays, direction: int) -> bool:
     """Whether the message a side holds (direction 0: the slave's command, 1: the
     master's wrench) arrived in this tick, not held from the last: what a scheme that
     must use each message once asks (``wave``)."""
@@ -334,7 +351,7 @@ def arrived(channel, direction):
 
 
 @jit
-def advance(channel):
+def advance(channel: ChannelArrays) -> None:
     """The end of a tick: each direction records the age of what it held and whether its
     message was lost, moves to the next tick, and draws that tick's arrival."""
     arrival, counters, ages, lost = channel[2], channel[3], channel[8], channel[9]

@@ -4,6 +4,8 @@ scene file's ``"channel"`` take (``channel_settings``, ``channel_mapping``)."""
 from __future__ import annotations
 
 import inspect
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -21,7 +23,7 @@ from teleop_core.errors import ConfigError
 __all__ = ["channel_mapping", "channel_settings"]
 
 
-def channel_mapping(value) -> dict:
+def channel_mapping(value: object) -> dict[str, Any]:
     """A channel's settings given as a mapping (the ``channel`` option of ``Teleoperator``,
     a scene file's ``"channel"``): None for the direct link, or a dict with keys among
     ``channel_settings``' arguments, checked by it."""
@@ -36,8 +38,14 @@ def channel_mapping(value) -> dict:
 
 
 def channel_settings(
-    delay=0.0, jitter=0.0, loss=0.0, scheme="none", seed=0, impedance=None, drift_rate=2.0
-) -> dict:
+    delay: float = 0.0,
+    jitter: float = 0.0,
+    loss: float = 0.0,
+    scheme: str = "none",
+    seed: int = 0,
+    impedance: Sequence[float] | None = None,
+    drift_rate: float = 2.0,
+) -> dict[str, Any]:
     """A channel's settings (``teleop_core.channel.link``), checked: ``delay`` one way and
     ``jitter`` in s, ``loss`` a probability, ``scheme`` one of ``SCHEMES``, ``seed`` an
     integer >= 0, the wave ``impedance`` None (the coupling's dampers) or (b N s/m,
@@ -55,14 +63,15 @@ def channel_settings(
     }
 
 
-def _impedance(value, high: float) -> tuple[float, float] | None:
+def _impedance(value: Any, high: float) -> tuple[float, float] | None:
     if value is None:
         return None
     if isinstance(value, (str, bytes, dict)) or not hasattr(value, "__len__") or len(value) != 2:
         raise ConfigError(
             f"impedance must be None or (b N s/m, b_rot N m s/rad), got {value!r:.80}"
         )
-    b = tuple(bounded_number(v, "impedance", high) for v in value)
+    b_pos, b_rot = (bounded_number(v, "impedance", high) for v in value)
+    b = (b_pos, b_rot)
     if min(b) <= 0.0:
         raise ConfigError(f"impedance must be positive, got {value!r:.80}")
     return b

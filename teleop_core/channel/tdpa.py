@@ -63,7 +63,7 @@ from teleop_core.channel.link import (
     Z_LAMBDA,
 )
 from teleop_core.compiled import jit, mv, solve3
-from teleop_core.law.controller import orientation_error, slave_coupling
+from teleop_core.law.controller import CouplingParts, orientation_error, slave_coupling
 from teleop_core.math.euler_parameters import rotation_between_unchecked, turned_unchecked
 
 __all__ = ["EYE6", "cut", "follow", "held", "port", "shift"]
@@ -72,7 +72,9 @@ EYE6 = np.eye(6)  # the master's side's "Jacobian": its port is the command's tw
 
 
 @jit
-def cut(tau, qd, twist, W, T, J):
+def cut(
+    tau: np.ndarray, qd: np.ndarray, twist: np.ndarray, W: float, T: float, J: np.ndarray
+) -> tuple[float, float, float, float]:
     """The PC on one arm's port (see the module): ``tau`` (n,), the network's torque on the
     arm, cut in place so that its energy this tick, ``tau . qd T``, leaves the observer
     ``W`` (J) at zero or above; ``twist`` = ``J qd`` (6,). Returns ``(mu, energy out,
@@ -100,7 +102,15 @@ def cut(tau, qd, twist, W, T, J):
 
 
 @jit
-def shift(q_ref, q_arm, mu, twist, K_p, orientation, step):
+def shift(
+    q_ref: np.ndarray,
+    q_arm: np.ndarray,
+    mu: float,
+    twist: np.ndarray,
+    K_p: np.ndarray,
+    orientation: int,
+    step: np.ndarray,
+) -> np.ndarray:
     """The PC's cut kept in the desired pose (see the module): added into ``step`` (6,),
     the desired pose's move that changes the spring's wrench on the arm by ``-mu twist``:
     ``-mu twist / K_p`` in position, ``-mu (W_s^T K W_c)^-1 w`` in orientation (to first
@@ -127,7 +137,16 @@ def shift(q_ref, q_arm, mu, twist, K_p, orientation, step):
 
 
 @jit
-def follow(x_ref, q_ref, x_recv, q_recv, twist_recv, rate, T, step):
+def follow(
+    x_ref: np.ndarray,
+    q_ref: np.ndarray,
+    x_recv: np.ndarray,
+    q_recv: np.ndarray,
+    twist_recv: np.ndarray,
+    rate: float,
+    T: float,
+    step: np.ndarray,
+) -> np.ndarray:
     """The desired pose's move this tick before the PC's (see the module), into ``step``
     (6,): the twist received over T, and ``rate`` (lambda T) of the way to the pose
     received."""
@@ -140,24 +159,24 @@ def follow(x_ref, q_ref, x_recv, q_recv, twist_recv, rate, T, step):
 
 @jit
 def port(
-    ports,
-    at,
-    pose_recv,
-    twist_recv,
-    energy_recv,
-    x_arm,
-    q_arm,
-    J,
-    qd,
-    twist,
-    K_p,
-    K_v,
-    orientation,
-    energy_at,
-    T,
-    parts,
-    step,
-):
+    ports: np.ndarray,
+    at: int,
+    pose_recv: np.ndarray,
+    twist_recv: np.ndarray,
+    energy_recv: float,
+    x_arm: np.ndarray,
+    q_arm: np.ndarray,
+    J: np.ndarray,
+    qd: np.ndarray,
+    twist: np.ndarray,
+    K_p: np.ndarray,
+    K_v: np.ndarray,
+    orientation: int,
+    energy_at: int,
+    T: float,
+    parts: CouplingParts,
+    step: np.ndarray,
+) -> np.ndarray:
     """One side's coupling and PC (see the module), the slave's or the master's.
 
     The coupling (eq 17, ``controller.slave_coupling``, its results into ``parts``) pulls
@@ -200,7 +219,7 @@ def port(
 
 
 @jit
-def held(ports):
+def held(ports: np.ndarray) -> float:
     """What the network holds (J, in the slave's workspace), as its observers measure
     it: the energy put in at both ports less what they gave out. It holds the couplings'
     springs, and what the controllers dissipated."""

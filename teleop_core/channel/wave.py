@@ -87,9 +87,14 @@ __all__ = [
     "slave_velocity",
 ]
 
+# the wave impedance (b N s/m, b_rot N m s/rad): ``impedance``
+Impedance = tuple[float, float]
+
 
 @jit
-def master_wave(twist, v_m, b, u_m, felt):
+def master_wave(
+    twist: np.ndarray, v_m: np.ndarray, b: Impedance, u_m: np.ndarray, felt: np.ndarray
+) -> float:
     """The master's side: the wave it sends, ``u_m`` (6,), and the coupling's wrench as
     it feels it, ``felt`` = -F_m (6,), from the command's twist and the wave ``v_m``
     received; returns the power its port puts in, ``F_m . xd_m`` (W)."""
@@ -104,7 +109,19 @@ def master_wave(twist, v_m, b, u_m, felt):
 
 
 @jit
-def slave_velocity(u_s, x_sd, q_sd, x_s, q_s, twist_s, K_p, K_v, orientation, b, out):
+def slave_velocity(
+    u_s: np.ndarray,
+    x_sd: np.ndarray,
+    q_sd: np.ndarray,
+    x_s: np.ndarray,
+    q_s: np.ndarray,
+    twist_s: np.ndarray,
+    K_p: np.ndarray,
+    K_v: np.ndarray,
+    orientation: int,
+    b: Impedance,
+    out: np.ndarray,
+) -> np.ndarray:
     """The slave's side: the desired pose's twist ``xd_sd`` (6,) into ``out``, solving
     ``b xd_sd = sqrt(2b) u_s - F_s`` with the coupling's ``F_s = A + D xd_sd`` (the
     force on x_sd: ``-K_p e - K_v twist_s``, the slave tool's twist ``J_sfr qd_s``, and
@@ -139,7 +156,9 @@ def slave_velocity(u_s, x_sd, q_sd, x_s, q_s, twist_s, K_p, K_v, orientation, b,
 
 
 @jit
-def returned_wave(u_s, on_command, xd_sd, b, v_s):
+def returned_wave(
+    u_s: np.ndarray, on_command: np.ndarray, xd_sd: np.ndarray, b: Impedance, v_s: np.ndarray
+) -> float:
     """The wave the slave's side sends back, ``v_s = u_s - sqrt(2/b) F_s`` (6,) with
     ``F_s = -on_command``; returns the power its port takes out, ``F_s . xd_sd`` (W)."""
     power = 0.0
@@ -150,7 +169,18 @@ def returned_wave(u_s, on_command, xd_sd, b, v_s):
 
 
 @jit
-def drift(x_sd, q_sd, x_c, q_c, e, q_s, K_p, orientation, rate, step):
+def drift(
+    x_sd: np.ndarray,
+    q_sd: np.ndarray,
+    x_c: np.ndarray,
+    q_c: np.ndarray,
+    e: np.ndarray,
+    q_s: np.ndarray,
+    K_p: np.ndarray,
+    orientation: int,
+    rate: float,
+    step: np.ndarray,
+) -> float:
     """The drift correction (see the module): ``step`` (6,), the desired pose's move
     toward the command's pose ``x_c``, ``q_c`` (``rate`` = lambda T of the way), less its
     part that would put energy into the coupling's spring (whose error is ``e``);
@@ -180,8 +210,21 @@ def drift(x_sd, q_sd, x_c, q_c, e, q_s, K_p, orientation, rate, step):
 
 @jit
 def slave_port(
-    received, new, ports, x_s, q_s, J_sfr, qd_s, twist_s, K_p, K_v, orientation, b, u_s, xd_sd
-):
+    received: np.ndarray,
+    new: bool,
+    ports: np.ndarray,
+    x_s: np.ndarray,
+    q_s: np.ndarray,
+    J_sfr: np.ndarray,
+    qd_s: np.ndarray,
+    twist_s: np.ndarray,
+    K_p: np.ndarray,
+    K_v: np.ndarray,
+    orientation: int,
+    b: Impedance,
+    u_s: np.ndarray,
+    xd_sd: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The slave's side before its coupling: the wave ``u_s`` used this tick (the one
     received if ``new``, else none), and the desired pose (x_sd, q_sd) and its twist
     ``xd_sd`` (``slave_velocity``; the tool's twist into ``twist_s``) the coupling pulls the
@@ -199,8 +242,20 @@ def slave_port(
 
 @jit
 def slave_return(
-    received, ports, u_s, xd_sd, e, on_command, q_s, K_p, orientation, b, T, v_s, step
-):
+    received: np.ndarray,
+    ports: np.ndarray,
+    u_s: np.ndarray,
+    xd_sd: np.ndarray,
+    e: np.ndarray,
+    on_command: np.ndarray,
+    q_s: np.ndarray,
+    K_p: np.ndarray,
+    orientation: int,
+    b: Impedance,
+    T: float,
+    v_s: np.ndarray,
+    step: np.ndarray,
+) -> None:
     """The slave's side after its coupling: the wave back ``v_s``, the drift step, the next
     tick's x_sd, and the energies (J) its port and its drift correction took out this
     tick (``ports``: ``Z_XN``, ``Z_QN``, ``Z_DE``)."""
@@ -226,7 +281,7 @@ def slave_return(
 
 
 @jit
-def impedance(ports, K_v):
+def impedance(ports: np.ndarray, K_v: np.ndarray) -> Impedance:
     """The wave impedance (b, b_rot): the channel's setting, or the coupling's dampers."""
     if ports[Z_B] > 0.0:
         return ports[Z_B], ports[Z_B + 1]
@@ -234,7 +289,9 @@ def impedance(ports, K_v):
 
 
 @jit
-def master_port(ports, twist, b, T, u_m, felt):
+def master_port(
+    ports: np.ndarray, twist: np.ndarray, b: Impedance, T: float, u_m: np.ndarray, felt: np.ndarray
+) -> None:
     """The master's side before it sends: its wave ``u_m`` and the wrench it feels
     (``master_wave``) from the wave that arrived by the last tick's end (``Z_VM``), and
     the energy (J) its port puts in this tick, into ``ports``' ``Z_DE``."""
@@ -242,7 +299,7 @@ def master_port(ports, twist, b, T, u_m, felt):
 
 
 @jit
-def held(ports):
+def held(ports: np.ndarray) -> float:
     """What the channel holds (J): the energy put in at the master's port less what the
     slave's took out; never negative (see the module)."""
     return ports[Z_E + E_M_IN] - ports[Z_E + E_S_OUT]

@@ -7,17 +7,20 @@ walls and the slave's collision shapes stacked as the compiled code reads them.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple, Protocol, overload
 
 import numpy as np
 
 from teleop_core.kernel import layout as lo
+from teleop_core.law.fixtures import Engaged, Faces
 from teleop_core.law.lyapunov import LyapunovTerms
 
 __all__ = ["Evaluation", "Shapes", "WallBoxes", "lyapunov_terms"]
 
 
-def lyapunov_terms(out, kinetic_master: float = 0.0, kinetic_slave: float = 0.0) -> LyapunovTerms:
+def lyapunov_terms(
+    out: np.ndarray, kinetic_master: float = 0.0, kinetic_slave: float = 0.0
+) -> LyapunovTerms:
     """Eq 22's terms from a tick's output ``out`` (``layout.O_V``: the springs' potential as
     ``lyapunov.potential`` gave them; ``O_FIX_ENERGY``: the artificial walls') and the
     kinetic terms (J)."""
@@ -33,7 +36,17 @@ def lyapunov_terms(out, kinetic_master: float = 0.0, kinetic_slave: float = 0.0)
     )
 
 
-def _view(start: int, size: int | str):
+class _View(Protocol):
+    """What ``_view`` makes: a property that reads as a view of ``out``."""
+
+    @overload
+    def __get__(self, instance: None, owner: type, /) -> _View: ...
+    @overload
+    def __get__(self, instance: Evaluation, owner: type | None = None, /) -> np.ndarray: ...
+    def __get__(self, instance: Any, owner: type | None = None, /) -> Any: ...
+
+
+def _view(start: int, size: int | str) -> _View:
     """``out[start : start + size]``; ``size`` a number, or the attribute that holds it (an
     arm's joints, ``nm`` or ``ns``)."""
     if isinstance(size, str):
@@ -61,6 +74,15 @@ class Evaluation:
         "active",
         "fixture_energy",
     )
+    out: np.ndarray  # the tick's output (``layout.O_*``)
+    nm: int
+    ns: int
+    count: int  # the contacts found
+    contact_walls: np.ndarray  # their walls' rows (the contact kernel's buffer)
+    fixture_ids: list[int]  # the artificial walls' ids, in row order
+    held: np.ndarray  # (k, 2): the face each holds, for the next tick
+    active: np.ndarray  # (k, ACTIVE_SIZE): the rows of those the command is in
+    fixture_energy: float  # J
 
     tau_master, tau_slave = _view(lo.O_TAU_M, "nm"), _view(lo.O_TAU_S, "ns")
     tau_hand, tau_env = _view(lo.O_TAU_H, "nm"), _view(lo.O_TAU_ENV, "ns")
@@ -85,7 +107,7 @@ class Evaluation:
         return float(self.out[lo.O_PORT])
 
     @property
-    def fixtures(self) -> tuple:
+    def fixtures(self) -> tuple[Engaged, ...]:
         """(wall_id, depth, normal, surface point, force) per artificial wall the command is
         in (``fixtures.project_walls``' rows, in the slave's base frame)."""
         active, ids = self.active, self.fixture_ids
@@ -95,7 +117,7 @@ class Evaluation:
         )
 
     @property
-    def faces(self) -> dict:
+    def faces(self) -> Faces:
         """Wall id -> (axis, sign) of the face each artificial wall holds, for the next tick."""
         held = self.held
         return {
@@ -108,7 +130,7 @@ class Evaluation:
 class WallBoxes(NamedTuple):
     """Every wall as a box, stacked for the vectorised broad phase (internal)."""
 
-    ids: list  # wall ids, in row order
+    ids: list[int]  # wall ids, in row order
     center: np.ndarray  # (k, 3) m, world
     rotation: np.ndarray  # (k, 3, 3)
     half: np.ndarray  # (k, 3) m

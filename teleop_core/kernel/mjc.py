@@ -9,7 +9,9 @@ returning to Python (``teleop_core.kernel.run``).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import cast
 
 import llvmlite.binding as llvm
 import mujoco
@@ -26,11 +28,17 @@ if not _found:
 # (a ctypes pointer in compiled code cannot be cached).
 llvm.load_library_permanently(str(_found[0]))
 _address = types.int64  # a pointer, as the 64-bit integer numba passes
+# how compiled code sees one: a C function of those integers that returns nothing (numba's
+# stubs type an ExternalFunction's call as a type's)
+CFunction = Callable[..., None]
 
 
-def _function(name: str, arguments: int, last_int: bool = False):
+def _function(name: str, arguments: int, last_int: bool = False) -> CFunction:
     last = types.int32 if last_int else _address
-    return types.ExternalFunction(name, types.void(*([_address] * (arguments - 1) + [last])))
+    return cast(
+        CFunction,
+        types.ExternalFunction(name, types.void(*([_address] * (arguments - 1) + [last]))),
+    )
 
 
 mj_step = _function("mj_step", 2)  # (m, d)

@@ -6,17 +6,22 @@ targets and the modes)."""
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from teleop_core.arms.plant import Plant
 from teleop_core.errors import ConfigError
 from teleop_core.kernel import layout as lo
 from teleop_core.kernel.tick import OFF
 from teleop_core.law.controller import orientation_gains
-from teleop_core.law.gains import NOMINAL_PERIOD, SAMPLED
+from teleop_core.law.gains import NOMINAL_PERIOD, SAMPLED, Gains
+from teleop_core.math.mapping import WorkspaceMapping
 
 __all__ = ["integers", "pack"]
 
+Pose = tuple[ArrayLike, ArrayLike]  # (x m, q wxyz)
 
-def integers(plant) -> np.ndarray:
+
+def integers(plant: Plant) -> np.ndarray:
     """``tick.evaluate``'s integers (``layout.I_*``) for a plant's two arms, their sizes and ids
     read from the model."""
     master, slave = plant.master, plant.slave
@@ -33,6 +38,8 @@ def integers(plant) -> np.ndarray:
         ):
             if np.any(np.diff(ids) != 1):
                 raise ConfigError(f"arm {arm.prefix!r}: its joints' {what} must be consecutive")
+    if slave.elbow_site_id is None:  # a plant's slave names one (its tool's if it has none)
+        raise ConfigError(f"arm {slave.prefix!r} has no elbow site")
     ints = np.zeros(lo.I_SIZE, dtype=np.int64)
     ints[: lo.I_JOINTS_M] = (
         master.tool_site_id,
@@ -57,15 +64,15 @@ def integers(plant) -> np.ndarray:
 
 
 def pack(
-    plant,
-    mapping,
-    gains,
+    plant: Plant,
+    mapping: WorkspaceMapping,
+    gains: Gains,
     orientation: int,
     redundancy: int,
-    target,
-    elbow_target,
-    hand_peak,
-    hold=None,
+    target: Pose,
+    elbow_target: ArrayLike,
+    hand_peak: ArrayLike,
+    hold: Pose | None = None,
 ) -> np.ndarray:
     """``tick.evaluate``'s parameters (``layout.P_*``): the arms' bases and gravity, the mapping,
     the gains (``controller.orientation_gains`` of the slave's), the hand's ``target``
@@ -74,7 +81,7 @@ def pack(
     master, slave = plant.master, plant.slave
     P = np.zeros(lo.P_SIZE)
 
-    def put(at, value):
+    def put(at: int, value: ArrayLike) -> None:
         value = np.ravel(np.asarray(value, dtype=float))
         P[at : at + value.size] = value
 

@@ -20,17 +20,21 @@ keeps between calls lives in the arrays it is given (``K_*`` of ``keep``).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numba import types
 from numba.experimental import structref
 
-from teleop_core.arms.plant import CLOCK, SCAN, SENTINEL
-from teleop_core.channel.link import advance
+from teleop_core.arms.plant import CLOCK, SCAN, SENTINEL, Plant
+from teleop_core.channel.link import ChannelArrays, advance
 from teleop_core.compiled import borrowed, jit
 from teleop_core.kernel import layout as lo
 from teleop_core.kernel.mjc import mj_jacSite, mj_solveM, mj_step, mj_step1, mj_step2
 from teleop_core.kernel.safety import look_for_chatter, stop_scale, watch
 from teleop_core.kernel.tick import NULL_SPACE, evaluate
+from teleop_core.law.contact import ContactBuffers, ShapeArrays, WallArrays
+from teleop_core.law.fixtures import FixtureArrays
 
 __all__ = ["ADVANCED", "DONE", "SENSED", "TRIPPED", "Loop", "run"]
 
@@ -45,11 +49,25 @@ K_PREVIOUS, K_TRIPS, K_SENSED, K_POWER, K_SINCE, K_SIZE = 7, 8, 9, 10, 11, 12
 S_T, S_SUBSTEPS, S_TIMESTEP, S_WATCH, S_WATCH_PERIOD, S_STOP_RAMP, S_LOOKS, S_SHARE = range(8)
 S_SCAN_EVERY, S_DRIVE_PASSIVE, S_SIZE = 8, 9, 10
 TRIP_ENERGY, TRIP_CHATTER = 1, 2  # bits of ``keep[K_TRIPS]``
+# ``Loop.walls``: ``tick.evaluate``'s fixtures, faces, held, active, shapes, walls, contacts
+# and channel
+LoopWalls = tuple[
+    FixtureArrays,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    ShapeArrays,
+    WallArrays,
+    ContactBuffers,
+    ChannelArrays,
+]
 
 
 @structref.register
 class LoopType(types.StructRef):
-    def preprocess_fields(self, fields):
+    def preprocess_fields(
+        self, fields: Sequence[tuple[str, types.Type]]
+    ) -> tuple[tuple[str, types.Type], ...]:
         return tuple((name, types.unliteral(kind)) for name, kind in fields)
 
 
@@ -58,6 +76,19 @@ class Loop(structref.StructRefProxy):
     numba one argument to unbox rather than some forty arrays (3 us, not 25):
     ``Loop(arrays, walls, ints, P, lim, setting, keep, outs, watchdog, chatter,
     counters)``, as ``run`` describes them."""
+
+    # the fields (``define_proxy`` below makes them properties)
+    arrays: tuple[np.ndarray, ...]
+    walls: LoopWalls
+    ints: np.ndarray
+    P: np.ndarray
+    lim: np.ndarray
+    setting: np.ndarray
+    keep: np.ndarray
+    outs: np.ndarray
+    watchdog: np.ndarray
+    chatter: np.ndarray
+    counters: np.ndarray
 
 
 structref.define_proxy(
@@ -80,7 +111,15 @@ structref.define_proxy(
 
 
 @jit
-def _sense(m, d, jac, jac_minv, nv, ints, null_space):
+def _sense(
+    m: int,
+    d: int,
+    jac: np.ndarray,
+    jac_minv: np.ndarray,
+    nv: int,
+    ints: np.ndarray,
+    null_space: bool,
+) -> None:
     """MuJoCo's position-dependent quantities, the three site Jacobians (rows 0-5 the
     master's tool, 6-11 the slave's tool, 12-14 the slave's elbow), and in the null-space
     mode the slave tool's ``J M^-1`` (6, nv), from the factorisation of M that ``mj_step1``
@@ -96,7 +135,7 @@ def _sense(m, d, jac, jac_minv, nv, ints, null_space):
 
 
 @jit
-def run(n, m, d, bag):
+def run(n: int, m: int, d: int, bag: Loop) -> tuple[int, int]:
     """Up to ``n`` ticks; returns (ticks finished, ``DONE``/``SENSED``/``ADVANCED``/``TRIPPED``).
 
     ``m``, ``d``: the addresses of the ``MjModel`` and ``MjData``; ``bag`` a ``Loop`` of:
@@ -257,7 +296,16 @@ def run(n, m, d, bag):
 
 
 @jit
-def actuate(out, ctrl, qfrc_applied, dofs_m, motors_m, dofs_s, motors_s, drive_passive):
+def actuate(
+    out: np.ndarray,
+    ctrl: np.ndarray,
+    qfrc_applied: np.ndarray,
+    dofs_m: np.ndarray,
+    motors_m: np.ndarray,
+    dofs_s: np.ndarray,
+    motors_s: np.ndarray,
+    drive_passive: bool,
+) -> None:
     """Hold one tick's torques: the controllers' through the motors (``ctrl``, clamped by
     MuJoCo to their ranges; ``motors_*`` each joint's actuator, -1 for none), the hand's
     (master) and the walls' (slave) as external joint torques (``qfrc_applied``), and a
@@ -279,7 +327,7 @@ def actuate(out, ctrl, qfrc_applied, dofs_m, motors_m, dofs_s, motors_s, drive_p
         qfrc_applied[dofs_s[j]] += out[lo.O_TAU_ENV + j]
 
 
-def hold_torques(plant, out, drive_passive: bool = False) -> None:
+def hold_torques(plant: Plant, out: np.ndarray, drive_passive: bool = False) -> None:
     """Hold one tick's torques (``out`` in ``layout.O_*``) on ``plant`` until the next: the
     controllers' through the motors, the hand's and the walls' as external joint torques,
     and the passive joints' only when ``drive_passive`` (``actuate``)."""

@@ -51,7 +51,7 @@ W_THRESHOLD, W_RELATIVE, W_LEAK, W_REFERENCE, W_EXCESS, W_LIMIT, W_SIZE = range(
 
 
 @jit
-def watch(state, X, dt, energy):
+def watch(state: np.ndarray, X: float, dt: float, energy: float) -> bool:
     """One look of the energy watchdog at the excess ``X`` (J), ``dt`` s after the last,
     with ``energy`` (J) stored in the law's springs now; True means stop. ``state``
     (``W_SIZE``): the threshold (J), relative share and leak (W), and the reference
@@ -68,7 +68,7 @@ def watch(state, X, dt, energy):
 
 
 @jit
-def look_for_chatter(history, share_now, looks, share):
+def look_for_chatter(history: np.ndarray, share_now: float, looks: int, share: float) -> bool:
     """The limit watchdog's look: ``history`` ((looks + 1,): the count of looks kept, then
     the shares of ticks the torque-rate limit acted on at each) takes ``share_now``; True
     when the last ``looks`` looks all exceeded ``share``."""
@@ -114,7 +114,7 @@ class Watchdog:
 
 
 @jit
-def stop_scale(time, stopped_at, ramp):
+def stop_scale(time: float, stopped_at: float, ramp: float) -> float:
     """The safe stop's ramp, ``enforce``'s ``scale``: 1 while running (``stopped_at`` NaN),
     then from 1 down to 0 over ``ramp`` s after ``stopped_at`` (s, simulated time)."""
     if np.isnan(stopped_at):
@@ -123,7 +123,16 @@ def stop_scale(time, stopped_at, ramp):
 
 
 @jit(inline=True)  # into tick.evaluate
-def enforce(out, previous, has_previous, lim, T, scale, qpos, ints):
+def enforce(
+    out: np.ndarray,
+    previous: np.ndarray,
+    has_previous: bool,
+    lim: np.ndarray,
+    T: float,
+    scale: float,
+    qpos: np.ndarray,
+    ints: np.ndarray,
+) -> None:
     """The actuator and operator limits, and the safe stop, on one tick's torques in ``out``.
 
     In this order, each on what the one before left:

@@ -14,7 +14,20 @@ __all__ = ["arm_pose", "gravity", "point_gradient", "rotate_back", "rows_in_base
 
 
 @jit
-def arm_pose(site_xpos, site_xmat, jac, site, rows, dof, n, P, p_base, rot_base, aligned, x):
+def arm_pose(
+    site_xpos: np.ndarray,
+    site_xmat: np.ndarray,
+    jac: np.ndarray,
+    site: int,
+    rows: int,
+    dof: int,
+    n: int,
+    P: np.ndarray,
+    p_base: int,
+    rot_base: int,
+    aligned: int,
+    x: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """An arm's tool point (into ``x`` (3,)), rotation (3, 3) and force-reflecting Jacobian
     (6, n) in its base frame, from MuJoCo's world-frame site pose and Jacobian rows
     ``rows:rows + 6`` (the rotation and the Jacobian views of MuJoCo's when the base is the
@@ -31,7 +44,9 @@ def arm_pose(site_xpos, site_xmat, jac, site, rows, dof, n, P, p_base, rot_base,
 
 
 @jit
-def rows_in_base(rows, dof, n, P, rot_base, aligned):
+def rows_in_base(
+    rows: np.ndarray, dof: int, n: int, P: np.ndarray, rot_base: int, aligned: int
+) -> np.ndarray:
     """Six Jacobian-like rows (world axes: 3 of position, 3 of rotation), an arm's columns
     ``dof:dof + n``, in its base frame: a view of them if its base is the world's, else a
     new array."""
@@ -46,7 +61,7 @@ def rows_in_base(rows, dof, n, P, rot_base, aligned):
 
 
 @jit
-def rotate_back(R_b, A):
+def rotate_back(R_b: np.ndarray, A: np.ndarray) -> np.ndarray:
     """``R_b^T A`` for A (3, k)."""
     out = np.empty(A.shape)
     for i in range(3):
@@ -57,8 +72,20 @@ def rotate_back(R_b, A):
 
 @jit
 def gravity(
-    xaxis, xanchor, subtree_com, xipos, ints, joints, bodies, n, P, kind, mass, weight, out
-):
+    xaxis: np.ndarray,
+    xanchor: np.ndarray,
+    subtree_com: np.ndarray,
+    xipos: np.ndarray,
+    ints: np.ndarray,
+    joints: int,
+    bodies: int,
+    n: int,
+    P: np.ndarray,
+    kind: int,
+    mass: int,
+    weight: int,
+    out: np.ndarray,
+) -> np.ndarray:
     """An arm's holding torque, into ``out`` (n,); its joints and bodies are consecutive
     (``parameters.integers``), the first of each at ``ints[joints]`` and ``ints[bodies]``."""
     j, b = ints[joints], ints[bodies]
@@ -76,7 +103,15 @@ def gravity(
 
 
 @jit
-def point_gradient(xaxis, xanchor, joints, n_moving, point, g, out):
+def point_gradient(
+    xaxis: np.ndarray,
+    xanchor: np.ndarray,
+    joints: np.ndarray,
+    n_moving: int,
+    point: np.ndarray,
+    g: np.ndarray,
+    out: np.ndarray,
+) -> np.ndarray:
     """Add ``J^T g`` into ``out`` (n,): ``J`` the world-frame position Jacobian of a
     point (3,) that the arm's first ``n_moving`` joints move (``joints`` their ids), whose
     column j is ``axis_j x (point - anchor_j)`` (eq 18's top rows); ``g`` (3,) world.

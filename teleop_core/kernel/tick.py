@@ -29,6 +29,8 @@ positions in m, each arm's vectors in its base frame.
 
 from __future__ import annotations
 
+import numpy as np
+
 from teleop_core.channel.link import (
     C_E,
     C_HOLD,
@@ -51,6 +53,7 @@ from teleop_core.channel.link import (
     Z_SCHEME,
     Z_X,
     Z_XM,
+    ChannelArrays,
     arrived,
     transmit,
 )
@@ -65,7 +68,7 @@ from teleop_core.compiled import jit, mtv, mv
 from teleop_core.kernel import layout as lo
 from teleop_core.kernel.safety import enforce
 from teleop_core.kernel.sensing import arm_pose, gravity, point_gradient, rotate_back, rows_in_base
-from teleop_core.law.contact import environment
+from teleop_core.law.contact import ContactBuffers, ShapeArrays, WallArrays, environment
 from teleop_core.law.controller import (
     hand,
     master_torque,
@@ -74,7 +77,7 @@ from teleop_core.law.controller import (
     self_motion_damping,
     slave_coupling,
 )
-from teleop_core.law.fixtures import project_walls
+from teleop_core.law.fixtures import FixtureArrays, project_walls
 from teleop_core.law.lyapunov import potential
 from teleop_core.law.reach import BAND, swivel_top, within_reach
 from teleop_core.math.euler_parameters import from_matrix_unchecked
@@ -88,35 +91,35 @@ ELBOW, NULL_SPACE, OFF, IN_REACH = 0, 1, 2, 3
 
 @jit(inline=True)  # into ``run.run``'s one call of it
 def evaluate(
-    site_xpos,
-    site_xmat,
-    qvel,
-    qpos,
-    jac,
-    xaxis,
-    xanchor,
-    subtree_com,
-    xipos,
-    geom_xpos,
-    geom_xmat,
-    jac_minv,
-    ints,
-    P,
-    fixtures,
-    faces,
-    held,
-    active,
-    shapes,
-    walls,
-    contacts,
-    channel,
-    previous,
-    has_previous,
-    lim,
-    T,
-    stop_scale,
-    out,
-):
+    site_xpos: np.ndarray,
+    site_xmat: np.ndarray,
+    qvel: np.ndarray,
+    qpos: np.ndarray,
+    jac: np.ndarray,
+    xaxis: np.ndarray,
+    xanchor: np.ndarray,
+    subtree_com: np.ndarray,
+    xipos: np.ndarray,
+    geom_xpos: np.ndarray,
+    geom_xmat: np.ndarray,
+    jac_minv: np.ndarray,
+    ints: np.ndarray,
+    P: np.ndarray,
+    fixtures: FixtureArrays,
+    faces: np.ndarray,
+    held: np.ndarray,
+    active: np.ndarray,
+    shapes: ShapeArrays,
+    walls: WallArrays,
+    contacts: ContactBuffers,
+    channel: ChannelArrays,
+    previous: np.ndarray,
+    has_previous: bool,
+    lim: np.ndarray,
+    T: float,
+    stop_scale: float,
+    out: np.ndarray,
+) -> None:
     """One tick: every torque, wrench and error of the loop into ``out`` (``O_SIZE``).
 
     MuJoCo's arrays as its ``MjData`` holds them (``jac`` (15, nv): the master's tool
@@ -506,7 +509,20 @@ def evaluate(
 
 
 @jit
-def eq15_in_reach(site_xpos, xaxis, xanchor, ints, P, J_elb, goal, elbow, K_elb, qd_s, tau, grads):
+def eq15_in_reach(
+    site_xpos: np.ndarray,
+    xaxis: np.ndarray,
+    xanchor: np.ndarray,
+    ints: np.ndarray,
+    P: np.ndarray,
+    J_elb: np.ndarray,
+    goal: np.ndarray,
+    elbow: np.ndarray,
+    K_elb: np.ndarray,
+    qd_s: np.ndarray,
+    tau: np.ndarray,
+    grads: np.ndarray,
+) -> None:
     """The ``"elbow_in_reach"`` mode (``teleop_core.law.reach``): eq 15 into ``tau`` with the
     height of its target ``goal`` (3,), base frame, held within the top of the elbow's
     swivel circle (``goal[2] = h*``, written), plus the torque that the moving top adds,

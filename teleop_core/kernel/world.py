@@ -13,16 +13,28 @@ block-diagonal and one product serves both).
 
 from __future__ import annotations
 
+import numpy as np
+
 from teleop_core.compiled import jit, mm
 from teleop_core.kernel import layout as lo
 from teleop_core.kernel.mjc import mj_mulM
+from teleop_core.law.contact import ContactBuffers
 from teleop_core.math.euler_parameters import from_matrix_unchecked, matrix_unchecked
 
 __all__ = ["in_world", "kinetic", "numbers"]
 
 
 @jit
-def _vector(P, rot, aligned, v, at, w, to, origin):
+def _vector(
+    P: np.ndarray,
+    rot: int,
+    aligned: int,
+    v: np.ndarray,
+    at: int,
+    w: np.ndarray,
+    to: int,
+    origin: int,
+) -> None:
     """``w[to:to + 3] = R v[at:at + 3]``, plus the base's position ``P[origin:origin + 3]``
     when ``origin >= 0``; ``R = P[rot:rot + 9]`` (row-major), the identity if ``aligned``."""
     for i in range(3):
@@ -36,7 +48,9 @@ def _vector(P, rot, aligned, v, at, w, to, origin):
 
 
 @jit
-def _orientation(P, rot, aligned, v, at, w, to):
+def _orientation(
+    P: np.ndarray, rot: int, aligned: int, v: np.ndarray, at: int, w: np.ndarray, to: int
+) -> None:
     """``w[to:to + 4]``: the Euler parameters of ``R R(v[at:at + 4])``."""
     if P[aligned] != 0.0:
         w[to : to + 4] = v[at : at + 4]
@@ -46,7 +60,7 @@ def _orientation(P, rot, aligned, v, at, w, to):
 
 
 @jit
-def in_world(P, snap):
+def in_world(P: np.ndarray, snap: np.ndarray) -> None:
     """The world-frame rows ``lo.W_*`` of ``snap`` (after its first ``lo.O_SIZE``, a copy
     of the tick's output) from that copy and the bases in the parameters ``P``
     (``parameters.pack``); the hand's target and the kinetic energies are left to the caller."""
@@ -69,7 +83,15 @@ def in_world(P, snap):
 
 
 @jit
-def kinetic(m, d, out, ints, alpha, qd, M_qd):
+def kinetic(
+    m: int,
+    d: int,
+    out: np.ndarray,
+    ints: np.ndarray,
+    alpha: float,
+    qd: np.ndarray,
+    M_qd: np.ndarray,
+) -> tuple[float, float]:
     """Eq 22's kinetic terms (J): ``1/2 qd_m^T M_m qd_m`` and ``alpha/2 qd_s^T M_s qd_s``,
     at the joint rates in the tick's ``out`` and MuJoCo's mass matrix now (``m``, ``d``:
     the ``MjModel``'s and ``MjData``'s addresses); ``qd``, ``M_qd`` (nv,) buffers."""
@@ -87,7 +109,18 @@ def kinetic(m, d, out, ints, alpha, qd, M_qd):
 
 
 @jit
-def numbers(m, d, P, ints, alpha, qd, M_qd, contacts, active, snap):
+def numbers(
+    m: int,
+    d: int,
+    P: np.ndarray,
+    ints: np.ndarray,
+    alpha: float,
+    qd: np.ndarray,
+    M_qd: np.ndarray,
+    contacts: ContactBuffers,
+    active: np.ndarray,
+    snap: np.ndarray,
+) -> None:
     """A snapshot's numbers after the copy of the tick's output in ``snap``'s first
     ``lo.O_SIZE``: ``in_world``'s rows, the kinetic energies, the contacts (``contacts``:
     ``contact.environment``'s buffers, ``out[lo.O_CONTACTS]`` of them filled) and the

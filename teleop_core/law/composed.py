@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from teleop_core.compiled import mv
 from teleop_core.law.controller import (
@@ -37,12 +38,26 @@ class Coupling(NamedTuple):
     master_wrench: np.ndarray  # (6,) the wrench tau_master exerts at the master's tool point
 
 
-def _array(x, shape=None) -> np.ndarray:
+def _array(x: ArrayLike, shape: int | tuple[int, ...] | None = None) -> np.ndarray:
     a = np.ascontiguousarray(x, dtype=float)
     return a if shape is None else a.reshape(shape)
 
 
-def _coupling(x_m, q_m, J_mfr, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v, alpha, G, orientation):
+def _coupling(
+    x_m: ArrayLike,
+    q_m: ArrayLike,
+    J_mfr: ArrayLike,
+    qd_m: ArrayLike,
+    x_s: ArrayLike,
+    q_s: ArrayLike,
+    J_sfr: ArrayLike,
+    qd_s: ArrayLike,
+    K_p: ArrayLike,
+    K_v: ArrayLike,
+    alpha: float,
+    G: ArrayLike | None,
+    orientation: int,
+) -> Coupling:
     x_m, q_m, J_mfr, qd_m = _array(x_m), _array(q_m), _array(J_mfr), _array(qd_m)
     G = np.eye(3) if G is None else _array(G)
     twist = mv(J_mfr, qd_m)
@@ -68,7 +83,18 @@ def _coupling(x_m, q_m, J_mfr, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v, alpha, G, 
 
 
 def coupling(
-    x_m, q_m, J_mfr, qd_m, x_s, q_s, J_sfr, qd_s, K_p, K_v, alpha: float, G=None
+    x_m: ArrayLike,
+    q_m: ArrayLike,
+    J_mfr: ArrayLike,
+    qd_m: ArrayLike,
+    x_s: ArrayLike,
+    q_s: ArrayLike,
+    J_sfr: ArrayLike,
+    qd_s: ArrayLike,
+    K_p: ArrayLike,
+    K_v: ArrayLike,
+    alpha: float,
+    G: ArrayLike | None = None,
 ) -> Coupling:
     """Master and slave stiffness-control torques (eqs 16-17, 20-21): both sides with no
     channel between them.
@@ -86,7 +112,18 @@ def coupling(
 
 
 def coupling_euler_angles(
-    x_m, R_m, J_mfr, qd_m, x_s, R_s, J_sfr, qd_s, K_p, K_v, alpha: float, G=None
+    x_m: ArrayLike,
+    R_m: ArrayLike,
+    J_mfr: ArrayLike,
+    qd_m: ArrayLike,
+    x_s: ArrayLike,
+    R_s: ArrayLike,
+    J_sfr: ArrayLike,
+    qd_s: ArrayLike,
+    K_p: ArrayLike,
+    K_v: ArrayLike,
+    alpha: float,
+    G: ArrayLike | None = None,
 ) -> Coupling:
     """The same stiffness controllers with a ZYX Euler-angle orientation error, for comparison.
 
@@ -114,7 +151,14 @@ def coupling_euler_angles(
 
 
 def hand_wrench(
-    x_des, q_des, x_m, q_m, twist_m, K, B, peak=(np.inf, np.inf)
+    x_des: ArrayLike,
+    q_des: ArrayLike,
+    x_m: ArrayLike,
+    q_m: ArrayLike,
+    twist_m: ArrayLike,
+    K: ArrayLike,
+    B: ArrayLike,
+    peak: ArrayLike = (np.inf, np.inf),
 ) -> tuple[np.ndarray, np.ndarray]:
     """``hand`` for any array-likes (unit quaternions): the hand's wrench and its error."""
     wrench, e_h, _ = hand(

@@ -27,10 +27,19 @@ from teleop_core.law.walls import (
 __all__ = ["KINK_STEP", "environment"]
 
 KINK_STEP = 1e-4  # of a capsule's axis: where ``_ridge`` looks either side of its minimum
+Vec3 = tuple[float, float, float]  # a point as scalars (no allocation)
+# ``environment``'s arguments: the slave's shapes (geoms, half_length, radius, moving), the
+# walls (box_center, box_rotation, box_half, stiffness, damping, covers) and its buffers
+# (walls, found, points, forces, depths), as the tick hands them on
+ShapeArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+WallArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+ContactBuffers = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 @jit
-def _face_distance(x, n, center, R, half):
+def _face_distance(
+    x: np.ndarray, n: np.ndarray, center: np.ndarray, R: np.ndarray, half: np.ndarray
+) -> float:
     """The signed distance of point ``x`` to the plane of the box face with outward unit
     normal ``n`` (one of ``+-R[:, i]``)."""
     h = 0.0
@@ -40,7 +49,14 @@ def _face_distance(x, n, center, R, half):
 
 
 @jit
-def _beyond(geom_xpos, g, box_center, box_half, w, reach):
+def _beyond(
+    geom_xpos: np.ndarray,
+    g: int,
+    box_center: np.ndarray,
+    box_half: np.ndarray,
+    w: int,
+    reach: float,
+) -> bool:
     """Whether geom ``g``'s centre is farther than ``reach`` from the ball around box ``w``:
     then no point of the shape is near the box. It reads the stacked arrays in place, as
     the many pairs far apart are rejected on every tick (a view per pair cost a
@@ -53,7 +69,9 @@ def _beyond(geom_xpos, g, box_center, box_half, w, reach):
 
 
 @jit
-def _deepest(a, ex, ey, ez, center, R, half):
+def _deepest(
+    a: Vec3, ex: float, ey: float, ez: float, center: np.ndarray, R: np.ndarray, half: np.ndarray
+) -> float:
     """Where on a capsule's axis ``a + t e`` (t in [0, 1]) a box's signed distance is least:
     the middle of the golden-section search's last bracket, 4e-6 of the axis wide (the
     distance is convex along a line). The axis in the box's axes is affine in t,
@@ -79,13 +97,33 @@ def _deepest(a, ex, ey, ez, center, R, half):
 
 
 @jit
-def _along(t, A0, A1, A2, B0, B1, B2, h0, h1, h2):
+def _along(
+    t: float,
+    A0: float,
+    A1: float,
+    A2: float,
+    B0: float,
+    B1: float,
+    B2: float,
+    h0: float,
+    h1: float,
+    h2: float,
+) -> float:
     """``walls.box_distance`` at the point ``A + t B`` given in the box's own axes."""
     return box_distance_local(A0 + t * B0, A1 + t * B1, A2 + t * B2, h0, h1, h2)
 
 
 @jit
-def _ridge(a, ex, ey, ez, t, center, R, half):
+def _ridge(
+    a: Vec3,
+    ex: float,
+    ey: float,
+    ez: float,
+    t: float,
+    center: np.ndarray,
+    R: np.ndarray,
+    half: np.ndarray,
+) -> tuple[bool, float, np.ndarray]:
     """Where a capsule's axis ``a + t e`` (``e = b - a``) is deepest in a box when that point
     lies inside on a ridge of the box's signed distance, the plane where two faces are
     equally near; returns (found, t, normal).
@@ -126,29 +164,29 @@ def _ridge(a, ex, ey, ez, t, center, R, half):
 
 @jit(inline=True)  # into tick.evaluate
 def environment(
-    geom_xpos,
-    geom_xmat,
-    shapes,
-    half_length,
-    radius,
-    moving,
-    xaxis,
-    xanchor,
-    joints,
-    qd_s,
-    box_center,
-    box_rotation,
-    box_half,
-    stiffness,
-    damping,
-    covers,
-    walls,
-    found,
-    points,
-    forces,
-    depths,
-    tau,
-):
+    geom_xpos: np.ndarray,
+    geom_xmat: np.ndarray,
+    shapes: np.ndarray,
+    half_length: np.ndarray,
+    radius: np.ndarray,
+    moving: np.ndarray,
+    xaxis: np.ndarray,
+    xanchor: np.ndarray,
+    joints: np.ndarray,
+    qd_s: np.ndarray,
+    box_center: np.ndarray,
+    box_rotation: np.ndarray,
+    box_half: np.ndarray,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
+    covers: np.ndarray,
+    walls: np.ndarray,
+    found: np.ndarray,
+    points: np.ndarray,
+    forces: np.ndarray,
+    depths: np.ndarray,
+    tau: np.ndarray,
+) -> int:
     """Eq 28 for every slave shape (sphere or capsule) in every wall, and its joint torque.
 
     The deepest point of a capsule's axis in a box minimises the box's signed distance,

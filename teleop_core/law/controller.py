@@ -28,6 +28,7 @@ Compiled with numba (``teleop_core.compiled``): the loop runs these functions.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from teleop_core.compiled import jit, mm, mtv, mv, solve
 from teleop_core.math import euler_angles as ea
@@ -54,10 +55,16 @@ __all__ = [
 
 EULER_PARAMETERS, EULER_ANGLES = 0, 1  # the orientation error, as the compiled code names it
 ANGLE_GAIN = 0.25  # Euler angles: per rad of angle error, a quarter of the per-de gain
+# the coupling's results (``slave_coupling``): e, e_dot, F (6,), the slave's torque (n,)
+# and the wrench on the command (6,)
+CouplingParts = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+# the master's side (``master_torque``): its torque (n,), the reflected wrench and the
+# artificial walls' part of it (6,)
+Reflection = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 @jit
-def error_and_W(q_m, q_s):
+def error_and_W(q_m: np.ndarray, q_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The orientation error ``de`` (3,) (eqs 11-12, short way round) and its W (eq 21).
 
     ``relative`` flips to ``de4 >= 0``; W flips with it, so ``d(de)/dt = W (w_s - w_m)``
@@ -71,7 +78,9 @@ def error_and_W(q_m, q_s):
 
 
 @jit
-def orientation_error(q_c, q_s, orientation):
+def orientation_error(
+    q_c: np.ndarray, q_s: np.ndarray, orientation: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The orientation rows of ``e`` and each arm's rate matrix: ``(de, W_c, W_s)``.
 
     ``EULER_PARAMETERS``: ``de`` of eq 11 and one W (eq 21) for both arms.
@@ -91,7 +100,20 @@ def orientation_error(q_c, q_s, orientation):
 
 
 @jit(inline=True)  # into tick.evaluate
-def slave_coupling(x_c, q_c, v_c, w_c, x_s, q_s, J_sfr, qd_s, K_p, K_v, orientation, out=None):
+def slave_coupling(
+    x_c: np.ndarray,
+    q_c: np.ndarray,
+    v_c: np.ndarray,
+    w_c: np.ndarray,
+    x_s: np.ndarray,
+    q_s: np.ndarray,
+    J_sfr: np.ndarray,
+    qd_s: np.ndarray,
+    K_p: np.ndarray,
+    K_v: np.ndarray,
+    orientation: int,
+    out: CouplingParts | None = None,
+) -> CouplingParts:
     """Eq 17's coupling on the slave's side, against the command it received.
 
     ``e = [x_s - x_c; de]``, ``e_dot = J_s qd_s - [v_c; W_c w_c]`` (eq 20, ``J_s`` =
@@ -135,7 +157,17 @@ def slave_coupling(x_c, q_c, v_c, w_c, x_s, q_s, J_sfr, qd_s, K_p, K_v, orientat
 
 
 @jit(inline=True)  # into tick.evaluate
-def master_torque(on_command, G, fix_force, alpha, sR, R_o, J_mfr, hold, out=None):
+def master_torque(
+    on_command: np.ndarray,
+    G: np.ndarray,
+    fix_force: np.ndarray,
+    alpha: float,
+    sR: np.ndarray,
+    R_o: np.ndarray,
+    J_mfr: np.ndarray,
+    hold: bool,
+    out: Reflection | None = None,
+) -> Reflection:
     """Eq 16 on the master's side, from the coupling's wrench on the command (received).
 
     The wrench on the mapped tool is ``alpha [G^T f; m]`` plus the artificial walls'
@@ -163,7 +195,15 @@ def master_torque(on_command, G, fix_force, alpha, sR, R_o, J_mfr, hold, out=Non
 
 
 @jit
-def redundancy_torque(J_elb, x_elb_des, x_elb, K_pselb, k_damp, qd_s, out=None):
+def redundancy_torque(
+    J_elb: np.ndarray,
+    x_elb_des: np.ndarray,
+    x_elb: np.ndarray,
+    K_pselb: np.ndarray,
+    k_damp: float,
+    qd_s: np.ndarray,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
     """Eq 15: ``J_red^T K_pselb (x_elb_des - x_elb) - k_damp qd_s``.
 
     ``J_elb`` (3, n) the elbow point's position Jacobian (the paper's ``J_red``
@@ -180,7 +220,7 @@ def redundancy_torque(J_elb, x_elb_des, x_elb, K_pselb, k_damp, qd_s, out=None):
 
 
 @jit
-def null_space_torque(tau0, J, M):
+def null_space_torque(tau0: np.ndarray, J: np.ndarray, M: np.ndarray) -> np.ndarray:
     """The dynamically consistent null-space projection of a joint torque (Khatib 1987).
 
     ``N^T tau0`` with ``N^T = I - J^T Jbar^T``, ``Jbar = M^-1 J^T (J M^-1 J^T)^-1``: the
@@ -191,7 +231,7 @@ def null_space_torque(tau0, J, M):
 
 
 @jit
-def null_space_projection(tau0, J, J_Minv):
+def null_space_projection(tau0: np.ndarray, J: np.ndarray, J_Minv: np.ndarray) -> np.ndarray:
     """``null_space_torque`` given ``J M^-1`` (6, n) (the loop has it from MuJoCo's own
     factorisation of M): ``tau0 - J^T (J M^-1 J^T)^-1 J M^-1 tau0``."""
     Lambda_inv = mm(J_Minv, J.T)
@@ -200,7 +240,7 @@ def null_space_projection(tau0, J, J_Minv):
 
 
 @jit
-def self_motion_damping(J, qd, k):
+def self_motion_damping(J: np.ndarray, qd: np.ndarray, k: float) -> np.ndarray:
     """The damping of a redundant arm's self-motion alone: ``-k (I - J^T (J J^T)^-1 J) qd``
     (N m, (n,)), with J the tool's (6, n) Jacobian. The projector is symmetric and positive
     semi-definite, so the torque only takes energy out (``qd . tau <= 0``), and it makes
@@ -211,7 +251,7 @@ def self_motion_damping(J, qd, k):
 
 
 @jit
-def held_spring(force, peak):
+def held_spring(force: np.ndarray, peak: float) -> tuple[np.ndarray, bool]:
     """An isotropic spring's force ``f = k x`` (N, (3,)) held to the magnitude ``peak``
     along its own direction; and whether that bound acted.
 
@@ -225,7 +265,7 @@ def held_spring(force, peak):
 
 
 @jit
-def spring_energy(k, x, peak):
+def spring_energy(k: float, x: np.ndarray, peak: float) -> float:
     """The potential (J) of an isotropic spring of stiffness ``k`` stretched by ``x`` whose
     force is held to ``peak`` (``held_spring``): ``1/2 k |x|^2`` up to ``|x| = peak / k``,
     then ``peak (|x| - peak / 2k)``."""
@@ -236,7 +276,7 @@ def spring_energy(k, x, peak):
 
 
 @jit
-def damper_share(spring, damper, peak):
+def damper_share(spring: np.ndarray, damper: np.ndarray, peak: float) -> float:
     """The largest ``c`` in [0, 1] with ``|spring + c damper| <= peak`` (given
     ``|spring| <= peak``): how much of a damper's force fits under the bound. A damper
     scaled by any such ``c`` still only dissipates."""
@@ -250,7 +290,17 @@ def damper_share(spring, damper, peak):
 
 
 @jit(inline=True)  # into tick.evaluate
-def hand(x_des, q_des, x_m, q_m, twist_m, K, B, peak, out=None):
+def hand(
+    x_des: np.ndarray,
+    q_des: np.ndarray,
+    x_m: np.ndarray,
+    q_m: np.ndarray,
+    twist_m: np.ndarray,
+    K: np.ndarray,
+    B: np.ndarray,
+    peak: np.ndarray,
+    out: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray, bool]:
     """The operator's hand as a spring/dashpot on the master tool (eq 24), as strong as a
     human's at most.
 
@@ -289,13 +339,13 @@ def hand(x_des, q_des, x_m, q_m, twist_m, K, B, peak, out=None):
 
 
 @jit
-def hand_energy(e_h, K, peak):
+def hand_energy(e_h: np.ndarray, K: np.ndarray, peak: np.ndarray) -> float:
     """The hand springs' potential (J) at the hand error ``e_h`` (6,), with their forces held
     to ``peak`` (2,) as in ``hand``: the hand's term of the Lyapunov function (eq 22)."""
     return spring_energy(K[0], e_h[:3], peak[0]) + spring_energy(K[3], e_h[3:], 2.0 * peak[1])
 
 
-def orientation_gains(K, orientation: int) -> np.ndarray:
+def orientation_gains(K: ArrayLike, orientation: int) -> np.ndarray:
     """A (6,) gain as the loop applies it in ``orientation``: for Euler angles, a quarter
     on the orientation rows, so that per radian of angle error it matches the gain per
     unit of ``de`` (``|de| ~ angle / 2``) for small angles."""

@@ -35,15 +35,21 @@ command never jumps (past the box's side the held face acts as its plane).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from teleop_core.compiled import jit, mtv, mv
 
 __all__ = ["ACTIVE_SIZE", "Fixture", "FixtureArrays", "Projection", "project", "project_walls"]
 
 ACTIVE_SIZE = 11  # a row of ``project_walls``' ``active``: wall row, depth, n, point, force
+# wall id -> (axis, sign) of the face an engaged box is held on (``Projection.faces``)
+Faces = dict[int, tuple[int, float]]
+# an engaged wall: its id, depth (m), normal (3,), surface point (3,) and force (N, (3,))
+Engaged = tuple[int, float, np.ndarray, np.ndarray, np.ndarray]
 
 
 class Fixture(NamedTuple):
@@ -68,7 +74,7 @@ class FixtureArrays(NamedTuple):
     damping: np.ndarray  # (k,) N s/m
 
     @classmethod
-    def of(cls, fixtures) -> FixtureArrays:
+    def of(cls, fixtures: Sequence[Fixture]) -> FixtureArrays:
         k = len(fixtures)
         return cls(
             np.array([f.center for f in fixtures], dtype=float).reshape(k, 3),
@@ -87,12 +93,21 @@ class Projection(NamedTuple):
     G: np.ndarray | None  # (3, 3) d x_c / d x; None when no wall moved it (the identity)
     force: np.ndarray  # (3,) N, the walls' force on the commanded point (acts on the master)
     energy: float  # J, sum alpha/2 K_i d_i^2
-    faces: dict  # wall id -> (axis, sign) of the face each engaged box is held on
-    active: tuple  # (wall_id, depth m, normal (3,), surface point (3,), wall force N) per wall
+    faces: Faces  # wall id -> (axis, sign) of the face each engaged box is held on
+    active: tuple[
+        Engaged, ...
+    ]  # (wall_id, depth m, normal (3,), surface point (3,), wall force N) per wall
 
 
 @jit
-def _penetration(x, center, R, half, plane, face):
+def _penetration(
+    x: np.ndarray,
+    center: np.ndarray,
+    R: np.ndarray,
+    half: np.ndarray,
+    plane: bool,
+    face: np.ndarray,
+) -> tuple[float, np.ndarray, int, float]:
     """(depth, outward normal, face axis, face sign) of the command in one wall; depth <= 0
     outside. ``face`` (2,): the held face's (axis, sign), axis -1 for none.
 
@@ -120,20 +135,20 @@ def _penetration(x, center, R, half, plane, face):
 
 @jit(inline=True)  # into tick.evaluate
 def project_walls(
-    x,
-    velocity,
-    center,
-    rotation,
-    half,
-    plane,
-    stiffness,
-    damping,
-    alpha,
-    faces,
-    held,
-    active,
-    out=None,
-):
+    x: np.ndarray,
+    velocity: np.ndarray,
+    center: np.ndarray,
+    rotation: np.ndarray,
+    half: np.ndarray,
+    plane: np.ndarray,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
+    alpha: float,
+    faces: np.ndarray,
+    held: np.ndarray,
+    active: np.ndarray,
+    out: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, int]:
     """Move the commanded point ``x`` (m, (3,)) out of every artificial wall, in order.
 
     ``velocity`` (m/s, (3,)) is the command's, for the walls' damping; walls as
@@ -178,7 +193,13 @@ def project_walls(
     return point, G, force, energy, count
 
 
-def project(x, velocity, fixtures, alpha: float, faces: dict | None = None) -> Projection:
+def project(
+    x: ArrayLike,
+    velocity: ArrayLike | None,
+    fixtures: Sequence[Fixture],
+    alpha: float,
+    faces: Faces | None = None,
+) -> Projection:
     """``project_walls`` on a tuple of ``Fixture``: the command ``x`` (m, (3,)) moved out of
     every artificial wall, in order; ``faces`` the faces held since the last tick
     (``Projection.faces`` of the previous call)."""

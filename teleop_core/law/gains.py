@@ -16,6 +16,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from teleop_core.arms.arm import Arm
 from teleop_core.arms.figures import elbow_height_mass, lightest_cartesian_mass
 from teleop_core.errors import ConfigError
 
@@ -77,7 +78,7 @@ class Gains:
     K_vhand: float = 60.0
     K_vhand_rot: float = 0.5
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
             low, high, unit = _RANGES[f.name]
@@ -140,7 +141,11 @@ def _round(value: float) -> float:
 
 
 def for_arms(
-    master, slave, scale: float, control_period: float = NOMINAL_PERIOD, alpha: float = ALPHA
+    master: Arm,
+    slave: Arm,
+    scale: float,
+    control_period: float = NOMINAL_PERIOD,
+    alpha: float = ALPHA,
 ) -> Gains:
     """The default gains of a pair of arms (``teleop_core.Arm``, at their home pose), for
     the mapping's position scale s and a control period T (s): the product's 1 ms unless
@@ -171,7 +176,7 @@ def for_arms(
     T = control_period
     w_max = SAMPLED / T
 
-    def loop(mass, rule, cap=math.inf):
+    def loop(mass: float, rule: str, cap: float = math.inf) -> tuple[float, float]:
         w, zeta = RULE[rule]
         K = _round(min(mass * min(w, w_max) ** 2, cap))
         B = min(2.0 * zeta * math.sqrt(K * mass), DAMPED * mass / T) if zeta else 0.0

@@ -17,6 +17,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from teleop_core.compiled import jit
 from teleop_core.law.controller import hand_energy
@@ -39,7 +40,18 @@ class LyapunovTerms(NamedTuple):
 
 
 @jit(inline=True)  # into tick.evaluate
-def potential(e, K_pm, e_h, K_phand, hand_peak, e_elb, K_pselb, depths, K_env, alpha):
+def potential(
+    e: np.ndarray,
+    K_pm: np.ndarray,
+    e_h: np.ndarray,
+    K_phand: np.ndarray,
+    hand_peak: np.ndarray,
+    e_elb: np.ndarray,
+    K_pselb: np.ndarray,
+    depths: np.ndarray,
+    K_env: np.ndarray,
+    alpha: float,
+) -> tuple[float, float, float, float]:
     """The springs' terms of L (J): coupling, hand (held to ``hand_peak``), elbow (weighted
     by alpha) and contact (weighted by alpha); the watchdog's stored energy (with the
     artificial walls' ``fixtures`` energy)."""
@@ -59,28 +71,28 @@ def potential(e, K_pm, e_h, K_phand, hand_peak, e_elb, K_pselb, depths, K_env, a
 
 
 def lyapunov(
-    qd_m,
-    M_m,
-    qd_s,
-    M_s,
-    e,
-    K_pm,
-    e_h,
-    K_phand,
-    e_elb,
-    K_pselb,
-    depths,
-    K_env,
+    qd_m: np.ndarray,
+    M_m: np.ndarray,
+    qd_s: np.ndarray,
+    M_s: np.ndarray,
+    e: ArrayLike,
+    K_pm: ArrayLike,
+    e_h: ArrayLike,
+    K_phand: ArrayLike,
+    e_elb: ArrayLike,
+    K_pselb: ArrayLike,
+    depths: ArrayLike,
+    K_env: ArrayLike,
     alpha: float,
     artificial: float = 0.0,
-    hand_peak=(np.inf, np.inf),
+    hand_peak: ArrayLike = (np.inf, np.inf),
 ) -> LyapunovTerms:
     """Eq 22 with eq 28's contact terms. Gains as (6,) or (3,) diagonals; depths, K_env (k,);
     ``artificial`` the artificial walls' energy (J, already weighted); ``hand_peak`` the
     hand's (force N, moment N m), beyond which its springs' potential grows linearly
     (``controller.hand_energy``)."""
 
-    def array(x, size=None):
+    def array(x: ArrayLike, size: int | None = None) -> np.ndarray:
         a = np.ascontiguousarray(x, dtype=float)
         return a if size is None else a.reshape(size)
 

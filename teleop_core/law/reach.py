@@ -40,7 +40,9 @@ _TINY = 1e-9  # m or 1: below it a direction is undefined and its term is left o
 
 
 @jit
-def swivel_top(S, E, W, up, grads):
+def swivel_top(
+    S: np.ndarray, E: np.ndarray, W: np.ndarray, up: np.ndarray, grads: np.ndarray
+) -> float:
     """The height (along the unit ``up``) of the highest point of the circle the elbow
     point ``E`` swivels on about the axis from the shoulder ``S`` to the wrist ``W``
     (all (3,), m, one frame), and its gradients with respect to S, E and W into the rows
@@ -84,7 +86,7 @@ def swivel_top(S, E, W, up, grads):
 
 
 @jit(inline=True)
-def _dot(a, a0, b, b0):
+def _dot(a: np.ndarray, a0: np.ndarray | None, b: np.ndarray, b0: np.ndarray | None) -> float:
     """``(a - a0) . (b - b0)`` of (3,) vectors, ``None`` for a zero ``a0`` or ``b0``."""
     total = 0.0
     for i in range(3):
@@ -95,7 +97,7 @@ def _dot(a, a0, b, b0):
 
 
 @jit
-def within_reach(h_des, top, band):
+def within_reach(h_des: float, top: float, band: float) -> tuple[float, float]:
     """The elbow's height target held within reach, and its derivative with respect to
     ``top``: ``(h*, dh*/dtop)``. ``h*`` is ``h_des`` where ``top - h_des >= band``, ``top``
     where ``h_des - top >= band``, and between them the quadratic smooth minimum

@@ -20,10 +20,12 @@ slave at the contact point through that point's Jacobian (eq 25), and adds
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from teleop_core.compiled import jit
 from teleop_core.errors import ConfigError
@@ -50,7 +52,7 @@ STIFFNESS_RANGE = (1.0, 1e6)  # N/m
 DAMPING_RANGE = (0.0, 1e5)  # N s/m
 
 
-def _number(value, name: str, low: float, high: float, unit: str) -> float:
+def _number(value: object, name: str, low: float, high: float, unit: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise ConfigError(f"wall {name} must be a number, got {value!r}")
     if not math.isfinite(value) or not low <= value <= high:
@@ -67,13 +69,27 @@ class Wall:
 
     center: np.ndarray
     size: np.ndarray | None
-    wxyz: np.ndarray = (1.0, 0.0, 0.0, 0.0)
+    # the default as given; __post_init__ makes each of the three an array
+    wxyz: np.ndarray = (1.0, 0.0, 0.0, 0.0)  # type: ignore[assignment]
     stiffness: float = 5000.0  # N/m
     damping: float = 200.0  # N s/m
     kind: str = "environment"
     covers: str = "tool"  # artificial walls: "tool" (the commanded tool point) or "arm"
 
-    def __post_init__(self):
+    if TYPE_CHECKING:  # what the dataclass's __init__ takes: anything __post_init__ checks
+
+        def __init__(
+            self,
+            center: ArrayLike,
+            size: ArrayLike | None,
+            wxyz: ArrayLike = (1.0, 0.0, 0.0, 0.0),
+            stiffness: float = 5000.0,
+            damping: float = 200.0,
+            kind: str = "environment",
+            covers: str = "tool",
+        ) -> None: ...
+
+    def __post_init__(self) -> None:
         center = np.asarray(self.center, dtype=float)
         if center.shape != (3,) or not np.all(np.isfinite(center)):
             raise ConfigError(f"wall center must be 3 finite numbers (m), got {self.center!r}")
@@ -105,7 +121,7 @@ class Wall:
         object.__setattr__(self, "damping", damping)
 
     @classmethod
-    def plane(cls, point, normal, **kwargs) -> Wall:
+    def plane(cls, point: ArrayLike, normal: ArrayLike, **kwargs: Any) -> Wall:
         """The half-space behind the plane through ``point`` (m) with outward ``normal``."""
         n = np.asarray(normal, dtype=float) if not isinstance(normal, str) else np.zeros(0)
         if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
@@ -132,7 +148,7 @@ class Wall:
 
     def box(self) -> tuple[np.ndarray, np.ndarray]:
         """Centre and full size (m) of the box that stands for this wall in distance queries."""
-        if not self.is_plane:
+        if self.size is not None:  # not is_plane
             return self.center, self.size
         return self.center - 0.5 * PLANE_BOX[2] * self.normal, PLANE_BOX
 
@@ -149,14 +165,23 @@ class Contact(NamedTuple):
     force: np.ndarray  # (3,) N, world, acting on the slave
 
 
-def table_under(point, gap: float, size=(0.2, 0.2, 0.1)) -> tuple[np.ndarray, tuple]:
+def table_under(
+    point: ArrayLike, gap: float, size: Sequence[float] = (0.2, 0.2, 0.1)
+) -> tuple[np.ndarray, tuple[float, ...]]:
     """The center and size (m, world) of an axis-aligned table whose top is ``gap`` below
     ``point`` (a slave's tool): ``add_wall(*table_under(tool, gap), ...)``."""
     return np.asarray(point, dtype=float) - [0.0, 0.0, gap + 0.5 * size[2]], tuple(size)
 
 
 @jit
-def contact_force(depth, normal_velocity, normal, stiffness, damping, out=None):
+def contact_force(
+    depth: float,
+    normal_velocity: float,
+    normal: np.ndarray,
+    stiffness: float,
+    damping: float,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
     """Eq 28: ``max(0, K d - B v_n) n`` (N) on the slave, pushing out along the unit normal only.
 
     ``depth`` d (m), ``normal_velocity`` v_n = n . v (m/s, positive moving out of the
@@ -172,7 +197,7 @@ def contact_force(depth, normal_velocity, normal, stiffness, damping, out=None):
 
 
 @jit
-def in_box_axes(R, x, y, z):
+def in_box_axes(R: np.ndarray, x: float, y: float, z: float) -> tuple[float, float, float]:
     """The vector ``(x, y, z)`` (world) in the axes ``R`` (3, 3) of a box: ``R^T v``, as a
     tuple (no allocation)."""
     return (
@@ -183,7 +208,7 @@ def in_box_axes(R, x, y, z):
 
 
 @jit
-def from_box_axes(R, x, y, z):
+def from_box_axes(R: np.ndarray, x: float, y: float, z: float) -> tuple[float, float, float]:
     """``in_box_axes`` undone: the vector ``(x, y, z)`` given in a box's axes ``R`` (3, 3),
     in the world, ``R v``, as a tuple (no allocation)."""
     return (
@@ -194,7 +219,9 @@ def from_box_axes(R, x, y, z):
 
 
 @jit
-def box_distance(px, py, pz, center, R, half):
+def box_distance(
+    px: float, py: float, pz: float, center: np.ndarray, R: np.ndarray, half: np.ndarray
+) -> float:
     """Signed distance (m) of the point ``(px, py, pz)`` to a box's surface, negative inside
     (``center`` (3,), axes ``R`` (3, 3), half edge lengths ``half`` (3,)); no allocation."""
     x, y, z = in_box_axes(R, px - center[0], py - center[1], pz - center[2])
@@ -202,7 +229,7 @@ def box_distance(px, py, pz, center, R, half):
 
 
 @jit
-def box_distance_local(x, y, z, h0, h1, h2):
+def box_distance_local(x: float, y: float, z: float, h0: float, h1: float, h2: float) -> float:
     """``box_distance`` of a point ``(x, y, z)`` given in the box's own axes, from its centre,
     for half edge lengths ``(h0, h1, h2)``."""
     q0, q1, q2 = abs(x) - h0, abs(y) - h1, abs(z) - h2
@@ -215,7 +242,7 @@ def box_distance_local(x, y, z, h0, h1, h2):
 
 
 @jit
-def box_normal(p, center, R, half):
+def box_normal(p: np.ndarray, center: np.ndarray, R: np.ndarray, half: np.ndarray) -> np.ndarray:
     """The outward gradient of a box's signed distance at ``p`` (unit, (3,)): inside, the
     nearest face's normal, the direction in which the point leaves the box soonest."""
     local = in_box_axes(R, p[0] - center[0], p[1] - center[1], p[2] - center[2])
@@ -236,7 +263,9 @@ def box_normal(p, center, R, half):
 
 
 @jit
-def point_in_box(point, center, rotation, half):
+def point_in_box(
+    point: np.ndarray, center: np.ndarray, rotation: np.ndarray, half: np.ndarray
+) -> tuple[float, np.ndarray]:
     """``(box_distance, box_normal)`` of a point (3,)."""
     return (
         box_distance(point[0], point[1], point[2], center, rotation, half),
