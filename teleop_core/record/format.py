@@ -93,6 +93,7 @@ _WALL_ARRAYS = ("center", "size", "wxyz")
 # a recorded command: the tick it took effect at, its name (``COMMANDS``), its arguments
 Command = tuple[int, str, tuple[Any, ...]]
 _K = TypeVar("_K", list[Any], dict[str, Any])
+_R = TypeVar("_R", bound="RecordedRun")  # a class method's class (``Recording``'s too)
 
 
 def encode(value: object) -> Any:
@@ -194,7 +195,7 @@ class RecordedRun:
         Path(path).write_text(self.to_json(), encoding="utf-8")
 
     @classmethod
-    def load(cls, path: str | Path) -> RecordedRun:
+    def load(cls: type[_R], path: str | Path) -> _R:
         """Read a recording file; ValueError naming what does not fit."""
         path = Path(path)
         if path.stat().st_size > MAX_BYTES:
@@ -204,7 +205,7 @@ class RecordedRun:
         return cls.parse(path.read_bytes())
 
     @classmethod
-    def parse(cls, data: bytes | str) -> RecordedRun:
+    def parse(cls: type[_R], data: bytes | str) -> _R:
         """A recording from its file's bytes; ValueError naming what does not fit."""
         if len(data) > MAX_BYTES:
             raise ConfigError(

@@ -45,6 +45,7 @@ import os
 import platform
 import sys
 import time
+from typing import Any
 
 import mujoco
 import numba
@@ -67,7 +68,8 @@ CHECK_EVERY, CHECK_CALLS = 3, 100  # ``--check``: blocks between its rounds; cal
 RESYNC = 100  # bare steps between two copies of the loop's state (held torques drift)
 DEFAULT = "default contact"
 # name: (Teleoperator options, on the table, artificial wall, clutch, energy watchdog on)
-MODES = {
+Mode = tuple[dict[str, Any], bool, bool, bool, bool]
+MODES: dict[str, Mode] = {
     "default free": ({}, False, False, False, True),
     "default contact": ({}, True, False, False, True),
     "artificial wall": ({}, True, True, False, True),
@@ -102,7 +104,7 @@ MODES = {
 AROUND = ([0.5, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, -0.5, 0.0])
 
 
-def build(mode: str, control_period: float = 1e-3, **options) -> Teleoperator:
+def build(mode: str, control_period: float = 1e-3, **options: Any) -> Teleoperator:
     """``mode``'s scene with 4 walls, settled for 1 s: a table 1 cm under the tool that the
     hand presses the slave onto (10 cm under, untouched, in free space), an artificial
     wall 5 cm ahead of the tool that the command presses on (artificial wall only), and
@@ -131,7 +133,7 @@ def build(mode: str, control_period: float = 1e-3, **options) -> Teleoperator:
     return tele
 
 
-def scene_facts(tele: Teleoperator) -> dict:
+def scene_facts(tele: Teleoperator) -> dict[str, float]:
     s, walls = tele.state, tele.walls
     return {
         "contacts": sum(walls[c.wall_id].kind == "environment" for c in s.contacts),
@@ -181,7 +183,7 @@ def stats(samples: np.ndarray) -> tuple[float, float]:
 
 def measure(
     teles: dict[str, Teleoperator], ticks: int, timeit_check: bool = False
-) -> tuple[dict, dict | None]:
+) -> tuple[dict[str, dict[str, float]], dict[str, dict[str, float]] | None]:
     """Every mode's ticks and bare steps, in blocks taking turns: the rows; and with
     ``timeit_check``, every ``CHECK_EVERY`` blocks one ``timeit`` mean of ``CHECK_CALLS``
     calls of each too (``--check``'s figures, else None)."""
@@ -195,7 +197,7 @@ def measure(
         time_bare(tele, datas[name], np.empty(300))
         time_batch(tele, np.empty(1), 0)
     calls = check_calls(teles) if timeit_check else {}
-    samples: dict = {key: [] for key in calls}
+    samples: dict[tuple[str, str], list[float]] = {key: [] for key in calls}
     for block, start in enumerate(range(0, ticks, BLOCK)):
         part = slice(start, min(start + BLOCK, ticks))
         for name, tele in teles.items():
@@ -205,7 +207,7 @@ def measure(
         if calls and block % CHECK_EVERY == 0:  # in the same minutes as the rows
             for key, us in timeit_each(calls, CHECK_CALLS, 1).items():
                 samples[key].append(us)
-    rows = {}
+    rows: dict[str, dict[str, float]] = {}
     for name, tele in teles.items():
         (med, p99), (bare_med, bare_p99) = stats(tick[name]), stats(bare[name])
         in_batch = float(np.median(batch[name]) * 1e6)
@@ -224,7 +226,7 @@ def measure(
 
 def run(
     ticks: int = 20_000, realtime: float = 0.0, plant: bool = False, timeit_check: bool = False
-) -> dict:
+) -> dict[str, Any]:
     teles = {name: build(name) for name in MODES}
     rows, checked = measure(teles, ticks, timeit_check)
     worst = max(rows, key=lambda k: rows[k]["ratio"])
@@ -257,7 +259,7 @@ def run(
     return r
 
 
-def report(r: dict) -> None:
+def report(r: dict[str, Any]) -> None:
     print(f"machine: {r['machine']}; {r['python']}, mujoco {r['mujoco']}, numba {r['numba']}")
     print(
         f"T = 1 ms, {r['substeps']} physics substeps per tick, 4 walls, the state read every "

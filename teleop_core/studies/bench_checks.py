@@ -11,6 +11,8 @@ import functools
 import gc
 import time
 import timeit
+from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
+from typing import Any, TypeVar
 
 import mujoco
 import numpy as np
@@ -20,14 +22,19 @@ from teleop_core.loop.teleoperator import Teleoperator
 __all__ = ["bare_call", "check", "check_calls", "plant_features", "realtime_factor", "timeit_each"]
 
 CONTACT = mujoco.mjtDisableBit.mjDSBL_CONTACT
+K = TypeVar("K", bound=Hashable)
+# what ``timeit_each`` times: a call, and what restarts it before each mean (or None)
+Call = tuple[Callable[[], object], Callable[[], object] | None]
 
 
-def timeit_each(calls: dict, number: int, repeat: int, pick=min) -> dict:
+def timeit_each(
+    calls: Mapping[K, Call], number: int, repeat: int, pick: Callable[[list[float]], float] = min
+) -> dict[K, float]:
     """``timeit`` on this thread's CPU clock (other processes taking the cores do not
     count): for each ``(call, restart)``, ``pick`` (the best, or the median) of ``repeat``
     means of ``number`` calls (us), the calls taking turns, ``restart`` (if not None)
     before each mean."""
-    means: dict = {k: [] for k in calls}
+    means: dict[K, list[float]] = {k: [] for k in calls}
     for _ in range(repeat):
         for k, (call, restart) in calls.items():
             if restart is not None:
@@ -37,7 +44,7 @@ def timeit_each(calls: dict, number: int, repeat: int, pick=min) -> dict:
     return {k: float(pick(v)) * 1e6 for k, v in means.items()}
 
 
-def bare_call(tele: Teleoperator, model=None) -> tuple:
+def bare_call(tele: Teleoperator, model: mujoco.MjModel | None = None) -> Call:
     """One control period's ``mj_step`` on a copy of the loop's data, and its restart."""
     src = tele.plant.data
     d = copy.copy(src)
@@ -47,7 +54,7 @@ def bare_call(tele: Teleoperator, model=None) -> tuple:
     )
 
 
-def plant_features(tele: Teleoperator, slim: Teleoperator, repeat: int = 40) -> dict:
+def plant_features(tele: Teleoperator, slim: Teleoperator, repeat: int = 40) -> dict[str, Any]:
     """What the bare step spends on what this scene never uses: collision detection (no
     geom has contype or conaffinity, so no pair passes MuJoCo's filter; the walls are the
     controller's) and the 12 wall slots parked unused (``max_walls=16``). The step as built,
@@ -99,16 +106,18 @@ def plant_features(tele: Teleoperator, slim: Teleoperator, repeat: int = 40) -> 
     }
 
 
-def check_calls(teles: dict[str, Teleoperator]) -> dict:
+def check_calls(teles: dict[str, Teleoperator]) -> dict[tuple[str, str], Call]:
     """``--check``'s calls: each mode's ``step()`` (no state read: compare with the median
     tick) and its bare ``mj_step``, for ``timeit_each``."""
-    calls = {}
+    calls: dict[tuple[str, str], Call] = {}
     for name, tele in teles.items():
         calls[name, "tick_us"], calls[name, "bare_us"] = (tele.step, None), bare_call(tele)
     return calls
 
 
-def check(samples: dict, teles) -> dict:
+def check(
+    samples: Mapping[tuple[str, str], Sequence[float]], teles: Iterable[str]
+) -> dict[str, dict[str, float]]:
     """``timeit``'s view of the same scenes, for an independent figure: the median of the
     means of ``samples`` (us, taken between the bench's blocks, every mode in turn,
     in CPU time: the wall clock's means would carry a busy machine's preemptions of
@@ -131,14 +140,15 @@ def realtime_factor(tele: Teleoperator, seconds: float) -> float:
     return (tele.time - s0) / (time.perf_counter() - t0)
 
 
-def recording_cost(tele: Teleoperator, ticks: int, block: int = 200) -> dict:
+def recording_cost(tele: Teleoperator, ticks: int, block: int = 200) -> dict[str, float]:
     """What journaling costs a loop driven as hard as a script can: a hand target set
     before every ``step()`` (a browser's drag sends some 60 a second), timed tick by tick
     in blocks taking turns with the journal on and off; the medians (us) and the share of
     a tick the journal adds."""
     s = tele.state
     p0, q0 = np.array(s.hand_target_position), np.array(s.hand_target_wxyz)
-    journal, times, k = tele._journal, {True: [], False: []}, 0
+    journal, k = tele._journal, 0
+    times: dict[bool, list[float]] = {True: [], False: []}
     for b in range(max(2, ticks // block)):
         on = b % 2 == 0
         tele._journal = journal if on else None
@@ -156,10 +166,10 @@ def recording_cost(tele: Teleoperator, ticks: int, block: int = 200) -> dict:
         / calls
     )
     tele._journal = journal
-    on, off = float(np.median(times[True])), float(np.median(times[False]))
+    with_journal, without = float(np.median(times[True])), float(np.median(times[False]))
     return {
-        "journaled_us": 1e6 * on,
-        "unjournaled_us": 1e6 * off,
-        "share": on / off - 1.0,
+        "journaled_us": 1e6 * with_journal,
+        "unjournaled_us": 1e6 * without,
+        "share": with_journal / without - 1.0,
         "journal_us": 1e6 * each,
     }

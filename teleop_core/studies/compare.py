@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -38,10 +39,22 @@ NAMES = ("time", "error", "reflected_wrench", "contact_force", "energy_in", "lya
 CONTACT = 1.0  # N, the contact force over which the force felt is compared
 
 
-def variants(recording: Recording, vary: str | None) -> list[tuple[str, dict]]:
+class Figures(TypedDict):
+    """A variant's figures (the module docstring)."""
+
+    rms_mm: float
+    max_mm: float
+    felt: float
+    peak_N: float
+    energy_J: float
+    L_max_J: float
+    stop: str  # the first safe stop's reason, or ""
+
+
+def variants(recording: Recording, vary: str | None) -> list[tuple[str, dict[str, Any]]]:
     """``[(label, overrides)]``: the recording as recorded, then one per value of ``vary``
     (``NAME=V1,V2``); ValueError for a name or value that cannot be varied."""
-    out = [("as recorded", {})]
+    out: list[tuple[str, dict[str, Any]]] = [("as recorded", {})]
     if not vary:
         return out
     name, _, values = vary.partition("=")
@@ -49,6 +62,7 @@ def variants(recording: Recording, vary: str | None) -> list[tuple[str, dict]]:
         raise ConfigError(f"--vary takes NAME=V1,V2,..., got {vary!r}")
     channel = dict(recording.header["made_with"].get("channel") or {})
     for text in values.split(","):
+        overrides: dict[str, Any]
         if name in Gains.field_names():
             overrides = {"gains": {name: _number(name, text)}}
         elif name == "delay":
@@ -73,7 +87,9 @@ def _number(name: str, text: str) -> float:
         raise ConfigError(f"--vary {name}: {text!r} is not a number") from None
 
 
-def figures(recording: Recording, overrides: dict, every: int = 1) -> tuple[dict, dict]:
+def figures(
+    recording: Recording, overrides: dict[str, Any], every: int = 1
+) -> tuple[Figures, dict[str, np.ndarray]]:
     """A variant's figures (the module docstring) and its signals."""
     replayer = Replayer(recording, **overrides)
     ratio_of = replayer.tele.force_ratio  # as the loop was made
@@ -84,7 +100,7 @@ def figures(recording: Recording, overrides: dict, every: int = 1) -> tuple[dict
     touching = contact > CONTACT
     ratio = felt[touching] / (ratio_of * contact[touching])
     stops = [why for why in s["safe_stop"] if why]
-    out = {
+    out: Figures = {
         "rms_mm": float(np.sqrt(np.mean(e**2))),
         "max_mm": float(e.max()),
         "felt": float(np.median(ratio)) if ratio.size else float("nan"),
@@ -129,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _plot(results, path: str) -> None:
+def _plot(results: list[tuple[str, Figures, dict[str, np.ndarray]]], path: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")

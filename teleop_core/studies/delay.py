@@ -35,6 +35,8 @@ import argparse
 import json
 import platform
 import sys
+from collections.abc import Iterable
+from typing import Any, TypedDict
 
 import mujoco
 import numpy as np
@@ -43,17 +45,29 @@ from teleop_core.channel.link import SCHEMES
 from teleop_core.law.gains import Gains
 from teleop_core.loop.teleoperator import Teleoperator
 
+
+class _Table(TypedDict):
+    stiffness: float  # N/m
+    below: float  # m under the tool
+    size: tuple[float, float, float]  # m
+
+
 DELAYS_MS = (0, 10, 50, 200, 500)
 SAMPLE = 10  # ticks between two samples (10 ms)
-TABLE = {"stiffness": 5000.0, "below": 0.06, "size": (0.4, 0.4, 0.1)}  # N/m; m under the tool
+TABLE: _Table = {"stiffness": 5000.0, "below": 0.06, "size": (0.4, 0.4, 0.1)}
 PRESS, LIFT = 0.03, 0.05  # m: the hand's target into the table, then above the start
 SETTLED = 0.05  # rad/s: the slave's fastest joint at rest
 STEADY = 2.0  # s: the end of the press that the steady figures are of
 
 
 def run(
-    delay: float, scheme: str, watchdog: bool, press: float, lift: float, gains: dict | None = None
-) -> dict:
+    delay: float,
+    scheme: str,
+    watchdog: bool,
+    press: float,
+    lift: float,
+    gains: dict[str, float] | None = None,
+) -> dict[str, Any]:
     """One experiment (see the module): samples every ``SAMPLE`` ticks, and the stop;
     ``gains`` as ``Teleoperator.set_gains`` takes them (None: the defaults)."""
     tele = Teleoperator(channel={"delay": delay, "scheme": scheme})
@@ -68,7 +82,8 @@ def run(
     )
     start, wxyz = s.hand_target_position.copy(), s.hand_target_wxyz.copy()
     tele.set_hand_target(start - [0.0, 0.0, PRESS], wxyz)
-    rows, lifted = [], False
+    rows: list[tuple[float, ...]] = []
+    lifted = False
     ticks = round((press + lift) / tele.control_period)
     for k in range(0, ticks, SAMPLE):
         if not lifted and k * tele.control_period >= press:
@@ -98,24 +113,27 @@ def run(
     }
 
 
-def gain_arguments(parser, items) -> dict:
+def gain_arguments(parser: argparse.ArgumentParser, items: Iterable[str]) -> dict[str, float]:
     """``--gain NAME=VALUE`` arguments as ``set_gains``' keywords, each checked by
     ``Gains``; a bad one ends the command with ``parser.error``."""
-    gains = {}
+    gains: dict[str, float] = {}
     for item in items:
         name, _, value = item.partition("=")
         try:
             gains[name] = float(value)
         except ValueError:
             parser.error(f"--gain takes NAME=VALUE with a number, got {item!r}")
+    named: dict[str, Any] = gains  # whatever the names: Gains refuses one it has not
     try:
-        Gains(**gains)
+        Gains(**named)
     except (TypeError, ValueError) as err:
         parser.error(f"--gain: {err}")
     return gains
 
 
-def row(delay_ms: float, scheme: str, press: float, lift: float, gains: dict | None = None) -> dict:
+def row(
+    delay_ms: float, scheme: str, press: float, lift: float, gains: dict[str, float] | None = None
+) -> dict[str, Any]:
     """Both runs of one delay and scheme, and their figures (see the module)."""
     free = run(delay_ms / 1e3, scheme, False, press, lift, gains)
     watched = run(delay_ms / 1e3, scheme, True, press, lift, gains)
@@ -147,7 +165,7 @@ def row(delay_ms: float, scheme: str, press: float, lift: float, gains: dict | N
     }
 
 
-def table(rows: list[dict]) -> str:
+def table(rows: list[dict[str, Any]]) -> str:
     lines = [
         "| delay ms | scheme | slave's motion rad/s | peak N | steady N | felt / ratio x contact "
         "| drift mm | dissipated J (master, slave) | lowest observed J | watchdog |",
@@ -170,7 +188,7 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def plot(rows: list[dict], path: str, press: float) -> None:
+def plot(rows: list[dict[str, Any]], path: str, press: float) -> None:
     try:
         import matplotlib
 

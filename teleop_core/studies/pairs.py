@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -33,13 +34,31 @@ from teleop_core.loop.teleoperator import Teleoperator
 from teleop_core.math import euler_parameters as ep
 from teleop_core.studies.delay import gain_arguments
 
-__all__ = ["case1", "case2", "main", "passes"]
+__all__ = ["Case1", "Case2", "case1", "case2", "main", "passes"]
 
 STEP, TURN = 0.05, 20.0  # m and deg of case 1's step
 PRESS = 0.04  # m, how far down case 2 sends the mapped master
 
 
-def _made(master, slave, gains: dict | None, **options) -> Teleoperator:
+class Case1(TypedDict):
+    """``case1``'s figures."""
+
+    error_mm: float
+    error_deg: float
+    L_rise: float  # over L(0)
+    stop: str | None  # the safe stop's reason, if any
+
+
+class Case2(TypedDict):
+    """``case2``'s figures."""
+
+    contact_N: float
+    ratio: float  # the reflected force over force_ratio times the contact force
+    only_the_wall: bool
+    stop: str | None
+
+
+def _made(master: str, slave: str, gains: dict[str, float] | None, **options: Any) -> Teleoperator:
     tele = Teleoperator(master=master, slave=slave, **options)
     if gains:
         tele.set_gains(**gains)
@@ -47,8 +66,12 @@ def _made(master, slave, gains: dict | None, **options) -> Teleoperator:
 
 
 def case1(
-    master: str, slave: str, seconds: float = 5.0, gains: dict | None = None, **options
-) -> dict:
+    master: str,
+    slave: str,
+    seconds: float = 5.0,
+    gains: dict[str, float] | None = None,
+    **options: Any,
+) -> Case1:
     """Case 1 on a pair (see the module docstring); ``gains`` as ``set_gains`` takes
     them, ``options`` ``Teleoperator``'s (``redundancy=``, ...)."""
     tele = _made(master, slave, gains, actuate_wrist_roll=True, **options)
@@ -70,15 +93,19 @@ def case1(
     e = tele.state.error
     return {
         "error_mm": 1e3 * float(np.linalg.norm(e[:3])),
-        "error_deg": float(np.degrees(2 * np.arcsin(min(1.0, np.linalg.norm(e[3:]))))),
+        "error_deg": float(np.degrees(2 * np.arcsin(min(1.0, float(np.linalg.norm(e[3:])))))),
         "L_rise": rise / L0,
         "stop": tele.safe_stop,
     }
 
 
 def case2(
-    master: str, slave: str, seconds: float = 6.0, gains: dict | None = None, **options
-) -> dict:
+    master: str,
+    slave: str,
+    seconds: float = 6.0,
+    gains: dict[str, float] | None = None,
+    **options: Any,
+) -> Case2:
     """Case 2 on a pair (see the module docstring), ``gains`` and ``options`` as for
     ``case1``."""
     tele = _made(master, slave, gains, actuate_wrist_roll=resolve(slave).passive, **options)
@@ -105,7 +132,7 @@ def case2(
     }
 
 
-def passes(one: dict, two: dict) -> tuple[bool, bool]:
+def passes(one: Case1, two: Case2) -> tuple[bool, bool]:
     """Whether case 1 and case 2 meet the issue's bar (the module docstring)."""
     first = (
         one["error_mm"] < 1.0

@@ -31,7 +31,9 @@ import multiprocessing
 import os
 import sys
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from multiprocessing.pool import IMapIterator
+from typing import Any, TypeVar
 
 from teleop_core.errors import ConfigError
 
@@ -54,11 +56,18 @@ RAY_MISSING = (
 POLL = 0.05  # s, how often a waiting runner looks at ``cancel``
 NICE = 10  # the local workers' priority, below the caller's
 
+T = TypeVar("T")
+Task = dict[str, Any]  # a run's keyword arguments
+# ``progress``: a tqdm bar (True), ``progress(done, total)``, or nothing
+Progress = bool | Callable[[int, int], object] | None
+# a run's index, whether it returned, and its result (else what it raised, as text)
+Outcome = tuple[int, bool, Any]
+
 
 class Cancelled(RuntimeError):
     """A study stopped by its ``cancel`` event: ``done`` maps a task's index to its result."""
 
-    def __init__(self, done: dict, total: int):
+    def __init__(self, done: dict[int, Any], total: int) -> None:
         super().__init__(f"study cancelled after {len(done)} of {total} runs")
         self.done, self.total = done, total
 
@@ -75,7 +84,12 @@ def cores() -> int:
         return os.cpu_count() or 1
 
 
-def check(fn, tasks, backend: str = "local", workers: int | None = None) -> list[dict]:
+def check(
+    fn: Callable[..., Any],
+    tasks: Iterable[Task],
+    backend: str = "local",
+    workers: int | None = None,
+) -> list[Task]:
     """Refuse a study that cannot run, before anything runs; returns the tasks as a list."""
     if backend not in BACKENDS:
         raise ConfigError(f"backend must be one of {list(BACKENDS)}, got {backend!r}")
@@ -100,19 +114,20 @@ def check(fn, tasks, backend: str = "local", workers: int | None = None) -> list
 
 
 def run(
-    fn: Callable,
-    tasks: Sequence[dict],
+    fn: Callable[..., T],
+    tasks: Sequence[Task],
     backend: str = "local",
     *,
     workers: int | None = None,
     address: str | None = None,
-    progress=None,
+    progress: Progress = None,
     cancel: threading.Event | None = None,
-) -> list:
+) -> list[T]:
     """``[fn(**task) for task in tasks]`` on ``backend`` (the module docstring)."""
     tasks = check(fn, tasks, backend, workers)
     fn = _importable(fn)
-    total, done = len(tasks), {}
+    total = len(tasks)
+    done: dict[int, T] = {}
     report, close = _progress(progress, total, fn.__name__)
     cancel = cancel or threading.Event()
     go = {"serial": _serial, "local": _local, "ray": _ray}[backend]
@@ -127,7 +142,7 @@ def run(
     return [done[i] for i in range(total)]
 
 
-def _importable(fn):
+def _importable(fn: Callable[..., T]) -> Callable[..., T]:
     """``fn`` as its module's importable name has it (a ``python -m`` module's functions
     are ``__main__``'s, which another process would not find)."""
     if fn.__module__ == "__main__":
@@ -137,7 +152,9 @@ def _importable(fn):
     return fn
 
 
-def _progress(progress, total: int, name: str):
+def _progress(
+    progress: Progress, total: int, name: str
+) -> tuple[Callable[[int], object], Callable[[], object]]:
     if progress is True:
         from tqdm import tqdm
 
@@ -148,7 +165,7 @@ def _progress(progress, total: int, name: str):
     return (lambda n: None), (lambda: None)
 
 
-def _call(fn, i: int, task: dict):
+def _call(fn: Callable[..., Any], i: int, task: Task) -> Outcome:
     """One run, and its index; what it raised, as text, instead of raising it."""
     try:
         return i, True, fn(**task)
@@ -156,11 +173,17 @@ def _call(fn, i: int, task: dict):
         return i, False, f"{type(err).__name__}: {err}"
 
 
-def _failed(fn, i: int, task: dict, why: str) -> StudyError:
+def _failed(fn: Callable[..., Any], i: int, task: Task, why: str) -> StudyError:
     return StudyError(f"run {i} of the study, {fn.__name__}(**{task!r}), failed: {why}")
 
 
-def _serial(fn, tasks, workers, address, cancel):
+def _serial(
+    fn: Callable[..., Any],
+    tasks: list[Task],
+    workers: int | None,
+    address: str | None,
+    cancel: threading.Event,
+) -> Iterator[tuple[int, Any]]:
     for i, task in enumerate(tasks):
         if cancel.is_set():
             return
@@ -177,11 +200,11 @@ def _lower_priority() -> None:
         pass
 
 
-def _star(args):
+def _star(args: tuple[Callable[..., Any], int, Task]) -> Outcome:
     return _call(*args)
 
 
-def _next(results, cancel):
+def _next(results: IMapIterator[Outcome], cancel: threading.Event) -> Outcome | None:
     """The pool's next result, or None once ``cancel`` is set (looked at every ``POLL``)."""
     while not cancel.is_set():
         try:
@@ -191,7 +214,13 @@ def _next(results, cancel):
     return None
 
 
-def _local(fn, tasks, workers, address, cancel):
+def _local(
+    fn: Callable[..., Any],
+    tasks: list[Task],
+    workers: int | None,
+    address: str | None,
+    cancel: threading.Event,
+) -> Iterator[tuple[int, Any]]:
     n = min(workers or cores(), len(tasks))
     pool = multiprocessing.get_context("spawn").Pool(n, initializer=_lower_priority)
     try:
@@ -209,7 +238,13 @@ def _local(fn, tasks, workers, address, cancel):
         pool.join()
 
 
-def _ray(fn, tasks, workers, address, cancel):
+def _ray(
+    fn: Callable[..., Any],
+    tasks: list[Task],
+    workers: int | None,
+    address: str | None,
+    cancel: threading.Event,
+) -> Iterator[tuple[int, Any]]:
     import ray
 
     if not ray.is_initialized():

@@ -47,7 +47,7 @@ PERIOD_RANGE = (0.2e-3, 20e-3)  # s, as Teleoperator's control_period
 K_PS_ROT_MAX = _RANGES["K_ps_rot"][1]  # N m, the largest K_ps_rot a Gains allows
 
 
-def _period(control_period) -> float:
+def _period(control_period: object) -> float:
     lo, hi = PERIOD_RANGE
     if isinstance(control_period, bool) or not isinstance(control_period, (int, float)):
         raise ConfigError(f"control_period must be a number of seconds, got {control_period!r}")
@@ -65,7 +65,9 @@ def with_stiffness(gains: Gains, K_ps: float) -> Gains:
 
 
 @functools.lru_cache(maxsize=8)
-def _home_geometry(scale: float):
+def _home_geometry(
+    scale: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
     """The Jacobians and mass matrices of the loop at its home pose (see the module text)."""
     tele = Teleoperator(scale=scale)
     master, slave = tele.plant.master, tele.plant.slave

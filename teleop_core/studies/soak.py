@@ -25,10 +25,12 @@ import shutil
 import sys
 import tempfile
 import time
+from typing import Any
 
 import numpy as np
 
 from teleop_core.kernel.safety import Watchdog
+from teleop_core.loop.state import State
 from teleop_core.loop.teleoperator import ORIENTATIONS, REDUNDANCIES, Teleoperator
 
 WALL_EVERY = 4.0  # s between two wall events
@@ -46,7 +48,7 @@ def rss_mb() -> float:
 class _Script:
     """The soak's commands, by simulated time: one ``tick(t, T)`` per control tick."""
 
-    def __init__(self, tele: Teleoperator, seed: int):
+    def __init__(self, tele: Teleoperator, seed: int) -> None:
         self.tele, self.rng = tele, np.random.default_rng(seed)
         s = tele.state
         self.p0, self.q0 = s.hand_target_position.copy(), s.hand_target_wxyz.copy()
@@ -90,7 +92,7 @@ class _Script:
 class _Observer(Watchdog):
     """A watchdog that never stops the loop and keeps every X it is shown."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__(threshold=float("inf"), relative=0.0, leak=0.0)
         self.X: list[float] = []
 
@@ -113,7 +115,7 @@ def _made(script: _Script, t0: float, t1: float, T: float) -> float:
 class _Checkpoint:
     """A forked copy of the loop, waiting to rerun a trip (or to be let go)."""
 
-    def __init__(self, script: _Script, t: float, periods: tuple[float, ...], folder: str):
+    def __init__(self, script: _Script, t: float, periods: tuple[float, ...], folder: str) -> None:
         self.t, read, self._write = t, *os.pipe()
         self.pid = os.fork()
         if self.pid:
@@ -156,7 +158,7 @@ def soak(
     warm_up: float = 30.0,
     control_period: float = 1e-3,
     rerun: tuple[float, ...] = (),
-) -> dict:
+) -> dict[str, Any]:
     tele = Teleoperator(control_period=control_period)
     script = _Script(tele, seed)
     T = tele.control_period
@@ -164,7 +166,11 @@ def soak(
     folder = tempfile.mkdtemp(prefix="soak-") if rerun else ""
     ticks, looks, walls_at = round(minutes * 60.0 / T), round(0.05 / T), round(WALL_EVERY / T)
     peak_L = peak_E = 0.0
-    stops, trips, limits, rss_warm, waiting, sent = 0, [], set(), None, [], []
+    stops, rss_warm = 0, None
+    trips: list[dict[str, Any]] = []
+    limits: set[str] = set()
+    waiting: list[_Checkpoint] = []
+    sent: list[_Checkpoint] = []
     start = time.perf_counter()
     for k in range(ticks):
         t = k * T
@@ -218,9 +224,9 @@ def soak(
     }
 
 
-def _trip(s, wall_event: float) -> dict:
+def _trip(s: State, wall_event: float) -> dict[str, Any]:
     """What the loop was doing when it safe-stopped (the snapshot of that tick)."""
-    made = re.search(r"made ([0-9.e+-]+) J", s.safe_stop)
+    made = re.search(r"made ([0-9.e+-]+) J", s.safe_stop or "")
     return {
         "t_s": round(s.time, 3),
         "made_J": float(made.group(1)) if made else None,

@@ -25,9 +25,10 @@ from __future__ import annotations
 
 import argparse
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from teleop_core.law.gains import Gains
 from teleop_core.law.walls import table_under
@@ -116,7 +117,7 @@ def classify_run(
     control_period: float,
     seconds: float | None = None,
     wall: tuple[float, float] | None = None,
-    channel: dict | None = None,
+    channel: dict[str, Any] | None = None,
     arms: tuple[str, str] | None = None,
 ) -> Run:
     """Nudge the hand's target 1 cm and run ``seconds`` (default ``default_window``) with
@@ -187,7 +188,7 @@ def energy_gain(gains: Gains, control_period: float, seconds: float | None = Non
 
 
 def _boundary(
-    T: float, g: Gains, seconds, rtol: float, accept: tuple[str, ...], what: str
+    T: float, g: Gains, seconds: float | None, rtol: float, accept: tuple[str, ...], what: str
 ) -> StabilityEstimate:
     """Bisect K_ps at T for the edge of the runs whose kind is in ``accept``."""
     bound = passivity_bound(T, g)
@@ -249,12 +250,12 @@ def divergence_stiffness(
 
 
 def stability_map(
-    stiffness,
-    control_period,
+    stiffness: ArrayLike,
+    control_period: ArrayLike,
     gains: Gains | None = None,
     seconds: float | None = None,
     backend: str = "local",
-    **options,
+    **options: Any,
 ) -> StabilityMap:
     """Every run of a grid of K_ps (N/m) and T (s), classified, for a stability plot; the
     runs on ``backend`` with ``options`` (``teleop_core.studies.runner.run``'s)."""

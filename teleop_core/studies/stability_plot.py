@@ -3,6 +3,10 @@ K_ps by T grid coloured by its kind, with the analytic bound and the bisected ed
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from pathlib import Path
+from typing import TYPE_CHECKING, Protocol
+
 import numpy as np
 
 from teleop_core.studies.kinds import KINDS
@@ -11,8 +15,31 @@ __all__ = ["plot"]
 
 COLOURS = ("#4caf50", "#ffb300", "#e53935")
 
+if TYPE_CHECKING:  # matplotlib is imported where a picture is drawn
+    from matplotlib.figure import Figure
 
-def plot(m, edges=(), path=None):
+
+class _Map(Protocol):  # what is drawn of a ``stability.StabilityMap`` (which imports this)
+    @property
+    def stiffness(self) -> np.ndarray: ...
+    @property
+    def control_period(self) -> np.ndarray: ...
+    @property
+    def bound(self) -> np.ndarray: ...
+    @property
+    def kind(self) -> np.ndarray: ...
+
+
+class _Edge(Protocol):  # what is drawn of a ``stability.StabilityEstimate``
+    @property
+    def control_period(self) -> float: ...
+    @property
+    def stable(self) -> float: ...
+    @property
+    def confirmed(self) -> float: ...
+
+
+def plot(m: _Map, edges: Iterable[_Edge] = (), path: str | Path | None = None) -> Figure:
     """``m`` a ``StabilityMap``, ``edges`` the ``max_stable_stiffness`` estimates to draw
     (one per period); saved to ``path`` if given. Returns the matplotlib figure."""
     import matplotlib

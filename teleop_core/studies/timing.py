@@ -11,24 +11,50 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Iterable
+from typing import Any, TypedDict
 
 import mujoco
 
 from teleop_core.studies import zwidth
-from teleop_core.studies.runner import BACKENDS, cores, run
+from teleop_core.studies.runner import BACKENDS, Progress, cores, run
 
-__all__ = ["main", "time_backends"]
+__all__ = ["BackendTimes", "main", "time_backends"]
+
+
+class _Times(TypedDict):
+    runs: int
+    cores: int
+    seconds: dict[str, float]  # a backend's wall time
+    identical: dict[str, bool]  # whether it gave the first backend's results
+    missing: dict[str, str]  # a backend that could not run: why
+
+
+class BackendTimes(_Times, total=False):
+    """``time_backends``' figures; the last two when serial ran."""
+
+    ms_a_run: float
+    speedup: dict[str, float]  # over serial
 
 
 def time_backends(
-    side: int = 30, backends=BACKENDS, address: str | None = None, progress=True
-) -> dict:
+    side: int = 30,
+    backends: Iterable[str] = BACKENDS,
+    address: str | None = None,
+    progress: Progress = True,
+) -> BackendTimes:
     """One ``side`` x ``side`` Z-width (2 s walls at T = 1 ms) on each backend in turn: the
     wall time of each, whether each gave the first one's results, and its speed-up over
     serial. A backend that cannot run (Ray not installed) is reported, not timed."""
     tasks = zwidth.tasks(zwidth.grid(side, side))
-    out = {"runs": len(tasks), "cores": cores(), "seconds": {}, "identical": {}, "missing": {}}
-    first = None
+    out: BackendTimes = {
+        "runs": len(tasks),
+        "cores": cores(),
+        "seconds": {},
+        "identical": {},
+        "missing": {},
+    }
+    first: list[Any] | None = None
     for backend in backends:
         start = time.perf_counter()
         try:

@@ -34,8 +34,12 @@ import argparse
 import csv
 import math
 import sys
+from collections.abc import Iterable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from teleop_core.channel.settings import channel_settings
 from teleop_core.errors import ConfigError
@@ -45,6 +49,9 @@ from teleop_core.loop.teleoperator import Teleoperator
 from teleop_core.studies import runner as study
 from teleop_core.studies.sampled_bound import _period, with_stiffness
 from teleop_core.studies.stability import TABLE_GAP
+
+if TYPE_CHECKING:  # matplotlib is imported where a picture is drawn
+    from matplotlib.figure import Figure
 
 __all__ = [
     "CASES",
@@ -64,13 +71,14 @@ AMPLITUDE = 0.4e-3  # m, of each sine of the hand's target
 OFF_EXCITATION = 0.05  # above this share of the motion off the excited bins, a case is not linear
 EVERY = 2  # ticks between the target's updates and the readings (500 Hz at T = 1 ms)
 ENVIRONMENTS = (("free space", None), ("soft wall", 500.0), ("hard wall", 5000.0))
+Case = tuple[str, float | None, float, str]  # name, K_e N/m (None: free space), delay s, scheme
 LINKS = (
     ("undelayed", 0.0, "none"),
     ("50 ms, none", 0.05, "none"),
     ("50 ms, tdpa", 0.05, "tdpa"),
     ("50 ms, wave", 0.05, "wave"),
 )
-CASES = tuple(
+CASES: tuple[Case, ...] = tuple(
     (f"{env}, {link}", K, d, scheme) for env, K in ENVIRONMENTS for link, d, scheme in LINKS
 )
 
@@ -79,11 +87,11 @@ def cases(
     control_period: float = 1e-3,
     damping: float = 0.0,
     gains: Gains | None = None,
-    frequencies=FREQUENCIES,
+    frequencies: ArrayLike = FREQUENCIES,
     amplitude: float = AMPLITUDE,
-    which=CASES,
+    which: Iterable[Case] = CASES,
     arms: tuple[str, str] | None = None,
-) -> list[dict]:
+) -> list[dict[str, Any]]:
     """The study's runs (``measure``'s keyword arguments), one per case, checked."""
     T = _period(control_period)
     f = np.asarray(frequencies, dtype=float)
@@ -126,11 +134,11 @@ def measure(
     B_e: float,
     control_period: float,
     gains: Gains | None,
-    channel: dict,
-    frequencies,
+    channel: dict[str, Any],
+    frequencies: ArrayLike,
     amplitude: float,
     arms: tuple[str, str] | None = None,
-) -> dict:
+) -> dict[str, Any]:
     """One case (the module docstring): its impedances and its summary figures, on the
     pair ``arms`` (master, slave; the default pair if None)."""
     T = control_period
@@ -181,7 +189,7 @@ def measure(
     }
 
 
-def _off_excitation(spectrum, excited) -> float:
+def _off_excitation(spectrum: np.ndarray, excited: np.ndarray) -> float:
     """The share of the motion's power (from the lowest excited bin to the highest) that
     is off the excited frequencies: near 0 for a linear loop; a limit cycle, a contact
     that lets go or a nonlinear scheme puts power elsewhere, and ``Z_t`` is then only
@@ -191,7 +199,7 @@ def _off_excitation(spectrum, excited) -> float:
     return float(1.0 - on / band.sum())
 
 
-def _figures(f, Z_t, ideal) -> dict:
+def _figures(f: np.ndarray, Z_t: np.ndarray, ideal: np.ndarray | None) -> dict[str, float | None]:
     K_felt = float(-2 * np.pi * f[0] * Z_t[0].imag)
     if ideal is None:
         return {"K_felt": K_felt, "fidelity": None, "bandwidth": None}
@@ -206,7 +214,7 @@ def _figures(f, Z_t, ideal) -> dict:
     }
 
 
-def summary(r: dict) -> str:
+def summary(r: dict[str, Any]) -> str:
     """One case's summary line."""
     if r["unstable"]:
         return f"{r['name']}: unstable ({r['unstable'].split(';')[0]})"
@@ -240,20 +248,20 @@ def transparency(
     control_period: float = 1e-3,
     damping: float = 0.0,
     gains: Gains | None = None,
-    frequencies=FREQUENCIES,
+    frequencies: ArrayLike = FREQUENCIES,
     amplitude: float = AMPLITUDE,
-    which=CASES,
+    which: Iterable[Case] = CASES,
     arms: tuple[str, str] | None = None,
     backend: str = "local",
-    **options,
-) -> list[dict]:
+    **options: Any,
+) -> list[dict[str, Any]]:
     """Every case of ``which`` measured (``measure``'s results), on ``backend`` with
     ``options`` (``study.run``'s)."""
     tasks = cases(control_period, damping, gains, frequencies, amplitude, which, arms)
     return study.run(measure, tasks, backend, **options)
 
 
-def write_csv(results: list[dict], path) -> None:
+def write_csv(results: list[dict[str, Any]], path: str | Path) -> None:
     with open(path, "w", newline="") as out:
         w = csv.writer(out)
         w.writerow(
@@ -279,7 +287,7 @@ def write_csv(results: list[dict], path) -> None:
                 )
 
 
-def plot(results: list[dict], path=None):
+def plot(results: list[dict[str, Any]], path: str | Path | None = None) -> Figure:
     """Bode-style: ``|Z_t / Z_ideal|`` (dB) and its phase for the walls, ``|Z_t|`` in free
     space; saved to ``path`` if given. Returns the matplotlib figure."""
     import matplotlib

@@ -22,9 +22,11 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
-from typing import NamedTuple
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from teleop_core.arms.figures import cartesian_mass
 from teleop_core.channel.settings import channel_settings
@@ -35,6 +37,9 @@ from teleop_core.loop.teleoperator import Teleoperator
 from teleop_core.studies import runner as study
 from teleop_core.studies.sampled_bound import _period
 from teleop_core.studies.stability import DECAYING, DIVERGENT, LIMIT_CYCLE, classify_run
+
+if TYPE_CHECKING:  # matplotlib is imported where a picture is drawn
+    from matplotlib.figure import Figure
 
 __all__ = ["ZWidth", "grid", "normal_mass", "run_wall", "tasks", "write_csv", "zwidth"]
 
@@ -79,7 +84,10 @@ class ZWidth(NamedTuple):
 
 
 def grid(
-    n_stiffness: int = 30, n_damping: int = 30, stiffness=(100.0, 1e6), damping=(1.0, 1e5)
+    n_stiffness: int = 30,
+    n_damping: int = 30,
+    stiffness: tuple[float, float] = (100.0, 1e6),
+    damping: tuple[float, float] = (1.0, 1e5),
 ) -> tuple[np.ndarray, np.ndarray]:
     """Log-spaced K_e (N/m) and B_e (N s/m), each within what a wall may have."""
     for n, name in ((n_stiffness, "stiffness"), (n_damping, "damping")):
@@ -102,14 +110,14 @@ def grid(
 
 
 def tasks(
-    walls,
+    walls: tuple[ArrayLike, ArrayLike],
     control_period: float = 1e-3,
     delay: float = 0.0,
     scheme: str = "none",
     gains: Gains | None = None,
     seconds: float | None = None,
     arms: tuple[str, str] | None = None,
-) -> list[dict]:
+) -> list[dict[str, Any]]:
     """The study's runs, one per wall of ``walls`` = (K_e values, B_e values), checked, on
     the pair ``arms`` (master, slave; the default pair if None)."""
     T = _period(control_period)
@@ -150,7 +158,7 @@ def run_wall(
     K_e: float,
     B_e: float,
     control_period: float,
-    channel: dict,
+    channel: dict[str, Any],
     gains: Gains | None,
     seconds: float | None,
     arms: tuple[str, str] | None = None,
@@ -162,14 +170,14 @@ def run_wall(
     return r.kind, r.peak
 
 
-def normal_mass(normal=(0.0, 0.0, 1.0), arms: tuple[str, str] | None = None) -> float:
+def normal_mass(normal: ArrayLike = (0.0, 0.0, 1.0), arms: tuple[str, str] | None = None) -> float:
     """The slave's Cartesian mass (kg) along a world direction, at home."""
     master, slave = arms or (None, None)
     return cartesian_mass(Teleoperator(master=master, slave=slave).plant.slave, normal)
 
 
 def zwidth(
-    walls=None,
+    walls: tuple[ArrayLike, ArrayLike] | None = None,
     control_period: float = 1e-3,
     delay: float = 0.0,
     scheme: str = "none",
@@ -177,7 +185,7 @@ def zwidth(
     seconds: float | None = None,
     arms: tuple[str, str] | None = None,
     backend: str = "local",
-    **options,
+    **options: Any,
 ) -> ZWidth:
     """Every wall of ``walls`` (``grid()``'s by default) run and classified, on ``backend``
     with ``options`` (``study.run``'s: ``workers``, ``address``, ``progress``, ``cancel``)."""
@@ -201,7 +209,7 @@ def zwidth(
     )
 
 
-def write_csv(z: ZWidth, path) -> None:
+def write_csv(z: ZWidth, path: str | Path) -> None:
     predicted = z.predicted()
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
@@ -233,7 +241,7 @@ def write_csv(z: ZWidth, path) -> None:
                 )
 
 
-def plot(z: ZWidth, path=None):
+def plot(z: ZWidth, path: str | Path | None = None) -> Figure:
     """The map (a cell per wall, coloured by kind) with the two bounds; saved to ``path``
     if given. Returns the matplotlib figure."""
     import matplotlib
