@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from teleop_core import assets
 from teleop_core.assets import visuals
@@ -36,7 +37,7 @@ MESHES = HERE / "meshes"
 DEFAULT_PAIR = dict(zip(("master", "slave"), assets.DEFAULT_PAIR, strict=True))
 
 
-def _fmt(values) -> str:
+def _fmt(values: ArrayLike) -> str:
     out = []
     for v in np.atleast_1d(np.asarray(values, dtype=float)):
         v = 0.0 if abs(v) < 1e-12 else float(v)
@@ -191,7 +192,7 @@ def srs(dh: DHTable) -> bool:
     )
 
 
-def swivel(dh: DHTable, q, angle: float, elbow: int = 3):
+def swivel(dh: DHTable, q: ArrayLike, angle: float, elbow: int = 3) -> np.ndarray:
     """The same tool pose as ``q`` with the elbow turned by ``angle`` (rad) about the
     shoulder-wrist axis: the self-motion of an S-R-S arm. Newton's method on the tool
     pose and the elbow point (a square 9 x 7 least-squares system, exact at the root)."""
@@ -236,7 +237,7 @@ def arm_home(spec: dict) -> np.ndarray:
     return swivel(dh, home, np.radians(angle), spec["model"].get("elbow_after_joint", 3))
 
 
-def speed_limits(spec: dict):
+def speed_limits(spec: dict) -> list[float] | None:
     return spec["dh"].get("qd_max", spec["model"].get("qd_max"))
 
 

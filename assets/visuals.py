@@ -23,8 +23,13 @@ its origin; ``segments`` gives the DH lengths ``d`` along z, then ``a`` along x)
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from pathlib import Path
+from typing import cast
+
 import numpy as np
 import trimesh
+from numpy.typing import ArrayLike
 
 from teleop_core.math.dh import DHTable
 
@@ -32,7 +37,7 @@ SECTIONS = 32  # facets around each solid of revolution
 CAP_STEPS = 6  # facets along each rounded end
 
 
-def revolve(profile, sections: int = SECTIONS) -> trimesh.Trimesh:
+def revolve(profile: ArrayLike, sections: int = SECTIONS) -> trimesh.Trimesh:
     """The closed solid swept by ``profile`` ((k, 2): radius, height, m) about z. The
     first and last points lie on the axis (radius 0), the others off it."""
     profile = np.asarray(profile, dtype=float)
@@ -66,6 +71,11 @@ def revolve(profile, sections: int = SECTIONS) -> trimesh.Trimesh:
     if mesh.volume < 0:  # the profile ran the other way round: turn the faces outward
         mesh.invert()
     return mesh
+
+
+def _joined(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
+    """``trimesh.util.concatenate`` of meshes: a mesh (trimesh types it a Geometry)."""
+    return cast(trimesh.Trimesh, trimesh.util.concatenate(parts))
 
 
 def _arc(centre_z: float, radius: float, start: float, stop: float) -> np.ndarray:
@@ -165,7 +175,7 @@ def desk(depth: float, width: float, height: float, top: float, leg: float) -> t
                 )
             )
             parts.append(post)
-    return trimesh.util.concatenate(parts)
+    return _joined(parts)
 
 
 def segments(dh: DHTable, j: int) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -179,7 +189,7 @@ def segments(dh: DHTable, j: int) -> list[tuple[np.ndarray, np.ndarray]]:
     return out
 
 
-def along(mesh: trimesh.Trimesh, start, end) -> trimesh.Trimesh:
+def along(mesh: trimesh.Trimesh, start: ArrayLike, end: ArrayLike) -> trimesh.Trimesh:
     """``mesh``, built about z from the origin, turned and moved to run from ``start`` to ``end``."""
     start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
     direction = (end - start) / np.linalg.norm(end - start)
@@ -218,7 +228,7 @@ def arm_meshes(spec: dict) -> dict[str, trimesh.Trimesh]:
             for start, end in parts:
                 length = float(np.linalg.norm(end - start))
                 tubes.append(along(rounded_tube(length, r, model["taper"] * r), start, end))
-            meshes[f"link{j + 1}"] = trimesh.util.concatenate(tubes)
+            meshes[f"link{j + 1}"] = _joined(tubes)
     return meshes
 
 
@@ -228,7 +238,8 @@ def furniture_mesh(spec: dict) -> trimesh.Trimesh:
     with its top where the base sits, in a frame on the floor under the base."""
     f = dict(spec["model"]["furniture"])
     kind, (x, y) = f.pop("kind"), f.pop("at")
-    mesh = {"desk": desk, "pedestal": pedestal}[kind](**f)
+    makers: dict[str, Callable[..., trimesh.Trimesh]] = {"desk": desk, "pedestal": pedestal}
+    mesh = makers[kind](**f)
     return mesh.apply_translation((x, y, 0.0))
 
 
@@ -247,10 +258,10 @@ def mesh_files(specs: dict) -> dict[str, trimesh.Trimesh]:
 
 def stl(mesh: trimesh.Trimesh) -> bytes:
     """The mesh as binary STL: a header of zeros, so the same mesh gives the same bytes."""
-    return mesh.export(file_type="stl")
+    return cast(bytes, mesh.export(file_type="stl"))  # binary STL: bytes
 
 
-def same_stl(path, mesh: trimesh.Trimesh) -> bool:
+def same_stl(path: Path, mesh: trimesh.Trimesh) -> bool:
     """Whether the STL at ``path`` (a ``Path``) holds ``mesh``'s triangles to 1 um (float32
     STL, so an ulp of difference in another NumPy's trigonometry does not count)."""
     if not path.exists():
@@ -258,6 +269,8 @@ def same_stl(path, mesh: trimesh.Trimesh) -> bool:
     if path.read_bytes() == stl(mesh):
         return True
     committed = trimesh.load(path, file_type="stl", process=False)
+    if not isinstance(committed, trimesh.Trimesh):  # an STL file holds one mesh
+        return False
     return committed.triangles.shape == mesh.triangles.shape and bool(
         np.allclose(committed.triangles, mesh.triangles, atol=1e-6, rtol=0.0)
     )

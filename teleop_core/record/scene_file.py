@@ -91,10 +91,12 @@ def _wall(entry: object, i: int) -> Wall:
     if unknown:
         _fail(field, f"unknown key(s) {unknown}; valid: {sorted(known)}")
     options = {k: entry[k] for k in ("stiffness", "damping", "kind", "covers") if k in entry}
-    center: Any = entry.get("center")  # JSON, or None: the wall checks it
+    # JSON, or None: the wall checks them
+    center: Any = entry.get("center")
+    normal: Any = entry.get("normal")
     try:
         if entry.get("plane", False):
-            return Wall.plane(center, entry.get("normal"), **options)
+            return Wall.plane(center, normal, **options)
         return Wall(center, entry.get("size"), entry.get("wxyz", (1, 0, 0, 0)), **options)
     except (ValueError, TypeError) as err:
         _fail(field, str(err))
