@@ -22,7 +22,7 @@ import numpy as np
 from app import controls as c
 from app.controls import GAIN_SLIDERS
 from app.tab_view import TabViews
-from teleop_core.loop.teleoperator import ORIENTATIONS, REDUNDANCIES
+from teleop_core.law.modes import ORIENTATIONS, REDUNDANCIES
 from teleop_core.math import euler_parameters as ep
 
 DEFAULT_PERIOD = 1e-3  # what Reset returns to, with the pair's own gains
@@ -98,7 +98,7 @@ class ControlPanel:
                     lambda v: self.tele.set_control_period(c.number(v, "control_period_ms") * 1e-3)
                 )
             )
-            self.orientation = gui.add_dropdown("Orientation", ("euler_parameters", "euler_angles"))
+            self.orientation = gui.add_dropdown("Orientation", ORIENTATIONS.names)
             self.redundancy = gui.add_dropdown("Redundancy", REDUNDANCIES)
             self.orientation.on_update(
                 self._input(

@@ -11,8 +11,6 @@ from teleop_core.errors import ConfigError
 
 __all__ = [
     "CONTROL_PERIOD_RANGE",
-    "ORIENTATIONS",
-    "REDUNDANCIES",
     "bounded_number",
     "choice",
     "finite_vector",
@@ -22,8 +20,6 @@ __all__ = [
 CONTROL_PERIOD_RANGE = (0.2e-3, 20e-3)  # s
 MAX_PHYSICS_STEP = 0.5e-3  # s; the plant integrates at least this finely by default
 MAX_SUBSTEPS = 200
-ORIENTATIONS = ("euler_parameters", "euler_angles")
-REDUNDANCIES = ("elbow", "elbow_in_reach", "null_space", "off")
 
 
 def finite_vector(value, name: str, size: int) -> np.ndarray:

@@ -41,7 +41,6 @@ __all__ = [
     "check_pair",
     "pair",
     "reach_scale",
-    "redundancy",
     "resolve",
     "scene",
 ]
@@ -282,47 +281,6 @@ def _write_scene(master: ArmSource, slave: ArmSource) -> Path:
     path = _cache("scene", text) / "scene.xml"
     path.write_text(text)
     return path
-
-
-def redundancy(slave, requested: str | None, source: ArmSource | None = None) -> str:
-    """The slave's redundancy resolution: ``requested``, checked against the arm, or by
-    default its table's ``model.redundancy`` if it names one, else ``"elbow_in_reach"``
-    (eq 15 with its height target held within reach, ``teleop_core.law.reach``) for a
-    redundant arm with shoulder, elbow and wrist points, ``"elbow"`` (eq 15) for one with
-    an elbow point only, ``"null_space"`` for one without (its self-motion damped, no
-    elbow target), ``"off"`` for a 6-DOF arm."""
-    redundant = slave.n > 6
-    if requested is None and source is not None and source.spec is not None:
-        requested = source.spec["model"].get("redundancy")
-    if requested is None:
-        return (
-            "off"
-            if not redundant
-            else "elbow_in_reach"
-            if slave.has_swivel
-            else "elbow"
-            if slave.has_elbow
-            else "null_space"
-        )
-    if requested != "off" and not redundant:
-        raise ModelError(
-            f"the slave has {slave.n} joints: no redundancy to resolve, so "
-            f"redundancy must be 'off', got {requested!r}"
-        )
-    if requested == "elbow_in_reach" and slave.has_elbow and not slave.has_swivel:
-        raise ModelError(
-            "redundancy='elbow_in_reach' holds the elbow's height within the "
-            "top of its swivel circle, which needs 'shoulder' and 'wrist' sites "
-            "on the slave beside its 'elbow': add them, or use "
-            "redundancy='elbow' (eq 15)"
-        )
-    if requested in ("elbow", "elbow_in_reach") and not slave.has_elbow:
-        raise ModelError(
-            "the slave is redundant but has no 'elbow' site for eq 15's elbow "
-            "term: add one, or use redundancy='null_space' (its self-motion "
-            "damped) or 'off'"
-        )
-    return requested
 
 
 def reach_scale(master, slave) -> float:

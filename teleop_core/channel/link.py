@@ -26,8 +26,8 @@ sent messages, the arrival tick of each slot (-1: lost), the counters of each
 direction (``N_*``), the message each side holds, the random streams, the settings
 in ticks, and the last second's record (each tick's age of the message held, and
 whether the message sent was lost), from which ``Channel.figures`` measures; and the
-``ports`` of its ``scheme`` (``"tdpa"``: ``teleop_core.channel.tdpa``; ``"wave"``:
-``teleop_core.channel.wave``), which the tick writes as this tick's and ``advance`` commits.
+``ports`` of its ``scheme`` (``channel.schemes``: TDPA in ``teleop_core.channel.tdpa``,
+wave variables in ``teleop_core.channel.wave``), which the tick writes as this tick's and ``advance`` commits.
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from teleop_core.channel.schemes import NONE, SCHEMES, TDPA, WAVE
 from teleop_core.compiled import jit
 
 __all__ = [
@@ -69,8 +70,6 @@ W_X, W_Q, W_V, W_E, WRENCH_SIZE = 6, 9, 13, 19, 20
 
 DELAY_MAX, JITTER_MAX, LOSS_MAX = 2.0, 0.5, 0.5  # s, s, probability
 IMPEDANCE_MAX, DRIFT_RATE_MAX = 1e5, 100.0  # N s/m (N m s/rad), 1/s
-SCHEMES = ("none", "tdpa", "wave")  # what the channel's ports do about the delay
-NONE, TDPA, WAVE = 0, 1, 2  # the scheme, as ``ports[Z_SCHEME]`` holds it
 TAIL = 4.0  # the jitter's normal draws are cut at this many standard deviations
 # a direction's counters: the tick now (the message being sent), the first message not
 # yet delivered, the message held (-1: none yet, the first one sent is taken as held for
@@ -128,7 +127,7 @@ class Channel:
         delay: float = 0.0,
         jitter: float = 0.0,
         loss: float = 0.0,
-        scheme: str = "none",
+        scheme: str = SCHEMES.default,
         seed: int = 0,
         control_period: float = 1e-3,
         impedance: tuple[float, float] | None = None,
@@ -153,7 +152,8 @@ class Channel:
         self.ages = np.zeros((2, window), dtype=np.int64)
         self.lost = np.zeros((2, window), dtype=np.int64)
         self.ports = np.zeros(Z_SIZE)
-        self.ports[Z_SCHEME] = SCHEMES.index(scheme)
+        self.code = SCHEMES.code(scheme)  # the scheme, as the compiled code names it
+        self.ports[Z_SCHEME] = self.code
         self.ports[Z_B : Z_B + 2] = self.impedance or (0.0, 0.0)
         self.ports[Z_LAMBDA] = self.drift_rate
         self.reset()
@@ -175,12 +175,12 @@ class Channel:
     def direct(self) -> bool:
         """Whether every message arrives in the tick it is sent and the ends add nothing:
         the paper's link (the delay rounds to 0 ticks, as the channel counts it, and the
-        scheme is ``"none"``)."""
+        scheme is ``schemes.NONE``)."""
         return (
             self.in_ticks[S_DELAY] == 0
             and self.jitter == 0.0
             and self.loss == 0.0
-            and self.scheme == "none"
+            and self.code == NONE
         )
 
     def reset(self) -> None:
@@ -224,10 +224,11 @@ class Channel:
         slave's workspace; ``ChannelFigures.observed`` and ``dissipated``), since the
         channel started."""
         E = self.ports[Z_E : Z_E + E_SIZE]
-        if self.scheme == "wave":
+        code = self.code
+        if code == WAVE:
             held = float(E[E_M_IN] - E[E_S_OUT])
             return (held, held), (0.0, float(E[E_PC_S]))
-        if self.scheme == "tdpa":
+        if code == TDPA:
             return (
                 (
                     float(self.held_wrench[W_E] - E[E_M_OUT]),

@@ -13,9 +13,9 @@ from teleop_core.channel.link import (
     IMPEDANCE_MAX,
     JITTER_MAX,
     LOSS_MAX,
-    SCHEMES,
 )
-from teleop_core.checks import bounded_number, choice
+from teleop_core.channel.schemes import SCHEMES
+from teleop_core.checks import bounded_number
 from teleop_core.errors import ConfigError
 
 __all__ = ["channel_mapping", "channel_settings"]
@@ -36,10 +36,10 @@ def channel_mapping(value) -> dict:
 
 
 def channel_settings(
-    delay=0.0, jitter=0.0, loss=0.0, scheme="none", seed=0, impedance=None, drift_rate=2.0
+    delay=0.0, jitter=0.0, loss=0.0, scheme=SCHEMES.default, seed=0, impedance=None, drift_rate=2.0
 ) -> dict:
     """A channel's settings (``teleop_core.channel.link``), checked: ``delay`` one way and
-    ``jitter`` in s, ``loss`` a probability, ``scheme`` one of ``SCHEMES``, ``seed`` an
+    ``jitter`` in s, ``loss`` a probability, ``scheme`` a name of ``schemes.SCHEMES``, ``seed`` an
     integer >= 0, the wave ``impedance`` None (the coupling's dampers) or (b N s/m,
     b_rot N m s/rad), each in (0, 1e5], and ``drift_rate`` (1/s, 0 to 100)."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**62:
@@ -48,7 +48,7 @@ def channel_settings(
         "delay": bounded_number(delay, "delay (s)", DELAY_MAX),
         "jitter": bounded_number(jitter, "jitter (s)", JITTER_MAX),
         "loss": bounded_number(loss, "loss (probability)", LOSS_MAX),
-        "scheme": choice(scheme, "scheme", SCHEMES),
+        "scheme": SCHEMES.check(scheme),
         "seed": int(seed),
         "impedance": _impedance(impedance, IMPEDANCE_MAX),
         "drift_rate": bounded_number(drift_rate, "drift_rate (1/s)", DRIFT_RATE_MAX),

@@ -1,4 +1,4 @@
-"""The time-domain passivity approach: the channel's scheme ``"tdpa"``.
+"""The time-domain passivity approach: the channel's scheme ``schemes.TDPA``.
 
 Sources: B. Hannaford and J.-H. Ryu, "Time-domain passivity control of haptic
 interfaces", IEEE Trans. Robotics and Automation 18(1), 2002; J.-H. Ryu, D.-S. Kwon and

@@ -1,4 +1,4 @@
-"""Wave variables: the channel's scheme ``"wave"`` (G. Niemeyer and J.-J. E. Slotine,
+"""Wave variables: the channel's scheme ``schemes.WAVE`` (G. Niemeyer and J.-J. E. Slotine,
 "Stable adaptive teleoperation", IEEE J. Oceanic Engineering 16(1), 1991; and
 "Telemanipulation with time delays", Int. J. Robotics Research 23(9), 2004).
 

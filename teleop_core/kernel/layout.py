@@ -60,7 +60,7 @@ def _consecutive(*sizes: int) -> tuple[int, ...]:
 # channel's network holds (J, weighted by alpha as the slave's energies are), the slave
 # tool's twist, and the master's side's coupling (``tdpa``: the command's twist, e,
 # e_dot, F, the wrench on its desired pose, its step). The top of the elbow's swivel
-# circle's gradients (3, 3; ``reach.swivel_top``, in the ``"elbow_in_reach"`` mode).
+# circle's gradients (3, 3; ``reach.swivel_top``, in the in-reach mode, ``law.modes.IN_REACH``).
 (O_TAU_M, O_TAU_S, O_TAU_H, O_TAU_ENV, O_E, O_EDOT, O_FH, O_EH, O_REFL, O_ART, O_XMAP,
  O_QMAP, O_EELB, O_QDM, O_QDS, O_XCMD, O_GRAV_M, O_GRAV_S, O_FLAGS, O_PORT, O_LAW, O_Q,
  O_TAU_NS, O_HAND_HELD, O_FIX_ENERGY, O_FIX_COUNT, O_CONTACTS, O_XM, O_QM, O_XS, O_QS,

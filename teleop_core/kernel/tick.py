@@ -17,9 +17,9 @@ writes every torque and every number the snapshot needs into one output array
 4. the limits and the safe stop (``safety.enforce``).
 
 Across a channel with a passivity scheme (``Channel``'s ``scheme``) the sides change
-what they exchange, not how the tick runs: with ``"wave"`` the master sends a wave and
+what they exchange, not how the tick runs: with wave variables (``schemes.WAVE``) the master sends a wave and
 feels the wave it gets back, and the slave's coupling pulls to a desired pose the waves
-move (``teleop_core.channel.wave``); with ``"tdpa"`` each side runs the coupling to a desired
+move (``teleop_core.channel.wave``); with TDPA (``schemes.TDPA``) each side runs the coupling to a desired
 pose that follows the other's, cut by its passivity controller (``teleop_core.channel.tdpa``).
 
 No mode takes another path: a mode is a number in the parameters (``layout.P_*``,
@@ -40,12 +40,10 @@ from teleop_core.channel.link import (
     COMMAND_SIZE,
     E_M_IN,
     E_S_IN,
-    TDPA,
     W_E,
     W_Q,
     W_V,
     W_X,
-    WAVE,
     WRENCH_SIZE,
     Z_E,
     Z_SCHEME,
@@ -54,6 +52,7 @@ from teleop_core.channel.link import (
     arrived,
     transmit,
 )
+from teleop_core.channel.schemes import TDPA, WAVE
 from teleop_core.channel.tdpa import EYE6
 from teleop_core.channel.tdpa import held as tdpa_held
 from teleop_core.channel.tdpa import port as tdpa_port
@@ -76,14 +75,12 @@ from teleop_core.law.controller import (
 )
 from teleop_core.law.fixtures import project_walls
 from teleop_core.law.lyapunov import potential
+from teleop_core.law.modes import ELBOW, IN_REACH, NULL_SPACE, OFF
 from teleop_core.law.reach import BAND, swivel_top, within_reach
 from teleop_core.math.euler_parameters import from_matrix_unchecked
 from teleop_core.math.mapping import map_pose
 
 __all__ = ["ELBOW", "IN_REACH", "NULL_SPACE", "OFF", "evaluate"]
-
-# the redundancy resolution, as ``P_REDUNDANCY`` holds it
-ELBOW, NULL_SPACE, OFF, IN_REACH = 0, 1, 2, 3
 
 
 @jit(inline=True)  # into ``run.run``'s one call of it
@@ -507,7 +504,7 @@ def evaluate(
 
 @jit
 def eq15_in_reach(site_xpos, xaxis, xanchor, ints, P, J_elb, goal, elbow, K_elb, qd_s, tau, grads):
-    """The ``"elbow_in_reach"`` mode (``teleop_core.law.reach``): eq 15 into ``tau`` with the
+    """The in-reach mode (``law.modes.IN_REACH``, ``teleop_core.law.reach``): eq 15 into ``tau`` with the
     height of its target ``goal`` (3,), base frame, held within the top of the elbow's
     swivel circle (``goal[2] = h*``, written), plus the torque that the moving top adds,
     so that the two are the exact gradient of ``1/2 k (h - h*)^2``:

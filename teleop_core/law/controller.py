@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from teleop_core.compiled import jit, mm, mtv, mv, solve
+from teleop_core.law.modes import EULER_ANGLES, EULER_PARAMETERS
 from teleop_core.math import euler_angles as ea
 from teleop_core.math import euler_parameters as ep
 from teleop_core.math import mapping
@@ -52,7 +53,6 @@ __all__ = [
     "spring_energy",
 ]
 
-EULER_PARAMETERS, EULER_ANGLES = 0, 1  # the orientation error, as the compiled code names it
 ANGLE_GAIN = 0.25  # Euler angles: per rad of angle error, a quarter of the per-de gain
 
 

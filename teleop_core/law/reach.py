@@ -1,4 +1,5 @@
-"""Eq 15 with its elbow height held within reach: the redundancy mode ``"elbow_in_reach"``.
+"""Eq 15 with its elbow height held within reach: the redundancy mode
+``law.modes.IN_REACH``.
 
 The paper's elbow term (eq 15) pulls the elbow point toward a desired height
 ``h_des``. An S-R-S arm (a spherical shoulder S, a revolute elbow E, a spherical wrist

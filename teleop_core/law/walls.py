@@ -28,8 +28,11 @@ import numpy as np
 from teleop_core.compiled import jit
 from teleop_core.errors import ConfigError
 from teleop_core.math import euler_parameters as ep
+from teleop_core.registry import Registry
 
 __all__ = [
+    "ARTIFICIAL",
+    "ENVIRONMENT",
     "Contact",
     "Wall",
     "box_distance",
@@ -42,7 +45,13 @@ __all__ = [
     "point_in_box",
 ]
 
-KINDS = ("environment", "artificial")
+KINDS = Registry("wall kind")  # (a wall's kind is its name; the codes order the kinds only)
+ENVIRONMENT = KINDS.register(
+    "environment", "Environment", "a physical object the slave touches (eq 28)"
+)
+ARTIFICIAL = KINDS.register(
+    "artificial", "Artificial", "a virtual fixture on the commanded motion (law.fixtures)"
+)
 COVERS = ("tool", "arm")
 SIZE_RANGE = (0.001, 20.0)  # m, each full edge length
 PLANE_BOX = np.array([200.0, 200.0, 100.0])  # m: a half-space is drawn and queried as this box
@@ -91,8 +100,7 @@ class Wall:
             wxyz = ep.canonical(self.wxyz)
         except ValueError as err:
             raise ConfigError(f"wall wxyz: {err}") from None
-        if self.kind not in KINDS:
-            raise ConfigError(f"wall kind must be one of {list(KINDS)}, got {self.kind!r}")
+        KINDS.check(self.kind)
         if self.covers not in COVERS:
             raise ConfigError(f"wall covers must be one of {list(COVERS)}, got {self.covers!r}")
         stiffness = _number(self.stiffness, "stiffness", *STIFFNESS_RANGE, "N/m")

@@ -18,13 +18,10 @@ import dataclasses
 
 import numpy as np
 
-from teleop_core.arms import library as arms
 from teleop_core.arms.limits import Limits
 from teleop_core.channel.link import Channel
 from teleop_core.channel.settings import channel_settings
 from teleop_core.checks import (
-    ORIENTATIONS,
-    REDUNDANCIES,
     choice,
     finite_vector,
     timing,
@@ -32,7 +29,9 @@ from teleop_core.checks import (
 from teleop_core.errors import ConfigError
 from teleop_core.kernel import layout as lo
 from teleop_core.kernel import run as loop
+from teleop_core.law import modes
 from teleop_core.law.gains import Gains
+from teleop_core.law.modes import ORIENTATIONS, REDUNDANCIES
 from teleop_core.loop.owner import command
 from teleop_core.math import euler_parameters as ep
 
@@ -197,9 +196,9 @@ class SettingCommands:
         ``delay`` (s, 0 to 2, the same each way), ``jitter`` (s: the standard deviation of
         each message's delay about it; never reordered), ``loss`` (the probability that a
         message is dropped, 0 to 0.5; the receiver holds the last one), the ``scheme`` of
-        its ports (``"none"``: the paper's coupling; ``"tdpa"``: ``teleop_core.channel.tdpa``;
-        ``"wave"``: ``teleop_core.channel.wave``, with its ``impedance`` (b, b_rot), None for the
-        coupling's dampers), the schemes' ``drift_rate`` (1/s), and the ``seed`` of its
+        its ports (a name of ``channel.schemes.SCHEMES``: none, the paper's coupling; TDPA,
+        ``teleop_core.channel.tdpa``; wave variables, ``teleop_core.channel.wave``, with its
+        ``impedance`` (b, b_rot), None for the coupling's dampers), the schemes' ``drift_rate`` (1/s), and the ``seed`` of its
         random draws. The channel starts empty: each side holds the first message sent
         to it until the next arrives. Returns the settings; ``set_channel()`` is the
         paper's direct link again."""
@@ -219,7 +218,7 @@ class SettingCommands:
         if orientation is not None:
             choice(orientation, "orientation", ORIENTATIONS)
         if redundancy is not None:
-            arms.redundancy(self._plant.slave, choice(redundancy, "redundancy", REDUNDANCIES))
+            modes.redundancy(self._plant.slave, REDUNDANCIES.check(redundancy))
         self._put_mode(orientation, redundancy)
 
     @command

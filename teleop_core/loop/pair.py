@@ -3,7 +3,7 @@
 A mixin of ``Teleoperator``, as ``SettingCommands`` is: ``_open_arms`` resolves the
 master and the slave (``teleop_core.arms.library``), makes their plant and refuses a pair the
 loop cannot run; ``_derive_defaults`` makes the pair's gains, mapping scale and
-redundancy (``gains.for_arms``, ``arms.reach_scale``, ``arms.redundancy``). The
+redundancy (``gains.for_arms``, ``arms.reach_scale``, ``law.modes.redundancy``). The
 properties say which arms these are and what was derived.
 """
 
@@ -12,6 +12,7 @@ from __future__ import annotations
 from teleop_core.arms import library as arms
 from teleop_core.arms.plant import Plant
 from teleop_core.kernel import parameters
+from teleop_core.law import modes
 from teleop_core.law.gains import for_arms
 
 __all__ = ["PairOfArms"]
@@ -26,7 +27,7 @@ class PairOfArms:
         self._arms, scene = arms.pair(scene, master, slave)
         self._plant = Plant(scene, max_walls=max_walls)
         self._ints = parameters.integers(self._plant)  # refuses arms the layout is not built for
-        self._redundancy = arms.redundancy(
+        self._redundancy = modes.redundancy(
             self._plant.slave, redundancy, self._arms[1] if self._arms else None
         )
         arms.check_pair(self._plant, drive_passive)

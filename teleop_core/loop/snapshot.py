@@ -18,24 +18,13 @@ from teleop_core.kernel import run as loop
 from teleop_core.kernel.evaluation import Evaluation as _Evaluation
 from teleop_core.kernel.evaluation import lyapunov_terms
 from teleop_core.law.composed import hand_wrench
-from teleop_core.law.controller import (
-    EULER_ANGLES,
-    EULER_PARAMETERS,
-    hand_energy,
-)
+from teleop_core.law.controller import hand_energy
 from teleop_core.law.lyapunov import LyapunovTerms
+from teleop_core.law.modes import ORIENTATIONS, REDUNDANCIES
 from teleop_core.loop.state import State
 from teleop_core.math import euler_parameters as ep
 
-__all__ = ["ORIENTATION_CODES", "REDUNDANCY_CODES", "Snapshots"]
-
-ORIENTATION_CODES = {"euler_parameters": EULER_PARAMETERS, "euler_angles": EULER_ANGLES}
-REDUNDANCY_CODES = {
-    "elbow": tick.ELBOW,
-    "elbow_in_reach": tick.IN_REACH,
-    "null_space": tick.NULL_SPACE,
-    "off": tick.OFF,
-}
+__all__ = ["Snapshots"]
 
 
 class Snapshots:
@@ -115,8 +104,8 @@ class Snapshots:
                 self._plant,
                 self._mapping,
                 self._gains,
-                ORIENTATION_CODES[self._orientation],
-                REDUNDANCY_CODES[self._redundancy],
+                ORIENTATIONS.code(self._orientation),
+                REDUNDANCIES.code(self._redundancy),
                 self._target_in_master_base(),
                 self._elbow_target,
                 self._hand_peak,

@@ -26,6 +26,7 @@ from teleop_core.kernel import layout as lo
 from teleop_core.kernel.evaluation import lyapunov_terms
 from teleop_core.kernel.safety import active_limits
 from teleop_core.law.lyapunov import LyapunovTerms
+from teleop_core.law.modes import IN_REACH, ORIENTATIONS, REDUNDANCIES
 from teleop_core.law.walls import Contact
 
 __all__ = ["ArmRows", "ArmState", "Names", "State", "arm_rows", "frozen"]
@@ -130,8 +131,8 @@ class State:
     power_in: float  # W, put in by moving the hand target over the last tick
     energy_in: float  # J, put in since the start (or the last reset)
     clutched: bool = False
-    orientation: str = "euler_parameters"
-    redundancy: str = "elbow_in_reach"
+    orientation: str = ORIENTATIONS.default
+    redundancy: str = REDUNDANCIES.name(IN_REACH)
     safe_stop: str | None = None  # why the loop is safe-stopped, or None while it runs
     watchdog_excess: float = 0.0  # J the loop has made that it was not given, lately
     channel: ChannelFigures | None = None  # what the channel did lately; None: a direct link

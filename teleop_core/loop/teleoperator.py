@@ -34,8 +34,6 @@ from teleop_core.arms.plant import Plant
 from teleop_core.channel.link import Channel, advance
 from teleop_core.channel.settings import channel_mapping
 from teleop_core.checks import CONTROL_PERIOD_RANGE as CONTROL_PERIOD_RANGE  # re-exported
-from teleop_core.checks import ORIENTATIONS as ORIENTATIONS  # re-exported
-from teleop_core.checks import REDUNDANCIES as REDUNDANCIES  # re-exported
 from teleop_core.checks import choice
 from teleop_core.errors import ConfigError
 from teleop_core.kernel.evaluation import Evaluation as _Evaluation
@@ -43,6 +41,8 @@ from teleop_core.kernel.evaluation import WallBoxes as _WallBoxes
 from teleop_core.kernel.safety import Watchdog, stop_scale
 from teleop_core.law.fixtures import Fixture
 from teleop_core.law.gains import Gains
+from teleop_core.law.modes import ORIENTATIONS as ORIENTATIONS  # re-exported
+from teleop_core.law.modes import REDUNDANCIES as REDUNDANCIES  # re-exported
 from teleop_core.law.walls import Wall
 from teleop_core.loop.commands import SettingCommands
 from teleop_core.loop.journal import Recordings
@@ -86,11 +86,11 @@ class Teleoperator(
     of the workspace mapping; default from the ratio of the reaches, ``arms.reach_scale``),
     ``actuate_wrist_roll`` (drive an arm's joints without a motor too, such as a
     replica master's wrist roll, as the stability proof assumes), ``orientation``
-    (``"euler_parameters"``, the paper's, or ``"euler_angles"`` for the comparison),
-    ``redundancy`` (``"elbow"``: eq 15; ``"elbow_in_reach"``: eq 15 with its height target
-    held within the elbow's reach, ``teleop_core.law.reach``; ``"null_space"``: its dynamically
-    consistent projection, Khatib 1987; ``"off"``; default ``arms.redundancy``'s for the
-    slave),
+    (a name of ``law.modes.ORIENTATIONS``: Euler parameters, the paper's, or Euler angles
+    for the comparison), ``redundancy`` (a name of ``law.modes.REDUNDANCIES``: eq 15; eq 15
+    with its height target held within the elbow's reach, ``teleop_core.law.reach``; its
+    dynamically consistent projection, Khatib 1987; off; default ``law.modes.redundancy``'s for
+    the slave),
     ``max_walls``, ``channel`` (a dict of ``set_channel``'s settings: a delay, jitter
     and loss between the two sides).
     """
@@ -103,7 +103,7 @@ class Teleoperator(
         substeps: int | None = None,
         scale: float | None = None,
         actuate_wrist_roll: bool = False,
-        orientation: str = "euler_parameters",
+        orientation: str = ORIENTATIONS.default,
         redundancy: str | None = None,
         max_walls: int = 16,
         channel: dict | None = None,

@@ -28,9 +28,10 @@ from typing import NamedTuple
 
 from teleop_core.arms.library import DEFAULT_MASTER, DEFAULT_SLAVE, resolve
 from teleop_core.channel.settings import channel_mapping
-from teleop_core.checks import CONTROL_PERIOD_RANGE, ORIENTATIONS, REDUNDANCIES
+from teleop_core.checks import CONTROL_PERIOD_RANGE
 from teleop_core.errors import ConfigError
 from teleop_core.law.gains import Gains
+from teleop_core.law.modes import ORIENTATIONS, REDUNDANCIES
 from teleop_core.law.walls import Wall
 from teleop_core.math.mapping import SCALE_RANGE
 from teleop_core.record.loop_factory import LOOP

@@ -39,7 +39,7 @@ import sys
 import mujoco
 import numpy as np
 
-from teleop_core.channel.link import SCHEMES
+from teleop_core.channel.schemes import SCHEMES
 from teleop_core.law.gains import Gains
 from teleop_core.loop.teleoperator import Teleoperator
 

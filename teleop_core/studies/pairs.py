@@ -1,7 +1,7 @@
 """The paper's case 1 and case 2 on every pair of the arm library: ``python -m teleop_core.studies.pairs``.
 
 Each pair runs with the gains it derives (``gains.for_arms``), its default mapping and
-its slave's default redundancy mode (``arms.redundancy``):
+its slave's default redundancy mode (``law.modes.redundancy``):
 
 - case 1, free space: the hand's target steps 5 cm and 20 deg; after 5 s the slave's
   error to the mapped master (mm, deg), and how much L rose in all while the target
@@ -27,7 +27,7 @@ import numpy as np
 
 from teleop_core.arms.figures import lightest_cartesian_mass
 from teleop_core.arms.library import available, resolve
-from teleop_core.checks import REDUNDANCIES
+from teleop_core.law.modes import REDUNDANCIES
 from teleop_core.law.walls import table_under
 from teleop_core.loop.teleoperator import Teleoperator
 from teleop_core.math import euler_parameters as ep
