@@ -144,12 +144,12 @@ def test_a_target_command_keeps_the_loops_parts_and_the_same_motion():
         p, w = s.hand_target_position, s.hand_target_wxyz
         tele.step(1)
         for i in range(300):
-            built = tele._bag
+            built = tele._data.bag
             tele.set_hand_target(p + [0.01 * np.sin(i / 30), 0.0, -0.03 * min(1.0, i / 100)], w)
             if rebuild:
-                tele._invalidate()
+                tele._data.invalidate()
             else:
-                assert tele._bag is built  # kept
+                assert tele._data.bag is built  # kept
             tele.step(1)
         s = tele.state
         assert len(s.contacts) >= 1  # on the table

@@ -167,12 +167,12 @@ def test_bad_input_is_refused_on_the_callers_thread_before_anything_is_queued(te
             caller.start()
             caller.join(5.0)  # queued, it would wait for the owner for ever
             assert not caller.is_alive() and len(errors) == 1, name
-            assert not tele._queue, name
+            assert not tele._ownership.queue, name
         done = threading.Event()
         good = threading.Thread(target=lambda: (tele.set_gains(alpha=0.4), done.set()))
         good.start()
         time.sleep(0.2)
-        assert len(tele._queue) == 1 and not done.is_set()  # waiting for the owner
+        assert len(tele._ownership.queue) == 1 and not done.is_set()  # waiting for the owner
     finally:
         release.set()
         holder.join(10.0)

@@ -78,7 +78,7 @@ def test_the_compiled_torque_is_the_gradient_of_its_potential(rng, above, regime
     plant = tele.plant
     model, data, slave = plant.model, plant.data, plant.slave
     ints = parameters.integers(plant)
-    P = tele._parameters().copy()
+    P = tele._snapshots.parameters().copy()
     P[lo.P_KELB : lo.P_KELB + 3] = (300.0, 200.0, 1000.0)  # the x and y rows act too
     K = P[lo.P_KELB : lo.P_KELB + 3]
     sites = [model.site(f"slave_{name}").id for name in ("shoulder", "elbow", "wrist")]

@@ -119,7 +119,7 @@ def test_the_limit_cycle_preset_is_caught_and_safe_stopped():
     tele.set_gains(K_ps=2500.0, K_ps_rot=200.0)
     tele.set_control_period(1e-3)
     tele.reset()
-    assert wander(tele, 5.0) < tele._watchdog.threshold and tele.safe_stop is None
+    assert wander(tele, 5.0) < tele._data.watchdog.threshold and tele.safe_stop is None
 
 
 def test_the_watchdog_can_be_switched_off_and_only_by_a_bool():
@@ -155,7 +155,7 @@ def test_the_defaults_never_trip_the_watchdog_in_a_minute_of_motion():
     tele.add_wall(tool - [0, 0, 0.07], [0.5, 0.5, 0.1])
     worst = wander(tele, 60.0, seed=3)
     assert tele.safe_stop is None
-    assert worst < 0.5 * tele._watchdog.threshold
+    assert worst < 0.5 * tele._data.watchdog.threshold
 
 
 def test_the_watchdog_trips_on_made_energy_and_not_on_drift():

@@ -321,7 +321,7 @@ def test_the_tick_in_every_mode_equals_the_reference(
     if clutched:
         tele.clutch(True)
         tele.step(50)
-    ev = tele._current()
+    ev = tele._snapshots.current()
     plant, g, m = tele.plant, tele.gains, tele.mapping
     master, slave = plant.master, plant.slave
     x_m, R_m = master.tool_frame()
@@ -329,9 +329,15 @@ def test_the_tick_in_every_mode_equals_the_reference(
     J_c = m.jacobian(J_mfr)
     G, fix_force = np.eye(3), np.zeros(3)
     if clutched:
-        x_c, q_c = tele._hold
+        x_c, q_c = tele._data.hold
     else:
-        fix = project(m.position(x_m), (J_c @ qd_m)[:3], tele._fixtures, g.alpha, tele._faces)
+        fix = project(
+            m.position(x_m),
+            (J_c @ qd_m)[:3],
+            tele._data.wall_forms.fixtures,
+            g.alpha,
+            tele._walls.faces,
+        )
         x_c, q_c = fix.point, reference.quaternion(m.orientation_matrix(R_m))
         G = np.eye(3) if fix.G is None else fix.G
         fix_force = fix.force
@@ -339,7 +345,7 @@ def test_the_tick_in_every_mode_equals_the_reference(
     x_s, R_s = slave.tool_frame()
     J_elb, x_elb = slave.elbow_jacobian(), slave.elbow_position()
     K_elb = np.zeros(3) if redundancy == "off" else np.asarray(g.K_pselb)
-    x_des, q_des = tele._target_in_master_base()
+    x_des, q_des = tele._snapshots.target_in_master_base()
     expected = reference.law(
         x_c,
         q_c,
@@ -362,10 +368,10 @@ def test_the_tick_in_every_mode_equals_the_reference(
         q_des,
         g.stiffness_hand(),
         g.damping_hand(),
-        tele._hand_peak,
+        tele._data.hand_peak,
         J_elb,
         x_elb,
-        tele._elbow_target,
+        tele._data.elbow_target,
         K_elb,
         g.k_damp,
         master.gravity_torque(),
@@ -376,7 +382,7 @@ def test_the_tick_in_every_mode_equals_the_reference(
     )
     tau_slave = expected[1]
     if redundancy == "null_space":  # the elbow's spring through Khatib's projection
-        spring = J_elb.T @ (K_elb * (tele._elbow_target - x_elb))
+        spring = J_elb.T @ (K_elb * (tele._data.elbow_target - x_elb))
         tau_slave = (
             tau_slave
             - spring
@@ -641,7 +647,7 @@ def test_the_first_wall_leaves_the_compiled_loops_types_as_they_were():
 
     tele = Teleoperator()
     tele.step(1)
-    before = numba.typeof(tele._loop_walls)
+    before = numba.typeof(tele._data.wall_forms.loop)
     tele.add_wall(tele.state.slave.tool_position - [0, 0, 0.07], [0.5, 0.5, 0.1])
     tele.step(1)
-    assert numba.typeof(tele._loop_walls) == before
+    assert numba.typeof(tele._data.wall_forms.loop) == before

@@ -59,7 +59,7 @@ def random_hand_motion(tele: Teleoperator, seconds: float, seed: int) -> tuple[f
             u = fade * AMPLITUDE * np.sum(weight * np.sin(2 * np.pi * freq * t + phase), axis=1)
             tele.set_hand_target(p0 + u[:3], _quat_mul(_quat_of_rotation_vector(u[3:]), q0))
         tele.step()
-        worst = max(worst, tele._watchdog.excess)
+        worst = max(worst, tele._data.watchdog.excess)
         if k % round(0.1 / T) == 0:
             looks, touching = looks + 1, touching + bool(tele.state.contacts)
         if tele.safe_stop:
@@ -85,7 +85,7 @@ def test_ordinary_motion_at_the_defaults_never_trips_the_watchdog(seed, table):
         f"in contact {100 * touching:.0f}% of the time"
     )
     assert tele.safe_stop is None, tele.safe_stop
-    assert worst < 0.25 * tele._watchdog.threshold
+    assert worst < 0.25 * tele._data.watchdog.threshold
     assert touching > 0.0 if table else touching == 0.0
 
 
@@ -95,7 +95,7 @@ def test_with_the_passive_roll_the_law_keeps_its_energy_balance():
     in this run, while the free roll wound the coupling spring (the real watchdog
     tripped at 10.76 s)."""
     tele = Teleoperator()
-    tele._watchdog = Watchdog(threshold=1e9, relative=0.0, leak=0.0)  # X above its minimum
+    tele._data.watchdog = Watchdog(threshold=1e9, relative=0.0, leak=0.0)  # X above its minimum
     worst, _ = random_hand_motion(tele, 11.0, seed=0)
     assert tele.safe_stop is None
     assert worst < 1e-4  # J

@@ -138,10 +138,10 @@ def recording_cost(tele: Teleoperator, ticks: int, block: int = 200) -> dict:
     a tick the journal adds."""
     s = tele.state
     p0, q0 = np.array(s.hand_target_position), np.array(s.hand_target_wxyz)
-    journal, times, k = tele._journal, {True: [], False: []}, 0
+    journal, times, k = tele._journal.entries, {True: [], False: []}, 0
     for b in range(max(2, ticks // block)):
         on = b % 2 == 0
-        tele._journal = journal if on else None
+        tele._journal.entries = journal if on else None
         for _ in range(block):
             k += 1
             target = p0 + [0.002 * np.sin(k / 500), 0.0, 0.0]
@@ -149,13 +149,13 @@ def recording_cost(tele: Teleoperator, ticks: int, block: int = 200) -> dict:
             tele.set_hand_target(target, q0)
             tele.step(1)
             times[on].append(time.perf_counter() - t0)
-    tele._journal = []  # and the journal's own cost, a command at a time, on a scratch one
+    tele._journal.entries = []  # and the journal's own cost, a command at a time, on a scratch one
     calls = 10_000
     each = (
-        timeit.timeit(lambda: tele._journal_command("_put_hand_target", (p0, q0)), number=calls)
+        timeit.timeit(lambda: tele._journal.record("_put_hand_target", (p0, q0)), number=calls)
         / calls
     )
-    tele._journal = journal
+    tele._journal.entries = journal
     on, off = float(np.median(times[True])), float(np.median(times[False]))
     return {
         "journaled_us": 1e6 * on,

@@ -103,7 +103,7 @@ class _Observer(Watchdog):
 def _made(script: _Script, t0: float, t1: float, T: float) -> float:
     """Run ``script`` from ``t0`` to ``t1`` at period ``T``; the energy made (J)."""
     script.tele.set_control_period(T)
-    script.tele._watchdog = observer = _Observer()
+    script.tele._data.watchdog = observer = _Observer()
     for k in range(round((t1 - t0) / T)):
         script.tick(t0 + k * T, T)
     X = np.array(observer.X)
