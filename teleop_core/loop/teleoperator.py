@@ -174,9 +174,12 @@ class Teleoperator:
         self._lock = ownership.lock
 
         # a trip's stop is the ``stop`` command, journaled as the user's is
-        self._stepper = Stepper(
+        self._stepper = stepper = Stepper(
             pair, data, snapshots, walls, workspace, safety, self.stop, actuate_wrist_roll
         )
+        # what ``step`` reads, in one tuple: one attribute load a call, as few as the loop
+        # had when it was one object (none of these is replaced while the loop lives)
+        self._hot = (ownership, ownership.lock, data, plant, walls.ramps, stepper)
         safety.pack_limits()
         self._reset_operator()
         # compile now (or load from numba's cache), not mid-run: the loop, and what a state
@@ -308,11 +311,10 @@ class Teleoperator:
             or n < 0
         ):
             raise ConfigError(f"n must be a non-negative integer, got {n!r}")
-        ownership, data = self._ownership, self._data
+        ownership, lock, data, plant, ramps, stepper = self._hot
         left, mine = int(n), ownership.owner == threading.get_ident()
-        plant, ramps, stepper = self._pair.plant, self._walls.ramps, self._stepper
         while left > 0:
-            with self._lock:
+            with lock:
                 if mine and ownership.queue:  # a tick boundary: the commands waiting, now
                     ownership.serve_now()
                 if data.offset_goal is None and not ramps and not plant.troubled:
