@@ -35,7 +35,8 @@ and a small public interface, given what it needs and reading no other's private
 A command is two methods here: the public one checks its input in full (the part's
 ``check_*``) and calls its ``@command`` (``owner.command``), named as the journal and a
 recording's replay know it (``record.format.COMMANDS``), which runs the part's body at
-the next tick boundary. The facade holds nothing but its parts.
+the next tick boundary. The facade holds nothing but its parts (and, for
+``step``, the lock and a tuple of the parts it reads).
 """
 
 from __future__ import annotations
