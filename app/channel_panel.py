@@ -4,19 +4,21 @@ channel did over the last second (``State.channel``), and two plots over the las
 ``PLOT_SECONDS``: the passivity observers' energies and their controllers'
 dissipation, and the drift between the two sides.
 
-A mixin of ``TeleopApp``, as ``ControlPanel`` is (it uses the app's ``tele`` and
-``_input``); ``ControlPanel`` builds the folder in its place and shows its values in
-force with the others.
+``ControlPanel`` makes the folder in its place and shows its values in force with the
+others; the app records each frame's snapshot into it and shows it every half second.
 """
 
 from __future__ import annotations
 
 from collections import deque
+from typing import Any
 
 import numpy as np
 
 from app import controls as c
+from app.callbacks import Callbacks
 from app.plots import PLOT_SECONDS, RENDER_HZ, is_new, scales
+from teleop_core import State, Teleoperator
 from teleop_core.channel.link import SCHEMES
 
 SCHEME_HINT = (
@@ -29,7 +31,7 @@ SCHEME_HINT = (
 )
 
 
-def channel_line(figures) -> str:
+def channel_line(figures: Any) -> str:
     """The Channel folder's text: what the channel did over the last second
     (``State.channel``), or that the link is direct."""
     if figures is None:
@@ -50,9 +52,12 @@ def channel_line(figures) -> str:
 
 
 class ChannelPanel:
-    def _build_channel_folder(self, gui) -> None:
+    """The Channel folder over ``tele``'s channel, and the history its plots draw."""
+
+    def __init__(self, gui: Any, tele: Teleoperator, callbacks: Callbacks):
+        self._tele = tele
         with gui.add_folder("Channel (time delay)"):
-            ch = self.tele.channel
+            ch = tele.channel
             self.delay = gui.add_slider("One-way delay (ms)", 0.0, 2000.0, 5.0, ch["delay"] * 1e3)
             self.jitter = gui.add_slider("Jitter (ms)", 0.0, 100.0, 1.0, ch["jitter"] * 1e3)
             self.loss = gui.add_slider("Loss (%)", 0.0, 50.0, 1.0, ch["loss"] * 100.0)
@@ -60,7 +65,7 @@ class ChannelPanel:
                 "Scheme", SCHEMES, initial_value=ch["scheme"], hint=SCHEME_HINT
             )
             for handle in (self.delay, self.jitter, self.loss, self.scheme):
-                handle.on_update(self._input(lambda _: self._set_channel()))
+                handle.on_update(callbacks.input(lambda _: self._set_channel(), self.show_in_force))
             self.channel_line = gui.add_markdown(channel_line(None))
             t = {"label": "t - now (s)"}
             self.plot_channel_energy = gui.add_uplot(
@@ -83,27 +88,26 @@ class ChannelPanel:
                 aspect=2.0,
                 scales=scales(1.0),
             )
-        self._channel_history = deque(maxlen=int(PLOT_SECONDS * RENDER_HZ))
+        self._history: deque[tuple[float, ...]] = deque(maxlen=int(PLOT_SECONDS * RENDER_HZ))
 
-    def _record_channel(self, s) -> None:
+    def record(self, s: State) -> None:
         """Record snapshot ``s``'s channel figures (J as mJ, m as mm), each frame
         (``plots.is_new``: none while paused, afresh after a reset)."""
-        if not is_new(self._channel_history, s.time):
+        if not is_new(self._history, s.time):
             return
         (om, os_), (dm, ds) = (
             ((0.0, 0.0), (0.0, 0.0))
             if s.channel is None
             else (s.channel.observed, s.channel.dissipated)
         )
-        self._channel_history.append(
-            (s.time, om * 1e3, os_ * 1e3, dm * 1e3, ds * 1e3, s.separation * 1e3)
-        )
+        self._history.append((s.time, om * 1e3, os_ * 1e3, dm * 1e3, ds * 1e3, s.separation * 1e3))
 
-    def _draw_channel(self) -> None:
-        """Redraw the folder's plots from the history."""
-        if not self._channel_history:
+    def show(self, s: State) -> None:
+        """The folder's line for snapshot ``s``, and its plots redrawn from the history."""
+        self.channel_line.content = channel_line(s.channel)
+        if not self._history:
             return
-        a = np.array(self._channel_history).T
+        a = np.array(self._history).T
         ago = a[0] - a[0, -1]
         self.plot_channel_energy.data = (ago, a[1], a[2], a[3], a[4])
         self.plot_drift.data = (ago, a[5])
@@ -111,25 +115,30 @@ class ChannelPanel:
     def _set_channel(self) -> None:
         """The Channel folder's four controls, read together, as ``set_channel`` (the
         impedance and drift rate in force kept)."""
-        self.tele.set_channel(
+        ch = self._tele.channel
+        self._tele.set_channel(
             delay=c.number(self.delay.value, "delay_ms", 0.0, 2000.0) * 1e-3,
             jitter=c.number(self.jitter.value, "jitter_ms", 0.0, 100.0) * 1e-3,
             loss=c.number(self.loss.value, "loss_percent", 0.0, 50.0) / 100.0,
             scheme=c.choice(self.scheme.value, "scheme", SCHEMES),
-            seed=self.tele.channel["seed"],
-            impedance=self.tele.channel["impedance"],
-            drift_rate=self.tele.channel["drift_rate"],
+            seed=ch["seed"],
+            impedance=ch["impedance"],
+            drift_rate=ch["drift_rate"],
         )
 
-    def _channel_in_force(self) -> list:
+    def in_force(self) -> list[tuple[Any, Any]]:
         """The folder's controls with the channel's settings in force (``c.show_in_force``)."""
-        ch = self.tele.channel
+        ch = self._tele.channel
         return [
             (self.delay, round(ch["delay"] * 1e3, 3)),
             (self.jitter, round(ch["jitter"] * 1e3, 3)),
             (self.loss, round(ch["loss"] * 100.0, 3)),
             (self.scheme, ch["scheme"]),
         ]
+
+    def show_in_force(self, only: Any = None) -> None:
+        """Write the channel in force into the folder's controls, or ``only`` that one."""
+        c.show_in_force(self.in_force(), only)
 
 
 __all__ = ["ChannelPanel", "channel_line"]

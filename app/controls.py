@@ -14,12 +14,14 @@ from __future__ import annotations
 import contextlib
 import math
 import threading
+from collections.abc import Collection, Iterable, Iterator
 from dataclasses import dataclass
 from numbers import Real
+from typing import Any
 
 import numpy as np
-from viser._messages import GuiUpdateMessage
 
+from app import viser_private as vp
 from teleop_core.errors import ConfigError
 from teleop_core.math import euler_parameters as ep
 
@@ -61,37 +63,38 @@ RANGES = {
 }
 
 
-def number(value, name: str, lo: float | None = None, hi: float | None = None) -> float:
+def number(value: Any, name: str, lo: float | None = None, hi: float | None = None) -> float:
     """``value`` as a float if it is a finite real in [lo, hi]; else a ValueError naming ``name``."""
     lo, hi = (lo, hi) if lo is not None or hi is not None else RANGES.get(name, (None, None))
     if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
         raise ConfigError(f"{name} must be a finite number, got {value!r:.40}")
-    if (lo is not None and value < lo) or (hi is not None and value > hi):
-        raise ConfigError(f"{name} must be in [{lo:g}, {hi:g}], got {value:g}")
-    return float(value)
+    x = float(value)
+    if (lo is not None and x < lo) or (hi is not None and x > hi):
+        raise ConfigError(f"{name} must be in [{lo:g}, {hi:g}], got {x:g}")
+    return x
 
 
-def numbers(value, name: str, size: int) -> tuple[float, ...]:
+def numbers(value: Any, name: str, size: int) -> tuple[float, ...]:
     """A vector of ``size`` finite reals in ``RANGES[name]``."""
     if not isinstance(value, (list, tuple)) or len(value) != size:
         raise ConfigError(f"{name} must be {size} numbers, got {value!r:.40}")
     return tuple(number(v, name) for v in value)
 
 
-def unit_wxyz(value) -> np.ndarray:
+def unit_wxyz(value: Any) -> np.ndarray:
     """Four finite numbers as unit Euler parameters (wxyz, ``e4 >= 0``), normalised without
     overflow by the core (``euler_parameters.canonical``: 1e200 and 1e-300 are fine); a
     ValueError if all are zero."""
     return ep.canonical(numbers(tuple(value), "wxyz", 4))
 
 
-def choice(value, name: str, options) -> str:
+def choice(value: Any, name: str, options: Collection[str]) -> str:
     if not isinstance(value, str) or value not in options:
         raise ConfigError(f"{name} must be one of {list(options)}, got {value!r:.40}")
     return value
 
 
-def flag(value, name: str) -> bool:
+def flag(value: Any, name: str) -> bool:
     if not isinstance(value, bool):
         raise ConfigError(f"{name} must be true or false, got {value!r:.40}")
     return value
@@ -109,7 +112,7 @@ _quiet = threading.local()
 
 
 @contextlib.contextmanager
-def writing_back():
+def writing_back() -> Iterator[None]:
     """While the app writes values into its controls: their callbacks (which viser runs
     at once, on this thread) must do nothing."""
     _quiet.active = True
@@ -124,27 +127,24 @@ def writing() -> bool:
     return getattr(_quiet, "active", False)
 
 
-def show_in_force(pairs, only=None) -> None:
+def show_in_force(pairs: Iterable[tuple[Any, Any]], only: Any = None) -> None:
     """``show`` each (control, value in force) of ``pairs``; with ``only``, that control alone.
 
     A callback writes back only its own control: one that wrote back all of them could
     overwrite a value another control has just been sent, before that control's own
     callback (on another of viser's threads) has read it."""
     for handle, value in pairs:
-        if only is None or handle._impl.uuid == only._impl.uuid:
+        if only is None or vp.uuid(handle) == vp.uuid(only):
             show(handle, value)
 
 
-def show(handle, value) -> None:
+def show(handle: Any, value: Any) -> None:
     """Write the value in force into a control (viser sends it only if it differs)."""
     with writing_back():
-        if type(handle._impl.value) is type(value):
+        if type(vp.stored_value(handle)) is type(value):
             handle.value = value
         else:  # a client left a value of another type (viser's setter would cast to it)
-            handle._impl.value = value
-            handle._impl.gui_api._websock_interface.queue_message(
-                GuiUpdateMessage(handle._impl.uuid, {"value": value})
-            )
+            vp.force_value(handle, value)
 
 
 __all__ = [

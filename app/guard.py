@@ -34,6 +34,7 @@ control shows the truth; the other clients never saw it. Each kind of refusal is
 logged once and counted in ``Guard.refused``. A control made with ``client.gui`` (one
 tab's own, such as the app's View controls) is looked up in that client's registry and
 checked the same way; another client cannot reach it (viser ignores the uuid there).
+The guard reaches viser's dispatch and its controls' state through ``app.viser_private``.
 """
 
 from __future__ import annotations
@@ -42,33 +43,30 @@ import logging
 import math
 from collections import Counter
 from numbers import Real
+from typing import Any
 
-from viser import _messages
-from viser._gui_handles import GuiButtonHandle, GuiUploadButtonHandle, UploadedFile
+import viser
+from viser import GuiButtonHandle, GuiUploadButtonHandle, UploadedFile
+
+from app import viser_private as vp
+from app.viser_private import ACTS, Dispatch
 
 log = logging.getLogger(__name__)
-
-# the messages by which a client acts on the app
-ACTS = (
-    _messages.GuiUpdateMessage,
-    _messages.FileTransferStartUpload,
-    _messages.FileTransferPart,
-    _messages.TransformControlsUpdateMessage,
-)
 
 MAX_TEXT = 10_000  # characters in a text box
 MAX_UPLOAD_BYTES = 10 * 1024 * 1024
 
 
-def _finite(x, lo=None, hi=None) -> bool:
+def _finite(x: Any, lo: float | None = None, hi: float | None = None) -> bool:
     if isinstance(x, bool) or not isinstance(x, Real) or not math.isfinite(x):
         return False
+    x = float(x)
     return (lo is None or x >= lo) and (hi is None or x <= hi)
 
 
-def check_value(handle, value) -> str | None:
+def check_value(handle: Any, value: Any) -> str | None:
     """Why ``value`` may not become ``handle``'s value (None: it may)."""
-    current = handle._impl.value
+    current = vp.stored_value(handle)
     if isinstance(handle, GuiUploadButtonHandle) or isinstance(current, UploadedFile):
         return "a value for an upload button"
     if isinstance(current, bool):
@@ -101,24 +99,24 @@ def check_value(handle, value) -> str | None:
 class Guard:
     """Checks each incoming message against the server's controls; see the module."""
 
-    def __init__(self, server, max_upload_bytes: int = MAX_UPLOAD_BYTES):
+    def __init__(self, server: viser.ViserServer, max_upload_bytes: int = MAX_UPLOAD_BYTES):
         self.server = server
         self.max_upload_bytes = max_upload_bytes
         self.refused: Counter[str] = Counter()
 
-    def _control(self, client_id, uid):
+    def _control(self, client_id: Any, uid: str) -> Any:
         """The control ``uid`` as client ``client_id`` sees it: the server's or its own."""
-        handle = self.server.gui._gui_input_handle_from_uuid.get(uid)
+        handle = vp.input_handle(self.server.gui, uid)
         if handle is None:
             client = self.server.get_clients().get(client_id)
             if client is not None:
-                handle = client.gui._gui_input_handle_from_uuid.get(uid)
+                handle = vp.input_handle(client.gui, uid)
         return handle
 
-    def check(self, message, client_id=None) -> tuple[str | None, object]:
+    def check(self, message: Any, client_id: Any = None) -> tuple[str | None, Any]:
         """(why the message must be dropped or None, the control it aimed at or None)."""
         kind = type(message)
-        if kind is _messages.GuiUpdateMessage:
+        if kind is vp.GuiUpdateMessage:
             handle = self._control(client_id, message.uuid)
             updates = message.updates
             if not isinstance(updates, dict) or set(updates) != {"value"}:
@@ -126,7 +124,7 @@ class Guard:
             if handle is None:
                 return None, None  # viser ignores it
             return check_value(handle, updates["value"]), handle
-        if kind is _messages.FileTransferStartUpload:
+        if kind is vp.FileTransferStartUpload:
             handle = self._control(client_id, message.source_component_uuid)
             if not isinstance(handle, GuiUploadButtonHandle):
                 return "an upload to a control that is not an upload button", None
@@ -134,7 +132,7 @@ class Guard:
             if not (_finite(size, 0, self.max_upload_bytes) and _finite(parts, 0, size + 1)):
                 return "an upload too large or of a bad size", None
             return None, handle
-        if kind is _messages.TransformControlsUpdateMessage:
+        if kind is vp.TransformControlsUpdateMessage:
             pose = (message.position, message.wxyz)
             if not all(isinstance(v, (list, tuple)) for v in pose) or not (
                 len(pose[0]) == 3 and len(pose[1]) == 4 and all(map(_finite, (*pose[0], *pose[1])))
@@ -142,46 +140,47 @@ class Guard:
                 return "a gizmo pose that is not finite", None
         return None, None
 
-    def wrap(self, interface, answer: bool) -> None:
-        """Put the check in front of ``interface``'s dispatch (a server or a connection)."""
-        dispatch = interface._handle_incoming_message
+    def guarded(self, dispatch: Dispatch, answer: bool) -> Dispatch:
+        """``dispatch`` (viser's handling of an incoming message, the server's or one
+        connection's) behind the check; ``answer``: count, log and answer a refusal (the
+        server's copy of each message does, a connection's does not)."""
 
-        async def guarded(client_id, message) -> None:
+        async def checked(client_id: Any, message: Any) -> None:
             why, handle = self.check(message, client_id)
             if (
                 why is None
                 and type(message) in ACTS
-                and client_id not in self.server._connected_clients
+                and not vp.has_connected(self.server, client_id)
             ):
                 why = "a message from a client that has not finished connecting"
             if why is None:
                 await dispatch(client_id, message)
                 return
-            if answer:  # the server's copy of the message: count, log and answer once
+            if answer:
                 self._refuse(client_id, why, handle)
 
-        interface._handle_incoming_message = guarded
+        return checked
 
-    def _refuse(self, client_id, why: str, handle) -> None:
+    def wrap(self, connection: Any) -> None:
+        """Put the check in front of one connection's dispatch."""
+        vp.guard_dispatch(connection, lambda dispatch: self.guarded(dispatch, answer=False))
+
+    def _refuse(self, client_id: Any, why: str, handle: Any) -> None:
         self.refused[why] += 1
         if self.refused[why] == 1:
             log.warning("refused a client's message: %s (logged once)", why)
         client = self.server.get_clients().get(client_id)
         if client is None or handle is None or isinstance(handle, GuiButtonHandle):
             return
-        value = handle._impl.value
+        value = vp.stored_value(handle)
         if not isinstance(value, UploadedFile):
-            client._websock_connection.queue_message(
-                _messages.GuiUpdateMessage(handle._impl.uuid, {"value": value})
-            )
+            vp.send_value(client, handle, value)
 
 
-def install(server, max_upload_bytes: int = MAX_UPLOAD_BYTES) -> Guard:
-    """Guard ``server`` (a ``viser.ViserServer``) and each connection made to it from now on."""
+def install(server: viser.ViserServer, max_upload_bytes: int = MAX_UPLOAD_BYTES) -> Guard:
+    """Guard ``server`` and each connection made to it from now on."""
     guard = Guard(server, max_upload_bytes)
-    websock = server._websock_server
-    guard.wrap(websock, answer=True)
-    websock.on_client_connect(lambda conn: guard.wrap(conn, answer=False))
+    vp.guard_server(server, lambda dispatch: guard.guarded(dispatch, answer=True), guard.wrap)
     return guard
 
 

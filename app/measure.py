@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         frames0, sim0, wall0 = app.frames, tele.time, time.perf_counter()
         if args.study:
             studies = app.plots.studies
-            studies._start(args.study, None)
+            studies.start(args.study, None)
             while studies.running and time.perf_counter() - wall0 < 600:
                 time.sleep(0.05)
         else:

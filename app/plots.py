@@ -13,11 +13,14 @@ not magnified into an oscillation. The forces are drawn in their arrows' colours
 from __future__ import annotations
 
 from collections import deque
+from typing import Any
 
 import numpy as np
 
+from app.callbacks import Callbacks
 from app.studies import Studies
 from app.tab_view import COLORS as ARROW_COLORS
+from teleop_core import State, Teleoperator
 
 RENDER_HZ = 30.0  # frames a second the browser's view is drawn at (``TeleopApp.render``)
 PLOT_EVERY = 3  # frames between plot updates: 10 Hz is smooth, and a third of the traffic
@@ -93,18 +96,16 @@ def log_points(periods, *columns) -> tuple[np.ndarray, ...]:
 class Plots:
     """The plots, their history of snapshots, and the studies (``app.studies.Studies``).
 
-    ``app`` is the ``TeleopApp``: its ``tele``, its ``server`` and the callbacks that report
-    to clients (``_action``, ``_notify``, ``_refused``). ``frame_rate`` is how often
-    ``draw`` is called (frames per second)."""
+    ``gui`` is the server's GUI API, ``callbacks`` report to its clients (``app.callbacks``);
+    ``frame_rate`` is how often ``draw`` is called (frames per second)."""
 
-    def __init__(self, app, frame_rate: float):
-        self.app, self.tele = app, app.tele
-        self._history = deque(maxlen=int(PLOT_SECONDS * frame_rate))
-        self._torques = {
+    def __init__(self, gui: Any, tele: Teleoperator, callbacks: Callbacks, frame_rate: float):
+        self._tele = tele
+        self._history: deque[tuple[Any, ...]] = deque(maxlen=int(PLOT_SECONDS * frame_rate))
+        self._torques: dict[str, deque[np.ndarray]] = {
             arm: deque(maxlen=int(PLOT_SECONDS * frame_rate)) for arm in ("master", "slave")
         }
         self._frames = 0
-        gui = app.server.gui
         t = {"label": "t - now (s)"}
         self.plot_error = gui.add_uplot(
             (np.zeros(1),) * 3,
@@ -140,9 +141,9 @@ class Plots:
             aspect=1.6,
             scales=scales(0.01, signed=True),
         )
-        self.plot_torque = {}
+        self.plot_torque: dict[str, Any] = {}
         for arm in ("master", "slave"):
-            n = getattr(self.tele.plant, arm).n
+            n = getattr(tele.plant, arm).n
             joints = tuple(
                 {"label": f"joint {j + 1} (%)", "stroke": JOINT_COLOURS[j]} for j in range(n)
             )
@@ -153,7 +154,7 @@ class Plots:
                 aspect=1.6,
                 scales=scales(100.0, signed=True),
             )
-        self.studies = Studies(app, gui, self.show_stability)
+        self.studies = Studies(gui, tele, callbacks, self.show_stability)
         self.plot_stability = gui.add_uplot(
             (np.array([1.0, 2.0]), np.ones(2), np.ones(2), np.ones(2)),
             (
@@ -169,18 +170,18 @@ class Plots:
             visible=False,
         )
 
-    def draw(self, s) -> None:
+    def draw(self, s: State) -> None:
         """Record snapshot ``s``; every ``PLOT_EVERY`` frames, redraw the plots."""
         self._record(s)
         if self._frames % PLOT_EVERY == 0:
             self._update_plots()
         self._frames += 1
 
-    def _record(self, s) -> None:
+    def _record(self, s: State) -> None:
         """Append ``s`` to the history (``is_new``: none while paused, afresh after a reset)."""
         if not is_new(self._history, s.time, *self._torques.values()):
             return
-        ratio = self.tele.force_ratio
+        ratio = self._tele.force_ratio
         self._history.append(
             (
                 s.time,
@@ -192,7 +193,7 @@ class Plots:
                 s.power_in,
             )
         )
-        limits = self.tele.limits
+        limits = self._tele.limits
         for arm, limit in (("master", limits.torque_master), ("slave", limits.torque_slave)):
             self._torques[arm].append(percent_of_limit(getattr(s, arm).torque, limit))
 
@@ -208,10 +209,10 @@ class Plots:
         for arm, plot in self.plot_torque.items():
             plot.data = (ago, *np.array(self._torques[arm]).T, bound, -bound)
 
-    def show_stability(self, periods, bounds, sims) -> None:
+    def show_stability(self, periods: Any, bounds: Any, sims: Any) -> None:
         """Draw the stability map (``app.studies``'s): the periods with a boundary."""
         shown = log_points(periods, bounds, sims)
-        self.plot_stability.data = (*shown, np.full(shown[0].size, self.tele.gains.K_ps))
+        self.plot_stability.data = (*shown, np.full(shown[0].size, self._tele.gains.K_ps))
         self.plot_stability.visible = True
 
 

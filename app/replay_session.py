@@ -45,7 +45,7 @@ class ReplaySession:
                 replayer = Replayer(recording)
                 replayer.run_to(replayer.start if at_tick is None else at_tick)
             except Exception as err:  # noqa: BLE001 - a bad file must not stop the demo
-                old_app._refused(event, "Recording not loaded", err)
+                old_app.callbacks.refused(event, "Recording not loaded", err)
                 return False
             replayer.tele.refuse_commands(REFUSAL)
             self.stop()
@@ -56,7 +56,7 @@ class ReplaySession:
             self.start()
             self.replays += 1
         if at_tick is None:
-            self.app._notify(
+            self.app.callbacks.notify(
                 None,
                 "Replaying",
                 f"{name}: {recording.seconds:.1f} s. Live "
@@ -94,7 +94,7 @@ class ReplaySession:
             if paused:
                 self.loop.pause()
             self.start()
-        self.app._notify(
+        self.app.callbacks.notify(
             event, "Live", f"taken over at t = {tele.time:.2f} s: the hand is yours", error=False
         )
         log.info("replay taken over at t = %.3f s", tele.time)

@@ -66,14 +66,14 @@ def capture(app, tele, page, out: Path, frames: int = 12) -> tuple[Path, Path]:
     out.mkdir(parents=True, exist_ok=True)
     time.sleep(2.0)
     dismiss_notices(page)
-    app._apply_preset("Push into a wall")
+    app.apply_preset("Push into a wall")
     if not settle(tele, lambda s: len(s.contacts) > 0 and np.linalg.norm(s.contact_force) > 5):
         raise RuntimeError("the slave did not press on the table")
     time.sleep(3.0)  # the arms at rest on it, a few frames drawn
     dismiss_notices(page)
     png = out / "screenshot.png"
     image(page).save(png)
-    home = app._home
+    home = app.home
     down = np.linspace(LIFT, -PRESS, frames)
     shots = []
     for k, dz in enumerate(np.concatenate([[LIFT], down, [-PRESS, -PRESS]])):

@@ -34,8 +34,7 @@ class Session(ReplaySession):
     def _over(self, tele, replayer=None):
         loop = RealTimeLoop(tele)
         loop.replayer = replayer
-        app = TeleopApp(tele, self.server, loop, session=self)
-        app.guard = self.guard
+        app = TeleopApp(tele, self.server, loop, session=self, guard=self.guard)
         return tele, loop, app
 
     def _redraw(self, tele, replayer=None) -> None:
@@ -70,8 +69,8 @@ class Session(ReplaySession):
                     raise ConfigError(REFUSAL)
                 tele, left_out = with_arms(self.tele, master, slave)
             except Exception as err:  # noqa: BLE001 - a bad arm file must not stop the demo
-                old_app._refused(event, "Arms not changed", err)
-                old_app._show_arms()
+                old_app.callbacks.refused(event, "Arms not changed", err)
+                old_app.control.arms.show()
                 return False
             paused, old = self.loop.paused, self.tele
             self.stop()
@@ -83,7 +82,7 @@ class Session(ReplaySession):
                 )
                 self._redraw(old)
                 self.start()
-                self.app._notify(
+                self.app.callbacks.notify(
                     None,
                     "Arms not changed",
                     "drawing the new pair failed (see the "
@@ -102,6 +101,6 @@ class Session(ReplaySession):
         )
         if left_out:
             body += " Left out: " + "; ".join(left_out)
-        self.app._notify(None, "Arms changed", body, error=bool(left_out))
+        self.app.callbacks.notify(None, "Arms changed", body, error=bool(left_out))
         log.info("arms switched to %s", tele.arms)
         return True

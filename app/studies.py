@@ -10,13 +10,17 @@ to 0.1 and the memory from 322 to 927 MB. Now a press while a study runs is answ
 
 from __future__ import annotations
 
+import functools
 import logging
 import threading
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
+from app.callbacks import Callbacks
+from teleop_core import Teleoperator
 from teleop_core.assets import DEFAULT_PAIR
 from teleop_core.errors import ConfigError
 from teleop_core.studies import runner as study
@@ -120,23 +124,25 @@ WORK = {"Stability map": stability_work, "Transparency": transparency_work, "Z-w
 
 class Studies:
     """The three buttons, the progress line and bar, the cancel button, and a picture per
-    study. ``app`` is the ``TeleopApp`` (its ``tele``, ``_action``, ``_notify``,
-    ``_refused``); ``show_stability(periods, bounds, sims)`` draws the stability map."""
+    study, over ``tele``; ``callbacks`` report to the clients (``app.callbacks``), and
+    ``show_stability(periods, bounds, sims)`` draws the stability map."""
 
-    def __init__(self, app, gui, show_stability: Callable):
-        self.app, self._show_stability = app, show_stability
+    def __init__(
+        self, gui: Any, tele: Teleoperator, callbacks: Callbacks, show_stability: Callable
+    ):
+        self._tele, self._callbacks, self._show_stability = tele, callbacks, show_stability
         self._runner = OneAtATime("study")
         self._cancel = threading.Event()
-        self.buttons = {}
+        self.buttons: dict[str, Any] = {}
         for name in WORK:
             self.buttons[name] = gui.add_button(
                 name, hint=f"Run the {name.lower()} study in the background, on every core"
             )
-            self.buttons[name].on_click(app._action(lambda event, n=name: self._start(n, event)))
+            self.buttons[name].on_click(callbacks.action(functools.partial(self.start, name)))
         self.progress_line = gui.add_markdown("", visible=False)
         self.progress_bar = gui.add_progress_bar(0.0, visible=False)
         self.cancel_button = gui.add_button("Cancel study", visible=False, color="red")
-        self.cancel_button.on_click(app._action(lambda event: self._cancel.set()))
+        self.cancel_button.on_click(callbacks.action(lambda event: self._cancel.set()))
         self.images = {
             name: gui.add_image(np.zeros((2, 2, 3), np.uint8), label=name, visible=False)
             for name in ("Transparency", "Z-width")
@@ -147,8 +153,10 @@ class Studies:
     def running(self) -> bool:
         return self._runner.running
 
-    def _start(self, name: str, event) -> None:
-        app = self.app
+    def start(self, name: str, event: Any) -> None:
+        """Run study ``name`` (one of ``WORK``) in the background, unless one is running;
+        its notifications go to ``event``'s client."""
+        tele, notify = self._tele, self._callbacks.notify
 
         def work() -> None:
             start = time.perf_counter()
@@ -163,20 +171,21 @@ class Studies:
             self.progress_line.content = f"**{name}**: starting its workers"
             self._show_progress(True)
             try:
-                result = WORK[name](app.tele, progress=progress, cancel=self._cancel)
+                result = WORK[name](tele, progress=progress, cancel=self._cancel)
             except study.Cancelled as stopped:
-                app._notify(event, f"{name} cancelled", str(stopped), error=False)
+                notify(event, f"{name} cancelled", str(stopped), error=False)
                 return
             finally:
                 self._show_progress(False)
             seconds = time.perf_counter() - start
             note = self._show(name, result)
-            app._notify(
+            notify(
                 event, f"{name} ready", f"in {seconds:.1f} s, in the Plots tab{note}", error=False
             )
 
-        if not self._runner.start(work, lambda err: app._refused(event, f"{name} failed", err)):
-            app._notify(
+        failed = self._callbacks.refused
+        if not self._runner.start(work, lambda err: failed(event, f"{name} failed", err)):
+            notify(
                 event,
                 name,
                 "a study is being computed already; cancel it, or wait "
@@ -189,7 +198,7 @@ class Studies:
         for handle in (self.progress_line, self.progress_bar, self.cancel_button):
             handle.visible = shown
 
-    def _show(self, name: str, result) -> str:
+    def _show(self, name: str, result: Any) -> str:
         """Draw a finished study; returns what its notification adds."""
         if name == "Stability map":
             periods, _, sims = result

@@ -1,25 +1,24 @@
-"""The browser app: ``TeleopApp``, which puts the scene, the panels and the plots over one
-``Teleoperator`` and draws them; it keeps the callbacks they share, the render loop, the
-status lines and the About tab.
+"""The browser app: ``TeleopApp``, a facade over the parts it makes and owns, which show
+one ``Teleoperator``; it keeps the render loop, the status line and the About tab.
 
-A thin view over ``teleop_core.Teleoperator``; no control law lives here. Data flow
-(DESIGN.md section 3): GUI callbacks only call the Teleoperator's commands; the
+A thin view over ``teleop_core.Teleoperator``; no control law lives here. Data flow:
+GUI callbacks only check what they were sent and call the Teleoperator's commands; the
 ``RealTimeLoop`` thread steps it; ``render`` runs at 30 Hz on its own thread, reads the
 latest snapshot and the bodies' poses once, and ``Scene.draw`` moves every viser node
-from them inside one ``server.atomic()``. What each part shows is in its own module:
-``app.scene`` (the arms, the hand's gizmo, ghost and spring, the command, the master's
-reach), ``app.control_panel`` (the Control tab and its commands; its Presets and Scene
-file folders are ``app.scene_files``', its Channel folder ``app.channel_panel``'s),
-``app.walls_panel``
-(the Walls tab), ``app.plots`` (the Plots tab and the stability map) and
-``app.tab_view`` (what each browser tab draws its own way).
+from them inside one ``server.atomic()``. The parts, each in its own module and each
+given what it needs: ``app.callbacks`` (the callbacks every control is made with, and
+the notifications), ``app.scene`` (the arms, the hand's gizmo, ghost and spring, the
+command, the master's reach), ``app.hand`` (the hand's target), ``app.control_panel``
+(the Control tab, which owns its Arms, Presets, Scene file, Channel and Recording
+folders), ``app.walls_panel`` (the Walls tab), ``app.plots`` (the Plots tab and the
+studies) and ``app.tab_view`` (what each browser tab draws its own way).
 
 No client can corrupt what the app runs on: each callback checks the value it was sent
 (``app.controls``) and writes the value in force back into its control; the render loop
 reads the app's own state, never a control (view settings are per tab:
 ``app.tab_view``); any error in a command, an upload or a frame is reported and the
 simulation runs on. ``app.guard`` refuses, before viser acts on them, the messages the
-browser never sends.
+browser never sends; what either needs of viser's private API is in ``app.viser_private``.
 """
 
 from __future__ import annotations
@@ -30,27 +29,25 @@ import logging
 import re
 import threading
 import time
+from typing import Any
 
 import numpy as np
 import viser
 
-from app import controls as c
-from app.arms_panel import ArmsPanel
-from app.channel_panel import ChannelPanel, channel_line
+from app.callbacks import Callbacks
 from app.control_panel import ControlPanel
+from app.hand import HandTarget
 from app.plots import RENDER_HZ, Plots, tracking_error
-from app.presets import PRESETS
 from app.realtime import RealTimeLoop
-from app.recording_panel import RecordingPanel
 from app.scene import Scene
-from app.scene_files import SceneFiles
+from app.tab_view import TabViews
 from app.walls_panel import WallsPanel
+from teleop_core import State, Teleoperator
 
 log = logging.getLogger(__name__)
 
 CATCH_UP = 8  # late frames the render loop makes up for (a quarter of a second)
 STATUS_LINES = 5  # the status box's height, fixed: the controls below it never move
-TOAST_SECONDS = (4.0, 8.0)  # how long a notification stays: news, an error
 ABOUT = """\
 **Stiffness control of teleoperators with redundant, dissimilar kinematics**
 
@@ -68,27 +65,55 @@ where they are approximate; see `assets/README.md`.
 """
 
 
-class TeleopApp(ControlPanel, ArmsPanel, ChannelPanel, SceneFiles, WallsPanel, RecordingPanel):
-    """The viser scene and GUI over one ``Teleoperator`` and its real-time loop."""
+class TeleopApp:
+    """The viser scene and GUI over one ``Teleoperator`` and its real-time loop.
 
-    def __init__(self, tele, server: viser.ViserServer, loop: RealTimeLoop, session=None):
+    A facade over the parts it makes and owns: ``callbacks`` (``app.callbacks``), ``scene``,
+    ``hand`` (the hand's target, ``app.hand``), ``control`` (the Control tab), ``walls``
+    (the Walls tab) and ``plots`` (the Plots tab). Each part is given what it needs; the
+    app draws them each frame and offers scripts and tests a few commands (``apply_preset``,
+    ``reset``, ``home_target``, ``set_hand_target``, ``load_scene_bytes``)."""
+
+    def __init__(
+        self,
+        tele: Teleoperator,
+        server: viser.ViserServer,
+        loop: RealTimeLoop,
+        session: Any = None,
+        guard: Any = None,
+    ):
         self.tele, self.server, self.loop = tele, server, loop
+        self.session = session  # the ``app.session.Session`` that runs this app, if any
+        self.guard = guard  # the ``app.guard.Guard`` in front of the server, if any
         self._stop = threading.Event()
-        self.preset_name = PRESETS[0]
         self._frame_errors: set[str] = set()
-        self._script: tuple[float, np.ndarray, np.ndarray, float, float] | None = None
         self._status_at = 0.0
         self.frames = 0  # scene updates published, for the real-time measurement
-        self.last_notification: tuple[str, str] | None = None
-        self._toasts: dict[int, object] = {}  # each client's notification showing, if any
-        self._toasts_lock = threading.Lock()
-        self.session = session  # the ``app.session.Session`` that runs this app, if any
-        home = tele.state
-        self._home = home
-        self.scene = Scene(server, tele, home)
-        self.gizmo = self.scene.gizmo  # the hand's target: a control of the Control tab
-        self.gizmo.on_update(self._on_gizmo)
-        self._build_gui()
+        self.home = tele.state  # the state at the start: where Home puts the hand back
+        self.callbacks = Callbacks(server)
+        self.scene = Scene(server, tele, self.home)
+        self.hand = HandTarget(tele, self.scene, self.home, self.callbacks)
+        gui = server.gui
+        self.status = gui.add_html(status_box("Starting..."))
+        tabs = gui.add_tab_group()
+        with tabs.add_tab("Control"):
+            self.control = ControlPanel(
+                server,
+                tele,
+                loop,
+                self.scene,
+                self.hand,
+                self.callbacks,
+                self.home,
+                session,
+                self._walls_changed,
+            )
+        with tabs.add_tab("Walls"):
+            self.walls = WallsPanel(server, tele, self.home, self.callbacks)
+        with tabs.add_tab("Plots"):
+            self.plots = Plots(gui, tele, self.callbacks, RENDER_HZ)
+        with tabs.add_tab("About"):
+            gui.add_markdown(ABOUT)
         self._thread = threading.Thread(target=self._render_loop, name="render", daemon=True)
 
     # ------------------------------------------------------------------ life cycle
@@ -99,83 +124,46 @@ class TeleopApp(ControlPanel, ArmsPanel, ChannelPanel, SceneFiles, WallsPanel, R
         self._stop.set()
         self._thread.join(2.0)
 
-    # ------------------------------------------------------------------------- GUI
-    def _build_gui(self) -> None:
-        gui = self.server.gui
-        self.status = gui.add_html(status_box("Starting..."))
-        tabs = gui.add_tab_group()
-        with tabs.add_tab("Control"):
-            self._build_control_panel()
-        with tabs.add_tab("Walls"):
-            self._build_walls_panel()
-        with tabs.add_tab("Plots"):
-            self.plots = Plots(self, RENDER_HZ)
-        with tabs.add_tab("About"):
-            gui.add_markdown(ABOUT)
+    # ---------------------------------------------------------------------- parts
+    @property
+    def gizmo(self) -> Any:
+        """The hand's target: a control of the Control tab, drawn in the scene."""
+        return self.hand.gizmo
 
-    def clamp_target(self, position) -> np.ndarray:
-        """The hand target kept inside the master's reach (``Scene.clamp_target``)."""
-        return self.scene.clamp_target(position)
+    @property
+    def tabs(self) -> TabViews:
+        """Every connected browser tab's own view (``app.tab_view``)."""
+        return self.control.tabs
 
-    # ------------------------------------------------------------------- callbacks
-    def _notify(self, event, title: str, body: str, error: bool = True) -> None:
-        """Tell the client that acted (or every client) what happened."""
-        client = getattr(event, "client", None)
-        clients = [client] if client is not None else list(self.server.get_clients().values())
-        (log.warning if error else log.info)("%s: %s", title, body)
-        self.last_notification = (title, body)
-        with self._toasts_lock:  # one at a time: the new one replaces what a client shows
-            for cl in clients:
-                with contextlib.suppress(Exception):  # gone already, or its client
-                    self._toasts.pop(cl.client_id).remove()
-                self._toasts[cl.client_id] = cl.add_notification(
-                    title,
-                    body,
-                    color="red" if error else "green",
-                    auto_close_seconds=TOAST_SECONDS[error],
-                )
+    @property
+    def last_notification(self) -> tuple[str, str] | None:
+        """The (title, body) of the last notification sent, for tests and scripts."""
+        return self.callbacks.last_notification
 
-    def _refused(self, event, title: str, err: Exception) -> None:
-        """Report an exception to the client that caused it; the server runs on."""
-        if not isinstance(err, ValueError):  # not a refusal the code expected: keep the trace
-            log.exception("%s", title)
-        self._notify(
-            event,
-            title,
-            str(err) if isinstance(err, ValueError) else f"{type(err).__name__}: {err}",
-        )
+    def _walls_changed(self) -> None:
+        self.walls.sync()
 
-    def _command(self, call, *args, event=None, **kwargs):
-        """Run one Teleoperator command; any error becomes a notification, nothing else."""
-        try:
-            return call(*args, **kwargs)
-        except Exception as err:  # noqa: BLE001 - one client's bad value must not stop the demo
-            self._refused(event, "Not applied", err)
-            return None
+    # -------------------------------------------------------------------- commands
+    def apply_preset(self, name: str) -> None:
+        """Preset ``name`` (``app.presets.PRESETS``), from a fresh reset."""
+        self.control.presets.apply(name)
 
-    def _action(self, do):
-        """A button's callback: ``do(event)``, any error reported to the client that pressed."""
+    def reset(self) -> None:
+        """What the Reset button does (``ControlPanel.reset``)."""
+        self.control.reset()
 
-        def callback(event) -> None:
-            try:
-                do(event)
-            except Exception as err:  # noqa: BLE001
-                self._refused(event, "Not done", err)
+    def home_target(self) -> None:
+        """What the Home button does: the hand's target back where it started."""
+        self.hand.home()
 
-        return callback
+    def set_hand_target(self, position: Any, wxyz: Any) -> None:
+        """Move the hand's target (clamped to the master's reach) and the gizmo together."""
+        self.hand.set(position, wxyz)
 
-    def _input(self, apply, write_back=None):
-        """A control's callback: ``apply(value sent)`` checks and commands it; then the value
-        in force goes back into that control, so every client sees the truth (``write_back(only=
-        control)``; by default ``_show_in_force``)."""
-
-        def callback(event) -> None:
-            if c.writing():  # the app's own write-back: nothing to do
-                return
-            self._command(apply, event.target.value, event=event)
-            (write_back or self._show_in_force)(only=event.target)
-
-        return callback
+    def load_scene_bytes(self, content: bytes, event: Any = None) -> bool:
+        """Parse and apply a scene file (a file for other arms switches to them first); a
+        bad one is refused with a message, changing nothing. Returns whether it loaded."""
+        return self.control.scene_file.load_bytes(content, event)
 
     # ---------------------------------------------------------------------- render
     def _render_loop(self) -> None:
@@ -210,37 +198,19 @@ class TeleopApp(ControlPanel, ArmsPanel, ChannelPanel, SceneFiles, WallsPanel, R
     def render(self) -> None:
         """One frame: the latest snapshot and the bodies' poses, read once, and every node
         moved to them (``Scene.draw``)."""
-        self._run_script()
+        self.hand.step()
         s, poses = self.tele.latest()  # one instant's, as the simulation thread published it
         self.scene.draw(s, poses, self.plots, self.tabs)
-        self._record_channel(s)
+        self.control.record(s)
         self.frames += 1
         now = time.perf_counter()
         if now - self._status_at > 0.5:
             self._status_at = now
             self.status.content = status_box(self.status_line(s))
-            self.safety.content = self.safety_line(s)
-            self.channel_line.content = channel_line(s.channel)
-            self._draw_channel()
-            self._show_recording()
-            self._draw_walls_if_changed()
+            self.control.show(s)
+            self.walls.draw_if_changed()
 
-    def safety_line(self, s) -> str:
-        """The safety folder's text: a safe stop and why (or that the watchdog is off), and
-        the limits acting now."""
-        if s.safe_stop:
-            head = f"**Safe-stopped:** {s.safe_stop}. Both arms are held; *Resume* or *Reset*."
-        elif not self.tele.limits.watchdog:
-            head = (
-                "**Watchdog off (demonstration):** nothing will safe-stop the loop; the "
-                f"motor limits act. Excess {s.watchdog_excess * 1e3:.1f} mJ."
-            )
-        else:
-            head = f"Running; energy watchdog at {s.watchdog_excess * 1e3:.1f} mJ."
-        acting = ", ".join(s.limits_active) if s.limits_active else "none"
-        return f"{head}  \nLimits acting: {acting}."
-
-    def status_line(self, s) -> str:
+    def status_line(self, s: State) -> str:
         """The status box's lines: the clock and the loop's pace; what the operator feels and
         the slave touches, and how far the slave is from the command; what is acting."""
         st = self.loop.status()

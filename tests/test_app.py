@@ -18,6 +18,7 @@ from viser._scene_handles import TransformControlsEvent
 
 from app.cli import build
 from app.presets import PRESETS
+from app.viser_private import input_handles
 from conftest import Client, free_port, wait_for
 from teleop_core.law.gains import Gains
 
@@ -36,7 +37,7 @@ def running():
 
 def pushing(app) -> None:
     """The "Push into a wall" preset, the slave on the table after 3 s, and a frame drawn."""
-    app._apply_preset("Push into a wall")
+    app.apply_preset("Push into a wall")
     time.sleep(3.0)
     app.render()
 
@@ -77,15 +78,15 @@ def test_the_loop_keeps_real_time(running):
 def test_the_add_wall_button_adds_a_wall_to_the_simulation(running):
     tele, _, _, app, _ = running
     before = set(tele.walls)
-    click(app.add_environment_button)
-    click(app.add_artificial_button)
+    click(app.walls.add_environment_button)
+    click(app.walls.add_artificial_button)
     added = {i: w for i, w in tele.walls.items() if i not in before}
     assert sorted(w.kind for w in added.values()) == ["artificial", "environment"]
-    assert set(added) <= set(app._walls)  # each has its box, gizmo and folder
+    assert set(added) <= set(app.walls.shown)  # each has its box, gizmo and folder
     for wall_id in added:
         tele.remove_wall(wall_id)
-    app._sync_walls()
-    assert not set(app._walls) - set(tele.walls)
+    app.walls.sync()
+    assert not set(app.walls.shown) - set(tele.walls)
 
 
 def test_dragging_the_gizmo_moves_the_master_and_the_slave(running):
@@ -98,7 +99,7 @@ def test_dragging_the_gizmo_moves_the_master_and_the_slave(running):
     s = tele.state
     assert s.master.tool_position[1] - s0.master.tool_position[1] > 0.03
     assert s.slave.tool_position[1] - s0.slave.tool_position[1] > 0.06  # scale 2
-    app._home_target()
+    app.home_target()
 
 
 def test_the_gizmo_is_clamped_to_the_masters_workspace(running):
@@ -108,7 +109,7 @@ def test_the_gizmo_is_clamped_to_the_masters_workspace(running):
     target = tele.state.hand_target_position
     assert np.linalg.norm(target - app.scene.shoulder) <= 0.6 + 1e-9
     np.testing.assert_allclose(app.gizmo.position, target)
-    app._home_target()
+    app.home_target()
 
 
 def test_a_broken_scene_file_is_refused_and_changes_nothing(running):
@@ -150,17 +151,17 @@ def test_a_frame_draws_arrows_for_every_force(running):
     finally:
         client.close()
     assert "real-time factor" in app.status_line(tele.state)
-    app._apply_preset("Free motion")
+    app.apply_preset("Free motion")
 
 
 @pytest.mark.parametrize("name", PRESETS)
 def test_every_preset_applies_and_runs(running, name):
     tele, _, loop, app, _ = running
-    app._apply_preset(name)
+    app.apply_preset(name)
     time.sleep(0.3)
     assert loop.status().error is None
     assert np.all(np.isfinite(tele.state.slave.q))
-    app._apply_preset("Free motion")
+    app.apply_preset("Free motion")
 
 
 def test_reset_and_every_preset_leave_the_status_line_true(running):
@@ -170,7 +171,7 @@ def test_reset_and_every_preset_leave_the_status_line_true(running):
     for action in ["Reset", *PRESETS, "Reset"]:
         time.sleep(0.7)  # longer than the loop's MAX_LAG since its clock last started
         start = time.perf_counter()
-        app._reset() if action == "Reset" else app._apply_preset(action)
+        app.reset() if action == "Reset" else app.apply_preset(action)
         end = time.monotonic() + 1.0
         while time.monotonic() < end:
             line = app.status_line(tele.state)
@@ -183,7 +184,7 @@ def test_reset_and_every_preset_leave_the_status_line_true(running):
             assert factor == "(measuring)" or 0.0 <= float(factor) < 2.0, (action, line)
             time.sleep(0.05)
     assert loop.status().error is None
-    app._apply_preset("Free motion")
+    app.apply_preset("Free motion")
 
 
 def test_the_render_loop_survives_a_bad_frame(running, caplog, monkeypatch):
@@ -296,7 +297,7 @@ def test_the_plots_are_in_seconds_with_a_floor_under_each_y_axis(running):
     from app.plots import PLOT_SECONDS
 
     tele, _, _, app, _ = running
-    app._apply_preset("Free motion")  # the arms come to rest at home
+    app.apply_preset("Free motion")  # the arms come to rest at home
     time.sleep(2.5)
     plots = app.plots
     live = [plots.plot_error, plots.plot_force, plots.plot_energy, *plots.plot_torque.values()]
@@ -353,8 +354,8 @@ def test_one_toast_at_a_time(running):
     try:
         time.sleep(1.0)
         event = type("Event", (), {"client": next(iter(server.get_clients().values()))})()
-        app._notify(event, "First", "one", error=False)
-        app._notify(event, "Second", "two")
+        app.callbacks.notify(event, "First", "one", error=False)
+        app.callbacks.notify(event, "Second", "two")
         time.sleep(1.0)
         with client._lock:
             kinds = [m["type"] for m in client.messages if "Notification" in m["type"]]
@@ -391,7 +392,7 @@ def test_force_arrows_grow_with_the_log_of_the_force_and_say_their_value(running
         assert abs(float(shown[:-2]) - np.linalg.norm(s.contacts[0].force)) < 0.5
     finally:
         client.close()
-    app._apply_preset("Free motion")
+    app.apply_preset("Free motion")
 
 
 def test_the_presets_do_what_their_notes_say(running):
@@ -404,7 +405,7 @@ def test_the_presets_do_what_their_notes_say(running):
     tele, _, _, app, _ = running
 
     def run(name, seconds):
-        app._apply_preset(name)
+        app.apply_preset(name)
         end, stopped = time.monotonic() + seconds, None
         while time.monotonic() < end and stopped is None:
             s = tele.state
@@ -418,11 +419,11 @@ def test_the_presets_do_what_their_notes_say(running):
     assert run("Singularity: Euler parameters", 6.0) is None
     stopped = run("Limit cycle at high gain", 3.0)
     assert stopped is not None and stopped[0] < 0.2 and "energy watchdog" in stopped[1]  # s
-    app._apply_preset("Limit cycle at high gain")
-    app._set_watchdog_off(True)
-    assert app.watchdog_off.value is False  # the control shows what is in force when asked
-    app._show_in_force()
-    assert app.watchdog_off.value is True
+    app.apply_preset("Limit cycle at high gain")
+    app.control.set_watchdog_off(True)
+    assert app.control.watchdog_off.value is False  # the control shows what is in force when asked
+    app.control.show_in_force()
+    assert app.control.watchdog_off.value is True
     errors, end = [], time.monotonic() + 3.0
     while time.monotonic() < end:
         s = tele.state
@@ -431,11 +432,11 @@ def test_the_presets_do_what_their_notes_say(running):
         time.sleep(0.02)
     late = np.array(errors[len(errors) // 2 :])
     assert late.max() < 0.05 and late.max() - late.min() > 1e-3  # m: bounded, and oscillating
-    assert "Watchdog off" in app.safety_line(tele.state)
-    app._reset()
+    assert "Watchdog off" in app.control.safety_line(tele.state)
+    app.reset()
     assert tele.gains.K_ps == Gains().K_ps and tele.control_period == 1e-3
-    assert tele.limits.watchdog and app.watchdog_off.value is False
-    app._apply_preset("Free motion")
+    assert tele.limits.watchdog and app.control.watchdog_off.value is False
+    app.apply_preset("Free motion")
 
 
 def test_export_3d_scene_downloads_a_glb_of_the_instant(running):
@@ -451,7 +452,7 @@ def test_export_3d_scene_downloads_a_glb_of_the_instant(running):
         pushing(app)
         handle = next(
             h
-            for h in server.gui._gui_input_handle_from_uuid.values()
+            for h in input_handles(server.gui)
             if getattr(h, "label", None) == "Export 3-D scene (.glb)"
         )
         mine = client.tab(app).client
@@ -483,7 +484,7 @@ def test_export_3d_scene_downloads_a_glb_of_the_instant(running):
             assert np.linalg.norm(centre - tool) < 0.25, (arm, centre, tool)
     finally:
         client.close()
-    app._apply_preset("Free motion")
+    app.apply_preset("Free motion")
 
 
 def test_the_channel_folder_and_the_delay_preset(running):
@@ -496,26 +497,26 @@ def test_the_channel_folder_and_the_delay_preset(running):
 
     tele, _, _, app, _ = running
     assert "0.2 s" in preset("Delay 100 ms, no compensation", np.zeros(3), tele.defaults).note
-    app._apply_preset("Delay 100 ms, no compensation")
-    assert tele.channel["delay"] == 0.1 and app.delay.value == 100.0
+    app.apply_preset("Delay 100 ms, no compensation")
+    assert tele.channel["delay"] == 0.1 and app.control.channel.delay.value == 100.0
     end = time.monotonic() + 3.0
     while time.monotonic() < end and tele.state.safe_stop is None:
         time.sleep(0.02)
     s = tele.state
     assert s.safe_stop is not None and s.time < 0.2 and "energy watchdog" in s.safe_stop  # s
-    assert "delay" in app.safety_line(s)
+    assert "delay" in app.control.safety_line(s)
     assert channel_line(s.channel).startswith("Last second: commands")
     assert "at most 100)" in channel_line(s.channel)  # ms: the delay, exactly
     time.sleep(0.2)  # a frame or two: the slave as the master's side knows it, drawn
     assert app.scene.seen.visible
     latest = tele.latest()[0]  # (the arms settle as the safe stop holds them)
     np.testing.assert_allclose(app.scene.seen.position, latest.slave_as_seen_position, atol=5e-3)
-    app._reset()
-    assert tele.channel["delay"] == 0.0 and app.delay.value == 0.0
+    app.reset()
+    assert tele.channel["delay"] == 0.0 and app.control.channel.delay.value == 0.0
     time.sleep(0.2)
     assert not app.scene.seen.visible
     assert channel_line(tele.state.channel) == channel_line(None)
-    for handle, value in ((app.delay, 20.0), (app.loss, 5.0)):
+    for handle, value in ((app.control.channel.delay, 20.0), (app.control.channel.loss, 5.0)):
         handle._impl.value = value
         for callback in list(handle._impl.update_cb):
             callback(GuiEvent(client=None, client_id=None, target=handle))
@@ -528,8 +529,8 @@ def test_the_channel_folder_and_the_delay_preset(running):
         "impedance": None,
         "drift_rate": 2.0,
     }
-    app._reset()
-    app._apply_preset("Free motion")
+    app.reset()
+    app.apply_preset("Free motion")
 
 
 @pytest.mark.parametrize("name", ["Delay 100 ms with TDPA", "Delay 100 ms with wave variables"])
@@ -540,7 +541,7 @@ def test_the_passive_delay_presets_press_without_a_stop(running, name):
     from app.channel_panel import channel_line
 
     tele, _, _, app, _ = running
-    app._apply_preset(name)
+    app.apply_preset(name)
     assert tele.channel["delay"] == 0.1 and tele.channel["scheme"] in ("tdpa", "wave")
     end, pressed, lowest = time.monotonic() + 3.0, 0.0, 0.0
     while time.monotonic() < end:
@@ -552,12 +553,12 @@ def test_the_passive_delay_presets_press_without_a_stop(running, name):
     assert s.time > 2.0 and pressed > 5.0 and lowest > -1e-3  # s, N, J
     assert "Observed" in channel_line(s.channel)
     time.sleep(0.6)  # the folder's plots redraw at the status line's pace
-    t, *observed = app.plot_channel_energy.data
+    t, *observed = app.control.channel.plot_channel_energy.data
     assert len(t) > 30 and t[-1] == 0.0 and np.isfinite(observed).all()
-    t, drift = app.plot_drift.data
+    t, drift = app.control.channel.plot_drift.data
     assert len(t) > 30 and np.all((drift >= 0.0) & (drift < 100.0))
-    app._reset()
-    app._apply_preset("Free motion")
+    app.reset()
+    app.apply_preset("Free motion")
 
 
 def test_the_studies_run_in_the_background_show_progress_and_can_be_cancelled(running, monkeypatch):

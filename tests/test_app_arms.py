@@ -31,20 +31,23 @@ def wait_for(predicate, seconds=30.0) -> None:
 def test_the_arms_dropdown_switches_the_pair_and_keeps_the_walls(session):
     tele = session.tele
     tele.add_wall(tele.state.slave.tool_position - [0, 0, 0.07], [0.4, 0.4, 0.1])
-    choose(session.app.arm_slave, "panda")
+    choose(session.app.control.arms.arm_slave, "panda")
     wait_for(lambda: session.switches == 1)
     new, app = session.tele, session.app
     assert new is not tele and new.arms == ("kraft", "panda")
     assert len(new.walls) == 1 and new.redundancy == "elbow"
-    assert (app.arm_master.value, app.arm_slave.value) == ("kraft", "panda")
+    assert (app.control.arms.arm_master.value, app.control.arms.arm_slave.value) == (
+        "kraft",
+        "panda",
+    )
     assert app.last_notification[0] == "Arms changed"
     assert "1 wall kept" in app.last_notification[1]
     t0 = new.time
     wait_for(lambda: new.time > t0 + 0.2)  # the new loop runs
     wait_for(lambda: app.frames > 3)  # and the new app draws
-    wait_for(lambda: len(app._walls) == 1)  # the wall it kept among what it draws
+    wait_for(lambda: len(app.walls.shown) == 1)  # the wall it kept among what it draws
     studies = app.plots.studies  # the stability tools know the paper's pair only: refused
-    studies._start("Stability map", None)
+    studies.start("Stability map", None)
     wait_for(lambda: not studies.running)
     assert app.last_notification[0] == "Stability map failed"
     assert "paper's pair ('kraft', 'cesarm') only" in app.last_notification[1]
@@ -58,9 +61,9 @@ def test_a_pair_that_cannot_be_made_changes_nothing(session, tmp_path):
     assert session.tele is tele and session.switches == 0
     assert session.app.last_notification[0] == "Arms not changed"
     assert "arm MJCF arm.xml" in session.app.last_notification[1]
-    choose(session.app.arm_master, "no_such_arm")  # not an option: refused at once
+    choose(session.app.control.arms.arm_master, "no_such_arm")  # not an option: refused at once
     assert session.app.last_notification[0] == "Not applied"
-    assert session.app.arm_master.value == "kraft" and session.tele is tele
+    assert session.app.control.arms.arm_master.value == "kraft" and session.tele is tele
 
 
 def test_a_scene_file_for_other_arms_switches_to_them_then_loads(session):

@@ -26,14 +26,16 @@ def upload(handle, content: bytes, name="r.json") -> None:
 def recorded(session, seconds=1.0):
     """Record ``seconds`` of the live session with the hand moved down 2 cm."""
     app, tele = session.app, session.tele
-    click(app.record_button)
-    assert tele.recording is not None and app.record_button.label == "Stop recording"
+    click(app.control.recording.record_button)
+    assert (
+        tele.recording is not None and app.control.recording.record_button.label == "Stop recording"
+    )
     s = tele.state
     app.set_hand_target(np.array(s.hand_target_position) + [0, 0, -0.02], s.hand_target_wxyz)
     t0 = tele.time
     wait_for(lambda: tele.time > t0 + seconds)
-    click(app.record_button)
-    assert tele.recording is None and not app.download_recording.disabled
+    click(app.control.recording.record_button)
+    assert tele.recording is None and not app.control.recording.download_recording.disabled
     return session.recording
 
 
@@ -42,12 +44,12 @@ def test_record_then_load_replays_with_a_timeline_then_take_over(session):
     tele.add_wall(tele.state.slave.tool_position - [0, 0, 0.07], [0.4, 0.4, 0.1])
     recording = recorded(session)
     live = session.tele
-    upload(session.app.load_recording, recording.to_json().encode())
+    upload(session.app.control.recording.load_recording, recording.to_json().encode())
     wait_for(lambda: session.replays == 1)
     replay, app = session.tele, session.app
-    assert replay is not live and app.timeline is not None
+    assert replay is not live and app.control.recording.timeline is not None
     assert len(replay.walls) == 1
-    wait_for(lambda: len(app._walls) == 1)  # the replay's wall, drawn
+    wait_for(lambda: len(app.walls.shown) == 1)  # the replay's wall, drawn
     with pytest.raises(ValueError, match="replaying"):
         replay.set_gains(alpha=1.0)  # from this thread: refused while it replays
     wait_for(lambda: session.loop.paused)  # played to its end, and stopped there
@@ -59,10 +61,10 @@ def test_record_then_load_replays_with_a_timeline_then_take_over(session):
 
     exact = Teleoperator.replay(again)
     assert np.array_equal(replay.state.slave.q, exact.state.slave.q)
-    choose(app.timeline, 0.25)  # seek back: made again up to there
+    choose(app.control.recording.timeline, 0.25)  # seek back: made again up to there
     wait_for(lambda: session.replays == 2)
-    wait_for(lambda: abs(session.app._replay_time() - 0.25) < 0.01)
-    click(session.app.take_over)
+    wait_for(lambda: abs(session.app.control.recording.replay_time() - 0.25) < 0.01)
+    click(session.app.control.recording.take_over)
     wait_for(lambda: session.replay is None)
     taken = session.tele
     taken.set_gains(alpha=1.0)  # live again
@@ -71,7 +73,7 @@ def test_record_then_load_replays_with_a_timeline_then_take_over(session):
 
 def test_a_bad_recording_file_is_refused_and_nothing_changes(session):
     tele, app = session.tele, session.app
-    upload(app.load_recording, b"{not json")
+    upload(app.control.recording.load_recording, b"{not json")
     assert app.last_notification[0] == "Not done"
     assert "not JSON" in app.last_notification[1]
     assert session.tele is tele and session.replay is None

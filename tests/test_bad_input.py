@@ -44,7 +44,7 @@ def gui(control, value):
     def run(tele, app):
         handle = control(app)
         handle._impl.value = value
-        app.last_notification = None
+        app.callbacks.last_notification = None
         for callback in list(handle._impl.update_cb):
             callback(GuiEvent(client=None, client_id=None, target=handle))
         return app.last_notification[1]
@@ -56,7 +56,7 @@ def gizmo(which, position):
     def run(tele, app):
         handle = which(app)
         handle._impl.position = np.asarray(position, dtype=float)
-        app.last_notification = None
+        app.callbacks.last_notification = None
         for callback in list(handle._impl_aux.update_cb):
             callback(
                 TransformControlsEvent(client=None, client_id=None, target=handle, phase="update")
@@ -78,7 +78,7 @@ def cli(*argv):
 
 
 def wall_gizmo(app):
-    return app._walls[min(app._walls)]["gizmo"]
+    return app.walls.gizmo(min(app.walls.shown))
 
 
 WALL = {"center": [1.0, 0, 0.3], "size": [0.1, 0.1, 0.1]}
@@ -162,16 +162,16 @@ BAD = {
         "impedance",
     ),
     # the GUI
-    "gui period": (gui(lambda a: a.period, 50.0), "control_period"),
-    "gui delay negative": (gui(lambda a: a.delay, -5.0), "delay_ms"),
-    "gui delay NaN": (gui(lambda a: a.delay, float("nan")), "delay_ms"),
-    "gui loss too high": (gui(lambda a: a.loss, 80.0), "loss_percent"),
-    "gui scheme unknown": (gui(lambda a: a.scheme, "magic"), "scheme"),
-    "gui gain negative": (gui(lambda a: a.gain_inputs["K_ps"], -100.0), "K_ps"),
-    "gui alpha zero": (gui(lambda a: a.gain_inputs["alpha"], 0.0), "alpha"),
-    "gui damping NaN": (gui(lambda a: a.gain_inputs["k_damp"], float("nan")), "k_damp"),
-    "gui scale negative": (gui(lambda a: a.scale, -1.0), "scale"),
-    "gui force limit": (gui(lambda a: a.force_limit, -5.0), "reflected_force"),
+    "gui period": (gui(lambda a: a.control.period, 50.0), "control_period"),
+    "gui delay negative": (gui(lambda a: a.control.channel.delay, -5.0), "delay_ms"),
+    "gui delay NaN": (gui(lambda a: a.control.channel.delay, float("nan")), "delay_ms"),
+    "gui loss too high": (gui(lambda a: a.control.channel.loss, 80.0), "loss_percent"),
+    "gui scheme unknown": (gui(lambda a: a.control.channel.scheme, "magic"), "scheme"),
+    "gui gain negative": (gui(lambda a: a.control.gain_inputs["K_ps"], -100.0), "K_ps"),
+    "gui alpha zero": (gui(lambda a: a.control.gain_inputs["alpha"], 0.0), "alpha"),
+    "gui damping NaN": (gui(lambda a: a.control.gain_inputs["k_damp"], float("nan")), "k_damp"),
+    "gui scale negative": (gui(lambda a: a.control.scale, -1.0), "scale"),
+    "gui force limit": (gui(lambda a: a.control.force_limit, -5.0), "reflected_force"),
     "gui gizmo NaN": (gizmo(lambda a: a.gizmo, [np.nan, 0, 0]), "position"),
     "gui wall gizmo NaN": (gizmo(wall_gizmo, [0, np.inf, 0]), "center"),
     # the command line
@@ -189,7 +189,7 @@ BAD = {
 def app():
     tele, server, loop, app = build("127.0.0.1", free_port())  # the loop is not started
     tele.add_wall(*WALL.values())
-    app._sync_walls()
+    app.walls.sync()
     yield tele, app
     server.stop()
 

@@ -158,7 +158,7 @@ def test_dragging_the_gizmo_with_the_mouse_moves_the_master(page, demo):
     from teleop_core.math.euler_parameters import to_matrix
 
     tele, app, _ = demo
-    app._home_target()
+    app.home_target()
     time.sleep(1.0)
     start = tele.state
     image = screenshot(page)
@@ -308,7 +308,7 @@ def test_the_readme_pictures_are_made_by_a_script(page, demo, tmp_path):
     assert tele.state.contacts and np.linalg.norm(tele.state.contact_force) > 5
     with Image.open(gif) as animation:
         assert animation.n_frames == 2 + 3
-    app._apply_preset("Free motion")
+    app.apply_preset("Free motion")
 
 
 ARROW_INPUT = (

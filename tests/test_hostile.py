@@ -116,12 +116,12 @@ def test_a_quaternion_that_overflows(running, wxyz):
     if wxyz == "scaled":
         assert snapshot(tele) == before
     # the next gain change must not halt the simulation
-    app._command(tele.set_gains, K_vs=tele.gains.K_vs)
+    app.callbacks.command(tele.set_gains, K_vs=tele.gains.K_vs)
     assert_still_running(tele, loop, app)
     seen = observer.orientation("/hand_target")
     assert seen is not None and np.all(np.isfinite(seen))
     assert np.allclose(seen, target) or np.allclose(seen, -target), (seen, target)
-    app._home_target()
+    app.home_target()
 
 
 def upload(client: Client, target_uid: str, content: bytes, name: str = "scene.json") -> None:
@@ -147,12 +147,12 @@ def upload(client: Client, target_uid: str, content: bytes, name: str = "scene.j
 def test_a_scene_file_that_half_applies_is_all_or_nothing(running):
     tele, server, loop, app, hostile, observer = running
     tele.add_wall(tele.state.slave.tool_position + [1.0, 0, 0], [0.1, 0.1, 0.1])
-    app._sync_walls()
+    app.walls.sync()
     before, scene_before = snapshot(tele), scene_to_json(tele)
     wall = {"center": [1.0, 0.0, 0.3], "size": [0.1, 0.1, 0.1], "wxyz": [1e200, 0, 0, 0]}
     content = json.dumps({"gains": {"K_ps": 3210.0}, "walls": [wall]}).encode()
     told = len(hostile.notifications())
-    upload(hostile, uid(app.upload), content)
+    upload(hostile, uid(app.control.scene_file.upload), content)
     assert wait_for(lambda: len(hostile.notifications()) > told), "the client was told nothing"
     note = hostile.notifications()[-1]
     after = snapshot(tele)
@@ -164,7 +164,7 @@ def test_a_scene_file_that_half_applies_is_all_or_nothing(running):
         assert note.startswith("Scene not loaded"), note
         assert after == before  # nothing changed
     assert_still_running(tele, loop, app)
-    assert_sees(observer, app.gain_inputs["K_ps"], tele.gains.K_ps)
+    assert_sees(observer, app.control.gain_inputs["K_ps"], tele.gains.K_ps)
     assert app.load_scene_bytes(scene_before.encode())
 
 
@@ -172,7 +172,7 @@ def test_a_scene_file_that_half_applies_is_all_or_nothing(running):
 def test_sliders_that_lie(running, value):
     tele, server, loop, app, hostile, observer = running
     before = snapshot(tele)
-    handle = app.gain_inputs["K_ps"]
+    handle = app.control.gain_inputs["K_ps"]
     hostile.send("GuiUpdateMessage", uuid=uid(handle), updates={"value": value})
     time.sleep(0.3)
     assert snapshot(tele) == before
@@ -222,7 +222,7 @@ def test_each_tab_has_its_own_view_settings(running):
         length[name] = np.linalg.norm(arrow[1] - arrow[0])
     assert length["theirs"] > 0.01
     assert length["mine"] == pytest.approx(4.0 * length["theirs"], rel=0.02), length
-    app._home_target()
+    app.home_target()
     hostile.send("GuiUpdateMessage", uuid=uid(mine.arrow_scale), updates={"value": 10.0})
     hostile.send("GuiUpdateMessage", uuid=uid(mine.show_outline), updates={"value": False})
     assert wait_for(lambda: mine.state.arrow_mm_per_N == 10.0 and not mine.state.show_outline), (
@@ -233,7 +233,7 @@ def test_each_tab_has_its_own_view_settings(running):
 
 def test_attribute_injection_does_not_detach_a_control(running):
     tele, server, loop, app, hostile, observer = running
-    handle, k_vs = app.gain_inputs["K_vs"], tele.gains.K_vs
+    handle, k_vs = app.control.gain_inputs["K_vs"], tele.gains.K_vs
     hostile.send("GuiUpdateMessage", uuid=uid(handle), updates={"update_cb": []})
     hostile.send("GuiUpdateMessage", uuid=uid(handle), updates={"value": 45.0, "update_cb": []})
     time.sleep(0.3)
@@ -247,15 +247,15 @@ def test_attribute_injection_does_not_detach_a_control(running):
 
 def test_attribute_injection_on_the_clutch_does_not_break_reset(running):
     tele, server, loop, app, hostile, observer = running
-    hostile.send("GuiUpdateMessage", uuid=uid(app.clutch), updates={"update_cb": []})
-    hostile.send("GuiUpdateMessage", uuid=uid(app.clutch), updates={"value": True})
+    hostile.send("GuiUpdateMessage", uuid=uid(app.control.clutch), updates={"update_cb": []})
+    hostile.send("GuiUpdateMessage", uuid=uid(app.control.clutch), updates={"value": True})
     assert wait_for(lambda: tele.clutched), "the clutch was detached"
     t_before = tele.time
     hostile.send("GuiUpdateMessage", uuid=uid(button(server, "Reset")), updates={"value": True})
     assert wait_for(lambda: tele.time < t_before and not tele.clutched)
     assert_still_running(tele, loop, app)
     assert "warning" not in app.status_line(tele.state)
-    assert_sees(observer, app.clutch, False)
+    assert_sees(observer, app.control.clutch, False)
 
 
 def test_twenty_presses_of_the_stability_map_start_one_study(running):
@@ -280,7 +280,7 @@ def test_a_client_that_never_finished_connecting_changes_nothing(running):
     tele, server, loop, app, hostile, observer = running
     silent = Client(server.get_port(), camera=False)
     try:
-        handle, before = app.gain_inputs["K_ps"], snapshot(tele)
+        handle, before = app.control.gain_inputs["K_ps"], snapshot(tele)
         silent.send("GuiUpdateMessage", uuid=uid(handle), updates={"value": 4300.0})
         time.sleep(0.5)
         assert snapshot(tele) == before and handle.value == tele.gains.K_ps
