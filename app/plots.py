@@ -59,14 +59,14 @@ def rgb(force: str) -> str:
     return "rgb({}, {}, {})".format(*ARROW_COLORS[force])
 
 
-def tracking_error(s) -> tuple[float, float]:
+def tracking_error(s: State) -> tuple[float, float]:
     """Snapshot ``s``'s tracking error: position (mm) and the angle (deg) of ``de``
     (|de| = sin(angle / 2), eq 11)."""
     angle = 2.0 * np.arcsin(min(1.0, float(np.linalg.norm(s.error[3:]))))
     return float(np.linalg.norm(s.error[:3])) * 1e3, float(np.degrees(angle))
 
 
-def percent_of_limit(torque, limit) -> np.ndarray:
+def percent_of_limit(torque: Any, limit: Any) -> np.ndarray:
     """Joint torques (N m) as a percentage of their limits (a passive joint, limit 0: 0)."""
     limit = np.asarray(limit, dtype=float)
     return np.divide(
@@ -74,7 +74,7 @@ def percent_of_limit(torque, limit) -> np.ndarray:
     )
 
 
-def is_new(history, t: float, *others) -> bool:
+def is_new(history: deque[Any], t: float, *others: deque[Any]) -> bool:
     """Whether a snapshot at time ``t`` (s) belongs in ``history`` (a deque of rows, time
     first): not while the clock stands (paused); when it went back (a reset, a preset, a
     scene loaded), yes, with ``history`` and the ``others`` emptied first."""
@@ -86,7 +86,7 @@ def is_new(history, t: float, *others) -> bool:
     return True
 
 
-def log_points(periods, *columns) -> tuple[np.ndarray, ...]:
+def log_points(periods: Any, *columns: Any) -> tuple[np.ndarray, ...]:
     """The periods, and the columns, where every column is positive and finite: what a
     log-log plot can draw (a boundary of 0, nothing stable, has no place on it)."""
     keep = np.all([np.isfinite(c) & (np.asarray(c) > 0) for c in columns], axis=0)

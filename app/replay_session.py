@@ -15,7 +15,12 @@ from __future__ import annotations
 
 import logging
 import threading
+from typing import Any
 
+from app.realtime import RealTimeLoop
+from app.viewer import TeleopApp
+from teleop_core import Teleoperator
+from teleop_core.record.recording import Recording
 from teleop_core.record.replay import Replayer
 
 log = logging.getLogger(__name__)
@@ -26,16 +31,37 @@ REFUSAL = "a recording is replaying: press Take over here to drive from this ins
 
 
 class ReplaySession:
-    """``Session``'s replays (a mixin)."""
+    """``Session``'s replays (a mixin): what it uses of ``Session`` is declared here."""
 
-    def play_later(self, recording, name: str, event=None) -> None:
+    app: TeleopApp
+    loop: RealTimeLoop
+    tele: Teleoperator
+    replay: tuple[Replayer, str] | None  # while a recording is replayed, and its file's name
+    replays: int
+    _lock: threading.Lock
+
+    def start(self) -> None:
+        raise NotImplementedError  # ``Session``'s
+
+    def stop(self) -> None:
+        raise NotImplementedError  # ``Session``'s
+
+    def _redraw(self, tele: Teleoperator, replayer: Replayer | None = None) -> None:
+        raise NotImplementedError  # ``Session``'s
+
+    def play_later(self, recording: Recording, name: str, event: Any = None) -> None:
         """``play`` on a thread of its own: for a GUI callback, which must return soon."""
         threading.Thread(
             target=self.play, args=(recording, name, event), name="replay", daemon=True
         ).start()
 
     def play(
-        self, recording, name: str, event=None, at_tick: int | None = None, paused: bool = False
+        self,
+        recording: Recording,
+        name: str,
+        event: Any = None,
+        at_tick: int | None = None,
+        paused: bool = False,
     ) -> bool:
         """Replay ``recording`` (named ``name``) from its start, or from ``at_tick``.
         Returns whether it did; a recording that cannot be replayed changes nothing."""
@@ -65,7 +91,7 @@ class ReplaySession:
             )
         return True
 
-    def seek(self, seconds: float, event=None) -> None:
+    def seek(self, seconds: float, event: Any = None) -> None:
         """Move the replay to ``seconds`` into the recording."""
         if self.replay is None:
             return
@@ -80,7 +106,7 @@ class ReplaySession:
                 daemon=True,
             ).start()
 
-    def take_over(self, event=None) -> None:
+    def take_over(self, event: Any = None) -> None:
         """Run on live from the replay's instant: the browser's commands drive again."""
         with self._lock:
             if self.replay is None:

@@ -13,12 +13,16 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
 from io import BytesIO
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from app.cli import running_locally
+from app.viewer import TeleopApp
+from teleop_core import State, Teleoperator
 
 CHROMIUM = "/usr/bin/chromium"
 ARGS = [
@@ -34,14 +38,14 @@ DOCS = Path(__file__).resolve().parents[1] / "docs"
 LIFT, PRESS = 0.04, 0.03  # m: the target above its home at the start, and below it at the end
 
 
-def image(page):
+def image(page: Any) -> Any:
     """The page as a PIL image (software WebGL can take seconds for a frame)."""
     from PIL import Image
 
     return Image.open(BytesIO(page.screenshot(timeout=120_000))).convert("RGB")
 
 
-def dismiss_notices(page) -> int:
+def dismiss_notices(page: Any) -> int:
     """Close every notification the page shows (the software-WebGL notice); how many."""
     buttons = page.locator(".mantine-Notification-closeButton")
     count = buttons.count()
@@ -51,7 +55,7 @@ def dismiss_notices(page) -> int:
     return count
 
 
-def settle(tele, until, seconds: float = 10.0) -> bool:
+def settle(tele: Teleoperator, until: Callable[[State], Any], seconds: float = 10.0) -> bool:
     """Wait up to ``seconds`` for ``until(state)``."""
     end = time.monotonic() + seconds
     while time.monotonic() < end:
@@ -61,7 +65,9 @@ def settle(tele, until, seconds: float = 10.0) -> bool:
     return False
 
 
-def capture(app, tele, page, out: Path, frames: int = 12) -> tuple[Path, Path]:
+def capture(
+    app: TeleopApp, tele: Teleoperator, page: Any, out: Path, frames: int = 12
+) -> tuple[Path, Path]:
     """The screenshot and the animation of a push into a wall (see the module)."""
     out.mkdir(parents=True, exist_ok=True)
     time.sleep(2.0)
@@ -86,7 +92,7 @@ def capture(app, tele, page, out: Path, frames: int = 12) -> tuple[Path, Path]:
     return png, gif
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m app.screenshot", description=__doc__.split("\n")[0]
     )

@@ -9,10 +9,15 @@ from __future__ import annotations
 
 import logging
 import threading
+from typing import Any
 
+import viser
+
+from app.guard import Guard
 from app.realtime import RealTimeLoop
 from app.replay_session import REFUSAL, ReplaySession
 from app.viewer import TeleopApp
+from teleop_core import Teleoperator
 from teleop_core.errors import ConfigError
 from teleop_core.record.scene_file import with_arms
 
@@ -22,7 +27,7 @@ __all__ = ["Session"]
 
 
 class Session(ReplaySession):
-    def __init__(self, server, guard, tele):
+    def __init__(self, server: viser.ViserServer, guard: Guard | None, tele: Teleoperator):
         self.server, self.guard = server, guard
         self._lock = threading.Lock()  # one switch at a time
         self.switches = 0  # switches done, for tests and scripts that wait on one
@@ -53,13 +58,13 @@ class Session(ReplaySession):
         self.app.stop()
         self.loop.stop()
 
-    def switch_later(self, master, slave, event=None) -> None:
+    def switch_later(self, master: str, slave: str, event: Any = None) -> None:
         """``switch`` on a thread of its own: for a GUI callback, which must return soon."""
         threading.Thread(
             target=self.switch, args=(master, slave, event), name="switch-arms", daemon=True
         ).start()
 
-    def switch(self, master, slave, event=None) -> bool:
+    def switch(self, master: str, slave: str, event: Any = None) -> bool:
         """Run another pair of arms. A pair that cannot be made is refused with a message
         and the session runs on unchanged. Returns whether it switched."""
         with self._lock:

@@ -70,7 +70,7 @@ class OneAtATime:
         return True
 
 
-def picture(fig) -> np.ndarray:
+def picture(fig: Any) -> np.ndarray:
     """A matplotlib figure as an RGB image (h, w, 3), the figure closed."""
     import matplotlib.pyplot as plt
 
@@ -80,7 +80,7 @@ def picture(fig) -> np.ndarray:
     return image
 
 
-def stability_work(tele, **options):
+def stability_work(tele: Teleoperator, **options: Any) -> tuple[Any, list[float], list[Any]]:
     """The highest stable K_ps at each of ``STABILITY_PERIODS_MS``: (periods, bounds, sims).
     ``teleop_core.studies.stability`` linearises and runs the paper's pair only: another pair is
     refused, not answered with the paper's pair's numbers."""
@@ -99,14 +99,14 @@ def stability_work(tele, **options):
     return periods, [passivity_bound(T * 1e-3, gains) for T in periods], [s.confirmed for s in sims]
 
 
-def transparency_work(tele, **options):
+def transparency_work(tele: Teleoperator, **options: Any) -> tuple[np.ndarray, list[Any]]:
     results = transparency.transparency(
         tele.control_period, gains=tele.gains, arms=tele.arms, backend="local", **options
     )
     return picture(transparency.plot(results)), [transparency.summary(r) for r in results]
 
 
-def zwidth_work(tele, **options):
+def zwidth_work(tele: Teleoperator, **options: Any) -> tuple[np.ndarray, list[Any]]:
     z = zwidth.zwidth(
         zwidth.grid(*ZWIDTH_GRID),
         tele.control_period,
