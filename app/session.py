@@ -9,10 +9,15 @@ from __future__ import annotations
 
 import logging
 import threading
+from typing import Any
 
+import viser
+
+from app.guard import Guard
 from app.realtime import RealTimeLoop
 from app.replay_session import REFUSAL, ReplaySession
 from app.viewer import TeleopApp
+from teleop_core import Teleoperator
 from teleop_core.errors import ConfigError
 from teleop_core.record.scene_file import with_arms
 
@@ -22,7 +27,7 @@ __all__ = ["Session"]
 
 
 class Session(ReplaySession):
-    def __init__(self, server, guard, tele):
+    def __init__(self, server: viser.ViserServer, guard: Guard | None, tele: Teleoperator):
         self.server, self.guard = server, guard
         self._lock = threading.Lock()  # one switch at a time
         self.switches = 0  # switches done, for tests and scripts that wait on one
@@ -34,8 +39,7 @@ class Session(ReplaySession):
     def _over(self, tele, replayer=None):
         loop = RealTimeLoop(tele)
         loop.replayer = replayer
-        app = TeleopApp(tele, self.server, loop, session=self)
-        app.guard = self.guard
+        app = TeleopApp(tele, self.server, loop, session=self, guard=self.guard)
         return tele, loop, app
 
     def _redraw(self, tele, replayer=None) -> None:
@@ -54,13 +58,13 @@ class Session(ReplaySession):
         self.app.stop()
         self.loop.stop()
 
-    def switch_later(self, master, slave, event=None) -> None:
+    def switch_later(self, master: str, slave: str, event: Any = None) -> None:
         """``switch`` on a thread of its own: for a GUI callback, which must return soon."""
         threading.Thread(
             target=self.switch, args=(master, slave, event), name="switch-arms", daemon=True
         ).start()
 
-    def switch(self, master, slave, event=None) -> bool:
+    def switch(self, master: str, slave: str, event: Any = None) -> bool:
         """Run another pair of arms. A pair that cannot be made is refused with a message
         and the session runs on unchanged. Returns whether it switched."""
         with self._lock:
@@ -70,8 +74,8 @@ class Session(ReplaySession):
                     raise ConfigError(REFUSAL)
                 tele, left_out = with_arms(self.tele, master, slave)
             except Exception as err:  # noqa: BLE001 - a bad arm file must not stop the demo
-                old_app._refused(event, "Arms not changed", err)
-                old_app._show_arms()
+                old_app.callbacks.refused(event, "Arms not changed", err)
+                old_app.control.arms.show()
                 return False
             paused, old = self.loop.paused, self.tele
             self.stop()
@@ -83,7 +87,7 @@ class Session(ReplaySession):
                 )
                 self._redraw(old)
                 self.start()
-                self.app._notify(
+                self.app.callbacks.notify(
                     None,
                     "Arms not changed",
                     "drawing the new pair failed (see the "
@@ -102,6 +106,6 @@ class Session(ReplaySession):
         )
         if left_out:
             body += " Left out: " + "; ".join(left_out)
-        self.app._notify(None, "Arms changed", body, error=bool(left_out))
+        self.app.callbacks.notify(None, "Arms changed", body, error=bool(left_out))
         log.info("arms switched to %s", tele.arms)
         return True
