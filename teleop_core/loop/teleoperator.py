@@ -44,6 +44,7 @@ from __future__ import annotations
 import contextlib
 import threading
 from pathlib import Path
+from typing import TypedDict, Unpack
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -81,9 +82,35 @@ from teleop_core.record.loop_factory import LOOP
 from teleop_core.record.replay import Replayer
 from teleop_core.record.scene_file import scene_to_json
 
-__all__ = ["ORIENTATIONS", "REDUNDANCIES", "Teleoperator"]
+__all__ = ["OPTIONS", "ORIENTATIONS", "REDUNDANCIES", "Options", "Teleoperator"]
 
 CHUNK = 64  # ticks ``step`` runs compiled before it lets a waiting command in
+
+
+class Options(TypedDict, total=False):
+    """``Teleoperator``'s options after the scene, the gains and the arms (the class
+    docstring says what each does); ``OPTIONS`` holds their defaults."""
+
+    control_period: float
+    substeps: int | None
+    scale: float | None
+    actuate_wrist_roll: bool
+    orientation: str
+    redundancy: str | None
+    max_walls: int
+    channel: dict | None
+
+
+OPTIONS: Options = {
+    "control_period": 1e-3,
+    "substeps": None,
+    "scale": None,
+    "actuate_wrist_roll": False,
+    "orientation": ORIENTATIONS.default,
+    "redundancy": None,
+    "max_walls": 16,
+    "channel": None,
+}
 
 
 @LOOP.register
@@ -111,17 +138,26 @@ class Teleoperator:
         self,
         scene: str | Path | None = None,
         gains: Gains | None = None,
-        control_period: float = 1e-3,
-        substeps: int | None = None,
-        scale: float | None = None,
-        actuate_wrist_roll: bool = False,
-        orientation: str = ORIENTATIONS.default,
-        redundancy: str | None = None,
-        max_walls: int = 16,
-        channel: dict | None = None,
+        *,
         master: str | Path | None = None,
         slave: str | Path | None = None,
+        **options: Unpack[Options],
     ) -> None:
+        unknown = sorted(set(options) - set(OPTIONS))
+        if unknown:
+            raise TypeError(
+                f"Teleoperator() got unexpected keyword argument(s) {unknown}: "
+                f"its options are {sorted(OPTIONS)}, and scene, gains, master, slave"
+            )
+        given = {**OPTIONS, **options}
+        control_period: float = given["control_period"]
+        substeps: int | None = given["substeps"]
+        scale: float | None = given["scale"]
+        actuate_wrist_roll: bool = given["actuate_wrist_roll"]
+        orientation: str = given["orientation"]
+        redundancy: str | None = given["redundancy"]
+        max_walls: int = given["max_walls"]
+        channel: dict | None = given["channel"]
         if gains is not None and not isinstance(gains, Gains):
             raise ConfigError(f"gains must be a teleop_core.Gains, got {type(gains).__name__}")
         if not isinstance(actuate_wrist_roll, bool):
