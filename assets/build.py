@@ -90,6 +90,19 @@ def _link_geoms(spec: dict, dh: DHTable, j: int, meshes: dict, indent: str) -> l
     return lines
 
 
+def _inertia(dh: DHTable, j: int, A: np.ndarray) -> str:
+    """Link j+1's mass and inertia in its body's ``<inertial>``: its DH frame's diagonal
+    turned by ``quat``, or, where the table gives products of inertia, the whole tensor
+    turned into the body frame (``fullinertia``: Ixx Iyy Izz Ixy Ixz Iyz)."""
+    mass = f'mass="{_fmt(dh.mass[j])}"'
+    if not np.any(dh.products[j]):
+        quat = _fmt(from_matrix(A[:3, :3]))
+        return f'quat="{quat}" {mass} diaginertia="{_fmt(dh.inertia[j])}"'
+    R = A[:3, :3]
+    t = R @ dh.inertia_tensor(j) @ R.T
+    return f'{mass} fullinertia="{_fmt([t[0, 0], t[1, 1], t[2, 2], t[0, 1], t[0, 2], t[1, 2]])}"'
+
+
 def build_mjcf(spec: dict) -> str:
     """The MJCF text of one arm from its JSON spec (see the module docstring)."""
     name = spec["name"]
@@ -142,11 +155,9 @@ def build_mjcf(spec: dict) -> str:
         pose = "" if j == 0 else _pose(dh.link(j - 1))
         lo, hi = table["qlim"][j]
         com_body = A[:3, :3] @ dh.com[j] + A[:3, 3]
-        quat = from_matrix(A[:3, :3])
         out += [
             f'{indent}<body name="link{j + 1}"{pose}{gravcomp}>',
-            f'{indent}  <inertial pos="{_fmt(com_body)}" quat="{_fmt(quat)}" '
-            f'mass="{_fmt(dh.mass[j])}" diaginertia="{_fmt(dh.inertia[j])}"/>',
+            f'{indent}  <inertial pos="{_fmt(com_body)}" {_inertia(dh, j, A)}/>',
             f'{indent}  <joint name="{dh.joints[j]}" range="{_fmt([lo, hi])}" '
             f'armature="{_fmt(model["armature"][j])}" damping="{_fmt(model["damping"][j])}"/>',
         ]

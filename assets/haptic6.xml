@@ -41,12 +41,12 @@
     <body name="base" childclass="haptic6">
       <geom class="housing" mesh="base"/>
       <body name="link1" gravcomp="1">
-        <inertial pos="0 1.46928204134e-07 0.0400000000003" quat="0.707105482511 0.707108079859 0 0" mass="0.25" diaginertia="0.0003 0.0002 0.0003"/>
+        <inertial pos="0 0 0.04" quat="0.707106781187 0.707106781187 0 0" mass="0.25" diaginertia="0.0003 0.0002 0.0003"/>
         <joint name="base_yaw" range="-1.5708 1.5708" armature="0.0005" damping="0.002"/>
         <geom class="housing" mesh="motor1"/>
         <geom class="link" mesh="link1"/>
         <geom name="link1_collision" class="collision" size="0.011" fromto="0 0 0 0 0 0.08"/>
-        <body name="link2" pos="0 0 0.08" quat="0.707105482511 0.707108079859 0 0" gravcomp="1">
+        <body name="link2" pos="0 0 0.08" quat="0.707106781187 0.707106781187 0 0" gravcomp="1">
           <inertial pos="0.07 0 0" quat="1 0 0 0" mass="0.12" diaginertia="2e-05 0.00022 0.00022"/>
           <joint name="upper_pitch" range="-0.5236 1.7453" armature="0.0005" damping="0.002"/>
           <geom class="housing" mesh="motor2"/>
@@ -59,16 +59,16 @@
             <geom class="link" mesh="link3"/>
             <geom name="link3_collision" class="collision" size="0.011" fromto="0 0 0 0.13 0 0"/>
             <body name="link4" pos="0.13 0 0" gravcomp="1">
-              <inertial pos="0 0 0" quat="0.707105482511 0.707108079859 0 0" mass="0.03" diaginertia="4e-06 4e-06 2e-06"/>
+              <inertial pos="0 0 0" quat="0.707106781187 0.707106781187 0 0" mass="0.03" diaginertia="4e-06 4e-06 2e-06"/>
               <joint name="gimbal_pitch" range="-1.5708 1.5708" armature="0.0001" damping="0.0005"/>
               <geom class="housing" mesh="motor4"/>
               <geom name="link4_collision" class="collision" type="sphere" size="0.0132"/>
-              <body name="link5" quat="0.707105482511 0.707108079859 0 0" gravcomp="1">
-                <inertial pos="0 0 0" quat="0.499998163397 0.499999999997 0.500001836603 0.499999999997" mass="0.03" diaginertia="4e-06 4e-06 2e-06"/>
+              <body name="link5" quat="0.707106781187 0.707106781187 0 0" gravcomp="1">
+                <inertial pos="0 0 0" quat="0.5 0.5 0.5 0.5" mass="0.03" diaginertia="4e-06 4e-06 2e-06"/>
                 <joint name="gimbal_yaw" range="-1.5708 1.5708" armature="0.0001" damping="0.0005"/>
                 <geom class="housing" mesh="motor5"/>
                 <geom name="link5_collision" class="collision" type="sphere" size="0.0132"/>
-                <body name="link6" quat="0.499998163397 0.499999999997 0.500001836603 0.499999999997" gravcomp="1">
+                <body name="link6" quat="0.5 0.5 0.5 0.5" gravcomp="1">
                   <inertial pos="0 0 0.025" quat="1 0 0 0" mass="0.02" diaginertia="6e-06 6e-06 1e-06"/>
                   <joint name="stylus_roll" range="-2.88 2.88" armature="0.0001" damping="0.0005"/>
                   <geom class="housing" mesh="motor6"/>

@@ -43,44 +43,44 @@
     <body name="base" childclass="panda">
       <geom class="housing" mesh="base"/>
       <body name="link1">
-        <inertial pos="0.003875 0.00208082508196 0.285379992356" quat="0.707105482511 -0.707108079859 0 0" mass="4.970684" diaginertia="0.70337 0.009117 0.70661"/>
+        <inertial pos="0.003875 0.002081 0.28538" mass="4.970684" fullinertia="0.70337 0.70661 0.009117 -0.000139 0.006772 0.019169"/>
         <joint name="joint1" range="-2.8973 2.8973" armature="0.1" damping="1"/>
         <geom class="housing" mesh="motor1"/>
         <geom class="link" mesh="link1"/>
         <geom name="link1_collision" class="collision" size="0.055" fromto="0 0 0 0 0 0.333"/>
-        <body name="link2" pos="0 0 0.333" quat="0.707105482511 -0.707108079859 0 0">
-          <inertial pos="-0.003141 -0.0287200128377 0.00349489450553" quat="0.707105482511 0.707108079859 0 0" mass="0.646926" diaginertia="0.007962 0.025995 0.02811"/>
+        <body name="link2" pos="0 0 0.333" quat="0.707106781187 -0.707106781187 0 0">
+          <inertial pos="-0.003141 -0.02872 0.003495" mass="0.646926" fullinertia="0.007962 0.02811 0.025995 -0.003925 0.010254 0.000704"/>
           <joint name="joint2" range="-1.7628 1.7628" armature="0.1" damping="1"/>
           <geom class="housing" mesh="motor2"/>
           <geom name="link2_collision" class="collision" type="sphere" size="0.066"/>
-          <body name="link3" quat="0.707105482511 0.707108079859 0 0">
-            <inertial pos="0.027518 0.0392522442752 0.249498144181" quat="0.707105482511 0.707108079859 0 0" mass="3.228604" diaginertia="0.037242 0.01083 0.036155"/>
+          <body name="link3" quat="0.707106781187 0.707106781187 0 0">
+            <inertial pos="0.027518 0.039252 0.249498" mass="3.228604" fullinertia="0.037242 0.036155 0.01083 -0.004761 -0.011396 -0.012805"/>
             <joint name="joint3" range="-2.8973 2.8973" armature="0.1" damping="1"/>
             <geom class="housing" mesh="motor3"/>
             <geom class="link" mesh="link3"/>
             <geom name="link3_collision1" class="collision" size="0.055" fromto="0 0 0 0 0 0.316"/>
             <geom name="link3_collision2" class="collision" size="0.055" fromto="0 0 0.316 0.0825 0 0.316"/>
-            <body name="link4" pos="0.0825 0 0.316" quat="0.707105482511 0.707108079859 0 0">
-              <inertial pos="-0.05317 0.104419100843 0.0274536164474" quat="0.707105482511 -0.707108079859 0 0" mass="3.587895" diaginertia="0.025853 0.028323 0.019552"/>
+            <body name="link4" pos="0.0825 0 0.316" quat="0.707106781187 0.707106781187 0 0">
+              <inertial pos="-0.05317 0.104419 0.027454" mass="3.587895" fullinertia="0.025853 0.019552 0.028323 0.007796 -0.001332 0.008641"/>
               <joint name="joint4" range="-3.0718 -0.0698" armature="0.1" damping="1"/>
               <site name="elbow" size="0.044" rgba="0.1 0.6 0.9 0.6"/>
               <geom class="housing" mesh="motor4"/>
               <geom class="link" mesh="link4"/>
               <geom name="link4_collision" class="collision" size="0.055" fromto="0 0 0 -0.0825 0 0"/>
-              <body name="link5" pos="-0.0825 0 0" quat="0.707105482511 -0.707108079859 0 0">
-                <inertial pos="-0.011953 0.0410651411867 0.34556315084" quat="0.707105482511 0.707108079859 0 0" mass="1.225946" diaginertia="0.035549 0.008627 0.029474"/>
+              <body name="link5" pos="-0.0825 0 0" quat="0.707106781187 -0.707106781187 0 0">
+                <inertial pos="-0.011953 0.041065 0.345563" mass="1.225946" fullinertia="0.035549 0.029474 0.008627 -0.002117 -0.004037 0.000229"/>
                 <joint name="joint5" range="-2.8973 2.8973" armature="0.05" damping="0.5"/>
                 <geom class="housing" mesh="motor5"/>
                 <geom class="link" mesh="link5"/>
                 <geom name="link5_collision" class="collision" size="0.055" fromto="0 0 0 0 0 0.384"/>
-                <body name="link6" pos="0 0 0.384" quat="0.707105482511 0.707108079859 0 0">
-                  <inertial pos="0.060149 -0.0141169613688 -0.0105170518546" quat="0.707105482511 0.707108079859 0 0" mass="1.666555" diaginertia="0.001964 0.005433 0.004354"/>
+                <body name="link6" pos="0 0 0.384" quat="0.707106781187 0.707106781187 0 0">
+                  <inertial pos="0.060149 -0.014117 -0.010517" mass="1.666555" fullinertia="0.001964 0.004354 0.005433 0.000109 -0.001158 0.000341"/>
                   <joint name="joint6" range="-0.0175 3.7525" armature="0.05" damping="0.5"/>
                   <geom class="housing" mesh="motor6"/>
                   <geom class="link" mesh="link6"/>
                   <geom name="link6_collision" class="collision" size="0.055" fromto="0 0 0 0.088 0 0"/>
-                  <body name="link7" pos="0.088 0 0" quat="0.707105482511 0.707108079859 0 0">
-                    <inertial pos="0.010517 -0.004252 0.061597" quat="1 0 0 0" mass="0.735522" diaginertia="0.012516 0.010027 0.004815"/>
+                  <body name="link7" pos="0.088 0 0" quat="0.707106781187 0.707106781187 0 0">
+                    <inertial pos="0.010517 -0.004252 0.061597" mass="0.735522" fullinertia="0.012516 0.010027 0.004815 -0.000428 -0.001196 -0.000741"/>
                     <joint name="joint7" range="-2.8973 2.8973" armature="0.05" damping="0.5"/>
                     <geom class="housing" mesh="motor7"/>
                     <geom class="tool" mesh="tool"/>

@@ -40,37 +40,37 @@
     <body name="base" childclass="puma560">
       <geom class="housing" mesh="base"/>
       <body name="link1">
-        <inertial pos="0 0 0" quat="0.707105482511 0.707108079859 0 0" mass="1" diaginertia="0.18 0.35 0.18"/>
-        <joint name="waist" range="-2.7925 2.7925" armature="0.784" damping="5.8"/>
+        <inertial pos="0 0 0" quat="0.707106781187 0.707106781187 0 0" mass="1" diaginertia="0.18 0.35 0.18"/>
+        <joint name="waist" range="-2.79252680319 2.79252680319" armature="0.784029968642" damping="5.80182176795"/>
         <geom class="housing" mesh="motor1"/>
         <geom name="link1_collision" class="collision" type="sphere" size="0.048"/>
-        <body name="link2" quat="0.707105482511 0.707108079859 0 0">
+        <body name="link2" quat="0.707106781187 0.707106781187 0 0">
           <inertial pos="0.068 0.006 0.2275" quat="1 0 0 0" mass="17.4" diaginertia="0.13 0.524 0.539"/>
-          <joint name="shoulder" range="-3.927 0.7854" armature="2.325" damping="9.5"/>
+          <joint name="shoulder" range="-0.785398163397 3.92699081699" armature="2.324814845" damping="9.49686864183"/>
           <geom class="housing" mesh="motor2"/>
           <geom class="link" mesh="link2"/>
           <geom name="link2_collision" class="collision" size="0.04" fromto="0 0 0 0.4318 0 0"/>
           <body name="link3" pos="0.4318 0 0">
-            <inertial pos="0 0.0700000517917 0.164149742876" quat="0.707105482511 -0.707108079859 0 0" mass="4.8" diaginertia="0.066 0.086 0.02"/>
-            <joint name="elbow" range="-0.7854 3.927" armature="0.577" damping="3.98"/>
+            <inertial pos="0 0.07 0.16415" quat="0.707106781187 -0.707106781187 0 0" mass="4.8" diaginertia="0.066 0.086 0.02"/>
+            <joint name="elbow" range="-3.92699081699 0.785398163397" armature="0.576873331938" damping="3.98042599037"/>
             <geom class="housing" mesh="motor3"/>
             <geom class="link" mesh="link3"/>
             <geom name="link3_collision1" class="collision" size="0.04" fromto="0 0 0 0 0 0.15005"/>
             <geom name="link3_collision2" class="collision" size="0.04" fromto="0 0 0.15005 0.0203 0 0.15005"/>
-            <body name="link4" pos="0.0203 0 0.15005" quat="0.707105482511 -0.707108079859 0 0">
-              <inertial pos="0 -6.97908969636e-08 0.4508" quat="0.707105482511 0.707108079859 0 0" mass="0.82" diaginertia="0.0018 0.0013 0.0018"/>
-              <joint name="wrist_roll" range="-1.9199 2.9671" armature="0.191" damping="0.41"/>
+            <body name="link4" pos="0.0203 0 0.15005" quat="0.707106781187 -0.707106781187 0 0">
+              <inertial pos="0 0 0.4508" quat="0.707106781187 0.707106781187 0 0" mass="0.82" diaginertia="0.0018 0.0013 0.0018"/>
+              <joint name="wrist_roll" range="-1.91986217719 2.96705972839" armature="0.190790626124" damping="0.411645229697"/>
               <geom class="housing" mesh="motor4"/>
               <geom class="link" mesh="link4"/>
               <geom name="link4_collision" class="collision" size="0.04" fromto="0 0 0 0 0 0.4318"/>
-              <body name="link5" pos="0 0 0.4318" quat="0.707105482511 0.707108079859 0 0">
-                <inertial pos="0 0 0" quat="0.707105482511 -0.707108079859 0 0" mass="0.34" diaginertia="0.0003 0.0004 0.0003"/>
-                <joint name="wrist_bend" range="-1.7453 1.7453" armature="0.171" damping="0.43"/>
+              <body name="link5" pos="0 0 0.4318" quat="0.707106781187 0.707106781187 0 0">
+                <inertial pos="0 0 0" quat="0.707106781187 -0.707106781187 0 0" mass="0.34" diaginertia="0.0003 0.0004 0.0003"/>
+                <joint name="wrist_bend" range="-1.74532925199 1.74532925199" armature="0.170706291657" damping="0.427283020935"/>
                 <geom class="housing" mesh="motor5"/>
                 <geom name="link5_collision" class="collision" type="sphere" size="0.048"/>
-                <body name="link6" quat="0.707105482511 -0.707108079859 0 0">
-                  <inertial pos="0 0 0.08825" quat="1 0 0 0" mass="0.09" diaginertia="0.00015 0.00015 4e-05"/>
-                  <joint name="flange_roll" range="-4.6426 4.6426" armature="0.194" damping="0.22"/>
+                <body name="link6" quat="0.707106781187 -0.707106781187 0 0">
+                  <inertial pos="0 0 0.032" quat="1 0 0 0" mass="0.09" diaginertia="0.00015 0.00015 4e-05"/>
+                  <joint name="flange_roll" range="-4.6425758103 4.6425758103" armature="0.194064505668" damping="0.215823253273"/>
                   <geom class="housing" mesh="motor6"/>
                   <geom class="tool" mesh="tool"/>
                   <geom name="tool_collision" class="tool_collision" size="0.018" fromto="0 0 0 0 0 0.03825"/>
@@ -94,6 +94,6 @@
   </actuator>
 
   <keyframe>
-    <key name="home" qpos="0 0.1 3.2 0 -0.15 0" ctrl="0 0 0 0 0 0"/>
+    <key name="home" qpos="0 0.1 -3.08318530718 0 -0.15 0" ctrl="0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

@@ -3,19 +3,47 @@
 Convention of ``docs/arms.md``: ``A_i = Rz(theta_i + offset_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``,
 SI units, radians, base z up. Frame {i} is attached to link i; joint i turns about
 ``z_{i-1}`` through the origin of frame {i-1}; the tool point is the origin of frame {n}.
+A table's offsets and twists may be written exactly, as text: ``"pi/2"``, ``"-pi/2"``,
+``"pi"``, ``"3*pi/4"`` (``angle``), so that a right angle is a right angle to the last bit.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+import math
+import re
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from teleop_core.errors import ConfigError
 
-__all__ = ["DHTable", "link_transform"]
+__all__ = ["DHTable", "angle", "link_transform"]
+
+_PI_TEXT = re.compile(r"^([+-]?)(?:(\d+(?:\.\d*)?)\*)?pi(?:/(\d+(?:\.\d*)?))?$")
+
+
+def angle(value: float | int | str) -> float:
+    """An angle of a table (rad): a number, or an exact multiple of pi written as text,
+    ``"[-][k*]pi[/m]"`` (``"pi/2"``, ``"-pi/2"``, ``"3*pi/4"``); refused otherwise."""
+    if isinstance(value, str):
+        match = _PI_TEXT.match(value.replace(" ", ""))
+        if match is None:
+            raise ConfigError(f"an angle is a number (rad) or text such as 'pi/2', got {value!r}")
+        sign, k, m = match.groups()
+        result = math.pi * float(k or 1.0) / float(m or 1.0)
+        return -result if sign == "-" else result
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"an angle is a number (rad) or text such as 'pi/2', got {value!r}")
+    return float(value)
+
+
+def _angles(values) -> np.ndarray:
+    try:
+        return np.array([angle(v) for v in values], dtype=float)
+    except TypeError:
+        raise ConfigError(f"a DH column of angles must be a list, got {values!r}") from None
 
 
 def link_transform(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
@@ -34,7 +62,11 @@ def link_transform(theta: float, d: float, a: float, alpha: float) -> np.ndarray
 
 @dataclass(frozen=True)
 class DHTable:
-    """One arm's table: joint names and the four DH columns, plus its mass properties."""
+    """One arm's table: joint names and the four DH columns, plus its mass properties.
+
+    ``inertia`` holds each link's moments about its centre of mass along the axes of its
+    DH frame, ``products`` its products of inertia there (Ixy, Ixz, Iyz; zero unless the
+    table gives ``inertia_products_com_link_frame``): ``inertia_tensor(i)`` is the whole."""
 
     joints: tuple[str, ...]
     offset: np.ndarray
@@ -43,14 +75,18 @@ class DHTable:
     alpha: np.ndarray
     mass: np.ndarray
     com: np.ndarray  # (n, 3) m, centre of mass of link i in frame {i}
-    inertia: np.ndarray  # (n, 3) kg m^2, principal moments at the COM along frame {i}'s axes
+    inertia: np.ndarray  # (n, 3) kg m^2, Ixx, Iyy, Izz at the COM along frame {i}'s axes
+    # (n, 3) kg m^2, Ixy, Ixz, Iyz likewise; none given: zero
+    products: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
     def __post_init__(self):
         n = len(self.joints)
+        if np.size(self.products) == 0:
+            object.__setattr__(self, "products", np.zeros((n, 3)))
         for name in ("offset", "d", "a", "alpha", "mass"):
             if np.shape(getattr(self, name)) != (n,):
                 raise ConfigError(f"DH column {name!r} must have {n} entries")
-        for name in ("com", "inertia"):
+        for name in ("com", "inertia", "products"):
             if np.shape(getattr(self, name)) != (n, 3):
                 raise ConfigError(f"DH field {name!r} must have shape ({n}, 3)")
 
@@ -60,20 +96,29 @@ class DHTable:
 
     @classmethod
     def from_dict(cls, table: dict) -> DHTable:
+        n = len(table["joints"])
         return cls(
             joints=tuple(table["joints"]),
-            offset=np.asarray(table["offset"], dtype=float),
+            offset=_angles(table["offset"]),
             d=np.asarray(table["d"], dtype=float),
             a=np.asarray(table["a"], dtype=float),
-            alpha=np.asarray(table["alpha"], dtype=float),
+            alpha=_angles(table["alpha"]),
             mass=np.asarray(table["mass"], dtype=float),
             com=np.asarray(table["com_in_link_frame"], dtype=float),
             inertia=np.asarray(table["inertia_diag_com_link_frame"], dtype=float),
+            products=np.asarray(
+                table.get("inertia_products_com_link_frame", np.zeros((n, 3))), dtype=float
+            ),
         )
 
     @classmethod
     def from_json(cls, path: str | Path) -> DHTable:
         return cls.from_dict(json.loads(Path(path).read_text())["dh"])
+
+    def inertia_tensor(self, i: int) -> np.ndarray:
+        """Link i's (0-based) inertia tensor about its centre of mass in its DH frame (3, 3)."""
+        (ixx, iyy, izz), (ixy, ixz, iyz) = self.inertia[i], self.products[i]
+        return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
 
     def link(self, i: int, theta: float = 0.0) -> np.ndarray:
         """``A_i`` at joint angle ``theta`` (rad), for 0-based link index i."""
