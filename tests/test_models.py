@@ -12,6 +12,8 @@ import trimesh
 from conftest import load_spec, random_q
 from teleop_core import assets
 from teleop_core.assets import build, visuals
+from teleop_core.errors import ConfigError
+from teleop_core.math.dh import DHTable, angle
 from teleop_core.math.euler_parameters import to_matrix
 
 ARMS = {"kraft": "master_", "cesarm": "slave_"}
@@ -199,3 +201,41 @@ def test_orientation_helpers_agree_with_mujoco():
         R = np.zeros(9)
         mujoco.mju_quat2Mat(R, q)
         np.testing.assert_allclose(R.reshape(3, 3), to_matrix(q), atol=1e-12)
+
+
+def test_a_tables_angles_may_be_written_exactly():
+    """``"pi/2"`` is pi/2 to the last bit (the library's tables write their twists so, all
+    but the default pair's, whose golden records were made with 1.5708); other text is
+    refused."""
+    assert [angle(a) for a in ("pi/2", "-pi/2", "pi", "3*pi/4", " - pi / 2 ")] == [
+        np.pi / 2,
+        -np.pi / 2,
+        np.pi,
+        3 * np.pi / 4,
+        -np.pi / 2,
+    ]
+    assert angle(1.5708) == 1.5708
+    for bad in ("90deg", "pi/2/2", "", True, None):
+        with pytest.raises(ConfigError, match="an angle is a number"):
+            angle(bad)
+    assert DHTable.from_dict(load_spec("puma560")["dh"]).alpha[0] == np.pi / 2
+
+
+@pytest.mark.parametrize("arm", ["panda", "iiwa14", "puma560"])
+def test_each_links_whole_inertia_tensor_is_the_tables(arm):
+    """A table's products of inertia (the Panda's) reach MuJoCo: each body's inertia about
+    its centre, in the world at q = 0, is the table's tensor turned out of its DH frame."""
+    dh = DHTable.from_dict(load_spec(arm)["dh"])
+    m, d = load(f"{arm}.xml")
+    mujoco.mj_kinematics(m, d)
+    T = dh.frames(np.zeros(dh.n))
+    for j, name in enumerate(dh.joints):
+        body = m.jnt_bodyid[m.joint(name).id]
+        R_mj = d.ximat[body].reshape(3, 3)
+        I_mj = R_mj @ np.diag(m.body_inertia[body]) @ R_mj.T
+        R_dh = T[j + 1, :3, :3]
+        np.testing.assert_allclose(I_mj, R_dh @ dh.inertia_tensor(j) @ R_dh.T, atol=1e-12)
+        np.testing.assert_allclose(
+            d.xipos[body], T[j + 1, :3, :3] @ dh.com[j] + T[j + 1, :3, 3], atol=1e-12
+        )
+    assert (arm == "panda") == bool(np.any(dh.products))
