@@ -62,7 +62,7 @@ class ChannelPanel:
             self.jitter = gui.add_slider("Jitter (ms)", 0.0, 100.0, 1.0, ch["jitter"] * 1e3)
             self.loss = gui.add_slider("Loss (%)", 0.0, 50.0, 1.0, ch["loss"] * 100.0)
             self.scheme = gui.add_dropdown(
-                "Scheme", SCHEMES, initial_value=ch["scheme"], hint=SCHEME_HINT
+                "Scheme", SCHEMES.names, initial_value=ch["scheme"], hint=SCHEME_HINT
             )
             for handle in (self.delay, self.jitter, self.loss, self.scheme):
                 handle.on_update(callbacks.input(lambda _: self._set_channel(), self.show_in_force))

@@ -165,7 +165,8 @@ def build(
         host=host, port=port, label="Teleoperation (Jansen et al. 1990)", verbose=False
     )
     server.gui.configure_theme(show_share_button=False, control_width="large")
-    server.request_share_url = _refuse_share  # share links would expose the arms to the internet
+    # share links would expose the arms to the internet; viser has no switch to refuse them
+    server.request_share_url = _refuse_share  # type: ignore[method-assign]
     guard = install_guard(server)  # refuse what browsers never send (see app/guard.py)
     # Hand the interpreter between threads every 0.5 ms (Python's default is 5 ms), so the
     # simulation thread is never kept waiting long by viser's or the renderer's work.
@@ -202,7 +203,8 @@ def _kernels_cached() -> bool:
     beside = Path(tick.__file__).parent / "__pycache__"
     if beside.is_dir() and next(beside.glob("tick.*.nbi"), None):
         return True
-    chosen = Path(numba.config.CACHE_DIR) if numba.config.CACHE_DIR else None
+    cache_dir = getattr(numba.config, "CACHE_DIR", "")  # (set from NUMBA_CACHE_DIR at import)
+    chosen = Path(cache_dir) if cache_dir else None
     return bool(chosen and chosen.is_dir() and next(chosen.rglob("tick.*.nbi"), None))
 
 

@@ -130,7 +130,7 @@ class ControlPanel:
                 )
             )
             self.orientation = gui.add_dropdown("Orientation", ORIENTATIONS.names)
-            self.redundancy = gui.add_dropdown("Redundancy", REDUNDANCIES)
+            self.redundancy = gui.add_dropdown("Redundancy", REDUNDANCIES.names)
             self.orientation.on_update(
                 put(
                     lambda v: tele.set_mode(orientation=c.choice(v, "orientation", ORIENTATIONS)),

@@ -6,6 +6,8 @@ for a paper or a slide).
 
 from __future__ import annotations
 
+from typing import cast
+
 import mujoco
 import numpy as np
 import trimesh
@@ -47,7 +49,8 @@ def geom_mesh(model, g: int) -> trimesh.Trimesh | None:
         mesh = trimesh.creation.box(extents=2 * size)
     else:
         return None
-    mesh.visual.vertex_colors = np.round(255 * model.geom_rgba[g]).astype(np.uint8)  # (not
+    visual = cast(trimesh.visual.ColorVisuals, mesh.visual)  # (a new mesh's: colours)
+    visual.vertex_colors = np.round(255 * model.geom_rgba[g]).astype(np.uint8)  # (not
     # face colours: trimesh turns those into vertex colours with SciPy, which is not needed)
     return mesh
 
@@ -62,7 +65,7 @@ def body_mesh(model, body: int, frame: np.ndarray | None = None) -> trimesh.Trim
             to = pose(model.geom_pos[g], model.geom_quat[g])
             mesh.apply_transform(to if frame is None else frame @ to)
             parts.append(mesh)
-    return trimesh.util.concatenate(parts)
+    return cast(trimesh.Trimesh, trimesh.util.concatenate(parts))  # (a list of meshes: one)
 
 
 def arrow_mesh(start, end, color) -> trimesh.Trimesh | None:
@@ -77,10 +80,10 @@ def arrow_mesh(start, end, color) -> trimesh.Trimesh | None:
     shaft.apply_translation([0.0, 0.0, 0.5 * (length - head_l)])
     head = trimesh.creation.cone(radius=head_r, height=head_l, sections=16)
     head.apply_translation([0.0, 0.0, length - head_l])
-    arrow = trimesh.util.concatenate([shaft, head])
+    arrow = cast(trimesh.Trimesh, trimesh.util.concatenate([shaft, head]))  # (two meshes: one)
     arrow.apply_transform(trimesh.geometry.align_vectors([0, 0, 1], (end - start) / length))
     arrow.apply_translation(start)
-    arrow.visual.vertex_colors = (*color, 255)
+    cast(trimesh.visual.ColorVisuals, arrow.visual).vertex_colors = (*color, 255)
     return arrow
 
 

@@ -4,6 +4,7 @@ anything is queued (``teleop_core.loop.owner``), by the commands of ``loop_comma
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 from typing import Any
 
 import numpy as np
@@ -51,7 +52,7 @@ def timing(control_period: object, substeps: object) -> tuple[float, int]:
     return float(control_period), int(substeps)
 
 
-def choice(value: object, name: str, options: tuple[str, ...]) -> str:
+def choice(value: object, name: str, options: Collection[str]) -> str:
     if not isinstance(value, str) or value not in options:
         raise ConfigError(f"{name} must be one of {list(options)}, got {value!r}")
     return value

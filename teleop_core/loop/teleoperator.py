@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import contextlib
 import threading
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TypedDict, Unpack
 
@@ -149,7 +150,8 @@ class Teleoperator:
                 f"Teleoperator() got unexpected keyword argument(s) {unknown}: "
                 f"its options are {sorted(OPTIONS)}, and scene, gains, master, slave"
             )
-        given = {**OPTIONS, **options}
+        given = OPTIONS.copy()
+        given.update(options)
         control_period: float = given["control_period"]
         substeps: int | None = given["substeps"]
         scale: float | None = given["scale"]
@@ -479,7 +481,7 @@ class Teleoperator:
         loss: float = 0.0,
         scheme: str = "none",
         seed: int = 0,
-        impedance: ArrayLike | None = None,
+        impedance: Sequence[float] | None = None,
         drift_rate: float = 2.0,
     ) -> dict:
         """Put a network between the two sides (``teleop_core.channel.link``): a one-way
@@ -488,8 +490,7 @@ class Teleoperator:
         message is dropped, 0 to 0.5; the receiver holds the last one), the ``scheme`` of
         its ports (a name of ``channel.schemes.SCHEMES``: none, the paper's coupling; TDPA,
         ``teleop_core.channel.tdpa``; wave variables, ``teleop_core.channel.wave``, with its
-        ``impedance`` (b, b_rot), None for the
-        coupling's dampers), the schemes' ``drift_rate`` (1/s), and the ``seed`` of its
+        ``impedance`` (b, b_rot), None for the coupling's dampers), the schemes' ``drift_rate`` (1/s), and the ``seed`` of its
         random draws. The channel starts empty: each side holds the first message sent
         to it until the next arrives. Returns the settings; ``set_channel()`` is the
         paper's direct link again."""

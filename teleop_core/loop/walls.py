@@ -214,7 +214,7 @@ class Walls:
                 wall_id,
                 R_b.T @ (w.center - p_b),
                 R_b.T @ w.rotation,
-                None if w.is_plane else 0.5 * w.size,
+                None if w.size is None else 0.5 * w.size,
                 w.stiffness * self._ramp(wall_id),
                 w.damping,
             )

@@ -84,7 +84,8 @@ class _Script:
                 tele.remove_wall(int(rng.choice(list(walls))))
         if at(7.0):
             tele.set_mode(
-                orientation=str(rng.choice(ORIENTATIONS)), redundancy=str(rng.choice(REDUNDANCIES))
+                orientation=str(rng.choice(ORIENTATIONS.names)),
+                redundancy=str(rng.choice(REDUNDANCIES.names)),
             )
         tele.step()
 
