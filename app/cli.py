@@ -16,15 +16,19 @@ import socket
 import sys
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numba
 import viser
 
 from app.guard import install as install_guard
+from app.realtime import RealTimeLoop
 from app.session import Session
+from app.viewer import TeleopApp
 from teleop_core import Teleoperator
-from teleop_core.arms.library import available, resolve
+from teleop_core.arms.library import ArmSource, available, resolve
 from teleop_core.assets import DEFAULT_PAIR
 from teleop_core.errors import ConfigError
 from teleop_core.kernel import tick
@@ -119,7 +123,7 @@ def _default_pair() -> tuple[str, str]:
     return DEFAULT_PAIR
 
 
-def _arm(text: str):
+def _arm(text: str) -> ArmSource:
     """A library name or a file, checked now so that a bad one is refused before the server."""
     try:
         return resolve(text)
@@ -132,9 +136,9 @@ def build(
     port: int,
     scene: Path | None = None,
     control_period: float = 1e-3,
-    master=None,
-    slave=None,
-):
+    master: str | Path | None = None,
+    slave: str | Path | None = None,
+) -> tuple[Teleoperator, viser.ViserServer, RealTimeLoop, TeleopApp]:
     """Make the Teleoperator, its real-time loop, the viser server and the app (not
     started; ``app.session`` starts, stops and switches them). A scene file that names its
     arms (``scene_file``) gives them, unless ``master`` or ``slave`` disagree.
@@ -180,7 +184,9 @@ def build(
 
 
 @contextlib.contextmanager
-def running_locally(scene: Path | None = None):
+def running_locally(
+    scene: Path | None = None,
+) -> Iterator[tuple[Teleoperator, viser.ViserServer, RealTimeLoop, TeleopApp, int]]:
     """The demo (``build``) on a free port of 127.0.0.1, its loop and renderer started:
     ``(tele, server, loop, app, port)``; all stopped on leaving. For scripts and tests
     that drive it (``app.screenshot``, ``app.load``)."""
@@ -209,7 +215,7 @@ def _kernels_cached() -> bool:
 
 
 @contextlib.contextmanager
-def _said_if_slow(message: str, after: float, every: float = 30.0):
+def _said_if_slow(message: str, after: float, every: float = 30.0) -> Iterator[None]:
     """Print ``message`` if the block is still running ``after`` seconds on, then every
     ``every`` seconds how long so far, then how long it took: no one waits in silence."""
     start = time.perf_counter()
@@ -232,7 +238,7 @@ def _said_if_slow(message: str, after: float, every: float = 30.0):
             print(f"  compiled in {time.perf_counter() - start:.0f} s", flush=True)
 
 
-def _refuse_share(*_args, **_kwargs) -> None:
+def _refuse_share(*_args: Any, **_kwargs: Any) -> None:
     logging.getLogger(__name__).warning("refused a request for a share link")
     return None
 

@@ -3,15 +3,18 @@ the furniture, the walls and the force arrows, as the app draws them."""
 
 from __future__ import annotations
 
+import numpy as np
+
 from app.meshes import scene_glb
 from app.tab_view import COLORS as ARROW_COLORS
 from app.walls_panel import COLORS as WALL_COLORS
 from app.walls_panel import drawn_box
+from teleop_core import Teleoperator
 
 __all__ = ["instant_glb"]
 
 
-def instant_glb(tele, drawn: dict) -> bytes:
+def instant_glb(tele: Teleoperator, drawn: dict[str, np.ndarray]) -> bytes:
     """``tele``'s latest instant as a glTF binary (``scene_glb``): both arms in their pose,
     the furniture, the walls as the app draws them, and the force arrows ``drawn``
     (kind -> (N, 2, 3) start and end points, as a tab draws them)."""

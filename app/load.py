@@ -14,8 +14,14 @@ import json
 import subprocess
 import sys
 import time
+from typing import TYPE_CHECKING
 
 from app.cli import running_locally
+
+if TYPE_CHECKING:
+    from app.realtime import RealTimeLoop
+    from app.viewer import TeleopApp
+    from teleop_core import Teleoperator
 
 _CLIENTS = """
 import sys, threading, time
@@ -52,7 +58,9 @@ def main(argv: list[str] | None = None) -> int:
     return 0 if result["connected"] == args.clients and result["messages_per_client_min"] > 0 else 1
 
 
-def _measure(args, tele, loop, app, port) -> dict:
+def _measure(
+    args: argparse.Namespace, tele: Teleoperator, loop: RealTimeLoop, app: TeleopApp, port: int
+) -> dict:
     clients = subprocess.Popen(
         [sys.executable, "-c", _CLIENTS, str(port), str(args.clients), str(args.seconds + 5.0)],
         stdout=subprocess.PIPE,

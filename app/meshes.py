@@ -6,11 +6,13 @@ for a paper or a slide).
 
 from __future__ import annotations
 
-from typing import cast
+from collections.abc import Iterable, Sequence
+from typing import cast, overload
 
 import mujoco
 import numpy as np
 import trimesh
+from numpy.typing import ArrayLike
 
 from teleop_core.math.euler_parameters import to_matrix
 
@@ -18,15 +20,23 @@ VISUAL = (0, 2)  # the geom groups drawn: the furniture and the arms (3: collisi
 ARROW_RADIUS = (0.006, 0.016, 0.035)  # m: shaft radius, head radius, head length (the app's)
 
 
-def pose(position, wxyz=None, matrix=None) -> np.ndarray:
+@overload
+def pose(position: ArrayLike, wxyz: ArrayLike) -> np.ndarray: ...
+@overload
+def pose(position: ArrayLike, *, matrix: ArrayLike) -> np.ndarray: ...
+def pose(
+    position: ArrayLike, wxyz: ArrayLike | None = None, matrix: ArrayLike | None = None
+) -> np.ndarray:
     """A 4 x 4 transform from a position and Euler parameters (or a rotation matrix)."""
     T = np.eye(4)
-    T[:3, :3] = to_matrix(wxyz) if matrix is None else np.reshape(matrix, (3, 3))
+    # (``wxyz`` is given when ``matrix`` is not: the overloads)
+    rotation = to_matrix(cast("ArrayLike", wxyz)) if matrix is None else np.reshape(matrix, (3, 3))
+    T[:3, :3] = rotation
     T[:3, 3] = position
     return T
 
 
-def geom_mesh(model, g: int) -> trimesh.Trimesh | None:
+def geom_mesh(model: mujoco.MjModel, g: int) -> trimesh.Trimesh | None:
     """Geom ``g`` in its own frame (a mesh, sphere, capsule, cylinder or box; None for
     another kind), coloured as the model colours it."""
     kinds, size = mujoco.mjtGeom, model.geom_size[g]
@@ -55,7 +65,7 @@ def geom_mesh(model, g: int) -> trimesh.Trimesh | None:
     return mesh
 
 
-def body_mesh(model, body: int, frame: np.ndarray | None = None) -> trimesh.Trimesh:
+def body_mesh(model: mujoco.MjModel, body: int, frame: np.ndarray | None = None) -> trimesh.Trimesh:
     """The drawn geoms of ``body`` as one mesh, in the body's frame, or in ``frame`` (a 4 x 4
     transform from it to the body's)."""
     parts = []
@@ -68,7 +78,7 @@ def body_mesh(model, body: int, frame: np.ndarray | None = None) -> trimesh.Trim
     return cast(trimesh.Trimesh, trimesh.util.concatenate(parts))  # (a list of meshes: one)
 
 
-def arrow_mesh(start, end, color) -> trimesh.Trimesh | None:
+def arrow_mesh(start: ArrayLike, end: ArrayLike, color: Sequence[int]) -> trimesh.Trimesh | None:
     """An arrow from ``start`` to ``end`` (m, world): a shaft and a cone, as the app draws."""
     start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
     length = float(np.linalg.norm(end - start))
@@ -87,7 +97,12 @@ def arrow_mesh(start, end, color) -> trimesh.Trimesh | None:
     return arrow
 
 
-def scene_glb(model, poses, walls=(), arrows=()) -> bytes:
+def scene_glb(
+    model: mujoco.MjModel,
+    poses: Sequence[np.ndarray],
+    walls: Iterable[tuple[str, ArrayLike, ArrayLike, ArrayLike, Sequence[int]]] = (),
+    arrows: Iterable[tuple[str, ArrayLike, ArrayLike, Sequence[int]]] = (),
+) -> bytes:
     """One instant as a glTF binary: every drawn geom in the bodies' ``poses``
     (``Teleoperator.latest()``'s positions and rotation matrices), each wall a box
     ``(name, centre, wxyz, dimensions, rgba)`` and each force an arrow ``(name, start,

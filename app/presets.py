@@ -8,9 +8,10 @@ about the world y axis (deg) that the app sweeps in over ``sweep`` seconds.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from teleop_core.errors import ConfigError
 from teleop_core.law.gains import Gains
@@ -26,7 +27,7 @@ class Preset(NamedTuple):
     note: str = ""
 
 
-def _gains(defaults: dict, **changes) -> dict:
+def _gains(defaults: dict, **changes: Any) -> dict:
     g = defaults["gains"]
     out = {name: getattr(g, name) for name in Gains.field_names()}
     out["K_pselb"] = list(g.K_pselb)
@@ -34,7 +35,7 @@ def _gains(defaults: dict, **changes) -> dict:
     return out
 
 
-def _base(defaults: dict, **changes) -> dict:
+def _base(defaults: dict, **changes: Any) -> dict:
     scene = {
         "gains": _gains(defaults),
         "mapping": {"scale": defaults["scale"]},
@@ -47,7 +48,7 @@ def _base(defaults: dict, **changes) -> dict:
     return scene
 
 
-def preset(name: str, slave_tool, defaults: dict) -> Preset:
+def preset(name: str, slave_tool: ArrayLike, defaults: dict) -> Preset:
     """The preset ``name`` with its walls placed about the slave's home tool point (m, world),
     from the pair's ``defaults`` (``Teleoperator.defaults``).
     Its gains are the pair's own, as changed by the preset (4 times their stiffness for

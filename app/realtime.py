@@ -26,7 +26,12 @@ import threading
 import time
 import traceback
 from collections import deque
-from typing import NamedTuple
+from collections.abc import Callable
+from typing import TYPE_CHECKING, NamedTuple
+
+if TYPE_CHECKING:  # (the simulation thread only steps what it is given)
+    from teleop_core import Teleoperator
+    from teleop_core.record.replay import Replayer
 
 log = logging.getLogger(__name__)
 
@@ -50,7 +55,7 @@ class LoopStatus(NamedTuple):
 class RealTimeLoop:
     """Runs ``tele.step`` on its own thread so that simulated time tracks wall time."""
 
-    def __init__(self, tele, clock=time.perf_counter):
+    def __init__(self, tele: Teleoperator, clock: Callable[[], float] = time.perf_counter) -> None:
         self.tele = tele
         self._clock = clock
         self._thread: threading.Thread | None = None
@@ -64,7 +69,9 @@ class RealTimeLoop:
         self._warning: str | None = None
         self._warning_at = 0.0
         self._reanchor = True
-        self.replayer = None  # a ``teleop_core.record.replay.Replayer`` to step instead, if any
+        self.replayer: Replayer | None = (
+            None  # a ``teleop_core.record.replay.Replayer`` to step instead, if any
+        )
         self.speed = 1.0  # simulated seconds per wall second
         self._seek: int | None = None  # a tick the replay should step on to, now
 

@@ -11,11 +11,19 @@ the arrows or the ghost of another. The gizmo's callback is the Control tab's
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Protocol
+
+import mujoco
 import numpy as np
+import trimesh
 import viser
 from mjviser import ViserMujocoScene
+from numpy.typing import ArrayLike
 
 from app.meshes import body_mesh, pose
+from teleop_core import State, Teleoperator
+from teleop_core.loop.snapshot import BodyPoses
 
 MASTER_REACH = (0.12, 0.60)  # m from the master's shoulder: where the gizmo may go
 PANEL_PX = 400  # CSS px at the canvas's right that viser's control panel covers (384 + margin)
@@ -37,14 +45,21 @@ CORNERS = (
 )  # a box's, in half sizes
 
 
-def tool_mesh(model, site: int):
+class Drawer(Protocol):
+    """What ``Scene.draw`` draws a snapshot with besides the scene (the plots, each tab's
+    arrows)."""
+
+    def draw(self, s: State) -> None: ...
+
+
+def tool_mesh(model: mujoco.MjModel, site: int) -> trimesh.Trimesh:
     """The drawn geoms of the body that carries ``site`` as one trimesh, in the site's
     frame: the tool as its arm draws it."""
     to_site = np.linalg.inv(pose(model.site_pos[site], model.site_quat[site]))
     return body_mesh(model, model.site_bodyid[site], to_site)
 
 
-def geom_corners(model, g: int, xpos, xmat) -> np.ndarray:
+def geom_corners(model: mujoco.MjModel, g: int, xpos: np.ndarray, xmat: np.ndarray) -> np.ndarray:
     """The corners (8, 3) of geom ``g``'s bounding box in the world, its body at ``xpos``
     (3,) turned by ``xmat`` (9,) (any geom: a mesh's frame is MuJoCo's, at its centroid)."""
     T = pose(xpos, matrix=xmat) @ pose(model.geom_pos[g], model.geom_quat[g])
@@ -52,7 +67,9 @@ def geom_corners(model, g: int, xpos, xmat) -> np.ndarray:
     return (aabb[:3] + CORNERS * aabb[3:]) @ T[:3, :3].T + T[:3, 3]
 
 
-def furniture_box(model, data, site: str) -> tuple[np.ndarray, np.ndarray]:
+def furniture_box(
+    model: mujoco.MjModel, data: mujoco.MjData, site: str
+) -> tuple[np.ndarray, np.ndarray]:
     """The world box (lowest, highest corner; m) around a site's furniture (``SITES``)."""
     g = model.geom(SITES[site][1]).id
     b = model.geom_bodyid[g]
@@ -60,7 +77,12 @@ def furniture_box(model, data, site: str) -> tuple[np.ndarray, np.ndarray]:
     return corners.min(0), corners.max(0)
 
 
-def site_corners(model, poses, site: str, furniture_top: float | None = None) -> np.ndarray:
+def site_corners(
+    model: mujoco.MjModel,
+    poses: Sequence[np.ndarray],
+    site: str,
+    furniture_top: float | None = None,
+) -> np.ndarray:
     """The corners (k, 3) of the bounding boxes of a site's geoms in the bodies' ``poses``
     (``Teleoperator.latest()``'s: positions, rotation matrices): its arm's (bodies named
     with its prefix) and its furniture (``SITES``), or only the furniture's top
@@ -80,7 +102,7 @@ def site_corners(model, poses, site: str, furniture_top: float | None = None) ->
 
 
 def framed(
-    points, azimuth: float, elevation: float, width: int, height: int, fov: float
+    points: ArrayLike, azimuth: float, elevation: float, width: int, height: int, fov: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """A camera (position, look-at) seeing ``points`` (k, 3) from the direction (azimuth,
     elevation, degrees) as large as they fit in the canvas (``width`` x ``height`` px)
@@ -105,7 +127,7 @@ def framed(
         shift = distance * (du * right + dv * down) / focal
         return centre + distance * back + shift, centre + shift
 
-    def drawn(distance: float, du: float, dv: float):
+    def drawn(distance: float, du: float, dv: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         rel = points - camera(distance, du, dv)[0]
         depth = -rel @ back
         return depth, focal * (rel @ right) / depth, focal * (rel @ down) / depth
@@ -137,7 +159,7 @@ def framed(
 class Scene:
     """The scene nodes over one ``Teleoperator``'s plant, and the master's reach."""
 
-    def __init__(self, server: viser.ViserServer, tele, home):
+    def __init__(self, server: viser.ViserServer, tele: Teleoperator, home: State) -> None:
         self.server, self.tele = server, tele
         self.master_base = tele.plant.master.base_position
         self.shoulder = self.master_base + [0.0, 0.0, 0.15]
@@ -200,7 +222,12 @@ class Scene:
         server.initial_camera.position, server.initial_camera.look_at = position, look_at
 
     def camera(
-        self, view: str, width: int, height: int, fov: float, direction=None
+        self,
+        view: str,
+        width: int,
+        height: int,
+        fov: float,
+        direction: tuple[float, float] | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """The camera (position, look-at) of ``view`` ("start", "operator", "remote" or
         "both") for a canvas of this size: its site (both for "start" and "both") as it is
@@ -217,7 +244,7 @@ class Scene:
         azimuth, elevation = direction if direction is not None else VIEWS.get(view, VIEWS["start"])
         return framed(points, azimuth, elevation, width, height, fov)
 
-    def view(self, client, view: str) -> None:
+    def view(self, client: viser.ClientHandle, view: str) -> None:
         """Move ``client``'s camera to ``view`` (``camera``), "both" seen from where the
         camera looks from now, its up +z again."""
         cam = client.camera
@@ -235,7 +262,7 @@ class Scene:
             cam.position = position
             cam.look_at = look_at
 
-    def clearance(self) -> dict:
+    def clearance(self) -> dict[str, float]:
         """What the force arrows keep clear of (m): the master's handle (its tool's bounding
         radius)."""
         m, master = self.tele.plant.model, self.tele.plant.master
@@ -271,7 +298,7 @@ class Scene:
             segments.append(np.stack([pts[:-1], pts[1:]], 1))
         return np.concatenate(segments)
 
-    def clamp_target(self, position) -> np.ndarray:
+    def clamp_target(self, position: ArrayLike) -> np.ndarray:
         """Keep the hand target inside the master's reach: a shell about its shoulder,
         above its desk."""
         p = np.array(position, dtype=float)
@@ -285,7 +312,7 @@ class Scene:
         p[2] = max(p[2], self.master_base[2] + 0.02)
         return p
 
-    def draw(self, s, poses, *others) -> None:
+    def draw(self, s: State, poses: BodyPoses, *others: Drawer) -> None:
         """Move every node to snapshot ``s`` and ``poses``, the bodies' poses at the same
         tick (``Teleoperator.body_poses()``: positions, rotation matrices, mocap positions
         and quaternions), in one ``server.atomic()``. Each of ``others`` (the plots, each

@@ -19,6 +19,7 @@ from app.replay_session import REFUSAL, ReplaySession
 from app.viewer import TeleopApp
 from teleop_core import Teleoperator
 from teleop_core.errors import ConfigError
+from teleop_core.record.replay import Replayer
 from teleop_core.record.scene_file import with_arms
 
 log = logging.getLogger(__name__)
@@ -27,7 +28,7 @@ __all__ = ["Session"]
 
 
 class Session(ReplaySession):
-    def __init__(self, server: viser.ViserServer, guard: Guard | None, tele: Teleoperator):
+    def __init__(self, server: viser.ViserServer, guard: Guard | None, tele: Teleoperator) -> None:
         self.server, self.guard = server, guard
         self._lock = threading.Lock()  # one switch at a time
         self.switches = 0  # switches done, for tests and scripts that wait on one
@@ -36,13 +37,15 @@ class Session(ReplaySession):
         self.replays = 0  # replays started (a load, or a seek back), for tests and scripts
         self.tele, self.loop, self.app = self._over(tele)
 
-    def _over(self, tele, replayer=None):
+    def _over(
+        self, tele: Teleoperator, replayer: Replayer | None = None
+    ) -> tuple[Teleoperator, RealTimeLoop, TeleopApp]:
         loop = RealTimeLoop(tele)
         loop.replayer = replayer
         app = TeleopApp(tele, self.server, loop, session=self, guard=self.guard)
         return tele, loop, app
 
-    def _redraw(self, tele, replayer=None) -> None:
+    def _redraw(self, tele: Teleoperator, replayer: Replayer | None = None) -> None:
         """The browser's scene and panels cleared, and drawn again over ``tele`` (stepped by
         ``replayer`` if given)."""
         with self.server.atomic():

@@ -14,12 +14,21 @@ from __future__ import annotations
 
 import contextlib
 import threading
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import viser
+from numpy.typing import ArrayLike
 
 from app import controls as c
+from app.callbacks import WriteBack
 from app.controls import ViewState
+from teleop_core import State
+
+# ``Callbacks.input``: a control's callback from ``apply(value)`` and its write-back
+OnInput = Callable[[Callable[[Any], Any], WriteBack], Callable[[Any], None]]
+Frame = Callable[[viser.ClientHandle, str], None]  # frame(client, view): ``Scene.view``
 
 MIN_ARROW = 0.005  # m: arrows shorter than this on screen are hidden
 LINEAR_UP_TO = 5.0  # N: an arrow's length grows as the force up to this, then as its log
@@ -54,14 +63,16 @@ LEGEND = (
 )
 
 
-def forces(s, clearance: dict) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def forces(s: State, clearance: dict) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """The snapshot's forces to draw: name -> (where each arrow starts, or for a contact
     ends (N, 3), forces (N, 3) in N). No arrow is drawn inside what it acts on: the
     handle's start ``clearance["handle"]`` m from its point along the force; a wall's
     push on the slave ends at the slave's surface, coming out of the wall
     (``ENDING_AT``)."""
 
-    def pairs(points, values, away=0.0) -> tuple[np.ndarray, np.ndarray]:
+    def pairs(
+        points: ArrayLike, values: ArrayLike, away: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray]:
         points, values = np.reshape(points, (-1, 3)), np.reshape(values, (-1, 3))
         return points + away * _unit(values), values
 
@@ -102,8 +113,13 @@ class TabView:
     """One connection's view settings, its View controls and its arrow and outline nodes."""
 
     def __init__(
-        self, client: viser.ClientHandle, folder, outline: np.ndarray, on_input, frame=None
-    ):
+        self,
+        client: viser.ClientHandle,
+        folder: viser.GuiFolderHandle,
+        outline: np.ndarray,
+        on_input: OnInput,
+        frame: Frame | None = None,
+    ) -> None:
         self.client = client
         self.state = ViewState()
         self.counts: dict[str, int] = {}
@@ -143,14 +159,14 @@ class TabView:
         if frame is not None:  # frame(client, view): Scene.view
             self.camera.on_click(lambda event: frame(client, CAMERA[event.target.value]))
 
-    def set_arrow_scale(self, value) -> None:
+    def set_arrow_scale(self, value: Any) -> None:
         self.state.arrow_mm_per_N = c.number(value, "arrow_mm_per_N")
 
-    def set_outline(self, value) -> None:
+    def set_outline(self, value: Any) -> None:
         self.state.show_outline = c.flag(value, "show the workspace")
         self.outline.visible = self.state.show_outline
 
-    def show_in_force(self, only=None) -> None:
+    def show_in_force(self, only: Any = None) -> None:
         """Write this tab's settings into its controls, or ``only`` that one."""
         c.show_in_force(
             [
@@ -216,12 +232,12 @@ class TabViews:
     def __init__(
         self,
         server: viser.ViserServer,
-        folder,
-        outline,
-        on_input,
-        frame=None,
+        folder: viser.GuiFolderHandle,
+        outline: Callable[[], np.ndarray],
+        on_input: OnInput,
+        frame: Frame | None = None,
         clearance: dict | None = None,
-    ):
+    ) -> None:
         self._server, self._folder, self._outline, self._on_input = (
             server,
             folder,
@@ -252,7 +268,7 @@ class TabViews:
         with self._lock:
             return list(self._views.values())
 
-    def draw(self, s) -> None:
+    def draw(self, s: State) -> None:
         """Every tab's arrows for snapshot ``s``. One tab's failure does not keep the others
         from being drawn; the first is raised once all are done."""
         frame_forces, failed = forces(s, self._clearance), None

@@ -19,6 +19,7 @@ call of ``step`` copies nothing in or out.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -39,7 +40,7 @@ from teleop_core.math.mapping import WorkspaceMapping
 __all__ = ["LoopData", "WallForms"]
 
 
-def _kept(index: int, kind=float):
+def _kept(index: int, kind: Callable[[float], float] = float) -> property:
     """A number the compiled loop carries from call to call (``run.K_*``), kept only in its
     array ``keep``."""
     return property(

@@ -34,7 +34,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future
-from typing import Any
+from typing import Any, Protocol
 
 from teleop_core.errors import ConfigError
 
@@ -42,6 +42,13 @@ __all__ = ["PUBLISH_PERIOD", "Ownership", "command"]
 
 PUBLISH_PERIOD = 1.0 / 60.0  # s of wall time between two snapshots the owner publishes
 WAIT = 0.05  # s a queued command's caller waits before it looks whether the owner left
+
+
+class _Commanded(Protocol):
+    """What a ``command``'s method is bound to: an object whose loop an ``Ownership`` runs
+    (a ``Teleoperator``)."""
+
+    _ownership: Ownership
 
 
 def command(method: Callable) -> Callable:
@@ -53,7 +60,7 @@ def command(method: Callable) -> Callable:
     name = method.__name__
 
     @functools.wraps(method)
-    def run(self, *args):
+    def run(self: _Commanded, *args: Any) -> Any:
         return self._ownership.call(name, method.__get__(self), args)
 
     return run

@@ -17,9 +17,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from teleop_core.channel.link import ChannelFigures
 from teleop_core.kernel import layout as lo
@@ -32,7 +33,7 @@ from teleop_core.law.walls import Contact
 __all__ = ["ArmRows", "ArmState", "Names", "State", "arm_rows", "frozen"]
 
 
-def frozen(a) -> np.ndarray:
+def frozen(a: ArrayLike) -> np.ndarray:
     """A read-only float copy of ``a``."""
     out = np.array(a, dtype=float)
     out.setflags(write=False)
@@ -42,19 +43,25 @@ def frozen(a) -> np.ndarray:
 W = lo.O_SIZE  # where the world-frame rows (``layout.W_*``) start in a snapshot's numbers
 
 
-def _view(start: int, size: int):
+def _view(start: int, size: int) -> cached_property[np.ndarray]:
     """A field of a snapshot: ``size`` numbers from ``start``, a read-only view."""
     return cached_property(lambda self: self.numbers[start : start + size])
 
 
-def _arm_view(name: str):
-    """An arm's field: its rows (``ArmRows``) in the snapshot's numbers, a read-only view."""
+def _optional_arm_view(name: str) -> cached_property[np.ndarray | None]:
+    """An arm's field: its rows (``ArmRows``) in the snapshot's numbers, a read-only view;
+    None for an arm that has not the field (size 0)."""
 
-    def read(self):
+    def read(self: ArmState) -> np.ndarray | None:
         start, size = getattr(self.rows, name)
         return None if size == 0 else self.numbers[start : start + size]
 
     return cached_property(read)
+
+
+def _arm_view(name: str) -> cached_property[np.ndarray]:
+    """A field every arm has (its size is never 0): ``_optional_arm_view``, never None."""
+    return cast("cached_property[np.ndarray]", _optional_arm_view(name))
 
 
 class ArmRows(NamedTuple):
@@ -74,7 +81,7 @@ def arm_rows(nm: int, ns: int) -> tuple[ArmRows, ArmRows]:
     """Where the master's (``nm`` joints) and the slave's (``ns``) fields are in a
     snapshot's numbers (``layout``: a vector of both arms' joints holds the master's first)."""
 
-    def rows(first, n, qd, x, q, tau, elbow):
+    def rows(first: int, n: int, qd: int, x: int, q: int, tau: int, elbow: int) -> ArmRows:
         return ArmRows(
             (lo.O_Q + first, n),
             (qd, n),
@@ -103,7 +110,9 @@ class ArmState:
     tool_position = _arm_view("tool_position")  # (3,) m, world
     tool_wxyz = _arm_view("tool_wxyz")  # (4,)
     torque = _arm_view("torque")  # (n,) N m, the control law's command, before the limits
-    elbow_position = _arm_view("elbow_position")  # (3,) m, world; slave only (None: master)
+    elbow_position = _optional_arm_view(
+        "elbow_position"
+    )  # (3,) m, world; slave only (None: master)
     # (n,) N m, what the motors apply: after the limits (teleop_core.kernel.safety) and, in a
     # safe stop, the stop's ramp and damping
     applied_torque = _arm_view("applied_torque")

@@ -602,9 +602,9 @@ class Teleoperator:
     # --------------------------------------------------------------- wall commands
     def add_wall(
         self,
-        center,
-        size,
-        wxyz=(1.0, 0.0, 0.0, 0.0),
+        center: ArrayLike,
+        size: ArrayLike,
+        wxyz: ArrayLike = (1.0, 0.0, 0.0, 0.0),
         stiffness: float = 5000.0,
         damping: float = 200.0,
         kind: str = "environment",

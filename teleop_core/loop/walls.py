@@ -55,7 +55,7 @@ def check_in_volume(point: ArrayLike, arm: Arm, kind: str, name: str) -> None:
         )
 
 
-def _pose(wall: Wall):
+def _pose(wall: Wall) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     center, size = wall.box()
     return center, wall.wxyz, size
 

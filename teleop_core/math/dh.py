@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,7 +42,7 @@ def angle(value: float | int | str) -> float:
     return float(value)
 
 
-def _angles(values) -> np.ndarray:
+def _angles(values: Iterable[float | str]) -> np.ndarray:
     try:
         return np.array([angle(v) for v in values], dtype=float)
     except TypeError:
