@@ -27,7 +27,8 @@ SCHEME_HINT = (
     "watchdog stops it. tdpa: the time-domain passivity approach; each side's "
     "observer counts the energy it was sent and gave out, and its controller "
     "takes out the excess. wave: wave variables; the channel carries waves, "
-    "which cannot make energy, and the arms feel it as a softer spring."
+    "which cannot make energy, and the arms feel it as a softer spring. "
+    "damping: a damper at each side on its own port; the static force is the paper's."
 )
 
 

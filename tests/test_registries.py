@@ -74,7 +74,8 @@ def test_a_name_is_spelled_in_few_files(kind):
     registry = REGISTRIES[kind]
     sources = {p: p.read_text() for p in _sources()}
     for name in registry:
-        if name in ("none", "off", "elbow"):  # plain words, also a site's and a key's name
+        # plain words, also a site's (elbow), a gain's and a wall's field (damping) name
+        if name in ("none", "off", "elbow", "damping"):
             continue
         spelled = re.compile(rf"""["']{re.escape(name)}["']""")
         files = [str(p.relative_to(ROOT)) for p, text in sources.items() if spelled.search(text)]

@@ -37,7 +37,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from teleop_core.channel.schemes import NONE, SCHEMES, TDPA, WAVE
+from teleop_core.channel.schemes import DAMPING, NONE, SCHEMES, TDPA, WAVE
 from teleop_core.compiled import jit
 
 __all__ = [
@@ -251,6 +251,8 @@ class Channel:
                 ),
                 (float(E[E_PC_M]), float(E[E_PC_S])),
             )
+        if code == DAMPING:  # no observer: what each side's damper took out
+            return (0.0, 0.0), (float(E[E_PC_M]), float(E[E_PC_S]))
         return (0.0, 0.0), (0.0, 0.0)
 
     def figures(self) -> ChannelFigures:

@@ -2,7 +2,7 @@
 
 Each scheme is declared once here, with its label and the code the compiled tick and the
 channel switch on (``ports[link.Z_SCHEME]``); its compiled code is its own module's
-(``tdpa``, ``wave``). The UI, scene files, recordings, the CLI and the studies read the
+(``tdpa``, ``wave``, ``damping``). The UI, scene files, recordings, the CLI and the studies read the
 names from ``SCHEMES`` (``teleop_core.registry``).
 """
 
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from teleop_core.registry import Registry
 
-__all__ = ["NONE", "SCHEMES", "TDPA", "WAVE"]
+__all__ = ["DAMPING", "NONE", "SCHEMES", "TDPA", "WAVE"]
 
 SCHEMES = Registry("scheme")
 NONE = SCHEMES.register("none", "None", "the paper's coupling across the channel as it is")
@@ -19,4 +19,7 @@ TDPA = SCHEMES.register(
 )
 WAVE = SCHEMES.register(
     "wave", "Wave variables", "wave variables (channel.wave): a passive channel at any delay"
+)
+DAMPING = SCHEMES.register(
+    "damping", "Damping injection", "a damper at each side on its own port (channel.damping)"
 )

@@ -31,6 +31,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from teleop_core.channel.damping import impedance as damping_impedance
+from teleop_core.channel.damping import master_port as damping_master
+from teleop_core.channel.damping import slave_port as damping_slave
 from teleop_core.channel.link import (
     C_E,
     C_HOLD,
@@ -55,7 +58,7 @@ from teleop_core.channel.link import (
     arrived,
     transmit,
 )
-from teleop_core.channel.schemes import TDPA, WAVE
+from teleop_core.channel.schemes import DAMPING, TDPA, WAVE
 from teleop_core.channel.tdpa import EYE6
 from teleop_core.channel.tdpa import held as tdpa_held
 from teleop_core.channel.tdpa import port as tdpa_port
@@ -202,14 +205,15 @@ def evaluate(
             command[C_W + i] = twist[3 + i]
             for k in range(3):
                 command[C_V + i] += G[i, k] * twist[k]
-    ports = channel[10]  # the channel's scheme's (``wave``, ``tdpa``)
-    wave, tdpa = ports[Z_SCHEME] == WAVE, ports[Z_SCHEME] == TDPA
+    ports = channel[10]  # the channel's scheme's (``schemes``)
+    scheme = ports[Z_SCHEME]
+    wave, tdpa, damped = scheme == WAVE, scheme == TDPA, scheme == DAMPING
     K_p, K_v, orientation = (
         P[lo.P_KP : lo.P_KP + 6],
         P[lo.P_KV : lo.P_KV + 6],
         int(P[lo.P_ORIENTATION]),
     )
-    b = wave_impedance(ports, K_v)
+    b = damping_impedance(ports, channel[7], K_p, T) if damped else wave_impedance(ports, K_v)
     felt = out[lo.O_FELT : lo.O_FELT + 6]  # the wrench the master's side feels, if a scheme's
     if wave:  # the master's wave, from the wave it has received
         wave_master(ports, command[C_V : C_V + 6], b, T, command[C_U : C_U + 6], felt)
@@ -283,6 +287,9 @@ def evaluate(
         slave_coupling(
             x_c, q_c, xd_c[:3], xd_c[3:], x_s, q_s, J_sfr, qd_s, K_p, K_v, orientation, coupling
         )
+        if damped:  # the slave's damper on its tool's twist, added to the coupling's torque
+            twist_s = mv(J_sfr, qd_s, out[lo.O_TWIST_S : lo.O_TWIST_S + 6])
+            damping_slave(ports, J_sfr, twist_s, b, T, coupling[3])
     e, tau_coupling, on_command = coupling[0], coupling[3], coupling[4]
     elbow = out[lo.O_XELB : lo.O_XELB + 3]
     for i in range(3):
@@ -392,6 +399,8 @@ def evaluate(
             ),
             out[m + 30 : m + 36],
         )
+    elif damped:  # the wrench received less the master's side's damper on the command
+        damping_master(ports, wrench[:6], command[C_V : C_V + 6], b, T, felt)
     elif not wave:
         felt = wrench[:6]
     tau_law_m, _, _ = master_torque(
