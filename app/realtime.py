@@ -119,7 +119,13 @@ class RealTimeLoop:
     def status(self) -> LoopStatus:
         if self._reanchor:  # the clock is about to restart: no figure of the last run holds
             return LoopStatus(0.0, 0.0, 0.0, self._max_lag, self.paused, self._error, None)
-        samples = list(self._samples)
+        samples: list = []
+        for _ in range(3):  # the loop's thread may append while this copies: read it again
+            try:
+                samples = list(self._samples)
+                break
+            except RuntimeError:  # "deque mutated during iteration"
+                continue
         rtf = rate = 0.0
         if len(samples) >= 2:
             (w0, s0, k0), (w1, s1, k1) = samples[0], samples[-1]
