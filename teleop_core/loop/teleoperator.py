@@ -45,7 +45,7 @@ import contextlib
 import threading
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TypedDict, Unpack
+from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -82,6 +82,9 @@ from teleop_core.record import recording as rec
 from teleop_core.record.loop_factory import LOOP
 from teleop_core.record.replay import Replayer
 from teleop_core.record.scene_file import scene_to_json
+
+if TYPE_CHECKING:  # (typing.Unpack is Python 3.11's; the annotations are not evaluated)
+    from typing import Unpack
 
 __all__ = ["OPTIONS", "ORIENTATIONS", "REDUNDANCIES", "Options", "Teleoperator"]
 
