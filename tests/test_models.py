@@ -157,7 +157,7 @@ def test_master_is_counterbalanced_and_wrist_roll_is_passive():
     assert all(m.actuator(a).trnid[0] != m.joint("wrist_roll").id for a in range(m.nu))
 
 
-def test_home_poses_are_those_of_robots_md():
+def test_home_poses_are_those_of_the_arm_tables():
     m, d = load("scene.xml")
     mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
     mujoco.mj_kinematics(m, d)
