@@ -18,8 +18,8 @@ origins of DH frames 1 and 5), about whose axis the elbow swivels (``teleop_core
 
 from __future__ import annotations
 
+import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -324,7 +324,15 @@ def load_spec(arm: str) -> dict:
 
 
 def main(argv: list[str] | None = None) -> None:
-    check = "--check" in (argv if argv is not None else sys.argv[1:])
+    parser = argparse.ArgumentParser(
+        prog="python -m teleop_core.assets.build",
+        description="Write the arms' MJCF, the default scene and the visual meshes from the "
+        "JSON tables beside this module.",
+    )
+    parser.add_argument(
+        "--check", action="store_true", help="write nothing; fail if a file is out of date"
+    )
+    check = parser.parse_args(argv).check
     specs = {arm: load_spec(arm) for arm in library()}
     texts = {f"{arm}.xml": build_mjcf(specs[arm]) for arm in specs}
     texts["scene.xml"] = build_scene(

@@ -80,8 +80,11 @@ MOVED = {  # the old module (under teleop_core) -> the new one
     "compare": "studies.compare",
 }
 # Not here: ``teleop_core.arms`` and ``teleop_core.channel`` were modules and are now the
-# packages of their layers; their public names (``arms.available()``, ``arms.resolve()``,
-# ``channel.Channel``) are gathered in the packages' ``__init__``.
+# packages of their layers; their public names (``arms.available()``, ``resolve``,
+# ``pair``, ``scene``, ``reach_scale``, ``check_pair``; ``channel.Channel``,
+# ``ChannelFigures``, ``SCHEMES``, ``transmit``, ``advance``, ``channel_settings``) are
+# gathered in the packages' ``__init__``. ``arms.redundancy`` moved up a layer, to
+# ``law.modes.redundancy``, and has no alias (CHANGELOG).
 
 
 class _Moved(importlib.abc.MetaPathFinder, importlib.abc.Loader):

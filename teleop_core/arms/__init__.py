@@ -9,7 +9,9 @@ the actuator and operator limits (``limits.Limits``, with the layout of their pa
 It imports ``math``, the models in ``teleop_core.assets`` and the base; MuJoCo first
 appears here.
 
-``teleop_core.arms.available()`` and ``resolve()`` are the library's, gathered here.
+The library's public names (``available()``, ``resolve()``, ``pair``, ``scene``,
+``reach_scale``, ``check_pair``) are gathered here, as the old ``teleop_core.arms`` module
+had them; the slave's default redundancy mode is now ``teleop_core.law.modes.redundancy``.
 """
 
 from teleop_core.arms.library import (
@@ -17,7 +19,21 @@ from teleop_core.arms.library import (
     DEFAULT_SLAVE,
     ArmSource,
     available,
+    check_pair,
+    pair,
+    reach_scale,
     resolve,
+    scene,
 )
 
-__all__ = ["DEFAULT_MASTER", "DEFAULT_SLAVE", "ArmSource", "available", "resolve"]
+__all__ = [
+    "DEFAULT_MASTER",
+    "DEFAULT_SLAVE",
+    "ArmSource",
+    "available",
+    "check_pair",
+    "pair",
+    "reach_scale",
+    "resolve",
+    "scene",
+]

@@ -347,7 +347,7 @@ def main(argv: list[str] | None = None) -> int:
     import mujoco
 
     p = argparse.ArgumentParser(
-        prog="teleop-study transparency", description=__doc__.splitlines()[0]
+        prog="teleop-study transparency", description=" ".join(__doc__.split("\n\n")[0].split())
     )
     p.add_argument("--period", type=float, default=1.0, help="control period T, ms")
     p.add_argument("--damping", type=float, default=0.0, help="the walls' B_e, N s/m")

@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from teleop_core.arms.figures import cartesian_mass
+from teleop_core.channel.schemes import SCHEMES
 from teleop_core.channel.settings import channel_settings
 from teleop_core.errors import ConfigError
 from teleop_core.law.gains import Gains
@@ -285,7 +286,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--damping", type=float, nargs=2, default=(1.0, 1e5), metavar=("LO", "HI"))
     p.add_argument("--period", type=float, default=1.0, help="control period T, ms")
     p.add_argument("--delay", type=float, default=0.0, help="one-way delay, ms")
-    p.add_argument("--scheme", default="none", help="none, tdpa or wave")
+    p.add_argument("--scheme", default=SCHEMES.default, choices=SCHEMES, help="the channel's")
     p.add_argument("--seconds", type=float, default=None, help="per run (default: 2 s)")
     p.add_argument("--png", default="zwidth.png")
     p.add_argument("--csv", default="zwidth.csv")
