@@ -98,9 +98,8 @@ class Safety:
         terms = snapshots.lyapunov(ev, kinetic=False)
         total = terms.total + float(ev.out[lo.O_CH_ENERGY])  # and what the channel's scheme holds
         stored = total
-        if (
-            REDUNDANCIES.code(data.redundancy) == NULL_SPACE
-        ):  # its projected elbow torque has no potential
+        # (the null space's projected elbow torque has no potential)
+        if REDUNDANCIES.code(data.redundancy) == NULL_SPACE:
             stored -= terms.elbow
         # The virtual elements' stored energy plus what they did on the arms, less what
         # the commands put in: constant for a passive law, rising if sampling makes energy.

@@ -142,9 +142,7 @@ class Snapshots:
         data, plant = self._data, self._pair.plant
         d = plant.data
         plant.site_jacobians(data.jac)
-        if (
-            REDUNDANCIES.code(data.redundancy) == NULL_SPACE
-        ):  # the slave tool's J M^-1, as the loop has it
+        if REDUNDANCIES.code(data.redundancy) == NULL_SPACE:  # the slave tool's J M^-1
             mujoco.mj_solveM(plant.model, d, data.jac_minv, data.jac[6:12])
         forms = data.wall_forms
         fixtures, faces, held, active = forms.loop[:4]
